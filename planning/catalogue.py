@@ -1,0 +1,130 @@
+"""Object catalogue: the 12 classes, their stacking groups and geometry.
+
+The catalogue is data (``scenes/catalogue.json``) so that a lab can override
+footprints, heights or even the stacking table without touching code. Every
+other module asks the catalogue, never a hard-coded class list.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+DEFAULT_CATALOGUE_PATH = Path(__file__).resolve().parents[1] / "scenes" / "catalogue.json"
+
+
+class CatalogueError(ValueError):
+    """A catalogue file is malformed; the message names the file and the field."""
+
+
+@dataclass(frozen=True)
+class ObjectClass:
+    """One object class: group, footprint and heights in metres."""
+
+    name: str
+    label: int
+    group: str
+    footprint: tuple[float, float]
+    height: float
+    rest: float
+    colour: str
+    shape: str
+
+
+@dataclass(frozen=True)
+class Catalogue:
+    """All classes plus the group-level stacking table."""
+
+    classes: dict[str, ObjectClass]
+    may_stand_on: dict[str, frozenset[str]]
+    source: str = "<memory>"
+
+    def get(self, name: str) -> ObjectClass:
+        try:
+            return self.classes[name]
+        except KeyError:
+            known = ", ".join(sorted(self.classes))
+            raise CatalogueError(f"unknown class {name!r} (known: {known})") from None
+
+    def can_stack(self, child: str, base: str) -> bool:
+        """True when an object of class ``child`` may stand on one of class ``base``."""
+        return self.get(base).group in self.may_stand_on[self.get(child).group]
+
+    def by_label(self, label: int) -> ObjectClass:
+        for cls in self.classes.values():
+            if cls.label == label:
+                return cls
+        raise CatalogueError(f"unknown paper label {label!r} (expected 0..{len(self.classes) - 1})")
+
+    @property
+    def names(self) -> list[str]:
+        return sorted(self.classes, key=lambda n: self.classes[n].label)
+
+
+def _parse(data: dict, source: str) -> Catalogue:
+    try:
+        groups = data["groups"]
+        raw_classes = data["classes"]
+    except (KeyError, TypeError) as exc:
+        raise CatalogueError(f"{source}: missing top-level field {exc}") from None
+    may_stand_on: dict[str, frozenset[str]] = {}
+    for gname, g in groups.items():
+        bases = g.get("may_stand_on", [])
+        for b in bases:
+            if b not in groups:
+                raise CatalogueError(f"{source}: group {gname!r} may stand on unknown group {b!r}")
+        may_stand_on[gname] = frozenset(bases)
+    classes: dict[str, ObjectClass] = {}
+    for i, c in enumerate(raw_classes):
+        where = f"{source}: classes[{i}]"
+        try:
+            name = str(c["name"])
+            group = str(c["group"])
+            fp = c["footprint"]
+            cls = ObjectClass(
+                name=name,
+                label=int(c.get("label", i)),
+                group=group,
+                footprint=(float(fp[0]), float(fp[1])),
+                height=float(c["height"]),
+                rest=float(c.get("rest", c["height"])),
+                colour=str(c.get("colour", "#888888")),
+                shape=str(c.get("shape", "box")),
+            )
+        except (KeyError, TypeError, ValueError, IndexError) as exc:
+            raise CatalogueError(f"{where}: bad or missing field ({exc})") from None
+        if group not in groups:
+            raise CatalogueError(f"{where} ({name}): unknown group {group!r}")
+        if min(cls.footprint) <= 0 or cls.height <= 0:
+            raise CatalogueError(f"{where} ({name}): footprint and height must be positive")
+        if name in classes:
+            raise CatalogueError(f"{where}: duplicate class {name!r}")
+        classes[name] = cls
+    return Catalogue(classes=classes, may_stand_on=may_stand_on, source=source)
+
+
+def load_catalogue(path: str | os.PathLike | None = None) -> Catalogue:
+    """Load a catalogue file; default: ``$DBRP_CATALOGUE`` or the bundled one."""
+    if path is None:
+        path = os.environ.get("DBRP_CATALOGUE") or DEFAULT_CATALOGUE_PATH
+    return _load_cached(str(Path(path).resolve()))
+
+
+@lru_cache(maxsize=8)
+def _load_cached(path: str) -> Catalogue:
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise CatalogueError(f"cannot read catalogue {path}: {exc.strerror}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise CatalogueError(f"{path}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    return _parse(data, path)
+
+
+def default_catalogue() -> Catalogue:
+    return load_catalogue()

@@ -1,0 +1,144 @@
+"""Travel metrics and the plan cost of DESIGN.md, in grid cells.
+
+``c(a) = nu * (d(arm, pick) + d(pick, place)) + c_pp`` and
+``J = sum c(a) + nu * d(arm_last, home)`` with ``nu = 1 / min(H, W)``.
+
+- stationary: Euclidean distance between cells;
+- mobile: both points projected onto the nearest table edge and measured along
+  the perimeter ring (length ``2(H-1) + 2(W-1)``) the shorter way round.
+
+:class:`PaperRingMetric` reproduces the authors' own ring numbering, which is
+one cell off on the bottom row and the left column; use it only to compare
+with their stored costs.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class Metric:
+    """A distance on grid cells (a metric or pseudo-metric; the triangle inequality holds)."""
+
+    name = "metric"
+
+    def d(self, a: tuple[int, int], b: tuple[int, int]) -> float:
+        raise NotImplementedError
+
+    def d_many(self, a: tuple[int, int], pts: np.ndarray) -> np.ndarray:
+        """Distances from one cell to an ``(m, 2)`` array of cells."""
+        return np.array([self.d(a, (int(p[0]), int(p[1]))) for p in pts], dtype=float)
+
+
+class EuclideanMetric(Metric):
+    name = "euclidean"
+
+    def d(self, a, b) -> float:
+        return math.hypot(a[0] - b[0], a[1] - b[1])
+
+    def d_many(self, a, pts: np.ndarray) -> np.ndarray:
+        diff = pts - np.asarray(a)
+        return np.hypot(diff[:, 0], diff[:, 1])
+
+
+@dataclass
+class RingMetric(Metric):
+    """Mobile-base travel along the table's perimeter ring."""
+
+    H: int
+    W: int
+    name = "ring"
+
+    def __post_init__(self) -> None:
+        self.P = 2 * (self.H - 1) + 2 * (self.W - 1)
+        self._cache: dict[tuple[int, int], float] = {}
+
+    def edge(self, x: int, y: int) -> int:
+        """Nearest edge: 0 is ``x = 0``, 1 ``y = W-1``, 2 ``x = H-1``, 3 ``y = 0`` (ties in that order)."""
+        dists = (x, self.W - 1 - y, self.H - 1 - x, y)
+        return min(range(4), key=lambda k: (dists[k], k))
+
+    def index(self, p: tuple[int, int]) -> float:
+        """Position of a cell's projection along the ring, clockwise from cell (0, 0)."""
+        got = self._cache.get(p)
+        if got is not None:
+            return got
+        x, y = p
+        H, W = self.H, self.W
+        e = self.edge(x, y)
+        if e == 0:
+            v = y
+        elif e == 1:
+            v = (W - 1) + x
+        elif e == 2:
+            v = (W - 1) + (H - 1) + (W - 1 - y)
+        else:
+            v = (self.P - x) % self.P
+        v = float(v)
+        self._cache[p] = v
+        return v
+
+    def d(self, a, b) -> float:
+        diff = abs(self.index(a) - self.index(b)) % self.P
+        return min(diff, self.P - diff)
+
+    def d_many(self, a, pts: np.ndarray) -> np.ndarray:
+        ia = self.index((int(a[0]), int(a[1])))
+        idx = self.index_many(pts)
+        diff = np.abs(idx - ia) % self.P
+        return np.minimum(diff, self.P - diff)
+
+    def index_many(self, pts: np.ndarray) -> np.ndarray:
+        x = pts[:, 0].astype(float)
+        y = pts[:, 1].astype(float)
+        H, W = self.H, self.W
+        dists = np.stack([x, W - 1 - y, H - 1 - x, y], axis=1)
+        e = np.argmin(dists, axis=1)  # argmin returns the first minimum: the tie order
+        v = np.choose(e, [y, (W - 1) + x, (W - 1) + (H - 1) + (W - 1 - y), np.mod(self.P - x, self.P)])
+        return v
+
+
+@dataclass
+class PaperRingMetric(RingMetric):
+    """The authors' ring numbering (bottom row and left column one cell further on)."""
+
+    name = "paper-ring"
+
+    def index(self, p: tuple[int, int]) -> float:
+        got = self._cache.get(p)
+        if got is not None:
+            return got
+        x, y = p
+        H, W = self.H, self.W
+        e = self.edge(x, y)
+        if e == 0:
+            v = y
+        elif e == 1:
+            v = (W - 1) + x
+        elif e == 2:
+            v = W + (H - 1) + (W - 1 - y)
+        else:
+            v = self.P - x + 1
+        v = float(v)
+        self._cache[p] = v
+        return v
+
+    def index_many(self, pts: np.ndarray) -> np.ndarray:
+        return np.array([self.index((int(p[0]), int(p[1]))) for p in pts], dtype=float)
+
+
+def make_metric(mode: str, grid: tuple[int, int], paper: bool = False) -> Metric:
+    """The travel metric of a robot mode; ``paper=True`` gives the authors' ring numbering."""
+    if mode == "stationary":
+        return EuclideanMetric()
+    if mode == "mobile":
+        return PaperRingMetric(*grid) if paper else RingMetric(*grid)
+    raise ValueError(f"unknown robot mode {mode!r}")
+
+
+def normaliser(grid: tuple[int, int]) -> float:
+    """``nu = 1 / min(H, W)``: travel is measured in table widths."""
+    return 1.0 / min(grid)

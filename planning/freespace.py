@@ -1,0 +1,51 @@
+"""Free placements: an occupancy grid and a summed-area table.
+
+``valid_centres`` answers "where may this footprint go?" for every cell of the
+table in one vectorised pass: a placement is free when the window sum of the
+occupancy grid under its footprint is zero.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def occupancy(grid: tuple[int, int], pos, below, sizes: np.ndarray, exclude: int = -1) -> np.ndarray:
+    """Count of table-level footprints covering each cell (``exclude``: an object left out)."""
+    occ = np.zeros(grid, dtype=np.int16)
+    for i, (p, b) in enumerate(zip(pos, below)):
+        if b != -1 or i == exclude:
+            continue
+        sx, sy = sizes[i]
+        x0, y0 = p[0] - sx // 2, p[1] - sy // 2
+        occ[max(x0, 0):x0 + sx, max(y0, 0):y0 + sy] += 1
+    return occ
+
+
+def summed_area(occ: np.ndarray) -> np.ndarray:
+    """Zero-padded integral image: ``S[i, j] = occ[:i, :j].sum()``."""
+    s = np.zeros((occ.shape[0] + 1, occ.shape[1] + 1), dtype=np.int32)
+    np.cumsum(np.cumsum(occ, axis=0, dtype=np.int32), axis=1, out=s[1:, 1:])
+    return s
+
+
+def valid_centres(sat: np.ndarray, size) -> np.ndarray:
+    """Boolean ``(H, W)`` mask of centre cells where a footprint of ``size`` fits, free."""
+    H, W = sat.shape[0] - 1, sat.shape[1] - 1
+    sx, sy = int(size[0]), int(size[1])
+    mask = np.zeros((H, W), dtype=bool)
+    if sx > H or sy > W:
+        return mask
+    win = sat[sx:, sy:] - sat[:-sx, sy:] - sat[sx:, :-sy] + sat[:-sx, :-sy]
+    mask[sx // 2:sx // 2 + win.shape[0], sy // 2:sy // 2 + win.shape[1]] = win == 0
+    return mask
+
+
+def is_free(occ: np.ndarray, centre, size) -> bool:
+    """Whether one footprint fits at ``centre`` (inside the table and on free cells)."""
+    H, W = occ.shape
+    sx, sy = int(size[0]), int(size[1])
+    x0, y0 = centre[0] - sx // 2, centre[1] - sy // 2
+    if x0 < 0 or y0 < 0 or x0 + sx > H or y0 + sy > W:
+        return False
+    return not occ[x0:x0 + sx, y0:y0 + sy].any()

@@ -1,0 +1,130 @@
+"""Search states and the move / stack transitions with dynamic buffers.
+
+A state is the relational graph (who stands on whom), every object's cell and
+the arm's cell. Stacked objects share their root's cell, so moving a base moves
+everything above it at no extra cost (the dynamic buffer). Under static
+stacking (``ss``) an object that carries another may not move; under no
+stacking (``ns``) stack actions are never legal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from planning.freespace import is_free, occupancy
+from planning.problem import Problem
+
+
+@dataclass(frozen=True, slots=True)
+class Act:
+    """A planner-level action on object indices: ``move`` to a cell or ``stack`` on a base."""
+
+    kind: str  # "move" | "stack"
+    obj: int
+    to: tuple[int, int] | None = None
+    on: int | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class State:
+    pos: tuple[tuple[int, int], ...]
+    below: tuple[int, ...]
+    arm: tuple[int, int]
+
+    @property
+    def key(self) -> tuple:
+        return (self.pos, self.below, self.arm)
+
+    def above(self) -> list[int]:
+        """``above[j]``: the object standing on ``j`` or -1."""
+        out = [-1] * len(self.below)
+        for i, b in enumerate(self.below):
+            if b != -1:
+                out[b] = i
+        return out
+
+
+def initial_state(p: Problem) -> State:
+    return State(pos=p.start_pos, below=p.start_below, arm=p.home)
+
+
+def at_goal(p: Problem, s: State, i: int) -> bool:
+    gb = p.goal_below[i]
+    if s.below[i] != gb:
+        return False
+    return gb != -1 or s.pos[i] == p.goal_pos[i]
+
+
+def remaining(p: Problem, s: State) -> list[int]:
+    return [i for i in range(p.n) if not at_goal(p, s, i)]
+
+
+def is_goal(p: Problem, s: State) -> bool:
+    return all(at_goal(p, s, i) for i in range(p.n))
+
+
+def carried_by(s: State, i: int) -> list[int]:
+    """``i`` and everything stacked above it, bottom first."""
+    above = s.above()
+    out = [i]
+    while above[out[-1]] != -1:
+        out.append(above[out[-1]])
+    return out
+
+
+def may_pick(p: Problem, s: State, i: int, above: list[int] | None = None) -> bool:
+    """Whether ``i`` may be picked at all under the stacking mode."""
+    if p.stacking == "ds":
+        return True
+    above = above if above is not None else s.above()
+    return above[i] == -1
+
+
+def may_stack(p: Problem, s: State, i: int, j: int, above: list[int] | None = None) -> bool:
+    """Whether ``i`` (with its stack) may be placed on ``j`` now."""
+    if p.stacking == "ns" or i == j or not p.can_stack[i, j]:
+        return False
+    above = above if above is not None else s.above()
+    if above[j] != -1 or s.below[i] == j:
+        return False
+    # j must not be inside i's own stack (that would make a cycle)
+    k = above[i]
+    while k != -1:
+        if k == j:
+            return False
+        k = above[k]
+    return may_pick(p, s, i, above)
+
+
+def may_move(p: Problem, s: State, i: int, to: tuple[int, int], occ: np.ndarray | None = None) -> bool:
+    """Whether ``i`` (with its stack) may be put on the table at ``to``."""
+    if not may_pick(p, s, i):
+        return False
+    if occ is None:
+        occ = occupancy(p.grid, s.pos, s.below, p.sizes, exclude=i)
+    return is_free(occ, to, p.sizes[i])
+
+
+def apply(p: Problem, s: State, a: Act) -> tuple[State, float]:
+    """Successor state and the action's cost (no legality check: see ``may_*``)."""
+    pick = s.pos[a.obj]
+    if a.kind == "move":
+        place = a.to
+        below = list(s.below)
+        below[a.obj] = -1
+    else:
+        place = s.pos[a.on]
+        below = list(s.below)
+        below[a.obj] = a.on
+    moved = carried_by(s, a.obj)
+    pos = list(s.pos)
+    for k in moved:
+        pos[k] = place
+    cost = p.nu * (p.d(s.arm, pick) + p.d(pick, place)) + p.c_pp
+    return State(pos=tuple(pos), below=tuple(below), arm=place), cost
+
+
+def return_cost(p: Problem, s: State) -> float:
+    return p.nu * p.d(s.arm, p.home)

@@ -1,0 +1,137 @@
+"""Independent plan replay: every rule checked again, the cost recomputed.
+
+Deliberately shares no transition code with the planners (only the scene
+model, the catalogue and the metric), so a planner bug cannot hide behind the
+same bug in its checker.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from planning.catalogue import Catalogue, default_catalogue
+from planning.cost import make_metric, normaliser
+from planning.plan import Action
+from planning.scene import Scene, footprint_bounds, resolve_positions
+
+
+class PlanError(ValueError):
+    """A plan breaks a rule; ``step`` is the 0-based index of the failing action (or None
+    when the plan ends short of the goal)."""
+
+    def __init__(self, step: int | None, message: str) -> None:
+        self.step = step
+        self.reason = message
+        where = f"action {step + 1}" if step is not None else "end of plan"
+        super().__init__(f"{where}: {message}")
+
+
+@dataclass
+class Replay:
+    cost: float
+    action_costs: list[float]
+    positions: list[dict[str, tuple[int, int]]]  # after each action
+    bases: list[dict[str, str | None]]
+
+
+def replay(scene: Scene, actions: list[Action], stacking: str = "ds", paper_metric: bool = False,
+           catalogue: Catalogue | None = None, require_goal: bool = True) -> Replay:
+    """Replay ``actions`` from the scene's start; raise :class:`PlanError` at the first fault."""
+    catalogue = catalogue or default_catalogue()
+    metric = make_metric(scene.mode, scene.grid, paper=paper_metric)
+    nu = normaliser(scene.grid)
+    H, W = scene.grid
+    objs = {o.id: o for o in scene.objects}
+    base: dict[str, str | None] = {o.id: o.start.on for o in scene.objects}
+    start = resolve_positions(scene, "start")
+    table_pos: dict[str, tuple[int, int]] = {o: start[o] for o in objs if base[o] is None}
+
+    def top(oid: str) -> str | None:
+        for k, b in base.items():
+            if b == oid:
+                return k
+        return None
+
+    def root(oid: str) -> str:
+        while base[oid] is not None:
+            oid = base[oid]
+        return oid
+
+    def where(oid: str) -> tuple[int, int]:
+        return table_pos[root(oid)]
+
+    arm = tuple(scene.home)
+    total = 0.0
+    costs: list[float] = []
+    positions, bases = [], []
+    for k, a in enumerate(actions):
+        if a.object not in objs:
+            raise PlanError(k, f"unknown object {a.object!r}")
+        o = a.object
+        if stacking in ("ss", "ns") and top(o) is not None:
+            raise PlanError(k, f"{o!r} carries {top(o)!r} and static stacking forbids moving it")
+        pick = where(o)
+        if a.kind == "stack":
+            if stacking == "ns":
+                raise PlanError(k, "stack actions are not allowed without stacking")
+            b = a.on
+            if b not in objs:
+                raise PlanError(k, f"unknown base object {b!r}")
+            if b == o:
+                raise PlanError(k, f"{o!r} cannot be stacked on itself")
+            if not catalogue.can_stack(objs[o].cls, objs[b].cls):
+                raise PlanError(k, f"unstable stack: a {objs[o].cls} ({o!r}) may not stand on a "
+                                   f"{objs[b].cls} ({b!r})")
+            if top(b) is not None:
+                raise PlanError(k, f"base {b!r} already carries {top(b)!r}")
+            # b must not be in o's own stack
+            cur = top(o)
+            while cur is not None:
+                if cur == b:
+                    raise PlanError(k, f"{b!r} stands on {o!r}: stacking would make a cycle")
+                cur = top(cur)
+            place = where(b)
+            table_pos.pop(o, None)
+            base[o] = b
+        elif a.kind == "move":
+            if a.to is None:
+                raise PlanError(k, f"move of {o!r} has no target cell")
+            place = (int(a.to[0]), int(a.to[1]))
+            x0, x1, y0, y1 = footprint_bounds(place, objs[o].size)
+            if x0 < 0 or y0 < 0 or x1 > H - 1 or y1 > W - 1:
+                raise PlanError(k, f"{o!r} at {place} would stand off the table")
+            for other, p in table_pos.items():
+                if other == o:
+                    continue
+                ox0, ox1, oy0, oy1 = footprint_bounds(p, objs[other].size)
+                if not (x1 < ox0 or ox1 < x0 or y1 < oy0 or oy1 < y0):
+                    raise PlanError(k, f"{o!r} at {place} would overlap {other!r}")
+            base[o] = None
+            table_pos[o] = place
+        else:
+            raise PlanError(k, f"unknown action kind {a.kind!r}")
+        c = nu * (metric.d(arm, pick) + metric.d(pick, place)) + scene.pick_place_cost
+        costs.append(c)
+        total += c
+        arm = place
+        positions.append({oid: where(oid) for oid in objs})
+        bases.append(dict(base))
+    total += nu * metric.d(arm, tuple(scene.home))
+    if require_goal:
+        for o in scene.objects:
+            g = o.goal
+            if g.on is not None:
+                if base[o.id] != g.on:
+                    raise PlanError(None, f"{o.id!r} should stand on {g.on!r} but "
+                                          f"{'stands on ' + repr(base[o.id]) if base[o.id] else 'is on the table'}")
+            elif base[o.id] is not None or table_pos[o.id] != tuple(g.at):
+                now = f"on {base[o.id]!r}" if base[o.id] else f"at {table_pos[o.id]}"
+                raise PlanError(None, f"{o.id!r} should be at {tuple(g.at)} but is {now}")
+    return Replay(cost=total, action_costs=costs, positions=positions, bases=bases)
+
+
+def validate(scene: Scene, plan, stacking: str = "ds", paper_metric: bool = False,
+             catalogue: Catalogue | None = None) -> float:
+    """Check a plan (or a list of actions) against the scene; return its cost ``J``."""
+    actions = plan.actions if hasattr(plan, "actions") else list(plan)
+    return replay(scene, actions, stacking, paper_metric, catalogue).cost
