@@ -126,3 +126,14 @@ def load_plan(path: str | os.PathLike, scene: Scene) -> Plan:
     except json.JSONDecodeError as exc:
         raise PlanFileError(f"{p}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
     return plan_from_dict(data, scene, str(p))
+
+
+@dataclass(frozen=True)
+class Progress:
+    """Reported by anytime planners while they run (``on_progress`` callback)."""
+
+    elapsed: float
+    expansions: int
+    incumbent_cost: float | None
+    best_open_f: float | None = None
+    message: str = ""
