@@ -1,0 +1,110 @@
+"""``planning.plan``: one entry point for every planner, by name."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from planning.astar import SearchConfig, astar
+from planning.catalogue import Catalogue, default_catalogue
+from planning.mcts import mcts_solve
+from planning.plan import Action, Plan, PlanResult, Progress
+from planning.problem import Problem, compile_problem
+from planning.refine import refine as refine_plan
+from planning.scene import Scene, validate_scene
+from planning.simulate import simulate
+from planning.state import Act, initial_state, is_goal
+from planning.validate import replay
+
+PLANNERS = ("mcts", "mcts+ss", "mcts+ds", "strap", "strap+ss", "strap+ds")
+DEFAULT_PLANNER = "strap+ds"
+
+
+class PlannerError(ValueError):
+    """Bad planner arguments (unknown name, negative limit)."""
+
+
+def stacking_of(planner: str) -> str:
+    """``ns`` / ``ss`` / ``ds`` for a planner name."""
+    if planner not in PLANNERS:
+        raise PlannerError(f"unknown planner {planner!r} (choose from {', '.join(PLANNERS)})")
+    return {"ss": "ss", "ds": "ds"}.get(planner.partition("+")[2], "ns")
+
+
+def to_actions(p: Problem, acts: list[Act]) -> list[Action]:
+    ids = p.scene.ids
+    return [Action("move", ids[a.obj], to=a.to) if a.kind == "move" else Action("stack", ids[a.obj], on=ids[a.on])
+            for a in acts]
+
+
+def from_actions(p: Problem, actions: list[Action]) -> list[Act]:
+    idx = {oid: i for i, oid in enumerate(p.scene.ids)}
+    return [Act("move", idx[a.object], to=tuple(a.to)) if a.kind == "move" else Act("stack", idx[a.object], on=idx[a.on])
+            for a in actions]
+
+
+def plan(scene: Scene, planner: str = DEFAULT_PLANNER, time_limit: float = 10.0, seed: int = 0,
+         on_progress: Callable[[Progress], None] | None = None, budget: int | None = None,
+         buffers: int = 4, refine: bool = True, catalogue: Catalogue | None = None,
+         should_stop: Callable[[], bool] | None = None, config: SearchConfig | None = None) -> PlanResult:
+    """Plan ``scene`` with the named planner.
+
+    ``time_limit`` bounds the wall time (refinement included); ``budget`` bounds A*
+    expansions or MCTS iterations, which with a fixed ``seed`` makes a run
+    repeatable. ``should_stop`` lets a caller (the console) end the search early;
+    the incumbent is returned.
+    """
+    stacking = stacking_of(planner)
+    if time_limit <= 0:
+        raise PlannerError(f"time limit must be positive, got {time_limit}")
+    if buffers < 1:
+        raise PlannerError(f"--buffers must be at least 1, got {buffers}")
+    catalogue = catalogue or default_catalogue()
+    validate_scene(scene, catalogue)
+    t0 = time.perf_counter()
+    p = compile_problem(scene, stacking, catalogue)
+    rng = np.random.default_rng(seed)
+    if is_goal(p, initial_state(p)):
+        pl = Plan(scene.name, scene.mode, [], 0.0, planner, seed, time_limit, 0.0)
+        return PlanResult(pl, True, 0.0, 0, 0.0, 0.0, "already at the goal", [(0.0, 0.0)])
+    search_share = 0.85 if refine else 1.0
+    expansions = 0
+    history: list[tuple[float, float]] = []
+    first_t = final_t = None
+    if planner.startswith("mcts"):
+        res = mcts_solve(p, initial_state(p), rng, deadline=t0 + time_limit * search_share,
+                         max_iterations=budget)
+        acts = res.actions
+        expansions = res.iterations
+        if acts is not None:
+            first_t = final_t = time.perf_counter() - t0
+            history.append((first_t, simulate(p, acts).total))
+    else:
+        cfg = config or SearchConfig(n_buf=buffers, budget=budget)
+        cfg.n_buf, cfg.budget = buffers, budget
+        sr = astar(p, rng, time_limit * search_share, cfg, on_progress, should_stop)
+        acts, expansions = sr.actions, sr.expansions
+        first_t, final_t, history = sr.first_solution_seconds, sr.final_cost_seconds, list(sr.history)
+    if acts is None:
+        secs = time.perf_counter() - t0
+        return PlanResult(None, False, secs, expansions, message=f"no plan found within {time_limit:g} s"
+                          + (f" / {budget} expansions" if budget else ""))
+    if refine:
+        before = simulate(p, acts).total
+        deadline = None if budget is not None else t0 + time_limit
+        acts = refine_plan(p, acts, deadline=deadline)
+        after = simulate(p, acts).total
+        if after < before - 1e-12:
+            final_t = time.perf_counter() - t0
+            history.append((final_t, after))
+    actions = to_actions(p, acts)
+    # independent check: a planner bug must never reach the robot
+    cost = replay(scene, actions, stacking=stacking, catalogue=catalogue).cost
+    secs = time.perf_counter() - t0
+    pl = Plan(scene.name, scene.mode, actions, cost, planner, seed, time_limit, secs,
+              stats={"expansions": expansions, "buffers": buffers, "refined": refine})
+    if on_progress:
+        on_progress(Progress(secs, expansions, cost, None, "done"))
+    return PlanResult(pl, True, secs, expansions, first_t, final_t, "", history)

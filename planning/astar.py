@@ -1,0 +1,201 @@
+"""Anytime A* in the style of STRAP, with goal attempting and dynamic stacking.
+
+- ``f = g + h`` with the admissible :class:`~planning.heuristic.Heuristic`;
+  duplicate detection on ``(cells, bases, arm)``.
+- Expansion: :func:`planning.expansion.expand` (Algorithm 1).
+- Goal attempting: from every expanded node a fast completion is tried, the
+  cost-aware greedy one first and MCTS (on a fifth of the remaining time, or a
+  slice of the iteration budget) when greedy gets stuck; the completed plan is
+  pruned, kept as incumbent if cheaper, and its first successor is pushed.
+- Anytime: on time-out or budget the incumbent is returned; the search stops
+  early once the best open ``f`` cannot beat the incumbent.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planning.expansion import FreeSpace, expand
+from planning.greedy import greedy_complete
+from planning.heuristic import Heuristic
+from planning.mcts import mcts_solve
+from planning.plan import Progress
+from planning.problem import Problem
+from planning.refine import prune, refine
+from planning.simulate import simulate
+from planning.state import Act, State, apply, initial_state, is_goal, return_cost
+
+
+@dataclass
+class _Node:
+    state: State
+    g: float
+    parent: _Node | None
+    act: Act | None
+    depth: int = 0
+
+    def path(self) -> list[Act]:
+        out, n = [], self
+        while n.parent is not None:
+            out.append(n.act)
+            n = n.parent
+        return out[::-1]
+
+
+@dataclass
+class SearchResult:
+    actions: list[Act] | None
+    cost: float | None
+    expansions: int
+    first_solution_seconds: float | None
+    final_cost_seconds: float | None
+    history: list[tuple[float, float]] = field(default_factory=list)
+    proved_optimal: bool = False  # within the sampled graph
+
+
+@dataclass
+class SearchConfig:
+    n_buf: int = 4
+    budget: int | None = None  # expansions
+    goal_attempts: bool = True
+    greedy_noise: float = 0.15
+    greedy_tries: int = 2
+    mcts_iterations: int = 200  # per attempt under a budget
+    refine_incumbents: bool = True
+    progress_every: float = 0.25
+
+
+def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: SearchConfig | None = None,
+          on_progress: Callable[[Progress], None] | None = None,
+          should_stop: Callable[[], bool] | None = None) -> SearchResult:
+    cfg = config or SearchConfig()
+    t0 = time.perf_counter()
+    deadline = t0 + time_limit
+    h = Heuristic(p)
+    start = initial_state(p)
+    counter = itertools.count()
+    root = _Node(start, 0.0, None, None)
+    open_heap: list[tuple[float, int, _Node]] = [(h(start), next(counter), root)]
+    best_g: dict[tuple, float] = {start.key: 0.0}
+    inc_cost: float | None = None
+    inc_acts: list[Act] | None = None
+    history: list[tuple[float, float]] = []
+    first_t: float | None = None
+    final_t: float | None = None
+    expansions = 0
+    last_report = t0
+    proved = False
+
+    def offer(acts: list[Act], now: float) -> None:
+        nonlocal inc_cost, inc_acts, first_t, final_t
+        trace = simulate(p, acts, start)
+        if trace is None:
+            return
+        cost = trace.total
+        if inc_cost is not None and cost >= inc_cost - 1e-9:
+            return
+        if cfg.refine_incumbents:
+            budget_end = min(deadline, time.perf_counter() + 0.25)
+            acts = prune(p, acts, start, deadline=budget_end)
+            cost = simulate(p, acts, start).total
+        if inc_cost is None or cost < inc_cost - 1e-9:
+            inc_cost, inc_acts = cost, list(acts)
+            elapsed = now - t0
+            if first_t is None:
+                first_t = elapsed
+            final_t = elapsed
+            history.append((elapsed, cost))
+            if on_progress:
+                on_progress(Progress(elapsed, expansions, inc_cost, open_heap[0][0] if open_heap else None,
+                                     "new incumbent"))
+
+    while open_heap:
+        now = time.perf_counter()
+        if now > deadline or (cfg.budget is not None and expansions >= cfg.budget):
+            break
+        if should_stop is not None and should_stop():
+            break
+        f, _, node = heapq.heappop(open_heap)
+        if node.g > best_g.get(node.state.key, float("inf")) + 1e-12:
+            continue
+        if inc_cost is not None and f >= inc_cost - 1e-9:
+            proved = True
+            break
+        s = node.state
+        if is_goal(p, s):
+            offer(node.path(), now)
+            continue
+        expansions += 1
+        fs = FreeSpace(p, s)
+        last_obj = node.act.obj if node.act is not None else -1
+        for a in expand(p, s, rng, cfg.n_buf, last_obj=last_obj, fs=fs):
+            s2, c = apply(p, s, a)
+            g2 = node.g + c
+            k2 = s2.key
+            if g2 < best_g.get(k2, float("inf")) - 1e-12:
+                f2 = g2 + h(s2)
+                if inc_cost is not None and f2 >= inc_cost - 1e-9:
+                    continue
+                best_g[k2] = g2
+                child = _Node(s2, g2, node, a, node.depth + 1)
+                heapq.heappush(open_heap, (f2, next(counter), child))
+                if is_goal(p, s2):
+                    offer(child.path(), time.perf_counter())
+        if cfg.goal_attempts:
+            _goal_attempt(p, node, rng, cfg, deadline, offer, open_heap, best_g, h, counter, inc_cost)
+        now = time.perf_counter()
+        if on_progress and now - last_report >= cfg.progress_every:
+            last_report = now
+            on_progress(Progress(now - t0, expansions, inc_cost, open_heap[0][0] if open_heap else None))
+    if not open_heap and inc_cost is not None:
+        proved = True
+    return SearchResult(inc_acts, inc_cost, expansions, first_t, final_t, history, proved)
+
+
+def _goal_attempt(p: Problem, node: _Node, rng: np.random.Generator, cfg: SearchConfig, deadline: float,
+                  offer, open_heap, best_g, h, counter, inc_cost) -> None:
+    s = node.state
+    tails: list[list[Act]] = []
+    for k in range(cfg.greedy_tries):
+        tail = greedy_complete(p, s, rng, noise=0.0 if k == 0 else cfg.greedy_noise)
+        if tail is not None:
+            tails.append(tail)
+    if not tails:
+        now = time.perf_counter()
+        if cfg.budget is not None:
+            res = mcts_solve(p, s, rng, deadline=deadline, max_iterations=cfg.mcts_iterations)
+        else:
+            res = mcts_solve(p, s, rng, deadline=now + max(0.0, deadline - now) / 5.0)
+        if res.actions is not None:
+            tails.append(res.actions)
+    prefix = node.path()
+    for tail in tails:
+        offer(prefix + tail, time.perf_counter())
+    if tails:
+        # push the first successor of the (first) attempt so the search can follow it
+        a = tails[0][0] if tails[0] else None
+        if a is not None:
+            s2, c = apply(p, s, a)
+            g2 = node.g + c
+            if g2 < best_g.get(s2.key, float("inf")) - 1e-12:
+                best_g[s2.key] = g2
+                heapq.heappush(open_heap, (g2 + h(s2), next(counter), _Node(s2, g2, node, a, node.depth + 1)))
+
+
+def final_refine(p: Problem, acts: list[Act], deadline: float | None) -> list[Act]:
+    return refine(p, acts, deadline=deadline)
+
+
+def total_cost(p: Problem, acts: list[Act]) -> float:
+    t = simulate(p, acts)
+    assert t is not None
+    return t.total
+
+
+__all__ = ["astar", "SearchConfig", "SearchResult", "final_refine", "total_cost", "return_cost"]

@@ -1,0 +1,138 @@
+"""Successor generation (the paper's Algorithm 1) and free-placement queries.
+
+For every object not at its goal: up to ``N_stack = max(floor(0.6 N_buf), 1)``
+stack actions onto sampled valid bases, then moves: only the goal when the goal
+is free, else ``N_buf - #stacks`` sampled free cells. Our sampler is
+cost-aware: half of the buffer samples are drawn among the cells with the
+smallest detour ``d(p, q) + d(q, F)`` (pick to buffer to final cell), half
+uniformly, so the search sees both cheap and diverse buffers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planning.freespace import occupancy, summed_area, valid_centres
+from planning.problem import Problem
+from planning.state import Act, State
+
+
+class FreeSpace:
+    """Free-centre masks of one state, computed lazily per object."""
+
+    def __init__(self, p: Problem, s: State) -> None:
+        self.p = p
+        self.s = s
+        self.base = occupancy(p.grid, s.pos, s.below, p.sizes)
+        self._cache: dict[int, np.ndarray] = {}
+
+    def mask(self, i: int) -> np.ndarray:
+        m = self._cache.get(i)
+        if m is None:
+            occ = self.base
+            if self.s.below[i] == -1:
+                occ = occ.copy()
+                sx, sy = self.p.sizes[i]
+                x0, y0 = self.s.pos[i][0] - sx // 2, self.s.pos[i][1] - sy // 2
+                occ[max(x0, 0):x0 + sx, max(y0, 0):y0 + sy] -= 1
+            m = valid_centres(summed_area(occ), self.p.sizes[i])
+            if self.s.below[i] == -1:
+                m[self.s.pos[i]] = False  # staying put is not a move
+            self._cache[i] = m
+        return m
+
+    def free(self, i: int, cell: tuple[int, int]) -> bool:
+        return bool(self.mask(i)[cell])
+
+
+_GRID_CACHE: dict[tuple[int, int], np.ndarray] = {}
+
+
+def _cells(grid: tuple[int, int]) -> np.ndarray:
+    c = _GRID_CACHE.get(grid)
+    if c is None:
+        xs, ys = np.meshgrid(np.arange(grid[0]), np.arange(grid[1]), indexing="ij")
+        c = np.stack([xs.ravel(), ys.ravel()], axis=1)
+        _GRID_CACHE[grid] = c
+    return c
+
+
+def sample_buffers(p: Problem, mask: np.ndarray, pick: tuple[int, int], final: tuple[int, int],
+                   k: int, rng: np.random.Generator, greedy_share: float = 0.5) -> list[tuple[int, int]]:
+    """Up to ``k`` free cells: the cheapest detours first (``greedy_share`` of them),
+    the rest uniformly at random, without repeats."""
+    flat = np.flatnonzero(mask.ravel())
+    if flat.size == 0 or k <= 0:
+        return []
+    cells = _cells(p.grid)[flat]
+    out: list[int] = []
+    n_greedy = int(round(k * greedy_share))
+    if n_greedy > 0:
+        detour = p.metric.d_many(pick, cells) + p.metric.d_many(final, cells)
+        # a little noise keeps equal-detour cells from always winning in the same order
+        detour = detour + rng.random(detour.size) * 1e-3
+        take = min(n_greedy, detour.size)
+        best = np.argpartition(detour, take - 1)[:take] if take < detour.size else np.arange(detour.size)
+        out.extend(int(b) for b in best)
+    rest = k - len(out)
+    if rest > 0:
+        pool = np.setdiff1d(np.arange(cells.shape[0]), np.asarray(out, dtype=int), assume_unique=False)
+        if pool.size:
+            pick_idx = rng.choice(pool, size=min(rest, pool.size), replace=False)
+            out.extend(int(b) for b in pick_idx)
+    return [(int(cells[b, 0]), int(cells[b, 1])) for b in out]
+
+
+def valid_bases(p: Problem, s: State, i: int, above: list[int]) -> list[int]:
+    """Bases ``i`` may be stacked on now (stable, top clear, not in ``i``'s own stack)."""
+    if p.stacking == "ns":
+        return []
+    if p.stacking == "ss" and above[i] != -1:
+        return []
+    own = set()
+    k = above[i]
+    while k != -1:
+        own.add(k)
+        k = above[k]
+    row = p.can_stack[i]
+    return [j for j in range(p.n) if row[j] and above[j] == -1 and j != i and j not in own
+            and s.below[i] != j]
+
+
+def expand(p: Problem, s: State, rng: np.random.Generator, n_buf: int = 4, last_obj: int = -1,
+           fs: FreeSpace | None = None, remaining: list[int] | None = None,
+           greedy_share: float = 0.5) -> list[Act]:
+    """Algorithm 1: the sampled successor actions of ``s``."""
+    fs = fs or FreeSpace(p, s)
+    above = s.above()
+    n_stack = max(int(np.floor(0.6 * n_buf)), 1)
+    acts: list[Act] = []
+    rem = remaining if remaining is not None else [
+        i for i in range(p.n)
+        if not (s.below[i] == p.goal_below[i] and (p.goal_below[i] != -1 or s.pos[i] == p.goal_pos[i]))]
+    for k in rem:
+        if k == last_obj:
+            continue
+        if p.stacking != "ds" and above[k] != -1:
+            continue
+        bases = valid_bases(p, s, k, above)
+        gb = p.goal_below[k]
+        stacks: list[int] = []
+        if gb != -1 and gb in bases:
+            stacks.append(gb)  # the goal itself is always offered
+            bases = [b for b in bases if b != gb]
+        if bases and p.stacking != "ns":
+            want = n_stack - len(stacks)
+            if want > 0:
+                if len(bases) > want:
+                    chosen = rng.choice(len(bases), size=want, replace=False)
+                    bases = [bases[c] for c in sorted(chosen)]
+                stacks.extend(bases)
+        acts.extend(Act("stack", k, on=j) for j in stacks)
+        n_move = n_buf - len(stacks)
+        if gb == -1 and fs.free(k, p.goal_pos[k]):
+            acts.append(Act("move", k, to=p.goal_pos[k]))
+        elif n_move > 0:
+            for q in sample_buffers(p, fs.mask(k), s.pos[k], p.final_pos[k], n_move, rng, greedy_share):
+                acts.append(Act("move", k, to=q))
+    return acts

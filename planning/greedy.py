@@ -1,0 +1,134 @@
+"""Cost-aware greedy completion, the fast goal attempter of our A*.
+
+At every step: if some objects can go straight to their goal, take the one
+whose action costs least from where the arm is; otherwise clear one blocker of
+a blocked goal, choosing among free cells and valid bases the buffer with the
+smallest ``d(arm, pick) + d(pick, buffer) + d(buffer, final)`` that does not
+cover another object's goal. ``noise`` perturbs the scores multiplicatively so
+repeated attempts explore different completions.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planning.expansion import FreeSpace, _cells, valid_bases
+from planning.freespace import summed_area, valid_centres
+from planning.mcts import _footprints_overlap, topmost
+from planning.problem import Problem
+from planning.state import Act, State, apply, at_goal
+
+
+def _goal_cover(p: Problem, s: State, skip: int) -> np.ndarray:
+    """Cells covered by the table goals of objects not yet at their goal (except ``skip``)."""
+    cover = np.zeros(p.grid, dtype=np.int16)
+    for i in range(p.n):
+        if i == skip or p.goal_below[i] != -1 or at_goal(p, s, i):
+            continue
+        (gx, gy), (sx, sy) = p.goal_pos[i], p.sizes[i]
+        x0, y0 = gx - sx // 2, gy - sy // 2
+        cover[max(x0, 0):x0 + sx, max(y0, 0):y0 + sy] = 1
+    return cover
+
+
+def best_buffer(p: Problem, s: State, b: int, fs: FreeSpace, rng: np.random.Generator,
+                noise: float = 0.0, above: list[int] | None = None) -> tuple[float, Act] | None:
+    """Cheapest place to park blocker ``b`` (a free cell or a base), with its score."""
+    above = above if above is not None else s.above()
+    d = p.d
+    arm, pick, final = s.arm, s.pos[b], p.final_pos[b]
+    base_cost = d(arm, pick)
+    options: list[tuple[float, Act]] = []
+    mask = fs.mask(b)
+    if mask.any():
+        cover = _goal_cover(p, s, b)
+        clear = mask & valid_centres(summed_area(cover), p.sizes[b]) if cover.any() else mask
+        use = clear if clear.any() else mask
+        flat = np.flatnonzero(use.ravel())
+        cells = _cells(p.grid)[flat]
+        score = p.metric.d_many(pick, cells) + p.metric.d_many(final, cells)
+        if noise:
+            score = score * (1.0 + noise * rng.random(score.size))
+        k = int(np.argmin(score))
+        penalty = 0.0 if use is clear else 0.5 / p.nu
+        options.append((base_cost + float(score[k]) + penalty,
+                        Act("move", b, to=(int(cells[k, 0]), int(cells[k, 1])))))
+    for j in valid_bases(p, s, b, above):
+        q = s.pos[j]
+        sc = base_cost + d(pick, q) + d(q, final)
+        if noise:
+            sc *= 1.0 + noise * rng.random()
+        options.append((sc, Act("stack", b, on=j)))
+    if not options:
+        return None
+    return min(options, key=lambda t: t[0])
+
+
+def goal_actions(p: Problem, s: State, fs: FreeSpace, above: list[int]) -> list[tuple[float, Act]]:
+    """Every action that puts an object directly into its goal now, with its travel."""
+    out = []
+    d = p.d
+    for k in range(p.n):
+        if at_goal(p, s, k) or (p.stacking != "ds" and above[k] != -1):
+            continue
+        gb = p.goal_below[k]
+        pk = s.pos[k]
+        if gb == -1:
+            if fs.free(k, p.goal_pos[k]):
+                out.append((d(s.arm, pk) + d(pk, p.goal_pos[k]), Act("move", k, to=p.goal_pos[k])))
+        elif gb in valid_bases(p, s, k, above):
+            out.append((d(s.arm, pk) + d(pk, s.pos[gb]), Act("stack", k, on=gb)))
+    return out
+
+
+def blockers(p: Problem, s: State, k: int, above: list[int]) -> list[int]:
+    """Objects that must move before ``k`` can reach its goal."""
+    if p.stacking != "ds" and above[k] != -1:
+        return [topmost(s, k, above)]
+    gb = p.goal_below[k]
+    if gb == -1:
+        goal = p.goal_pos[k]
+        out = [j for j in range(p.n) if j != k and s.below[j] == -1
+               and _footprints_overlap(p, goal, p.sizes[k], s.pos[j], p.sizes[j])]
+        if p.stacking != "ds":
+            out = [topmost(s, j, above) for j in out]
+        return out
+    if above[gb] != -1:
+        return [topmost(s, gb, above) if p.stacking != "ds" else above[gb]]
+    return [k]  # goal base sits in k's own stack: lift k off
+
+
+def greedy_complete(p: Problem, start: State, rng: np.random.Generator, noise: float = 0.0,
+                    max_steps: int | None = None) -> list[Act] | None:
+    """A complete plan from ``start``, or ``None`` if the greedy rule gets stuck."""
+    s = start
+    acts: list[Act] = []
+    limit = max_steps or (3 * p.n + 6)
+    last_buffered: dict[int, int] = {}
+    for step in range(limit):
+        rem = [i for i in range(p.n) if not at_goal(p, s, i)]
+        if not rem:
+            return acts
+        fs = FreeSpace(p, s)
+        above = s.above()
+        cands = goal_actions(p, s, fs, above)
+        if cands:
+            if noise:
+                cands = [(c * (1.0 + noise * rng.random()), a) for c, a in cands]
+            a = min(cands, key=lambda t: t[0])[1]
+        else:
+            best: tuple[float, Act] | None = None
+            for k in rem:
+                for b in blockers(p, s, k, above):
+                    if last_buffered.get(b, -10) == step - 1:
+                        continue
+                    opt = best_buffer(p, s, b, fs, rng, noise, above)
+                    if opt is not None and (best is None or opt[0] < best[0]):
+                        best = opt
+            if best is None:
+                return None
+            a = best[1]
+            last_buffered[a.obj] = step
+        s, _ = apply(p, s, a)
+        acts.append(a)
+    return acts if all(at_goal(p, s, i) for i in range(p.n)) else None

@@ -1,0 +1,139 @@
+"""Plan refinement: redundancy pruning, then buffer optimality (static and dynamic).
+
+Every candidate change is replayed exactly (:func:`planning.simulate.simulate`)
+in the mode's true metric and kept only if the plan stays valid and gets
+strictly cheaper, so refinement can never make a plan invalid or costlier.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from planning.expansion import _cells
+from planning.freespace import occupancy, summed_area, valid_centres
+from planning.problem import Problem
+from planning.simulate import simulate
+from planning.state import Act, State, initial_state
+
+EPS = 1e-9
+
+
+def _cost(p: Problem, acts: list[Act], start: State) -> float | None:
+    t = simulate(p, acts, start)
+    return None if t is None else t.total
+
+
+def prune(p: Problem, acts: list[Act], start: State | None = None, deadline: float | None = None) -> list[Act]:
+    """Redundancy pruning: merge consecutive actions on one object into the last, drop
+    actions that change nothing, then drop any single action whose removal keeps the
+    plan valid and makes it cheaper; repeat until nothing changes."""
+    start = start or initial_state(p)
+    best = _cost(p, acts, start)
+    if best is None:
+        return acts
+    # consecutive actions on the same object: keep the last
+    merged: list[Act] = []
+    for a in acts:
+        if merged and merged[-1].obj == a.obj:
+            cand = merged[:-1] + [a]
+            merged = cand
+        else:
+            merged.append(a)
+    c = _cost(p, merged, start)
+    if c is not None and c <= best + EPS:
+        acts, best = merged, c
+    changed = True
+    while changed:
+        changed = False
+        for k in range(len(acts)):
+            if deadline is not None and time.perf_counter() > deadline:
+                return acts
+            cand = acts[:k] + acts[k + 1:]
+            c = _cost(p, cand, start)
+            if c is not None and c < best - EPS:
+                acts, best, changed = cand, c, True
+                break
+    return acts
+
+
+def _next_on(acts: list[Act], b: int) -> int | None:
+    o = acts[b].obj
+    for i in range(b + 1, len(acts)):
+        if acts[i].obj == o:
+            return i
+    return None
+
+
+def _place(trace_states: list[State], acts: list[Act], k: int) -> tuple[int, int]:
+    a = acts[k]
+    return a.to if a.kind == "move" else trace_states[k].pos[a.on]
+
+
+def buffer_optimality(p: Problem, acts: list[Act], start: State | None = None, max_passes: int = 4,
+                      top_k: int = 4, deadline: float | None = None) -> list[Act]:
+    """Re-choose every buffer (an action on an object that is moved again later) among
+    the free cells for the whole interval and the bases that stay clear through it."""
+    start = start or initial_state(p)
+    trace = simulate(p, acts, start)
+    if trace is None:
+        return acts
+    best = trace.total
+    for _ in range(max_passes):
+        improved = False
+        for b in range(len(acts)):
+            if deadline is not None and time.perf_counter() > deadline:
+                return acts
+            i = _next_on(acts, b)
+            if i is None:
+                continue
+            o = acts[b].obj
+            states = trace.states
+            cands: list[Act] = []
+            # static buffers: free for o in every state from after b to before i
+            mask = None
+            for t in range(b + 1, i + 1):
+                s = states[t]
+                occ = occupancy(p.grid, s.pos, s.below, p.sizes, exclude=o)
+                m = valid_centres(summed_area(occ), p.sizes[o])
+                mask = m if mask is None else (mask & m)
+                if not mask.any():
+                    break
+            if mask is not None and mask.any():
+                cells = _cells(p.grid)[np.flatnonzero(mask.ravel())]
+                pick_b = states[b].pos[o]
+                score = p.metric.d_many(pick_b, cells)
+                if i == b + 1:
+                    score = score + p.metric.d_many(_place(states, acts, i), cells)
+                else:
+                    # legs: pick_b -> q, q -> next pick, last place before i -> q, q -> place_i
+                    score = score + p.metric.d_many(states[b + 1].pos[acts[b + 1].obj], cells)
+                    score = score + p.metric.d_many(states[i].arm, cells)
+                    score = score + p.metric.d_many(_place(states, acts, i), cells)
+                k = min(top_k, score.size)
+                for c in np.argpartition(score, k - 1)[:k] if k < score.size else range(score.size):
+                    q = (int(cells[c, 0]), int(cells[c, 1]))
+                    if acts[b].kind != "move" or acts[b].to != q:
+                        cands.append(Act("move", o, to=q))
+            # dynamic buffers: any base o may stand on
+            if p.stacking != "ns":
+                for j in range(p.n):
+                    if p.can_stack[o, j] and not (acts[b].kind == "stack" and acts[b].on == j):
+                        cands.append(Act("stack", o, on=j))
+            for a in cands:
+                cand = acts[:b] + [a] + acts[b + 1:]
+                t2 = simulate(p, cand, start)
+                if t2 is not None and t2.total < best - EPS:
+                    acts, best, trace, improved = cand, t2.total, t2, True
+        if not improved:
+            break
+    return acts
+
+
+def refine(p: Problem, acts: list[Act], start: State | None = None, deadline: float | None = None,
+           max_passes: int = 4) -> list[Act]:
+    """Pruning, then buffer optimality, then pruning again (bounded)."""
+    acts = prune(p, acts, start, deadline)
+    acts = buffer_optimality(p, acts, start, max_passes=max_passes, deadline=deadline)
+    return prune(p, acts, start, deadline)

@@ -1,0 +1,59 @@
+"""Fast replay of planner-level action lists (index-based), used inside planners.
+
+:mod:`planning.validate` is the independent checker for finished plans; this
+module is the quick one that refinement calls hundreds of times.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from planning.freespace import is_free, occupancy
+from planning.problem import Problem
+from planning.state import (
+    Act,
+    State,
+    apply,
+    initial_state,
+    is_goal,
+    may_pick,
+    may_stack,
+    return_cost,
+)
+
+
+@dataclass
+class Trace:
+    states: list[State]  # states[0] is the start, states[k+1] after action k
+    costs: list[float]  # per action
+    total: float  # including the return home
+
+
+def legal(p: Problem, s: State, a: Act) -> bool:
+    above = s.above()
+    if a.kind == "stack":
+        return a.on is not None and may_stack(p, s, a.obj, a.on, above)
+    if not may_pick(p, s, a.obj, above) or a.to is None:
+        return False
+    occ = occupancy(p.grid, s.pos, s.below, p.sizes, exclude=a.obj)
+    return is_free(occ, a.to, p.sizes[a.obj])
+
+
+def simulate(p: Problem, acts: list[Act], start: State | None = None, require_goal: bool = True) -> Trace | None:
+    """Replay ``acts``; ``None`` when an action is illegal or the goal is not reached."""
+    s = start or initial_state(p)
+    states, costs = [s], []
+    for a in acts:
+        if not legal(p, s, a):
+            return None
+        s, c = apply(p, s, a)
+        states.append(s)
+        costs.append(c)
+    if require_goal and not is_goal(p, s):
+        return None
+    return Trace(states=states, costs=costs, total=sum(costs) + return_cost(p, s))
+
+
+def plan_cost(p: Problem, acts: list[Act], start: State | None = None) -> float | None:
+    t = simulate(p, acts, start)
+    return None if t is None else t.total
