@@ -24,6 +24,7 @@ import numpy as np
 from planning.expansion import FreeSpace, expand
 from planning.greedy import greedy_complete
 from planning.heuristic import Heuristic
+from planning.improve import lns_candidate
 from planning.mcts import mcts_solve
 from planning.plan import Progress
 from planning.problem import Problem
@@ -67,8 +68,11 @@ class SearchConfig:
     greedy_noise: float = 0.15
     greedy_tries: int = 2
     mcts_iterations: int = 200  # per attempt under a budget
+    mcts_iterations_with_incumbent: int = 20
     refine_incumbents: bool = True
     progress_every: float = 0.25
+    attempt_share: float = 0.35  # most of the wall time goal attempts may take once a plan exists
+    lns_share: float = 0.4  # most of the wall time incumbent improvement may take
 
 
 def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: SearchConfig | None = None,
@@ -91,9 +95,13 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
     expansions = 0
     last_report = t0
     proved = False
+    attempt_time = 0.0
+    lns_time = 0.0
+    timed = cfg.budget is None  # under a budget every decision must be repeatable
+    inc_trace = None
 
     def offer(acts: list[Act], now: float) -> None:
-        nonlocal inc_cost, inc_acts, first_t, final_t
+        nonlocal inc_cost, inc_acts, inc_trace, first_t, final_t
         trace = simulate(p, acts, start)
         if trace is None:
             return
@@ -101,11 +109,12 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
         if inc_cost is not None and cost >= inc_cost - 1e-9:
             return
         if cfg.refine_incumbents:
-            budget_end = min(deadline, time.perf_counter() + 0.25)
+            budget_end = min(deadline, time.perf_counter() + 0.25) if timed else None
             acts = prune(p, acts, start, deadline=budget_end)
-            cost = simulate(p, acts, start).total
+            trace = simulate(p, acts, start)
+            cost = trace.total
         if inc_cost is None or cost < inc_cost - 1e-9:
-            inc_cost, inc_acts = cost, list(acts)
+            inc_cost, inc_acts, inc_trace = cost, list(acts), trace
             elapsed = now - t0
             if first_t is None:
                 first_t = elapsed
@@ -147,8 +156,17 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
                 heapq.heappush(open_heap, (f2, next(counter), child))
                 if is_goal(p, s2):
                     offer(child.path(), time.perf_counter())
-        if cfg.goal_attempts:
+        if cfg.goal_attempts and (inc_cost is None or not timed
+                                  or attempt_time <= cfg.attempt_share * (now - t0)):
+            ta = time.perf_counter()
             _goal_attempt(p, node, rng, cfg, deadline, offer, open_heap, best_g, h, counter, inc_cost)
+            attempt_time += time.perf_counter() - ta
+        if cfg.lns_share > 0 and inc_acts and (not timed or lns_time <= cfg.lns_share * (now - t0)):
+            ta = time.perf_counter()
+            cand = lns_candidate(p, inc_acts, inc_trace.states, rng, cfg.n_buf)
+            if cand is not None:
+                offer(cand, time.perf_counter())
+            lns_time += time.perf_counter() - ta
         now = time.perf_counter()
         if on_progress and now - last_report >= cfg.progress_every:
             last_report = now
@@ -167,11 +185,13 @@ def _goal_attempt(p: Problem, node: _Node, rng: np.random.Generator, cfg: Search
         if tail is not None:
             tails.append(tail)
     if not tails:
+        # MCTS as the fallback: a fifth of the remaining time while there is no plan
+        # yet, a short bounded try once there is one (it then only adds diversity)
         now = time.perf_counter()
-        if cfg.budget is not None:
-            res = mcts_solve(p, s, rng, deadline=deadline, max_iterations=cfg.mcts_iterations)
-        else:
-            res = mcts_solve(p, s, rng, deadline=now + max(0.0, deadline - now) / 5.0)
+        iters = cfg.mcts_iterations if (cfg.budget is not None or inc_cost is not None) else None
+        if inc_cost is not None:
+            iters = cfg.mcts_iterations_with_incumbent
+        res = mcts_solve(p, s, rng, deadline=now + max(0.0, deadline - now) / 5.0, max_iterations=iters)
         if res.actions is not None:
             tails.append(res.actions)
     prefix = node.path()

@@ -42,7 +42,25 @@ class FreeSpace:
         return m
 
     def free(self, i: int, cell: tuple[int, int]) -> bool:
-        return bool(self.mask(i)[cell])
+        """One placement query; cheaper than the full mask when that is not cached."""
+        m = self._cache.get(i)
+        if m is not None:
+            return bool(m[cell])
+        p, s = self.p, self.s
+        H, W = p.grid
+        sx, sy = int(p.sizes[i][0]), int(p.sizes[i][1])
+        x0, y0 = cell[0] - sx // 2, cell[1] - sy // 2
+        if x0 < 0 or y0 < 0 or x0 + sx > H or y0 + sy > W:
+            return False
+        if s.below[i] == -1 and tuple(s.pos[i]) == tuple(cell):
+            return False
+        covered = int(self.base[x0:x0 + sx, y0:y0 + sy].sum())
+        if covered and s.below[i] == -1:
+            ox0, oy0 = s.pos[i][0] - sx // 2, s.pos[i][1] - sy // 2
+            ix = max(0, min(x0 + sx, ox0 + sx) - max(x0, ox0))
+            iy = max(0, min(y0 + sy, oy0 + sy) - max(y0, oy0))
+            covered -= ix * iy
+        return covered == 0
 
 
 _GRID_CACHE: dict[tuple[int, int], np.ndarray] = {}
