@@ -120,6 +120,10 @@ def _arrangement(cfg: GenerateConfig, classes: list[str], sizes: list[tuple[int,
     return dict(zip(on_table, centres)), below
 
 
+def _placement(cells: dict[int, tuple[int, int]], below: list[int | None], ids: list[str], i: int) -> Placement:
+    return Placement(at=cells[i]) if below[i] is None else Placement(on=ids[below[i]])
+
+
 def generate_scene(cfg: GenerateConfig, seed: int, index: int = 0,
                    catalogue: Catalogue | None = None, name: str | None = None) -> Scene:
     """Scene ``index`` of the set drawn with ``seed`` (independent of how many are drawn)."""
@@ -144,11 +148,8 @@ def generate_scene(cfg: GenerateConfig, seed: int, index: int = 0,
         if sp == gp and sb == gb:
             continue  # the goal must differ from the start
 
-        def place(cells: dict, bs: list, i: int) -> Placement:
-            return Placement(at=cells[i]) if bs[i] is None else Placement(on=ids[bs[i]])
-
         objects = tuple(SceneObject(id=ids[i], cls=classes[i], size=sizes[i],
-                                    start=place(sp, sb, i), goal=place(gp, gb, i))
+                                    start=_placement(sp, sb, ids, i), goal=_placement(gp, gb, ids, i))
                         for i in range(cfg.n))
         area = sum(s[0] * s[1] for s in sizes)
         scene = Scene(name=name or f"scene_{index:04d}", grid=tuple(cfg.grid), objects=objects,

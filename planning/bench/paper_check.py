@@ -28,6 +28,7 @@ class ReplayCheck:
     cost: float | None  # our replayed cost, compatibility metric
     error: float | None  # |ours - theirs|
     reason: str = ""
+    cost_true: float | None = None  # the same plan in our true metric
 
     def matches(self, tol: float) -> bool:
         return self.valid and self.error is not None and self.error <= tol
@@ -45,6 +46,7 @@ class ReplaySummary:
     worst: ReplayCheck | None = None
     failures: list[ReplayCheck] = field(default_factory=list)
     by_setting: dict = field(default_factory=dict)  # (phi, mode, grid) -> [checked, valid, matching]
+    metric_gaps: list[float] = field(default_factory=list)  # mobile: true cost - their-metric cost
 
     def add(self, check: ReplayCheck) -> None:
         self.checked += 1
@@ -53,6 +55,8 @@ class ReplaySummary:
         if check.valid:
             self.valid += 1
             row[1] += 1
+            if check.run.mode == "mobile" and check.cost_true is not None:
+                self.metric_gaps.append(check.cost_true - check.cost)
             if check.error is not None and check.error > self.worst_error:
                 self.worst_error, self.worst = check.error, check
         if check.matches(self.tol):
@@ -85,9 +89,10 @@ def check_run(run: PaperRun, scene: Scene) -> ReplayCheck:
         return ReplayCheck(run, False, None, None, f"undecodable plan: {exc}")
     try:
         cost = validate(scene, actions, stacking=run.stacking, paper_metric=True)
+        true = validate(scene, actions, stacking=run.stacking) if scene.mode == "mobile" else cost
     except PlanError as exc:
         return ReplayCheck(run, False, None, None, str(exc))
-    return ReplayCheck(run, True, cost, abs(cost - float(run.cost)))
+    return ReplayCheck(run, True, cost, abs(cost - float(run.cost)), cost_true=true)
 
 
 def replay_results(results: str | os.PathLike, scenes_dir: str | os.PathLike, tol: float = 1e-6,
@@ -126,7 +131,7 @@ def summary_markdown(s: ReplaySummary, command: str = "") -> str:
     if command:
         lines += ["Command:", "", "```", command, "```", ""]
     lines += [
-        "| plans checked | valid | cost matches (within %g) | worst error (valid plans) |" % s.tol,
+        f"| plans checked | valid | cost matches (within {s.tol:g}) | worst error (valid plans) |",
         "|---:|---:|---:|---:|",
         f"| {s.checked} | {s.valid} | {s.matching} | {s.worst_error:.3g} |",
         "",
@@ -142,6 +147,12 @@ def summary_markdown(s: ReplaySummary, command: str = "") -> str:
         w = s.worst.run
         lines += [f"Worst error: {s.worst_error:.3g} on line {w.line} ({w.alg}, φ={w.phi:g}, {w.mode}, "
                   f"grid {w.grid[0]}.{w.grid[1]}, n={w.n}, scene {w.scene_id}).", ""]
+    if s.metric_gaps:
+        gaps = [abs(g) for g in s.metric_gaps]
+        differ = sum(g > s.tol for g in gaps)
+        lines += [f"Mobile plans in our true perimeter metric: {differ} of {len(gaps)} cost differently "
+                  f"from the authors' ring numbering (largest difference {max(gaps):.3g}, mean "
+                  f"{sum(gaps) / len(gaps):.3g}); that is why mobile comparisons use `cost_paper`.", ""]
     if s.failures:
         lines += [f"## Failures ({len(s.failures)})", "", "| line | alg | setting | n | scene | reason |",
                   "|---:|---|---|---:|---:|---|"]

@@ -37,7 +37,7 @@ RUN_COLUMNS = ("scene", "scene_name", "scene_id", "phi", "mode", "grid", "n", "p
                "time_limit", "budget", "buffers", "status", "solved", "cost", "cost_paper",
                "cost_reported", "actions", "seconds", "first_solution_seconds",
                "final_cost_seconds", "expansions", "reason", "plan")
-_PHI_RE = re.compile(r"phi_([0-9]*\.?[0-9]+)")
+_PHI_RE = re.compile(r"phi_?([0-9]*\.?[0-9]+)")
 
 PlannerFn = Callable[..., object]
 

@@ -1,0 +1,139 @@
+"""``dbrp bench``: run planners over scene sets, report, and replay the authors' plans.
+
+    dbrp bench --scenes PATH... --planners strap+ds,strap --time-limit 5 --out DIR [--report DIR]
+    dbrp bench report --runs DIR... --out docs/benchmarks/NAME [--paper-results CSV]
+    dbrp bench paper-check --results CSV --scenes DIR [--out docs/benchmarks/paper_replay.md]
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+import time
+from pathlib import Path
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "bench", help="benchmark planners over scene sets; report; replay the authors' plans",
+        description="ACTION is `run` (the default), `report` or `paper-check`.",
+        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+    p.add_argument("action", nargs="?", default="run", choices=("run", "report", "paper-check"))
+    r = p.add_argument_group("run")
+    r.add_argument("--scenes", nargs="+", metavar="PATH",
+                   help="scene files, .jsonl files or folders (paper-check: the authors' scenes folder)")
+    r.add_argument("--planners", default="strap+ds", help="comma-separated (default strap+ds)")
+    r.add_argument("--time-limit", type=float, help="seconds per run")
+    r.add_argument("--budget", type=int, default=None, help="expansion / iteration budget per run")
+    r.add_argument("--buffers", type=int, default=4, help="N_buf (default 4)")
+    r.add_argument("--no-refine", action="store_true", help="skip plan refinement")
+    r.add_argument("--workers", type=int, default=1, help="parallel runs, one core each (0: inline)")
+    r.add_argument("--seed", type=int, nargs="+", default=[0], help="one or more seeds (default 0)")
+    r.add_argument("--mode", choices=("stationary", "mobile"), default=None,
+                   help="override the scenes' robot mode")
+    r.add_argument("--engine", choices=("local", "ray"), default="local")
+    r.add_argument("--address", default=None, help="Ray cluster address (with --engine ray)")
+    r.add_argument("--max-tasks-per-child", type=int, default=10)
+    r.add_argument("--report", metavar="DIR", default=None, help="also write the report into DIR at the end")
+    r.add_argument("--out", metavar="DIR", help="run: where runs.csv goes; report: the report folder; "
+                   "paper-check: the Markdown file")
+    g = p.add_argument_group("report")
+    g.add_argument("--runs", nargs="+", metavar="DIR", help="folders written by dbrp bench")
+    g.add_argument("--paper-results", metavar="CSV", default=None, help="the authors' results.csv")
+    g.add_argument("--title", default=None)
+    g.add_argument("--no-figures", action="store_true")
+    c = p.add_argument_group("paper-check")
+    c.add_argument("--results", metavar="CSV", help="the authors' results.csv")
+    c.add_argument("--tol", type=float, default=1e-6)
+    p.set_defaults(handler=handler)
+
+
+def _err(msg: str) -> int:
+    print(f"dbrp bench: {msg}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def _command_line() -> str:
+    return "dbrp " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:] else ""
+
+
+def handler(args: argparse.Namespace) -> int:
+    from planning.bench.runner import BenchError
+    from planning.paper_results import PaperResultsError
+    from planning.scene import SceneError
+
+    try:
+        if args.action == "report":
+            return _report(args)
+        if args.action == "paper-check":
+            return _paper_check(args)
+        return _run(args)
+    except (BenchError, PaperResultsError, SceneError) as exc:
+        return _err(str(exc))
+    except OSError as exc:
+        return _err(f"{exc.filename or ''}: {exc.strerror}")
+
+
+def _run(args: argparse.Namespace) -> int:
+    from planning.bench.report import write_report
+    from planning.bench.runner import parse_planners, run_bench
+
+    if not args.scenes:
+        return _err("--scenes: give scene files or folders")
+    if args.time_limit is None:
+        return _err("--time-limit: give the seconds per run")
+    if not args.out:
+        return _err("--out: give the folder for runs.csv")
+    if args.engine == "local" and args.workers < 0:
+        return _err("--workers must not be negative")
+    planners = parse_planners(args.planners)
+    t0 = time.monotonic()
+    s = run_bench(args.scenes, planners, args.out, args.time_limit, seeds=args.seed, budget=args.budget,
+                  buffers=args.buffers, mode=args.mode, refine=not args.no_refine, workers=args.workers,
+                  engine=args.engine, address=args.address, max_tasks_per_child=args.max_tasks_per_child)
+    print(f"{s.ran} runs in {time.monotonic() - t0:.1f} s ({s.skipped} already done), {s.solved} solved, "
+          f"{s.failed} invalid or failed; rows in {Path(args.out) / 'runs.csv'}")
+    if args.report:
+        path = write_report([args.out], args.report, args.paper_results, args.title, not args.no_figures,
+                            _command_line())
+        print(f"report: {path}")
+    return EXIT_FAILED if s.failed else EXIT_OK
+
+
+def _report(args: argparse.Namespace) -> int:
+    from planning.bench.report import write_report
+
+    if not args.runs:
+        return _err("report: --runs: give the folders dbrp bench wrote")
+    if not args.out:
+        return _err("report: --out: give the report folder (e.g. docs/benchmarks/NAME)")
+    path = write_report(args.runs, args.out, args.paper_results, args.title, not args.no_figures,
+                        _command_line())
+    print(f"report: {path}")
+    return EXIT_OK
+
+
+def _paper_check(args: argparse.Namespace) -> int:
+    from planning.bench.paper_check import replay_results, summary_markdown
+
+    if not args.results:
+        return _err("paper-check: --results: give the authors' results.csv")
+    if not args.scenes or len(args.scenes) != 1:
+        return _err("paper-check: --scenes: give the authors' scenes folder (one)")
+    if not Path(args.scenes[0]).is_dir():
+        return _err(f"paper-check: --scenes {args.scenes[0]}: not a folder")
+    out = Path(args.out or "docs/benchmarks/paper_replay.md")
+    t0 = time.monotonic()
+    s = replay_results(args.results, args.scenes[0], tol=args.tol)
+    secs = time.monotonic() - t0
+    md = summary_markdown(s, _command_line())
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(md)
+    tmp.replace(out)
+    print(f"checked {s.checked} solved plans in {secs:.1f} s: {s.valid} valid, {s.matching} match their "
+          f"stored cost within {args.tol:g} (worst error {s.worst_error:.3g}); summary in {out}")
+    return EXIT_OK if s.matching == s.checked else EXIT_FAILED

@@ -1,0 +1,172 @@
+"""The benchmark runner's bookkeeping, with test-double planners (tests/bench/bench_toy_planner.py)."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+import bench_toy_planner as toy
+import pytest
+
+from planning.bench.runner import (
+    HISTORY_FILE,
+    RUN_COLUMNS,
+    RUNS_FILE,
+    BenchError,
+    ProgressBar,
+    nominal_phi,
+    parse_planners,
+    read_runs,
+    run_bench,
+)
+from planning.generate import GenerateConfig, generate_scene
+from planning.scene_io import load_scene, save_scene, scene_to_paper, write_json_atomic
+from planning.validate import validate
+
+DATA = Path(__file__).resolve().parents[1] / "data"
+
+
+def one_object_scenes(folder: Path, count: int = 3, seed: int = 0) -> Path:
+    """Trivial 1-object scenes (always solvable by one direct move) in the authors' layout."""
+    folder.mkdir(parents=True, exist_ok=True)
+    for k in range(count):
+        s = generate_scene(GenerateConfig(phi=0.2, n=1), seed, k)
+        write_json_atomic(folder / f"scene_{k:04d}.json", scene_to_paper(s, scene_id=k))
+    return folder
+
+
+def rows_of(out: Path) -> list[dict]:
+    with (out / RUNS_FILE).open(newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_rows_are_validated_and_complete(tmp_path):
+    scenes = one_object_scenes(tmp_path / "phi_0.2" / "g100.100" / "n1")
+    out = tmp_path / "runs"
+    s = run_bench([str(scenes)], ["strap", "strap+ds"], out, time_limit=1.0, seeds=[0, 1],
+                  workers=0, planner_fn=toy.direct, progress_stream=io.StringIO())
+    assert (s.ran, s.skipped, s.solved, s.failed) == (12, 0, 12, 0)
+    rows = rows_of(out)
+    assert len(rows) == 12 and list(rows[0].keys()) == list(RUN_COLUMNS)
+    for r in rows:
+        assert r["status"] == "ok" and r["solved"] == "1"
+        assert (r["phi"], r["mode"], r["grid"], r["n"]) == ("0.2", "stationary", "100.100", "1")
+        scene = load_scene(r["scene"])
+        assert float(r["cost"]) == pytest.approx(validate(scene, toy.direct(scene).plan))
+        assert r["cost_paper"] == r["cost"]  # stationary: the metrics agree
+        assert r["actions"] == "1" and r["plan"]
+    hist = [json.loads(line) for line in (out / HISTORY_FILE).read_text().splitlines()]
+    assert len(hist) == 12 and all(len(h["history"]) == 2 for h in hist)
+
+
+def test_resume_skips_finished_runs(tmp_path):
+    scenes = one_object_scenes(tmp_path / "s", count=2)
+    out = tmp_path / "runs"
+    kw = dict(workers=0, planner_fn=toy.direct, progress_stream=io.StringIO())
+    run_bench([str(scenes)], ["strap"], out, 1.0, seeds=[0], **kw)
+    before = (out / RUNS_FILE).read_text()
+    s = run_bench([str(scenes)], ["strap"], out, 1.0, seeds=[0], **kw)
+    assert (s.ran, s.skipped) == (0, 2)
+    assert (out / RUNS_FILE).read_text() == before
+    s = run_bench([str(scenes)], ["strap", "mcts"], out, 1.0, seeds=[0], **kw)  # only mcts is new
+    assert (s.ran, s.skipped) == (2, 2)
+    s = run_bench([str(scenes)], ["strap"], out, 2.0, seeds=[0], **kw)  # another time limit is another run
+    assert s.ran == 2
+    assert len(rows_of(out)) == 6
+
+
+def test_torn_last_row_is_rerun(tmp_path):
+    scenes = one_object_scenes(tmp_path / "s", count=2)
+    out = tmp_path / "runs"
+    kw = dict(workers=0, planner_fn=toy.direct, progress_stream=io.StringIO())
+    run_bench([str(scenes)], ["strap"], out, 1.0, **kw)
+    text = (out / RUNS_FILE).read_text()
+    (out / RUNS_FILE).write_text(text[: len(text) - 40])  # crash in the middle of the last row
+    assert len(read_runs(out / RUNS_FILE)) == 1
+    s = run_bench([str(scenes)], ["strap"], out, 1.0, **kw)
+    assert s.ran == 1
+    assert len(read_runs(out / RUNS_FILE)) == 2
+
+
+def test_invalid_plan_and_crash_are_recorded_failures(tmp_path):
+    scenes = one_object_scenes(tmp_path / "s", count=1)
+    out = tmp_path / "runs"
+    s = run_bench([str(scenes)], ["strap"], out, 1.0, workers=0, planner_fn=toy.invalid,
+                  progress_stream=io.StringIO())
+    assert (s.solved, s.failed) == (0, 1)
+    r = rows_of(out)[0]
+    assert r["status"] == "invalid" and r["solved"] == "0" and "off the table" in r["reason"]
+    assert r["cost"] == ""
+    s = run_bench([str(scenes)], ["mcts"], out, 1.0, workers=0, planner_fn=toy.crash,
+                  progress_stream=io.StringIO())
+    r = rows_of(out)[-1]
+    assert r["status"] == "error" and "planner exploded" in r["reason"]
+
+
+def test_unsolved_is_not_a_failure(tmp_path):
+    # two objects that must swap places: the direct planner is blocked
+    scene = load_scene(DATA / "paper_phi0.5_g100.100_n5.jsonl#0")
+    blocked = [k for k in range(40) if not toy.direct(load_scene(DATA / f"paper_phi0.5_g100.100_n5.jsonl#{k}")).solved]
+    assert scene and blocked
+    out = tmp_path / "runs"
+    s = run_bench([f"{DATA / 'paper_phi0.5_g100.100_n5.jsonl'}#{blocked[0]}"], ["strap"], out, 1.0,
+                  workers=0, planner_fn=toy.direct, progress_stream=io.StringIO())
+    r = rows_of(out)[0]
+    assert (s.solved, s.failed) == (0, 0) and r["status"] == "unsolved" and r["reason"] == "blocked"
+    assert (r["phi"], r["scene_id"], r["n"]) == ("0.5", str(blocked[0]), "5")
+
+
+def test_process_pool_gives_the_same_rows(tmp_path):
+    scenes = one_object_scenes(tmp_path / "s", count=3)
+    a, b = tmp_path / "inline", tmp_path / "pool"
+    run_bench([str(scenes)], ["strap"], a, 1.0, workers=0, planner_fn=toy.direct, progress_stream=io.StringIO())
+    err = io.StringIO()
+    run_bench([str(scenes)], ["strap"], b, 1.0, workers=2, planner_fn=toy.direct, progress_stream=err,
+              max_tasks_per_child=1)
+    key = lambda r: r["scene"]  # noqa: E731
+    strip = ("seconds",)
+    ra = [{k: v for k, v in r.items() if k not in strip} for r in sorted(rows_of(a), key=key)]
+    rb = [{k: v for k, v in r.items() if k not in strip} for r in sorted(rows_of(b), key=key)]
+    assert ra == rb
+    assert "3/3" in err.getvalue()
+
+
+def test_mode_override_and_dbrp_files(tmp_path):
+    folder = tmp_path / "d"
+    save_scene(generate_scene(GenerateConfig(phi=0.05, n=1, grid=(100, 100)), 0, 0), folder / "a.scene.json")
+    out = tmp_path / "runs"
+    run_bench([str(folder)], ["strap"], out, 1.0, mode="mobile", workers=0, planner_fn=toy.direct,
+              progress_stream=io.StringIO())
+    r = rows_of(out)[0]
+    assert r["mode"] == "mobile" and r["phi"] == "0.05"  # no phi_ in the path: the scene's density
+    assert r["cost_paper"] != "" and r["cost"] != ""
+
+
+def test_bad_inputs_name_the_problem(tmp_path):
+    with pytest.raises(BenchError, match="unknown planner"):
+        parse_planners("strap,astar", known=("strap",))
+    with pytest.raises(BenchError, match="no scene files"):
+        run_bench([str(tmp_path)], ["strap"], tmp_path / "o", 1.0, workers=0, planner_fn=toy.direct)
+    (tmp_path / "bad.json").write_text('{"format": "dbrp-scene/1", "table": {"size": [1, 1]}, "objects": []}')
+    with pytest.raises(BenchError, match="bad.json"):
+        run_bench([str(tmp_path / "bad.json")], ["strap"], tmp_path / "o", 1.0, workers=0, planner_fn=toy.direct)
+    with pytest.raises(BenchError, match="time-limit"):
+        run_bench([str(tmp_path)], ["strap"], tmp_path / "o", 0.0)
+
+
+def test_nominal_phi_from_path():
+    s = load_scene(DATA / "paper_phi0.5_g100.100_n5.jsonl#0")
+    assert nominal_phi("x/phi_0.2/g100.100/n5.jsonl#0", s) == 0.2
+    assert nominal_phi(str(DATA / "paper_phi0.5_g100.100_n5.jsonl#0"), s) == 0.5
+    assert nominal_phi("elsewhere.jsonl#0", s) == 0.48
+
+
+def test_progress_bar_plain_lines():
+    buf = io.StringIO()
+    bar = ProgressBar(2, stream=buf, every_s=0.0)
+    bar.update({"planner": "strap", "n": "4", "status": "ok", "solved": "1"})
+    bar.update({"planner": "strap", "n": "4", "status": "invalid", "solved": "0"})
+    out = buf.getvalue().splitlines()
+    assert out[-1].startswith("bench [") and "2/2 solved 1 failed 1" in out[-1]
