@@ -110,11 +110,18 @@ def load_catalogue(path: str | os.PathLike | None = None) -> Catalogue:
     """Load a catalogue file; default: ``$DBRP_CATALOGUE`` or the bundled one."""
     if path is None:
         path = os.environ.get("DBRP_CATALOGUE") or DEFAULT_CATALOGUE_PATH
-    return _load_cached(str(Path(path).resolve()))
+    p = Path(path).resolve()
+    try:
+        st = p.stat()
+        stamp = (st.st_mtime_ns, st.st_size)
+    except OSError:
+        stamp = (0, 0)
+    return _load_cached(str(p), stamp)
 
 
 @lru_cache(maxsize=8)
-def _load_cached(path: str) -> Catalogue:
+def _load_cached(path: str, stamp: tuple[int, int]) -> Catalogue:
+    """Parsed catalogue, cached per file version (``stamp``: mtime and size)."""
     try:
         text = Path(path).read_text()
     except OSError as exc:

@@ -1,0 +1,77 @@
+"""Small scene builders and an exhaustive optimal solver for tiny scenes (tests only)."""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+
+from planning.problem import Problem
+from planning.scene import Placement, Scene, SceneObject
+from planning.state import Act, State, apply, initial_state, is_goal, may_pick, may_stack, return_cost
+from planning.freespace import is_free, occupancy
+
+
+def obj(oid: str, cls: str, start, goal, size=(1, 1)) -> SceneObject:
+    def pl(v):
+        return Placement(on=v) if isinstance(v, str) else Placement(at=tuple(v))
+    return SceneObject(oid, cls, tuple(size), pl(start), pl(goal))
+
+
+def tiny_scene(objects, grid=(3, 4), mode="stationary", name="tiny") -> Scene:
+    return Scene(name=name, grid=grid, objects=tuple(objects), mode=mode)
+
+
+def successors(p: Problem, s: State):
+    """Every legal action from ``s`` (all free cells, all valid bases)."""
+    H, W = p.grid
+    above = s.above()
+    for i in range(p.n):
+        if not may_pick(p, s, i, above):
+            continue
+        occ = occupancy(p.grid, s.pos, s.below, p.sizes, exclude=i)
+        for x, y in itertools.product(range(H), range(W)):
+            if s.below[i] == -1 and s.pos[i] == (x, y):
+                continue
+            if is_free(occ, (x, y), p.sizes[i]):
+                yield Act("move", i, to=(x, y))
+        for j in range(p.n):
+            if may_stack(p, s, i, j, above):
+                yield Act("stack", i, on=j)
+
+
+def optimal_costs(p: Problem) -> dict[tuple, float]:
+    """h*(s) for every state reachable from the start: reverse Dijkstra over the full graph."""
+    start = initial_state(p)
+    states = {start.key: start}
+    edges: dict[tuple, list[tuple[tuple, float]]] = {}
+    frontier = [start]
+    while frontier:
+        s = frontier.pop()
+        out = []
+        for a in successors(p, s):
+            s2, c = apply(p, s, a)
+            if s2.key not in states:
+                states[s2.key] = s2
+                frontier.append(s2)
+            out.append((s2.key, c))
+        edges[s.key] = out
+    rev: dict[tuple, list[tuple[tuple, float]]] = {k: [] for k in states}
+    for k, out in edges.items():
+        for k2, c in out:
+            rev[k2].append((k, c))
+    dist = {k: float("inf") for k in states}
+    heap = []
+    for k, s in states.items():
+        if is_goal(p, s):
+            dist[k] = return_cost(p, s)
+            heap.append((dist[k], k))
+    heapq.heapify(heap)
+    while heap:
+        dk, k = heapq.heappop(heap)
+        if dk > dist[k]:
+            continue
+        for k0, c in rev[k]:
+            if dk + c < dist[k0]:
+                dist[k0] = dk + c
+                heapq.heappush(heap, (dk + c, k0))
+    return {k: (states[k], v) for k, v in dist.items()}
