@@ -13,7 +13,7 @@ from enum import Enum
 from typing import Protocol, runtime_checkable
 
 
-class StepStatus(str, Enum):
+class StepStatus(str, Enum):  # noqa: UP042 (str() stays "StepStatus.DONE" as before)
     PENDING = "pending"
     RUNNING = "running"
     DONE = "done"
@@ -43,6 +43,14 @@ class Step:
     on: str | None = None
     speed: float = 0.2  # m/s
     description: str = ""
+    pick_base_z: float = 0.0  # height of the picked object's bottom (0 on the table)
+    grip_width: float = 0.0  # m, the picked object's width across the fingers
+    approach_speed: float = 0.05  # m/s for the last centimetres down and the first up
+
+    @property
+    def grasp_offset(self) -> float:
+        """How far above its own bottom the gripper holds the picked object."""
+        return self.pick_z - self.pick_base_z
 
 
 @dataclass
