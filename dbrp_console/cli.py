@@ -14,6 +14,8 @@ import sys
 COMMAND_MODULES = [
     "plan_cmd",
     "validate_cmd",
+    "run_cmd",
+    "review_cmd",
     "bench_cmd",
     "scenes_cmd",
 ]

@@ -1,0 +1,237 @@
+"""``dbrp-console``: the Textual operator console over one :class:`Session`.
+
+With no arguments it opens a new session on the PyBullet stand-in with the
+bundled demo task; ``--resume DIR`` continues a session from its folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+from collections.abc import Callable
+from functools import partial
+from pathlib import Path
+
+from textual.app import App
+from textual.binding import Binding
+from textual.command import DiscoveryHit, Hit, Hits, Provider
+from textual.theme import Theme
+
+from dbrp_console.robot import capture_standin, open_robot
+from dbrp_console.screens.capture import CaptureScreen
+from dbrp_console.screens.connect import ConnectScreen
+from dbrp_console.screens.correct import CorrectScreen
+from dbrp_console.screens.dialogs import Confirm
+from dbrp_console.screens.execute import ExecuteScreen
+from dbrp_console.screens.finish import FinishScreen
+from dbrp_console.screens.help import HelpScreen
+from dbrp_console.screens.plan import PlanScreen
+from dbrp_console.session import ConnectConfig, Session, SessionError
+from dbrp_console.store import SessionFileError
+from planning.scene import SceneError
+from planning.scene_io import load_scene
+
+DEMO_SCENE = Path(__file__).resolve().parents[1] / "scenes" / "demo.scene.json"
+
+# Plain, high-contrast colours that survive a basic 256-colour terminal over SSH.
+CONSOLE_THEME = Theme(name="dbrp", primary="#3b82f6", secondary="#14b8a6", accent="#f59e0b",
+                      warning="#f59e0b", error="#ef4444", success="#22c55e", foreground="#e5e5e5",
+                      background="#101010", surface="#1c1c1c", panel="#262626", dark=True)
+
+PALETTE = [  # (title, help, screen mode or None, action on that screen)
+    ("Go to Connect", "driver, profile, camera; connect and home", "connect", None),
+    ("Go to Capture", "grab images, load the scene", "capture", None),
+    ("Go to Correct", "edit objects, pairs and stacks", "correct", None),
+    ("Go to Plan", "choose a planner and plan", "plan", None),
+    ("Go to Execute", "step, run, pause, abort", "execute", None),
+    ("Go to Finish", "summary and goal check", "finish", None),
+    ("Connect and home the robot", "", "connect", "connect"),
+    ("Grab both arrangements from the stand-in", "", "capture", "grab"),
+    ("Confirm the corrected scene", "", "correct", "confirm"),
+    ("Plan now", "with the planner and time limit chosen", "plan", "plan"),
+    ("Execute the shown plan", "", "plan", "execute"),
+    ("Step: execute one action", "", "execute", "step"),
+    ("Run all remaining steps", "", "execute", "run"),
+    ("ABORT: stop the robot now", "", "execute", "abort"),
+    ("Retry the failed step", "", "execute", "retry"),
+    ("Skip the current step", "", "execute", "skip"),
+    ("Replan from the believed arrangement", "", "execute", "replan"),
+    ("Help", "every key", None, "help"),
+]
+
+
+class ConsoleCommands(Provider):
+    """Command-palette entries for the main actions of every screen."""
+
+    def _run(self, mode: str | None, action: str | None) -> None:
+        app: ConsoleApp = self.app  # type: ignore[assignment]
+        if mode is None:
+            app.action_help()
+            return
+        app.goto(mode)
+        if action:
+            app.call_later(app.screen.run_action, action)
+
+    async def discover(self) -> Hits:
+        for title, help_, mode, action in PALETTE:
+            yield DiscoveryHit(title, partial(self._run, mode, action), help=help_ or None)
+
+    async def search(self, query: str) -> Hits:
+        matcher = self.matcher(query)
+        for title, help_, mode, action in PALETTE:
+            score = matcher.match(title)
+            if score > 0:
+                yield Hit(score, matcher.highlight(title), partial(self._run, mode, action),
+                          help=help_ or None)
+
+
+class ConsoleApp(App):
+    """The six-screen workflow over one session."""
+
+    CSS_PATH = "console.tcss"
+    TITLE = "DBRP console"
+    COMMANDS = App.COMMANDS | {ConsoleCommands}
+    MODES = {"connect": ConnectScreen, "capture": CaptureScreen, "correct": CorrectScreen,
+             "plan": PlanScreen, "execute": ExecuteScreen, "finish": FinishScreen}
+    BINDINGS = [
+        Binding("f1", "help", "help"),
+        Binding("f2", "goto('connect')", "connect", show=False),
+        Binding("f3", "goto('capture')", "capture", show=False),
+        Binding("f4", "goto('correct')", "correct", show=False),
+        Binding("f5", "goto('plan')", "plan", show=False),
+        Binding("f6", "goto('execute')", "execute", show=False),
+        Binding("f7", "goto('finish')", "finish", show=False),
+        Binding("ctrl+q", "quit_console", "quit", priority=True),
+    ]
+
+    def __init__(self, session: Session,
+                 driver_factory: Callable[[ConnectConfig, object], object] = open_robot,
+                 start: str | None = None) -> None:
+        super().__init__()
+        self.session = session
+        self.driver_factory = driver_factory
+        self.robot_busy = False
+        self._start = start
+        session.listeners.append(self._on_session)
+
+    def on_mount(self) -> None:
+        self.register_theme(CONSOLE_THEME)
+        self.theme = "dbrp"
+        self.sub_title = str(self.session.store.root)
+        self.switch_mode(self._start or ("connect" if self.session.driver is None else self.resume_stage()))
+
+    # ------------------------------------------------------------------ navigation
+
+    def goto(self, mode: str) -> None:
+        if self.current_mode != mode:
+            self.switch_mode(mode)
+
+    def action_goto(self, mode: str) -> None:
+        self.goto(mode)
+
+    def resume_stage(self) -> str:
+        """Where to go once connected: the stage the session had reached."""
+        st = self.session.stage
+        return "capture" if st == "connect" else st
+
+    def action_help(self) -> None:
+        if not isinstance(self.screen, HelpScreen):
+            self.push_screen(HelpScreen())
+
+    def action_quit_console(self) -> None:
+        if self.session.running is not None or self.robot_busy:
+            def answer(yes: bool | None) -> None:
+                if yes:
+                    self.session.abort()
+                    self.exit()
+            self.push_screen(Confirm("The robot is moving. Abort it and quit?"), answer)
+        else:
+            self.exit()
+
+    # ------------------------------------------------------------------ session glue
+
+    def _on_session(self, kind: str, data: dict) -> None:
+        if kind not in ("step", "draft"):
+            return
+        refresh = getattr(self.screen, "refresh_view", None)
+        if refresh is None:
+            return
+        if threading.get_ident() == self._thread_id:
+            refresh()
+        else:
+            self.call_from_thread(refresh)
+
+    def connect_robot(self) -> None:
+        """Build the driver for the session's config and connect + home it (worker thread).
+        On a resumed stand-in session the stand-in lays out the believed arrangement."""
+        s = self.session
+        scene = s.current_start_scene() if s.scene is not None else None
+        if scene is None and s.config.task:
+            try:
+                scene = load_scene(s.config.task)
+            except SceneError as exc:
+                raise SessionError(f"task scene: {exc}") from None
+        s.attach_driver(self.driver_factory(s.config, scene))
+
+    def capture_standin(self) -> None:
+        s = self.session
+        if not s.config.task:
+            raise SessionError("the stand-in needs a task scene (Connect screen, task scene)")
+        try:
+            scene = load_scene(s.config.task)
+        except SceneError as exc:
+            raise SessionError(f"task scene: {exc}") from None
+        capture_standin(s, scene)
+
+    def planner_settings(self) -> tuple[str, float]:
+        try:
+            plan = self.get_screen("plan")
+            return plan.settings() or ("strap+ds", 5.0)
+        except Exception:  # noqa: BLE001 - the plan screen may not be built yet
+            return "strap+ds", 5.0
+
+    def on_unmount(self) -> None:
+        self.session.close()
+
+
+# ====================================================================== entry point
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="dbrp-console", description="Operator console for tabletop "
+                                "rearrangement with dynamic buffers (opens on the PyBullet stand-in "
+                                "with the bundled demo task).")
+    p.add_argument("--resume", metavar="DIR", help="continue the session in DIR")
+    p.add_argument("--session-dir", metavar="DIR", help="folder for a new session (default sessions/DATE-TIME)")
+    p.add_argument("--driver", choices=("sim", "serial", "emulator"), default="sim")
+    p.add_argument("--port", metavar="URL")
+    p.add_argument("--profile", metavar="FILE")
+    p.add_argument("--scene", metavar="FILE", default=str(DEMO_SCENE), help="task scene (default: the demo)")
+    p.add_argument("--connect", metavar="URL", help="also stream the recording to a running Rerun viewer")
+    return p
+
+
+def make_session(args) -> Session:
+    if args.resume:
+        return Session.resume(args.resume, connect_viewer=args.connect)
+    root = Path(args.session_dir) if args.session_dir else Path("sessions") / time.strftime("%Y%m%d-%H%M%S")
+    cfg = ConnectConfig(driver=args.driver, port=args.port, profile=args.profile,
+                        camera="stand-in" if args.driver == "sim" else "files", task=args.scene)
+    return Session.create(root, cfg, connect_viewer=args.connect)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        session = make_session(args)
+    except (SessionFileError, SceneError, SessionError, OSError) as exc:
+        print(f"dbrp-console: {exc}", file=sys.stderr)
+        return 2
+    ConsoleApp(session).run()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

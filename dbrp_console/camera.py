@@ -1,0 +1,138 @@
+"""Camera sources the console captures from: the stand-in's rendered camera,
+image files, or an OpenCV device. Every source gives a BGR ``np.ndarray``.
+
+There is no detector yet (``vision/`` is not built): the stand-in's own
+ground-truth boxes are passed through and labelled as ground truth, image
+files and devices give images only, and their objects come from scene files.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+
+CAMERA_KINDS = ("stand-in", "files", "opencv")
+
+
+class CameraError(RuntimeError):
+    """A camera could not give an image; the message names the source."""
+
+
+@dataclass(frozen=True)
+class Box2D:
+    """A 2-D box in image pixels with what it shows."""
+
+    label: str
+    x: float
+    y: float
+    w: float
+    h: float
+    confidence: float | None = None
+
+
+class CameraSource(Protocol):
+    name: str
+
+    def grab(self) -> np.ndarray: ...
+
+    def boxes(self) -> list[Box2D]: ...
+
+
+class ImageFilesCamera:
+    """Each ``grab`` reads the next file (cycling); no boxes."""
+
+    def __init__(self, paths: list[str | Path]) -> None:
+        if not paths:
+            raise CameraError("image files: give at least one file")
+        self.paths = [Path(p) for p in paths]
+        self.name = f"files ({len(self.paths)})"
+        self._k = 0
+
+    def grab(self) -> np.ndarray:
+        import cv2
+
+        p = self.paths[self._k % len(self.paths)]
+        self._k += 1
+        img = cv2.imread(str(p), cv2.IMREAD_COLOR)
+        if img is None:
+            raise CameraError(f"{p}: not a readable image file")
+        return img
+
+    def boxes(self) -> list[Box2D]:
+        return []
+
+
+class OpenCVCamera:
+    def __init__(self, device: int | str = 0) -> None:
+        self.device = device
+        self.name = f"opencv {device}"
+
+    def grab(self) -> np.ndarray:
+        import cv2
+
+        cap = cv2.VideoCapture(self.device)
+        try:
+            ok, img = cap.read()
+        finally:
+            cap.release()
+        if not ok or img is None:
+            raise CameraError(f"OpenCV device {self.device!r}: no image (is a camera attached?)")
+        return img
+
+    def boxes(self) -> list[Box2D]:
+        return []
+
+
+class StandInCamera:
+    """The PyBullet stand-in's camera: rendered image plus its ground-truth boxes."""
+
+    def __init__(self, driver) -> None:
+        cam = getattr(driver, "camera", None)
+        if cam is None or not hasattr(cam, "grab"):
+            raise CameraError(f"driver {getattr(driver, 'name', driver)!r} has no camera "
+                              "(the stand-in camera needs the sim driver)")
+        self.cam = cam
+        self.name = "stand-in camera"
+
+    def grab(self) -> np.ndarray:
+        img = self.cam.grab()
+        if isinstance(img, tuple):  # (image, detections)
+            img = img[0]
+        return np.asarray(img)
+
+    def boxes(self) -> list[Box2D]:
+        get = getattr(self.cam, "detections", None) or getattr(self.cam, "ground_truth", None)
+        if get is None:
+            return []
+        out = []
+        for d in get():
+            box = _field(d, "box", "box_px", "bbox")
+            label = _field(d, "cls", "label", "class_name", "id")
+            if box is None:
+                continue
+            x0, y0, x1, y1 = (float(v) for v in box)
+            out.append(Box2D(f"{label} (ground truth)", x0, y0, x1 - x0, y1 - y0, 1.0))
+        return out
+
+
+def _field(obj, *names):
+    for n in names:
+        if isinstance(obj, dict) and n in obj:
+            return obj[n]
+        if hasattr(obj, n):
+            return getattr(obj, n)
+    return None
+
+
+def open_camera(kind: str, driver=None, files: list[str] | None = None,
+                device: int | str = 0) -> CameraSource:
+    if kind == "stand-in":
+        return StandInCamera(driver)
+    if kind == "files":
+        return ImageFilesCamera(files or [])
+    if kind == "opencv":
+        return OpenCVCamera(device)
+    raise CameraError(f"unknown camera {kind!r} (expected one of {', '.join(CAMERA_KINDS)})")

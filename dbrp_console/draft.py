@@ -1,0 +1,277 @@
+"""The editable pair of arrangements the operator corrects before planning.
+
+Detections (or a scene file) give two object lists, *initial* and *target*,
+each in table metres. The operator fixes classes, positions and sizes, adds and
+deletes objects, re-pairs initial with target objects and edits stack
+relations. :meth:`Draft.problems` says, after every change, why the pair is not
+yet a valid :class:`planning.scene.Scene`; :meth:`Draft.to_scene` builds it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, replace
+
+from planning.catalogue import Catalogue, default_catalogue
+from planning.scene import Placement, Scene, SceneObject, check_scene, resolve_positions
+
+WHICH = ("initial", "target")
+EDITABLE = ("cls", "x", "y", "w", "h")
+
+
+class DraftError(ValueError):
+    """An edit was refused; the message names the arrangement, object and field."""
+
+
+@dataclass
+class DraftObject:
+    """One object as seen in one arrangement. ``x, y`` are the footprint centre in
+    metres (for a stacked object: its base's); ``w, h`` the footprint."""
+
+    id: str
+    cls: str
+    x: float
+    y: float
+    w: float
+    h: float
+    on: str | None = None
+    confidence: float | None = None  # None: given directly (scene file, operator)
+    source: str = "file"
+
+
+@dataclass
+class Draft:
+    name: str
+    table: tuple[float, float]
+    resolution: float
+    mode: str
+    home: tuple[float, float] | None
+    pick_place_cost: float
+    initial: list[DraftObject] = field(default_factory=list)
+    target: list[DraftObject] = field(default_factory=list)
+    pairs: dict[str, str] = field(default_factory=dict)  # initial id -> target id
+
+    # ------------------------------------------------------------------ building
+
+    @classmethod
+    def from_scene(cls, scene: Scene, source: str = "file",
+                   confidence: float | None = None) -> Draft:
+        """Both arrangements of a scene; ids pair with themselves."""
+        res = scene.resolution
+        home = scene.home if scene.metadata.get("explicit_home") else None
+        d = cls(name=scene.name, table=(scene.grid[0] * res, scene.grid[1] * res), resolution=res,
+                mode=scene.mode, home=None if home is None else scene.cell_to_m(home),
+                pick_place_cost=scene.pick_place_cost)
+        for which, attr in (("initial", "start"), ("target", "goal")):
+            cells = resolve_positions(scene, attr)
+            objs = getattr(d, which)
+            for o in scene.objects:
+                x, y = scene.cell_to_m(cells[o.id])
+                objs.append(DraftObject(o.id, o.cls, x, y, round(o.size[0] * res, 6),
+                                        round(o.size[1] * res, 6), getattr(o, attr).on,
+                                        confidence, source))
+        d.pairs = {o.id: o.id for o in scene.objects}
+        return d
+
+    def arrangement(self, which: str) -> list[DraftObject]:
+        if which not in WHICH:
+            raise DraftError(f"unknown arrangement {which!r} (expected initial or target)")
+        return getattr(self, which)
+
+    def find(self, which: str, oid: str) -> DraftObject:
+        for o in self.arrangement(which):
+            if o.id == oid:
+                return o
+        raise DraftError(f"{which}: no object {oid!r}")
+
+    # ------------------------------------------------------------------ checks
+
+    def problems(self, catalogue: Catalogue | None = None) -> list[str]:
+        """Every reason the draft is not a valid scene yet, one message each."""
+        catalogue = catalogue or default_catalogue()
+        out: list[str] = []
+        tgt = {o.id: o for o in self.target}
+        paired_targets = set(self.pairs.values())
+        for o in self.initial:
+            t = self.pairs.get(o.id)
+            if t is None:
+                out.append(f"initial object {o.id!r}: unpaired (no target object)")
+            elif t not in tgt:
+                out.append(f"initial object {o.id!r}: paired with unknown target object {t!r}")
+            elif tgt[t].cls != o.cls:
+                out.append(f"initial object {o.id!r}: class {o.cls} but its target {t!r} is a {tgt[t].cls}")
+        for o in self.target:
+            if o.id not in paired_targets:
+                out.append(f"target object {o.id!r}: unpaired (no initial object)")
+        for which in WHICH:
+            ids = {o.id for o in self.arrangement(which)}
+            for o in self.arrangement(which):
+                if o.on is not None and o.on not in ids:
+                    out.append(f"{which} object {o.id!r}: stands on unknown object {o.on!r}")
+        if out:
+            return out
+        scene = self._build(catalogue)
+        return [_rename(p) for p in check_scene(scene, catalogue)]
+
+    def to_scene(self, catalogue: Catalogue | None = None) -> Scene:
+        """The validated scene; :class:`DraftError` listing every problem otherwise."""
+        problems = self.problems(catalogue)
+        if problems:
+            raise DraftError("; ".join(problems))
+        return self._build(catalogue or default_catalogue())
+
+    def _build(self, catalogue: Catalogue) -> Scene:
+        res = self.resolution
+        back = {t: i for i, t in self.pairs.items()}
+        tgt = {o.id: o for o in self.target}
+
+        def cell(x: float, y: float) -> tuple[int, int]:
+            return (int(round(x / res)), int(round(y / res)))
+
+        objects = []
+        for o in self.initial:
+            t = tgt[self.pairs[o.id]]
+            start = Placement(on=o.on) if o.on else Placement(at=cell(o.x, o.y))
+            goal = Placement(on=back.get(t.on, t.on)) if t.on else Placement(at=cell(t.x, t.y))
+            size = (max(1, int(round(o.w / res))), max(1, int(round(o.h / res))))
+            objects.append(SceneObject(o.id, o.cls, size, start, goal))
+        grid = (int(round(self.table[0] / res)), int(round(self.table[1] / res)))
+        home = cell(*self.home) if self.home is not None else None
+        return Scene(name=self.name, grid=grid, objects=tuple(objects), resolution=res, mode=self.mode,
+                     home=home, pick_place_cost=self.pick_place_cost,
+                     metadata={"explicit_home": home is not None})
+
+    # ------------------------------------------------------------------ edits
+    # Each edit either applies and returns a one-line description for the log,
+    # or raises DraftError and leaves the draft as it was.
+
+    def set_field(self, which: str, oid: str, name: str, value: str,
+                  catalogue: Catalogue | None = None) -> str:
+        catalogue = catalogue or default_catalogue()
+        o = self.find(which, oid)
+        if name == "cls":
+            value = value.strip()
+            if value not in catalogue.classes:
+                raise DraftError(f"{which} object {oid!r}: class: unknown class {value!r} "
+                                 f"(known: {', '.join(catalogue.names)})")
+            old = o.cls
+            o.cls = value
+            return f"{which} {oid}: class {old} -> {value}"
+        if name in ("x", "y", "w", "h"):
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                raise DraftError(f"{which} object {oid!r}: {name}: expected a number in metres, "
+                                 f"got {value!r}") from None
+            if not math.isfinite(v) or (name in ("w", "h") and v <= 0):
+                raise DraftError(f"{which} object {oid!r}: {name}: must be a finite "
+                                 f"{'positive ' if name in ('w', 'h') else ''}number, got {value!r}")
+            if name in ("x", "y") and o.on is not None:
+                raise DraftError(f"{which} object {oid!r}: {name}: it stands on {o.on!r}; "
+                                 "remove the stack relation to place it on the table")
+            old = getattr(o, name)
+            setattr(o, name, round(v, 6))
+            if name in ("x", "y"):
+                self._carry(which, oid)
+            return f"{which} {oid}: {name} {old:g} -> {v:g}"
+        raise DraftError(f"{which} object {oid!r}: field {name!r} cannot be edited "
+                         f"(editable: class, x, y, w, h)")
+
+    def _carry(self, which: str, base: str) -> None:
+        """Objects stacked on a moved base take its position."""
+        b = self.find(which, base)
+        for o in self.arrangement(which):
+            if o.on == base:
+                o.x, o.y = b.x, b.y
+                self._carry(which, o.id)
+
+    def add(self, which: str, obj: DraftObject, catalogue: Catalogue | None = None) -> str:
+        catalogue = catalogue or default_catalogue()
+        objs = self.arrangement(which)
+        if not obj.id or any(o.id == obj.id for o in objs):
+            raise DraftError(f"{which}: id {obj.id!r} is empty or already used")
+        if obj.cls not in catalogue.classes:
+            raise DraftError(f"{which} object {obj.id!r}: class: unknown class {obj.cls!r} "
+                             f"(known: {', '.join(catalogue.names)})")
+        objs.append(obj)
+        return f"{which}: added {obj.cls} {obj.id} at ({obj.x:g}, {obj.y:g})"
+
+    def new_id(self, which: str, cls: str) -> str:
+        used = {o.id for o in self.arrangement(which)}
+        k = 1
+        while f"{cls}-{k}" in used:
+            k += 1
+        return f"{cls}-{k}"
+
+    def delete(self, which: str, oid: str) -> str:
+        o = self.find(which, oid)
+        self.arrangement(which).remove(o)
+        for other in self.arrangement(which):
+            if other.on == oid:
+                other.on = None
+        if which == "initial":
+            self.pairs.pop(oid, None)
+        else:
+            self.pairs = {i: t for i, t in self.pairs.items() if t != oid}
+        return f"{which}: deleted {o.cls} {oid}"
+
+    def pair(self, initial_id: str, target_id: str | None) -> str:
+        """Pair an initial object with a target one (None: unpair); a target paired
+        elsewhere is moved to this initial object."""
+        self.find("initial", initial_id)
+        if target_id is None:
+            self.pairs.pop(initial_id, None)
+            return f"unpaired {initial_id}"
+        self.find("target", target_id)
+        self.pairs = {i: t for i, t in self.pairs.items() if t != target_id}
+        self.pairs[initial_id] = target_id
+        return f"paired {initial_id} -> {target_id}"
+
+    def set_on(self, which: str, child: str, base: str | None) -> str:
+        """Add (``base`` set) or remove (None) the relation "child on base"."""
+        c = self.find(which, child)
+        if base is None:
+            if c.on is None:
+                raise DraftError(f"{which} object {child!r}: stands on nothing already")
+            old, c.on = c.on, None
+            return f"{which}: {child} no longer on {old}"
+        if base == child:
+            raise DraftError(f"{which} object {child!r}: cannot stand on itself")
+        b = self.find(which, base)
+        c.on = base
+        c.x, c.y = b.x, b.y
+        self._carry(which, child)
+        return f"{which}: {child} on {base}"
+
+    # ------------------------------------------------------------------ files
+
+    def to_dict(self) -> dict:
+        return {"format": "dbrp-draft/1", "name": self.name, "table": list(self.table),
+                "resolution": self.resolution, "mode": self.mode,
+                "home": list(self.home) if self.home else None,
+                "pick_place_cost": self.pick_place_cost,
+                "initial": [asdict(o) for o in self.initial],
+                "target": [asdict(o) for o in self.target], "pairs": dict(self.pairs)}
+
+    @classmethod
+    def from_dict(cls, data: dict, source: str = "<draft>") -> Draft:
+        try:
+            return cls(name=str(data["name"]), table=tuple(data["table"]),
+                       resolution=float(data["resolution"]), mode=str(data["mode"]),
+                       home=tuple(data["home"]) if data.get("home") else None,
+                       pick_place_cost=float(data["pick_place_cost"]),
+                       initial=[DraftObject(**o) for o in data["initial"]],
+                       target=[DraftObject(**o) for o in data["target"]],
+                       pairs=dict(data["pairs"]))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise DraftError(f"{source}: not a valid draft ({exc})") from None
+
+    def copy(self) -> Draft:
+        return replace(self, initial=[replace(o) for o in self.initial],
+                       target=[replace(o) for o in self.target], pairs=dict(self.pairs))
+
+
+def _rename(problem: str) -> str:
+    """The planner's words for the two arrangements are start/goal; the console's initial/target."""
+    return (problem.replace(" in start", " in initial").replace(" in goal", " in target")
+            .replace(": start ", ": initial ").replace(": goal ", ": target "))

@@ -1,0 +1,100 @@
+"""The whole session end to end without the TUI (``dbrp run``): connect, capture,
+confirm, plan, execute every step, finish. Prints one line per stage."""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TextIO
+
+from dbrp_console.robot import capture_standin, open_robot
+from dbrp_console.session import ConnectConfig, Session, SessionError
+from drivers.base import StepStatus
+from planning.scene import SceneError
+from planning.scene_io import load_scene
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_NO_PLAN = 0, 1, 2, 3
+
+
+@dataclass
+class RunOptions:
+    driver: str
+    scene: str
+    port: str | None = None
+    profile: str | None = None
+    planner: str = "strap+ds"
+    time_limit: float = 5.0
+    seed: int = 0
+    session_dir: str | None = None
+    connect: str | None = None
+
+
+def default_session_dir() -> Path:
+    return Path("sessions") / time.strftime("%Y%m%d-%H%M%S")
+
+
+def run_headless(opts: RunOptions, out: TextIO = sys.stdout, driver=None) -> int:
+    """Exit 0 only when every step was acknowledged (and on the stand-in the goal check passed).
+    ``driver`` overrides the one the options name (tests pass a test double)."""
+    try:
+        scene = load_scene(opts.scene)
+    except SceneError as exc:
+        print(f"dbrp run: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    config = ConnectConfig(driver=opts.driver, port=opts.port, profile=opts.profile,
+                           camera="stand-in" if opts.driver == "sim" else "files", task=opts.scene)
+    root = Path(opts.session_dir) if opts.session_dir else default_session_dir()
+    try:
+        session = Session.create(root, config, connect_viewer=opts.connect)
+    except (SessionError, ValueError, OSError) as exc:
+        print(f"dbrp run: session folder {root}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"session: {root}", file=out)
+    try:
+        try:
+            drv = driver if driver is not None else open_robot(config, scene)
+            session.attach_driver(drv)
+        except SessionError as exc:
+            print(f"dbrp run: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        print(f"robot: {getattr(drv, 'name', opts.driver)} {session.robot_state}", file=out)
+        if opts.driver == "sim":
+            capture_standin(session, scene)
+            print("capture: initial and target images from the stand-in; objects from its ground truth",
+                  file=out)
+        else:
+            session.load_scene_file(opts.scene)
+            print("capture: objects from the scene file (table taken to be in the start arrangement)", file=out)
+        problems = session.problems()
+        if problems:
+            for p in problems:
+                print(f"dbrp run: {p}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        session.decide("scene confirmed without review (--yes)")
+        session.confirm_scene()
+        result = session.plan(opts.planner, opts.time_limit, opts.seed)
+        if result.plan is None:
+            print(f"dbrp run: no plan from {opts.planner}: {result.message}", file=sys.stderr)
+            return EXIT_NO_PLAN
+        seg = session.choose_plan(opts.planner)
+        print(f"plan: {opts.planner}, {len(seg.steps)} actions, cost {result.plan.cost:.3f} "
+              f"(return home included)", file=out)
+        while session.current_step() is not None:
+            st = session.execute_next()
+            print(f"  step {st.index + 1}/{len(seg.steps)} {st.status:<11} {st.describe(seg.scene)}"
+                  + (f"  ({st.message})" if st.message else ""), file=out)
+            if st.status != StepStatus.DONE.value:
+                break
+        summary = session.finish()
+        for line in summary.lines():
+            print(line, file=out)
+        all_done = all(s.status == StepStatus.DONE.value for s in session.segment.steps)
+        goal_ok = summary.goal_reached is not False
+        return EXIT_OK if all_done and goal_ok else EXIT_FAILED
+    except SessionError as exc:
+        print(f"dbrp run: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    finally:
+        session.close()

@@ -1,0 +1,119 @@
+"""Top-down map of one arrangement, drawn in terminal cells (no Textual here).
+
+Each object gets a one-letter key; its footprint is filled with the key in its
+class colour, an object standing on another shows as ``key/base`` at the base's
+centre, and cells claimed twice (overlap) or off the table show ``!`` in red.
+``x`` runs left to right, ``y`` bottom to top.
+"""
+
+from __future__ import annotations
+
+import string
+from dataclasses import dataclass
+
+from rich.text import Text
+
+from planning.catalogue import Catalogue, default_catalogue
+from planning.scene import Scene
+
+KEYS = string.ascii_uppercase + string.ascii_lowercase + string.digits
+
+
+@dataclass(frozen=True)
+class MapItem:
+    id: str
+    cls: str
+    x: float  # footprint centre, metres
+    y: float
+    w: float
+    h: float
+    on: str | None = None
+
+
+def keys_for(ids: list[str]) -> dict[str, str]:
+    return {oid: KEYS[i % len(KEYS)] for i, oid in enumerate(ids)}
+
+
+def render_map(items: list[MapItem], table: tuple[float, float], cols: int, rows: int,
+               keys: dict[str, str] | None = None, highlight: frozenset[str] = frozenset(),
+               catalogue: Catalogue | None = None) -> Text:
+    """The map as ``rows`` lines of ``cols`` characters plus a frame."""
+    catalogue = catalogue or default_catalogue()
+    keys = keys or keys_for([i.id for i in items])
+    cols, rows = max(4, cols), max(3, rows)
+    sx, sy = table[0] / cols, table[1] / rows
+    grid: list[list[tuple[str, str]]] = [[("·", "grey30") for _ in range(cols)] for _ in range(rows)]
+    owner: dict[tuple[int, int], str] = {}
+
+    def colour(cls: str) -> str:
+        try:
+            return catalogue.get(cls).colour
+        except ValueError:
+            return "magenta"
+
+    by_id = {i.id: i for i in items}
+    for it in items:
+        if it.on is not None and it.on in by_id:
+            continue
+        c0 = int((it.x - it.w / 2) / sx + 1e-9)
+        c1 = int((it.x + it.w / 2) / sx - 1e-9)
+        r0 = int((it.y - it.h / 2) / sy + 1e-9)
+        r1 = int((it.y + it.h / 2) / sy - 1e-9)
+        off = c0 < 0 or r0 < 0 or c1 >= cols or r1 >= rows
+        style = f"bold {colour(it.cls)}" + (" reverse" if it.id in highlight else "")
+        for r in range(max(0, r0), min(rows, r1 + 1)):
+            for c in range(max(0, c0), min(cols, c1 + 1)):
+                rr = rows - 1 - r
+                if (rr, c) in owner or off:
+                    grid[rr][c] = ("!", "bold red reverse")
+                else:
+                    grid[rr][c] = (keys.get(it.id, "?"), style)
+                owner[(rr, c)] = it.id
+    # stacked objects: write "child/base" chains at the base's centre
+    for it in items:
+        if it.on is None or it.on not in by_id:
+            continue
+        base = by_id[it.on]
+        while base.on is not None and base.on in by_id:
+            base = by_id[base.on]
+        c = min(cols - 1, max(0, int(base.x / sx)))
+        rr = rows - 1 - min(rows - 1, max(0, int(base.y / sy)))
+        depth = 0
+        cur = it
+        while cur.on is not None and cur.on in by_id and depth < len(items):
+            cur = by_id[cur.on]
+            depth += 1
+        col = c + depth
+        if 0 <= col < cols:
+            style = f"bold {colour(it.cls)} on grey15" + (" reverse" if it.id in highlight else "")
+            grid[rr][col] = (keys.get(it.id, "?"), style)
+    out = Text()
+    out.append("┌" + "─" * cols + "┐\n", style="grey50")
+    for line in grid:
+        out.append("│", style="grey50")
+        for ch, st in line:
+            out.append(ch, style=st)
+        out.append("│\n", style="grey50")
+    out.append("└" + "─" * cols + "┘", style="grey50")
+    return out
+
+
+def legend(items: list[MapItem], keys: dict[str, str], width: int = 80) -> Text:
+    out = Text()
+    line = 0
+    for it in items:
+        part = f"{keys.get(it.id, '?')} {it.id}" + (f" on {keys.get(it.on, '?')}" if it.on else "") + " "
+        if line and line + len(part) > width:
+            out.append("\n")
+            line = 0
+        out.append(part)
+        line += len(part)
+    return out
+
+
+def items_from_scene(scene: Scene, positions: dict[str, tuple[int, int]],
+                     bases: dict[str, str | None]) -> list[MapItem]:
+    """Map items for a planner state: cells of every object and who stands on whom."""
+    res = scene.resolution
+    return [MapItem(o.id, o.cls, positions[o.id][0] * res, positions[o.id][1] * res,
+                    o.size[0] * res, o.size[1] * res, bases.get(o.id)) for o in scene.objects]

@@ -1,0 +1,178 @@
+"""The session's Rerun recording: everything at every stage, flushed as it goes.
+
+Layout of entities (read back by :mod:`dbrp_console.review`):
+
+- ``camera/<which>/image`` and ``camera/<which>/detections`` (2-D boxes);
+- ``table/<which>`` corrected scenes as 3-D boxes, ``stacks/<which>`` the stack graph;
+- ``plan/path`` each action's arm path, ``plan/cost`` per-action cost scalars;
+- ``robot/position`` the arm over time;
+- ``planner/incumbent``, ``planner/expansions`` planner progress scalars;
+- ``events/<kind>`` one text line per thing that happened, kind in
+  capture, correction, plan, sent, reply, step, decision, finish.
+
+Timelines: ``step`` (0 before execution, k while executing step k) and ``wall``.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from planning.catalogue import Catalogue, default_catalogue
+from planning.scene import Scene, resolve_positions
+
+EVENT_KINDS = ("capture", "correction", "plan", "sent", "reply", "step", "decision", "finish")
+APP_ID = "dbrp-console"
+
+
+def default_blueprint() -> rrb.Blueprint:
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial3DView(name="table", origin="/", contents=["table/**", "plan/**", "robot/**"]),
+                rrb.Horizontal(rrb.Spatial2DView(name="initial camera", origin="camera/initial"),
+                               rrb.Spatial2DView(name="target camera", origin="camera/target")),
+            ),
+            rrb.Vertical(
+                rrb.TextLogView(name="events", origin="events"),
+                rrb.TimeSeriesView(name="planner", origin="planner"),
+                rrb.GraphView(name="stacks", origin="stacks"),
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
+class Recorder:
+    """Thin, thread-safe wrapper over one ``RecordingStream`` writing to ``path``."""
+
+    def __init__(self, path: str | Path, recording_id: str, connect: str | None = None,
+                 catalogue: Catalogue | None = None) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.catalogue = catalogue or default_catalogue()
+        self._lock = threading.Lock()
+        self.step = 0
+        self.rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
+        sinks: list = [rr.FileSink(str(self.path))]
+        if connect:
+            sinks.append(rr.GrpcSink(connect))
+        self.rec.set_sinks(*sinks, default_blueprint=default_blueprint())
+        self.rec.log("table", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+
+    # ------------------------------------------------------------------ basics
+
+    def _time(self) -> None:
+        self.rec.set_time("step", sequence=self.step)
+        self.rec.set_time("wall", timestamp=time.time())
+
+    def set_step(self, step: int) -> None:
+        with self._lock:
+            self.step = step
+
+    def event(self, kind: str, text: str, level: str = "INFO", **data) -> None:
+        """One line in ``events/<kind>``; ``data`` (JSON-able) rides along for the review."""
+        line = text if not data else f"{text} {json.dumps(data, sort_keys=True, default=str)}"
+        with self._lock:
+            self._time()
+            self.rec.log(f"events/{kind}", rr.TextLog(line, level=level))
+        self.flush()
+
+    def flush(self) -> None:
+        self.rec.flush(timeout_sec=5.0)
+
+    def close(self) -> None:
+        with self._lock:
+            self.rec.flush(timeout_sec=5.0)
+            self.rec.disconnect()
+
+    # ------------------------------------------------------------------ content
+
+    def image(self, which: str, bgr: np.ndarray) -> None:
+        with self._lock:
+            self._time()
+            self.rec.log(f"camera/{which}/image", rr.Image(bgr, color_model="BGR"))
+        self.flush()
+
+    def detections(self, which: str, boxes_xywh: list[tuple[float, float, float, float]],
+                   labels: list[str]) -> None:
+        with self._lock:
+            self._time()
+            self.rec.log(f"camera/{which}/detections",
+                         rr.Boxes2D(array=np.asarray(boxes_xywh, dtype=float).reshape(-1, 4),
+                                    array_format=rr.Box2DFormat.XYWH, labels=labels))
+
+    def scene(self, scene: Scene, which: str) -> None:
+        """Both the 3-D boxes of one arrangement ('start' or 'goal') and its stack graph."""
+        attr = "start" if which in ("start", "initial") else "goal"
+        cells = resolve_positions(scene, attr)
+        res = scene.resolution
+        by_id = {o.id: o for o in scene.objects}
+        centres, halves, colours, labels = [], [], [], []
+        for o in scene.objects:
+            z0 = 0.0
+            cur = getattr(o, attr).on
+            while cur is not None:
+                z0 += self._height(by_id[cur].cls)
+                cur = getattr(by_id[cur], attr).on
+            hgt = self._height(o.cls)
+            centres.append([cells[o.id][0] * res, cells[o.id][1] * res, z0 + hgt / 2])
+            halves.append([o.size[0] * res / 2, o.size[1] * res / 2, hgt / 2])
+            colours.append(self._colour(o.cls))
+            labels.append(o.id)
+        edges = [(o.id, getattr(o, attr).on) for o in scene.objects if getattr(o, attr).on]
+        with self._lock:
+            self._time()
+            self.rec.log(f"table/{which}", rr.Boxes3D(centers=centres, half_sizes=halves,
+                                                      colors=colours, labels=labels))
+            self.rec.log(f"stacks/{which}", rr.GraphNodes(node_ids=[o.id for o in scene.objects],
+                                                          labels=[f"{o.id} ({o.cls})" for o in scene.objects]),
+                         rr.GraphEdges(edges=edges, graph_type="directed"))
+        self.flush()
+
+    def plan_paths(self, scene: Scene, paths: list[list[tuple[float, float]]], costs: list[float],
+                   first_step: int = 1) -> None:
+        """Each action's arm path (home/previous place -> pick -> place) on the table plane."""
+        strips = [[[x, y, 0.15] for x, y in p] for p in paths]
+        with self._lock:
+            self._time()
+            self.rec.log("plan/path", rr.LineStrips3D(strips, labels=[f"{k + 1}" for k in range(len(strips))]))
+            for k, c in enumerate(costs):
+                self.rec.set_time("step", sequence=first_step + k)
+                self.rec.log("plan/cost", rr.Scalars(c))
+            self._time()
+        self.flush()
+
+    def position(self, xyz: tuple[float, float, float]) -> None:
+        with self._lock:
+            self._time()
+            self.rec.log("robot/position", rr.Points3D([list(xyz)], radii=0.01))
+
+    def progress(self, elapsed: float, expansions: int, incumbent: float | None, planner: str) -> None:
+        with self._lock:
+            self._time()
+            if incumbent is not None:
+                self.rec.log(f"planner/{planner}/incumbent", rr.Scalars(incumbent))
+            self.rec.log(f"planner/{planner}/expansions", rr.Scalars(float(expansions)))
+
+    # ------------------------------------------------------------------ helpers
+
+    def _height(self, cls: str) -> float:
+        try:
+            return self.catalogue.get(cls).height
+        except ValueError:
+            return 0.05
+
+    def _colour(self, cls: str) -> list[int]:
+        try:
+            h = self.catalogue.get(cls).colour.lstrip("#")
+            return [int(h[i:i + 2], 16) for i in (0, 2, 4)]
+        except (ValueError, IndexError):
+            return [200, 0, 200]

@@ -1,0 +1,140 @@
+"""Read a session's ``.rrd`` back (``rerun.chunk.RrdReader``) and tell it step by
+step: what was planned, sent, answered and decided, with images and costs.
+
+Works on a file still being written or cut short by a crash (the reader falls
+back to a whole-file scan when the footer is missing).
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ORDER = {"capture": 0, "correction": 1, "plan": 2, "decision": 3, "sent": 4, "reply": 5,
+         "step": 6, "finish": 7}
+
+
+class ReviewError(ValueError):
+    """A recording cannot be read; the message names the file."""
+
+
+@dataclass(frozen=True)
+class Event:
+    step: int
+    wall_ns: int
+    kind: str
+    level: str
+    text: str
+
+
+@dataclass
+class Review:
+    files: list[str]
+    events: list[Event] = field(default_factory=list)
+    images: dict[int, list[str]] = field(default_factory=lambda: defaultdict(list))  # step -> descriptions
+    action_costs: dict[int, float] = field(default_factory=dict)  # step -> planned cost
+    incumbents: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))
+    positions: int = 0
+    entities: set[str] = field(default_factory=set)
+
+    def by_step(self) -> dict[int, list[Event]]:
+        out: dict[int, list[Event]] = defaultdict(list)
+        for e in self.events:
+            out[e.step].append(e)
+        return dict(sorted(out.items()))
+
+    def kinds(self) -> dict[str, int]:
+        c: dict[str, int] = defaultdict(int)
+        for e in self.events:
+            c[e.kind] += 1
+        return dict(c)
+
+
+def _col(rb, name: str) -> list:
+    return rb.column(name).to_pylist() if name in rb.schema.names else [None] * rb.num_rows
+
+
+def read_recording(paths: list[str | Path]) -> Review:
+    """Every event, image and cost in the given ``.rrd`` files (parts of one session)."""
+    import rerun.chunk as rc
+
+    review = Review(files=[str(p) for p in paths])
+    for p in paths:
+        p = Path(p)
+        if not p.is_file():
+            raise ReviewError(f"{p}: no such recording file")
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                chunks = list(rc.RrdReader(p).stream())
+        except Exception as exc:  # noqa: BLE001 - rerun raises assorted types for bad files
+            raise ReviewError(f"{p}: not a readable Rerun recording ({exc})") from None
+        for ch in chunks:
+            ent = ch.entity_path
+            review.entities.add(ent)
+            rb = ch.to_record_batch()
+            steps = [s if s is not None else 0 for s in _col(rb, "step")]
+            if "TextLog:text" in rb.schema.names and ent.startswith("/events/"):
+                walls = rb.column("wall").cast("int64").to_pylist() if "wall" in rb.schema.names else [0] * rb.num_rows
+                for st, w, txt, lvl in zip(steps, walls, _col(rb, "TextLog:text"), _col(rb, "TextLog:level")):
+                    for t, lv in zip(txt or [], lvl or ["INFO"] * len(txt or [])):
+                        review.events.append(Event(int(st), int(w or 0), ent.split("/")[2], str(lv), str(t)))
+            elif "Image:format" in rb.schema.names:
+                for st, fmt in zip(steps, _col(rb, "Image:format")):
+                    f = (fmt or [{}])[0]
+                    review.images[int(st)].append(f"{ent} {f.get('width')}x{f.get('height')}")
+            elif "Scalars:scalars" in rb.schema.names:
+                vals = _col(rb, "Scalars:scalars")
+                if ent == "/plan/cost":
+                    for st, v in zip(steps, vals):
+                        review.action_costs[int(st)] = float(v[0])
+                elif ent.startswith("/planner/") and ent.endswith("/incumbent"):
+                    review.incumbents[ent.split("/")[2].replace("\\", "")].extend(float(v[0]) for v in vals)
+            elif ent == "/robot/position":
+                review.positions += rb.num_rows
+    review.events.sort(key=lambda e: (e.step, e.wall_ns))
+    return review
+
+
+def session_recordings(target: str | Path) -> list[Path]:
+    """A ``.rrd`` file, or every recording part of a session folder."""
+    from dbrp_console.store import SessionStore
+
+    p = Path(target)
+    if p.is_dir():
+        parts = SessionStore(p).recordings()
+        if not parts:
+            raise ReviewError(f"{p}: no recording.rrd in this folder")
+        return parts
+    if not p.exists():
+        raise ReviewError(f"{p}: no such file")
+    return [p]
+
+
+def format_review(review: Review) -> str:
+    lines = [f"recording: {', '.join(review.files)}",
+             f"events: {len(review.events)} ({', '.join(f'{k} {v}' for k, v in sorted(review.kinds().items()))}); "
+             f"images: {sum(len(v) for v in review.images.values())}; robot positions: {review.positions}"]
+    for planner, inc in sorted(review.incumbents.items()):
+        lines.append(f"planner {planner}: {len(inc)} progress reports, incumbent {inc[0]:.3f} -> {inc[-1]:.3f}")
+    for step, events in review.by_step().items():
+        if step == 0:
+            head = "setup (before execution)"
+        elif all(e.kind == "finish" for e in events):
+            head = "finish"
+        else:
+            head = f"step {step}"
+        if step in review.action_costs:
+            head += f"  [planned cost {review.action_costs[step]:.3f}]"
+        lines.append("")
+        lines.append(f"== {head}")
+        for img in review.images.get(step, []):
+            lines.append(f"   image    {img}")
+        for e in events:
+            mark = "!" if e.level in ("WARN", "ERROR") else " "
+            lines.append(f" {mark} {e.kind:<10} {e.text}")
+    lines.append("")
+    lines.append("open in the Rerun viewer: rerun " + " ".join(review.files))
+    return "\n".join(lines)

@@ -1,0 +1,1 @@
+"""The console's screens, one per stage of the workflow, plus help and dialogs."""

@@ -1,0 +1,65 @@
+"""What every stage screen shares: header, stage bar, footer, a message line."""
+
+from __future__ import annotations
+
+from rich.text import Text
+from textual.app import ComposeResult
+from textual.screen import Screen
+from textual.widgets import Footer, Header, Static
+
+STAGE_TITLES = [("connect", "Connect"), ("capture", "Capture"), ("correct", "Correct"),
+                ("plan", "Plan"), ("execute", "Execute"), ("finish", "Finish")]
+
+
+class StageBar(Static):
+    """``F2 Connect > F3 Capture > ...`` with the shown screen highlighted."""
+
+    def show(self, current: str, reached: str) -> None:
+        order = [k for k, _ in STAGE_TITLES]
+        t = Text()
+        for i, (key, title) in enumerate(STAGE_TITLES):
+            if i:
+                t.append(" › ", style="grey50")
+            style = "bold reverse" if key == current else ("" if order.index(key) <= order.index(reached)
+                                                           else "grey50")
+            t.append(f"F{i + 2} {title}", style=style)
+        self.update(t)
+
+
+class StageScreen(Screen):
+    """Base for the six stage screens; subclasses fill ``body`` and ``refresh_view``."""
+
+    stage = "connect"
+
+    @property
+    def session(self):
+        return self.app.session
+
+    def compose(self) -> ComposeResult:
+        yield Header(show_clock=False)
+        yield StageBar(id="stagebar")
+        yield from self.body()
+        yield Static("", id="message")
+        yield Footer()
+
+    def body(self) -> ComposeResult:
+        yield from ()
+
+    def on_mount(self) -> None:
+        self.sync()
+
+    def on_screen_resume(self) -> None:
+        self.sync()
+
+    def sync(self) -> None:
+        self.query_one(StageBar).show(self.stage, self.session.stage if self.session else "connect")
+        self.refresh_view()
+
+    def refresh_view(self) -> None:
+        pass
+
+    def say(self, text: str, error: bool = False) -> None:
+        """One line of feedback at the bottom; errors in red and also logged."""
+        msg = self.query_one("#message", Static)
+        msg.update(Text(text, style="bold red" if error else "green"))
+        msg.set_class(error, "error")

@@ -1,0 +1,167 @@
+"""5. Execute: step, run, pause, abort (driver.stop() from the UI thread while the step
+runs in a worker); each step's state; retry, skip or replan after a failure or abort."""
+
+from __future__ import annotations
+
+from rich.text import Text
+from textual import work
+from textual.app import ComposeResult
+from textual.containers import Horizontal
+from textual.widgets import DataTable, Static
+
+from dbrp_console.mapview import items_from_scene, keys_for, legend, render_map
+from dbrp_console.screens.base import StageScreen
+from dbrp_console.session import SessionError
+from planning.scene import resolve_positions
+
+STATUS_STYLE = {"pending": "grey70", "running": "bold yellow reverse", "done": "green",
+                "interrupted": "bold magenta", "failed": "bold red", "skipped": "grey50 italic"}
+
+
+class ExecuteScreen(StageScreen):
+    stage = "execute"
+    BINDINGS = [("s", "step", "step"), ("r", "run", "run"), ("space", "pause", "pause"),
+                ("a", "abort", "ABORT"), ("escape", "abort", "abort"), ("t", "retry", "retry"),
+                ("k", "skip", "skip"), ("l", "replan", "replan")]
+
+    def body(self) -> ComposeResult:
+        with Horizontal(id="exec-main"):
+            yield DataTable(id="steps", cursor_type="row")
+            yield Static("", id="believed")
+        yield Static("", id="robot-line")
+
+    def on_mount(self) -> None:
+        t = self.query_one("#steps", DataTable)
+        for c in ("#", "action", "cost", "state", "note"):
+            t.add_column(c, key=c)
+        super().on_mount()
+
+    def refresh_view(self) -> None:
+        s = self.session
+        t = self.query_one("#steps", DataTable)
+        t.clear()
+        seg = s.segment
+        if seg is None:
+            self.query_one("#believed", Static).update("no plan chosen yet (F5, x)")
+            return
+        for st in seg.steps:
+            t.add_row(str(s.step_number(st)), st.describe(seg.scene), f"{st.cost:.3f}",
+                      Text(st.status, style=STATUS_STYLE.get(st.status, "")), st.message[:28],
+                      key=str(st.index))
+        cur = s.current_step()
+        if cur is not None:
+            t.move_cursor(row=cur.index)
+        scene = s.believed_scene()
+        pos = resolve_positions(scene, "start")
+        bases = {o.id: o.start.on for o in scene.objects}
+        table = (scene.grid[0] * scene.resolution, scene.grid[1] * scene.resolution)
+        hi = frozenset([cur.action.object]) if cur else frozenset()
+        m = Text("believed now", style="bold")
+        items = items_from_scene(scene, pos, bases)
+        keys = keys_for(scene.ids)
+        m.append("\n").append_text(render_map(items, table, 20, 9, keys, hi))
+        m.append("\n").append_text(legend(items, keys, 23))
+        self.query_one("#believed", Static).update(m)
+        drv = s.driver
+        p = drv.position() if drv is not None else None
+        done = sum(1 for x in seg.steps if x.status == "done")
+        self.query_one("#robot-line", Static).update(
+            f"robot {s.robot_state}" + (f" at ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f})" if p else "")
+            + f"   {done}/{len(seg.steps)} done" + ("   RUNNING" if s.running else ""))
+
+    # ------------------------------------------------------------------ actions
+
+    def _busy(self) -> bool:
+        if self.session.running is not None or self.app.robot_busy:
+            self.say("the robot is moving: a or esc aborts", True)
+            return True
+        return False
+
+    def action_step(self) -> None:
+        if not self._busy():
+            self.execute_worker(False)
+
+    def action_run(self) -> None:
+        if not self._busy():
+            self.execute_worker(True)
+
+    @work(thread=True, exclusive=True, group="robot")
+    def execute_worker(self, run_all: bool) -> None:
+        self.app.robot_busy = True
+        self.app.call_from_thread(self.say, "running…" if run_all else "one step…")
+        try:
+            if run_all:
+                st = self.session.run_all()
+            else:
+                st = self.session.execute_next()
+        except SessionError as exc:
+            self.app.call_from_thread(self.say, str(exc), True)
+            return
+        finally:
+            self.app.robot_busy = False
+            self.app.call_from_thread(self.refresh_view)
+        self.app.call_from_thread(self._after, st)
+
+    def _after(self, st) -> None:
+        if st is None:
+            self.say("nothing was executed")
+        elif st.status == "done":
+            if self.session.current_step() is None:
+                self.say("every step done: F7 for the summary")
+                self.app.goto("finish")
+            else:
+                self.say(f"step {st.index + 1} done")
+        else:
+            self.say(f"step {st.index + 1} {st.status}: {st.message}  (t retry, k skip, l replan)", True)
+
+    def on_session_step(self) -> None:
+        self.refresh_view()
+
+    def action_pause(self) -> None:
+        self.session.pause()
+        self.say("pausing after the current step")
+
+    def action_abort(self) -> None:
+        self.session.abort()
+        self.say("ABORT sent to the robot", True)
+
+    def action_retry(self) -> None:
+        if self._busy():
+            return
+        try:
+            self.session.retry()
+        except SessionError as exc:
+            self.say(str(exc), True)
+            return
+        self.refresh_view()
+        self.action_step()
+
+    def action_skip(self) -> None:
+        if self._busy():
+            return
+        try:
+            st = self.session.skip()
+        except SessionError as exc:
+            self.say(str(exc), True)
+            return
+        self.refresh_view()
+        self.say(f"step {st.index + 1} skipped")
+
+    def action_replan(self) -> None:
+        if self._busy():
+            return
+        self.say("replanning from the believed arrangement…")
+        self.replan_worker()
+
+    @work(thread=True, exclusive=True, group="planner")
+    def replan_worker(self) -> None:
+        planner, t = self.app.planner_settings()
+        try:
+            result = self.session.replan(planner, t)
+        except SessionError as exc:
+            self.app.call_from_thread(self.say, str(exc), True)
+            return
+        msg = (f"replanned with {planner}: {len(result.plan.actions)} actions, cost {result.plan.cost:.3f}"
+               if result.plan else f"no plan from {planner}: {result.message}")
+        self.app.call_from_thread(self.refresh_view)
+        self.app.call_from_thread(self.say, msg, result.plan is None)

@@ -1,0 +1,38 @@
+"""F1: every key, by screen."""
+
+from __future__ import annotations
+
+from textual.app import ComposeResult
+from textual.containers import VerticalScroll
+from textual.screen import ModalScreen
+from textual.widgets import Static
+
+from dbrp_console.editcmd import HELP as EDIT_HELP
+
+HELP_TEXT = f"""[b]DBRP operator console[/b]  (Esc closes this help)
+
+[b]Everywhere[/b]  F1 help · F2-F7 screens · ctrl+p palette · ctrl+q quit
+[b]Connect[/b]     c connect and home the robot
+[b]Capture[/b]     g grab from the stand-in · l load scene file · i image files
+[b]Correct[/b]     t initial/target · enter edit the cell · : command line
+            x delete object · c confirm the scene
+            {EDIT_HELP}
+[b]Plan[/b]        p plan · x execute the shown plan · up/down pick an action
+            (maps: the arrangement before and after it)
+[b]Execute[/b]     s step · r run · space pause · a or esc ABORT (stops now)
+            t retry · k skip · l replan from the believed arrangement
+[b]Finish[/b]      summary, goal check, where the recording is
+
+Every confirmed change is saved in the session folder.
+Continue a session:  dbrp-console --resume DIR   (done steps never re-run)
+Review it:           dbrp review DIR
+Rerun viewer:        rerun DIR/recording.rrd
+"""
+
+
+class HelpScreen(ModalScreen):
+    BINDINGS = [("escape", "app.pop_screen", "close"), ("f1", "app.pop_screen", "close")]
+
+    def compose(self) -> ComposeResult:
+        with VerticalScroll(id="help"):
+            yield Static(HELP_TEXT)

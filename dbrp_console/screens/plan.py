@@ -1,0 +1,208 @@
+"""4. Plan: planner and time limit, progress while it runs (worker thread), the plan's
+actions with costs, the arrangement before and after the selected action, and every
+planner's result side by side."""
+
+from __future__ import annotations
+
+from rich.text import Text
+from textual import work
+from textual.app import ComposeResult
+from textual.containers import Horizontal, Vertical
+from textual.widgets import Button, DataTable, Input, Label, ProgressBar, Select, Static
+
+from dbrp_console.mapview import items_from_scene, keys_for, legend, render_map
+from dbrp_console.screens.base import StageScreen
+from dbrp_console.session import SessionError
+from planning.scene import resolve_positions
+from planning.validate import PlanError, replay
+
+
+def planner_names() -> list[str]:
+    try:
+        from planning import PLANNERS
+
+        return list(PLANNERS)
+    except ImportError:
+        return ["strap+ds"]
+
+
+class PlanScreen(StageScreen):
+    stage = "plan"
+    BINDINGS = [("p", "plan", "plan"), ("x", "execute", "execute plan"), ("n", "next", "next")]
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.shown: str | None = None
+
+    def body(self) -> ComposeResult:
+        with Horizontal(id="plan-controls"):
+            yield Select([(p, p) for p in planner_names()], value="strap+ds", allow_blank=False, id="planner")
+            yield Input("5", id="time-limit", type="number")
+            yield Button("Plan (p)", id="plan", variant="primary")
+            yield Button("Execute (x)", id="execute")
+        with Horizontal(id="plan-progress"):
+            yield ProgressBar(total=100, show_eta=False, id="bar")
+            yield Label("", id="incumbent")
+        with Horizontal(id="plan-main"):
+            with Vertical(id="plan-left"):
+                yield DataTable(id="compare", cursor_type="row")
+                yield DataTable(id="actions", cursor_type="row", zebra_stripes=True)
+                yield Static("", id="plan-legend")
+            yield Static("", id="before-after")
+
+    def on_mount(self) -> None:
+        cmp_ = self.query_one("#compare", DataTable)
+        for c in ("planner", "actions", "cost", "seconds"):
+            cmp_.add_column(c, key=c)
+        act = self.query_one("#actions", DataTable)
+        for c in ("#", "action", "cost", "total"):
+            act.add_column(c, key=c)
+        super().on_mount()
+
+    # ------------------------------------------------------------------ view
+
+    def refresh_view(self) -> None:
+        s = self.session
+        cmp_ = self.query_one("#compare", DataTable)
+        cmp_.clear()
+        scene = s.current_start_scene()
+        for name, pl in s.plans.items():
+            try:
+                cost = f"{replay(scene, pl.actions).cost:.3f}" if scene else "-"
+            except PlanError:
+                cost = f"{pl.cost:.3f} (stale)"
+            cmp_.add_row(name, str(len(pl.actions)), cost, f"{pl.seconds:.2f}", key=name)
+        if self.shown is None and s.plans:
+            self.shown = next(reversed(s.plans))
+        self.show_plan()
+
+    def show_plan(self) -> None:
+        s = self.session
+        act = self.query_one("#actions", DataTable)
+        act.clear()
+        scene = s.current_start_scene()
+        if self.shown is None or scene is None or self.shown not in s.plans:
+            self.query_one("#before-after", Static).update("no plan yet: p plans" if scene else
+                                                           "confirm the scene first (F4)")
+            return
+        pl = s.plans[self.shown]
+        try:
+            rp = replay(scene, pl.actions, require_goal=False)
+        except PlanError as exc:
+            self.say(f"{self.shown} plan no longer fits: {exc}", True)
+            return
+        total = 0.0
+        for k, (a, c) in enumerate(zip(pl.actions, rp.action_costs)):
+            total += c
+            act.add_row(str(k + 1), a.describe(scene), f"{c:.3f}", f"{total:.3f}", key=str(k))
+        act.add_row("", "return home", f"{rp.cost - total:.3f}", f"{rp.cost:.3f}", key="home")
+        self.draw_before_after(0)
+        keys = keys_for(scene.ids)
+        self.query_one("#plan-legend", Static).update(
+            legend(items_from_scene(scene, resolve_positions(scene, "start"), {}), keys, 58))
+
+    def draw_before_after(self, k: int) -> None:
+        s = self.session
+        scene = s.current_start_scene()
+        if self.shown is None or scene is None:
+            return
+        pl = s.plans[self.shown]
+        if not pl.actions:
+            return
+        k = max(0, min(k, len(pl.actions) - 1))
+        rp = replay(scene, pl.actions, require_goal=False)
+        start_pos = resolve_positions(scene, "start")
+        start_bases = {o.id: o.start.on for o in scene.objects}
+        pos_b, bas_b = (start_pos, start_bases) if k == 0 else (rp.positions[k - 1], rp.bases[k - 1])
+        keys = keys_for(scene.ids)
+        table = (scene.grid[0] * scene.resolution, scene.grid[1] * scene.resolution)
+        mover = frozenset([pl.actions[k].object])
+        before = render_map(items_from_scene(scene, pos_b, bas_b), table, 16, 7, keys, mover)
+        after = render_map(items_from_scene(scene, rp.positions[k], rp.bases[k]), table, 16, 7, keys, mover)
+        out = Text(f"before {k + 1}", style="bold")
+        out.append("\n").append_text(before).append("\n")
+        out.append(f"after {k + 1}", style="bold").append("\n").append_text(after)
+        self.query_one("#before-after", Static).update(out)
+
+    def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
+        if event.data_table.id == "actions" and event.row_key.value not in (None, "home"):
+            self.draw_before_after(int(event.row_key.value))
+        elif event.data_table.id == "compare" and event.row_key.value not in (None, self.shown):
+            self.shown = event.row_key.value
+            self.show_plan()
+
+    # ------------------------------------------------------------------ actions
+
+    async def on_button_pressed(self, event: Button.Pressed) -> None:
+        await self.run_action(event.button.id)
+
+    def action_next(self) -> None:
+        self.app.goto("execute")
+
+    def settings(self) -> tuple[str, float] | None:
+        planner = str(self.query_one("#planner", Select).value)
+        raw = self.query_one("#time-limit", Input).value
+        try:
+            t = float(raw)
+            if t <= 0:
+                raise ValueError
+        except ValueError:
+            self.say(f"time limit: expected a positive number of seconds, got {raw!r}", True)
+            return None
+        return planner, t
+
+    def action_plan(self) -> None:
+        got = self.settings()
+        if got is None:
+            return
+        if self.session.current_start_scene() is None:
+            self.say("confirm the scene first (F4)", True)
+            return
+        planner, t = got
+        bar = self.query_one("#bar", ProgressBar)
+        bar.update(total=t, progress=0)
+        self.say(f"planning with {planner} for up to {t:g} s…")
+        self.plan_worker(planner, t)
+
+    @work(thread=True, exclusive=True, group="planner")
+    def plan_worker(self, planner: str, t: float) -> None:
+        def progress(p) -> None:
+            self.app.call_from_thread(self._progress, p, t)
+
+        try:
+            result = self.session.plan(planner, t, 0, progress)
+        except SessionError as exc:
+            self.app.call_from_thread(self.say, str(exc), True)
+            return
+        self.app.call_from_thread(self._planned, planner, result)
+
+    def _progress(self, p, t: float) -> None:
+        self.query_one("#bar", ProgressBar).update(progress=min(t, p.elapsed))
+        inc = "-" if p.incumbent_cost is None else f"{p.incumbent_cost:.3f}"
+        self.query_one("#incumbent", Label).update(f"best {inc}  exp {p.expansions}")
+
+    def _planned(self, planner: str, result) -> None:
+        bar = self.query_one("#bar", ProgressBar)
+        bar.update(progress=bar.total)
+        if result.plan is None:
+            self.say(f"{planner}: no plan ({result.message})", True)
+            return
+        self.shown = planner
+        self.query_one("#incumbent", Label).update(f"cost {result.plan.cost:.3f}")
+        self.refresh_view()
+        self.say(f"{planner}: {len(result.plan.actions)} actions, cost {result.plan.cost:.3f} in "
+                 f"{result.seconds:.2f} s; x executes it")
+
+    def action_execute(self) -> None:
+        if self.shown is None:
+            self.say("plan first (p)", True)
+            return
+        if self.session.segment is not None and self.session.current_step() is not None:
+            self.say("a plan is being executed; replan from the Execute screen (l)", True)
+            return
+        try:
+            self.session.choose_plan(self.shown)
+        except SessionError as exc:
+            self.say(str(exc), True)
+            return
+        self.app.goto("execute")

@@ -1,0 +1,177 @@
+"""The whole workflow driven through the TUI with Textual's pilot, on the test-double robot:
+capture, correct (class, stack relation, a flagged overlap), plan, step, abort in the middle
+of a step, resume from the folder, run to the end, finish with the goal reached."""
+
+from __future__ import annotations
+
+import asyncio
+
+from dbrp_console.app import ConsoleApp
+from dbrp_console.session import ConnectConfig, Session
+from tests.console.conftest import DEMO
+from tests.console.fakes import FakeDriver
+
+
+def message(app) -> str:
+    return str(app.screen.query_one("#message").render())
+
+
+async def started(pilot, robot, timeout: float = 5.0) -> None:
+    """Wait, without blocking the app's loop, until the robot is inside a step."""
+    for _ in range(int(timeout / 0.01)):
+        if robot.started.is_set():
+            return
+        await pilot.pause(0.01)
+    raise AssertionError("the step never started")
+
+
+async def command(pilot, line: str) -> None:
+    await pilot.press("colon")
+    for ch in line:
+        await pilot.press(ch if ch != " " else "space")
+    await pilot.press("enter", "escape")  # escape: back from the command line to the table
+    await pilot.pause()
+
+
+def test_workflow_abort_resume_finish(tmp_path):
+    asyncio.run(_test_workflow_abort_resume_finish(tmp_path))
+
+
+async def _test_workflow_abort_resume_finish(tmp_path):
+    root = tmp_path / "s"
+    session = Session.create(root, ConnectConfig(driver="sim", task=str(DEMO)))
+    robot = FakeDriver(step_seconds=0.0)
+    app = ConsoleApp(session, driver_factory=lambda cfg, scene: robot)
+    async with app.run_test(size=(80, 24)) as pilot:
+        assert app.current_mode == "connect"
+        await pilot.press("c")
+        await app.workers.wait_for_complete()
+        await pilot.pause()
+        assert session.robot_state == "homed" and app.current_mode == "capture"
+        await pilot.press("l")
+        await pilot.pause()
+        assert "objects loaded" in message(app)
+        await pilot.press("f4")
+        await pilot.pause()
+        # change a class (the pair then disagrees, which the console says at once)
+        await command(pilot, "class mug-1 paper-cup")
+        assert "class paper-cup but its target 'mug-1' is a mug" in str(app.screen.query_one("#problems").render())
+        await pilot.press("t")
+        await command(pilot, "class mug-1 paper-cup")
+        # a stack relation in the target arrangement
+        await command(pilot, "on apple-1 box-1")
+        assert session.draft.find("target", "apple-1").on == "box-1"
+        # an overlap the console flags, then fixed
+        await pilot.press("t")
+        await command(pilot, "move fork-1 0.16 0.16")
+        assert "overlapping footprints in initial" in str(app.screen.query_one("#problems").render())
+        await pilot.press("c")
+        await pilot.pause()
+        assert app.current_mode == "correct" and "not valid yet" in message(app)
+        await command(pilot, "move fork-1 0.50 0.15")
+        assert "valid" in str(app.screen.query_one("#problems").render())
+        await pilot.press("c")
+        await pilot.pause()
+        assert app.current_mode == "plan"
+        assert session.scene.obj("apple-1").goal.on == "box-1"
+        assert session.scene.obj("mug-1").cls == "paper-cup"
+        await pilot.press("p")
+        await app.workers.wait_for_complete()
+        await pilot.pause()
+        assert "strap+ds:" in message(app), message(app)
+        await pilot.press("x")
+        await pilot.pause()
+        assert app.current_mode == "execute"
+        await pilot.press("s")
+        await app.workers.wait_for_complete()
+        await pilot.pause()
+        assert session.segment.steps[0].status == "done"
+        # abort in the middle of the second step
+        robot.step_seconds = 10.0
+        await pilot.press("s")
+        await started(pilot, robot)
+        await pilot.press("a")
+        await app.workers.wait_for_complete()
+        await pilot.pause()
+        assert session.segment.steps[1].status == "interrupted" and robot.stops >= 1
+        assert "interrupted" in message(app)
+        await pilot.press("ctrl+q")
+        await pilot.pause()
+    done_before = list(robot.executed)
+    assert done_before == [0]
+
+    # a new console resumes from the folder; the done step is not run again
+    resumed = Session.resume(root)
+    robot2 = FakeDriver()
+    app2 = ConsoleApp(resumed, driver_factory=lambda cfg, scene: robot2)
+    async with app2.run_test(size=(80, 24)) as pilot:
+        await pilot.press("c")
+        await app2.workers.wait_for_complete()
+        await pilot.pause()
+        assert app2.current_mode == "execute"
+        await pilot.press("t")  # retry the interrupted step
+        await app2.workers.wait_for_complete()
+        await pilot.pause()
+        await pilot.press("r")
+        await app2.workers.wait_for_complete()
+        await pilot.pause()
+        assert app2.current_mode == "finish"
+        summary = str(app2.screen.query_one("#summary").render())
+        assert "goal: reached" in summary
+    assert 0 not in robot2.executed
+    assert robot2.executed == list(range(1, len(resumed.segment.steps)))
+
+
+def test_quit_while_moving_asks_first(tmp_path):
+    asyncio.run(_test_quit_while_moving_asks_first(tmp_path))
+
+
+async def _test_quit_while_moving_asks_first(tmp_path):
+    session = Session.create(tmp_path / "q", ConnectConfig(driver="sim", task=str(DEMO)))
+    robot = FakeDriver(step_seconds=10.0)
+    app = ConsoleApp(session, driver_factory=lambda cfg, scene: robot)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.press("c")
+        await app.workers.wait_for_complete()
+        session.load_scene_file(DEMO)
+        session.confirm_scene()
+        session.plan("strap+ds", 5.0)
+        session.choose_plan("strap+ds")
+        app.goto("execute")
+        await pilot.pause()
+        await pilot.press("s")
+        await started(pilot, robot)
+        await pilot.press("ctrl+q")
+        await pilot.pause()
+        assert app.screen.__class__.__name__ == "Confirm"
+        await pilot.press("n")
+        await pilot.pause()
+        assert app.is_running and session.running is not None
+        await pilot.press("ctrl+q")
+        await pilot.pause()
+        await pilot.press("y")
+        await app.workers.wait_for_complete()
+    assert robot.stops >= 1
+    assert session.segment.steps[0].status == "interrupted"
+
+
+def test_palette_and_help(tmp_path):
+    asyncio.run(_test_palette_and_help(tmp_path))
+
+
+async def _test_palette_and_help(tmp_path):
+    session = Session.create(tmp_path / "h", ConnectConfig(driver="sim", task=str(DEMO)))
+    app = ConsoleApp(session, driver_factory=lambda cfg, scene: FakeDriver())
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.press("f1")
+        await pilot.pause()
+        assert app.screen.__class__.__name__ == "HelpScreen"
+        await pilot.press("escape")
+        await pilot.press("ctrl+p")
+        await pilot.pause()
+        for ch in "go to plan":
+            await pilot.press(ch if ch != " " else "space")
+        await pilot.pause(0.3)
+        await pilot.press("enter")
+        await pilot.pause(0.3)
+        assert app.current_mode == "plan"

@@ -1,0 +1,91 @@
+"""The editable draft: every edit validated at once, with reasons naming the object."""
+
+from __future__ import annotations
+
+import pytest
+
+from dbrp_console.draft import Draft, DraftError, DraftObject
+
+
+def test_scene_round_trips_through_the_draft(demo_scene):
+    d = Draft.from_scene(demo_scene)
+    assert d.problems() == []
+    assert d.to_scene() == demo_scene
+
+
+def test_unknown_class_is_refused_and_names_object_and_field(demo_scene):
+    d = Draft.from_scene(demo_scene)
+    with pytest.raises(DraftError, match=r"initial object 'mug-1': class: unknown class 'mugg'"):
+        d.set_field("initial", "mug-1", "cls", "mugg")
+    assert d.find("initial", "mug-1").cls == "mug"
+
+
+def test_class_mismatch_between_pair_is_a_problem(demo_scene):
+    d = Draft.from_scene(demo_scene)
+    d.set_field("initial", "mug-1", "cls", "paper-cup")
+    assert any("'mug-1': class paper-cup but its target 'mug-1' is a mug" in p for p in d.problems())
+    d.set_field("target", "mug-1", "cls", "paper-cup")
+    assert d.problems() == []
+    assert d.to_scene().obj("mug-1").cls == "paper-cup"
+
+
+def test_overlap_is_flagged_then_fixed(demo_scene):
+    d = Draft.from_scene(demo_scene)
+    d.set_field("initial", "apple-1", "x", "0.16")
+    d.set_field("initial", "apple-1", "y", "0.16")
+    assert d.problems() == ["objects 'bowl-1' and 'apple-1': overlapping footprints in initial"]
+    with pytest.raises(DraftError):
+        d.to_scene()
+    d.set_field("initial", "apple-1", "x", "0.40")
+    assert d.problems() == []
+
+
+def test_off_table_and_bad_numbers(demo_scene):
+    d = Draft.from_scene(demo_scene)
+    with pytest.raises(DraftError, match=r"'box-1': x: expected a number in metres, got 'far'"):
+        d.set_field("initial", "box-1", "x", "far")
+    d.set_field("target", "box-1", "x", "0.95")
+    assert any("'box-1': footprint off the table in target" in p for p in d.problems())
+
+
+def test_stack_relations_add_remove_and_stability(demo_scene):
+    d = Draft.from_scene(demo_scene)
+    d.set_on("target", "apple-1", "bowl-1")  # high-mass may not stand on a secondary base
+    assert any("unstable stack in target: a apple may not stand on a bowl" in p for p in d.problems())
+    d.set_on("target", "apple-1", None)
+    d.set_on("target", "apple-1", "box-1")
+    assert d.problems() == []
+    scene = d.to_scene()
+    assert scene.obj("apple-1").goal.on == "box-1"
+    assert (d.find("target", "apple-1").x, d.find("target", "apple-1").y) == (0.75, 0.25)
+
+
+def test_unpaired_and_repaired_objects(demo_scene):
+    d = Draft.from_scene(demo_scene)
+    d.add("target", DraftObject("cup-9", "paper-cup", 0.1, 0.9, 0.07, 0.07, source="operator"))
+    assert "target object 'cup-9': unpaired (no initial object)" in d.problems()
+    d.pair("mug-1", None)
+    assert "initial object 'mug-1': unpaired (no target object)" in d.problems()
+    d.pair("mug-1", "mug-1")
+    d.delete("target", "cup-9")
+    assert d.problems() == []
+
+
+def test_target_ids_may_differ_from_initial_ids(demo_scene):
+    """Detections in the target image get their own ids; the pairing maps them."""
+    d = Draft.from_scene(demo_scene)
+    for o in d.target:
+        o.id = "t-" + o.id
+        o.on = "t-" + o.on if o.on else None
+    d.pairs = {}
+    assert len([p for p in d.problems() if "unpaired" in p]) == 12
+    for o in d.initial:
+        d.pair(o.id, "t-" + o.id)
+    assert d.to_scene() == demo_scene
+
+
+def test_draft_file_round_trip(demo_scene):
+    d = Draft.from_scene(demo_scene, source="stand-in ground truth", confidence=1.0)
+    assert Draft.from_dict(d.to_dict()).to_dict() == d.to_dict()
+    with pytest.raises(DraftError, match="draft.json: not a valid draft"):
+        Draft.from_dict({"name": "x"}, "draft.json")
