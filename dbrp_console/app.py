@@ -153,7 +153,7 @@ class ConsoleApp(App):
     # ------------------------------------------------------------------ session glue
 
     def _on_session(self, kind: str, data: dict) -> None:
-        if kind not in ("step", "draft"):
+        if kind not in ("step", "draft") or not self.is_running:
             return
         refresh = getattr(self.screen, "refresh_view", None)
         if refresh is None:

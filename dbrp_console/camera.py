@@ -103,18 +103,20 @@ class StandInCamera:
             img = img[0]
         return np.asarray(img)
 
+    def detections(self) -> list | None:
+        """The stand-in's ground-truth detections (ids, classes, table positions), or None."""
+        get = getattr(self.cam, "detections", None)
+        return list(get()) if get is not None else None
+
     def boxes(self) -> list[Box2D]:
-        get = getattr(self.cam, "detections", None) or getattr(self.cam, "ground_truth", None)
-        if get is None:
-            return []
         out = []
-        for d in get():
-            box = _field(d, "box", "box_px", "bbox")
-            label = _field(d, "cls", "label", "class_name", "id")
+        for d in self.detections() or []:
+            box = _field(d, "box_px", "box", "bbox")
             if box is None:
                 continue
             x0, y0, x1, y1 = (float(v) for v in box)
-            out.append(Box2D(f"{label} (ground truth)", x0, y0, x1 - x0, y1 - y0, 1.0))
+            label = f"{_field(d, 'id') or ''} {_field(d, 'cls') or ''} (ground truth)".strip()
+            out.append(Box2D(label, x0, y0, x1 - x0, y1 - y0, _field(d, "confidence")))
         return out
 
 

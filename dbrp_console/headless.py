@@ -84,7 +84,7 @@ def run_headless(opts: RunOptions, out: TextIO = sys.stdout, driver=None) -> int
         while session.current_step() is not None:
             st = session.execute_next()
             print(f"  step {st.index + 1}/{len(seg.steps)} {st.status:<11} {st.describe(seg.scene)}"
-                  + (f"  ({st.message})" if st.message else ""), file=out)
+                  + (f"  ({st.message})" if st.message and st.status != StepStatus.DONE.value else ""), file=out)
             if st.status != StepStatus.DONE.value:
                 break
         summary = session.finish()

@@ -1,6 +1,7 @@
-"""The whole workflow driven through the TUI with Textual's pilot, on the test-double robot:
+"""The whole workflow driven through the TUI with Textual's pilot on the PyBullet stand-in:
 capture, correct (class, stack relation, a flagged overlap), plan, step, abort in the middle
-of a step, resume from the folder, run to the end, finish with the goal reached."""
+of a step, resume from the folder, run to the end, finish with the goal reached. The quit
+dialog and the palette use the protocol test double (no physics needed)."""
 
 from __future__ import annotations
 
@@ -25,6 +26,16 @@ async def started(pilot, robot, timeout: float = 5.0) -> None:
     raise AssertionError("the step never started")
 
 
+async def running(pilot, session, timeout: float = 5.0) -> None:
+    """Wait, without blocking the app's loop, until the session is inside a step."""
+    for _ in range(int(timeout / 0.005)):
+        if session.running is not None:
+            return
+        await pilot.pause(0.005)
+    raise AssertionError(f"the step never started: {message(pilot.app)}; "
+                         f"{[s.status for s in session.segment.steps]}")
+
+
 async def command(pilot, line: str) -> None:
     await pilot.press("colon")
     for ch in line:
@@ -38,19 +49,29 @@ def test_workflow_abort_resume_finish(tmp_path):
 
 
 async def _test_workflow_abort_resume_finish(tmp_path):
+    from drivers.sim import SimDriver
+
     root = tmp_path / "s"
     session = Session.create(root, ConnectConfig(driver="sim", task=str(DEMO)))
-    robot = FakeDriver(step_seconds=0.0)
-    app = ConsoleApp(session, driver_factory=lambda cfg, scene: robot)
+    robots: list[SimDriver] = []
+
+    def standin(cfg, scene):
+        robots.append(SimDriver(scene))
+        return robots[-1]
+
+    app = ConsoleApp(session, driver_factory=standin)
     async with app.run_test(size=(80, 24)) as pilot:
         assert app.current_mode == "connect"
         await pilot.press("c")
         await app.workers.wait_for_complete()
         await pilot.pause()
         assert session.robot_state == "homed" and app.current_mode == "capture"
-        await pilot.press("l")
+        await pilot.press("g")
+        await app.workers.wait_for_complete()
         await pilot.pause()
-        assert "objects loaded" in message(app)
+        assert "captured both arrangements" in message(app), message(app)
+        assert {o.source for o in session.draft.initial} == {"stand-in ground truth"}
+        assert (root / "images" / "initial.png").is_file() and (root / "images" / "target.png").is_file()
         await pilot.press("f4")
         await pilot.pause()
         # change a class (the pair then disagrees, which the console says at once)
@@ -85,30 +106,31 @@ async def _test_workflow_abort_resume_finish(tmp_path):
         await pilot.press("s")
         await app.workers.wait_for_complete()
         await pilot.pause()
-        assert session.segment.steps[0].status == "done"
-        # abort in the middle of the second step
-        robot.step_seconds = 10.0
+        assert session.segment.steps[0].status == "done", session.segment.steps[0].message
+        # abort in the middle of the second step (run it in real time so that it lasts)
+        robots[-1].real_time = True
         await pilot.press("s")
-        await started(pilot, robot)
+        await running(pilot, session)
         await pilot.press("a")
         await app.workers.wait_for_complete()
         await pilot.pause()
-        assert session.segment.steps[1].status == "interrupted" and robot.stops >= 1
+        assert session.segment.steps[1].status == "interrupted", session.segment.steps[1]
         assert "interrupted" in message(app)
         await pilot.press("ctrl+q")
         await pilot.pause()
-    done_before = list(robot.executed)
-    assert done_before == [0]
 
-    # a new console resumes from the folder; the done step is not run again
+    # a new console resumes from the folder; the stand-in lays out the believed
+    # arrangement and the step reported done is not run again
     resumed = Session.resume(root)
-    robot2 = FakeDriver()
-    app2 = ConsoleApp(resumed, driver_factory=lambda cfg, scene: robot2)
+    assert [s.status for s in resumed.segment.steps][:2] == ["done", "interrupted"]
+    app2 = ConsoleApp(resumed, driver_factory=standin)
     async with app2.run_test(size=(80, 24)) as pilot:
         await pilot.press("c")
         await app2.workers.wait_for_complete()
         await pilot.pause()
         assert app2.current_mode == "execute"
+        assert robots[-1].scene.obj(resumed.segment.steps[0].action.object).start.at == \
+            resumed.segment.steps[0].action.to
         await pilot.press("t")  # retry the interrupted step
         await app2.workers.wait_for_complete()
         await pilot.pause()
@@ -117,9 +139,8 @@ async def _test_workflow_abort_resume_finish(tmp_path):
         await pilot.pause()
         assert app2.current_mode == "finish"
         summary = str(app2.screen.query_one("#summary").render())
-        assert "goal: reached" in summary
-    assert 0 not in robot2.executed
-    assert robot2.executed == list(range(1, len(resumed.segment.steps)))
+        assert "goal: reached" in summary and "stand-in table: all 6 objects at their goals" in summary
+    assert [s.attempts for s in resumed.segment.steps][0] == 1
 
 
 def test_quit_while_moving_asks_first(tmp_path):

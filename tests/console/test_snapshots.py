@@ -1,0 +1,64 @@
+"""Snapshots of the main screens at 80x24 (pytest-textual-snapshot). Update them with
+``pytest tests/console/test_snapshots.py --snapshot-update`` after an intended change."""
+
+from __future__ import annotations
+
+import pytest
+
+from dbrp_console.app import ConsoleApp
+from dbrp_console.session import ConnectConfig, Session
+from tests.console.conftest import DEMO
+from tests.console.fakes import FakeDriver
+
+SIZE = (80, 24)
+
+
+@pytest.fixture
+def app(tmp_path, monkeypatch):
+    """A console on the test-double robot in a folder named ``snap`` (stable text)."""
+    monkeypatch.chdir(tmp_path)
+    session = Session.create("snap", ConnectConfig(driver="sim", task="scenes/demo.scene.json"))
+    yield ConsoleApp(session, driver_factory=lambda cfg, scene: FakeDriver())
+    session.close()
+
+
+def ready(app, stage: str, overlap: bool = False):
+    s = app.session
+    s.attach_driver(FakeDriver())
+    s.load_scene_file(DEMO)
+    if overlap:
+        s.edit("set_field", "initial", "fork-1", "x", "0.16")
+        s.edit("set_field", "initial", "fork-1", "y", "0.16")
+    if stage in ("plan", "execute"):
+        s.confirm_scene()
+        s.plan("strap+ds", 5.0, seed=0)
+        s.plan("strap", 5.0, seed=0)
+        for p in s.plans.values():
+            p.seconds = 0.5  # planner time varies run to run; the snapshot must not
+    if stage == "execute":
+        s.choose_plan("strap+ds")
+        s.execute_next()
+    app._start = stage
+
+
+def test_connect_screen(snap_compare, app):
+    assert snap_compare(app, terminal_size=SIZE)
+
+
+def test_correct_screen_flags_overlap(snap_compare, app):
+    ready(app, "correct", overlap=True)
+    assert snap_compare(app, terminal_size=SIZE)
+
+
+def test_plan_screen_compares_planners(snap_compare, app):
+    ready(app, "plan")
+    assert snap_compare(app, terminal_size=SIZE)
+
+
+def test_execute_screen_after_one_step(snap_compare, app):
+    ready(app, "execute")
+    assert snap_compare(app, terminal_size=SIZE)
+
+
+def test_help_screen(snap_compare, app):
+    assert snap_compare(app, terminal_size=SIZE, press=["f1"])
