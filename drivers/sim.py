@@ -1,0 +1,379 @@
+"""The PyBullet stand-in (``SimDriver``): a table, the scene's objects as physical
+bodies shaped per class, and a gripper that follows the delta's motion program.
+
+The grasp is constraint-based (the held object is pinned to the gripper point while
+the gripper moves with the delta's speeds and accelerations); everything standing on it
+rides along on friction alone, and on release every body settles under gravity. What
+the table looks like afterwards is read back from the physics (positions and contacts),
+never from the plan.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+
+import pybullet as p
+
+from drivers.base import DriverError, Step, StepReport, StepStatus
+from drivers.heights import bottoms
+from drivers.profile import RobotProfile, load_profile
+from drivers.program import Op, step_program
+from drivers.sim_bodies import create_body
+from drivers.sim_camera import SimCamera
+from drivers.workspace import check_steps
+from planning.catalogue import Catalogue, default_catalogue
+from planning.scene import Scene, resolve_positions
+
+GRASP_FORCE = 300.0  # N, the constraint's strength
+PLACE_TOLERANCE = 0.015  # m: a placed object further than this from its place point fails the step
+
+
+@dataclass
+class Arrangement:
+    """The physical table: positions (table m: footprint centre x, y and bottom z) and
+    which object each one stands on (None: the table; "?" when it touches nothing)."""
+
+    positions: dict[str, tuple[float, float, float]]
+    on: dict[str, str | None]
+
+
+@dataclass
+class ObjectCheck:
+    id: str
+    ok: bool
+    error: float  # m, horizontal distance from the goal position
+    expected_on: str | None
+    actual_on: str | None
+    message: str
+
+
+@dataclass
+class GoalReport:
+    ok: bool
+    objects: list[ObjectCheck] = field(default_factory=list)
+
+    @property
+    def max_error(self) -> float:
+        return max((o.error for o in self.objects), default=0.0)
+
+    @property
+    def message(self) -> str:
+        bad = [o.message for o in self.objects if not o.ok]
+        if not bad:
+            return f"all {len(self.objects)} objects at their goals (max error {self.max_error * 1000:.1f} mm)"
+        return "; ".join(bad)
+
+
+class SimDriver:
+    name = "sim"
+
+    def __init__(self, scene: Scene, gui: bool = False, catalogue: Catalogue | None = None,
+                 profile: RobotProfile | str | None = None, time_step: float = 1.0 / 240.0,
+                 real_time: bool | None = None) -> None:
+        self.scene = scene
+        self.catalogue = catalogue or default_catalogue()
+        self.profile = profile if isinstance(profile, RobotProfile) else load_profile(profile)
+        self.table_size = (scene.grid[0] * scene.resolution, scene.grid[1] * scene.resolution)
+        self.dt = time_step
+        self.real_time = gui if real_time is None else real_time
+        self.client = p.connect(p.GUI if gui else p.DIRECT)
+        if self.client < 0:
+            raise DriverError("PyBullet could not start" + (" a GUI (no display?)" if gui else ""))
+        p.setGravity(0, 0, -9.81, physicsClientId=self.client)
+        p.setTimeStep(time_step, physicsClientId=self.client)
+        p.setPhysicsEngineParameter(numSolverIterations=80, physicsClientId=self.client)
+        self._build_table()
+        self._build_gripper()
+        self.bodies: dict[str, int] = {}
+        self._height: dict[str, float] = {}
+        self._grasp: int | None = None
+        self.holding: str | None = None
+        self._stop = threading.Event()
+        self._camera: SimCamera | None = None
+        home = self.profile.calibration.to_table(*self.profile.motion.home)
+        self.home_xyz = (self.table_size[0] / 2, self.table_size[1] / 2, min(home[2], 0.45))
+        self.effector = self.home_xyz
+        self.gripper_open = True
+        self._move_gripper(self.effector)
+        self.layout("start")
+
+    # ------------------------------------------------------------------ world
+    def _build_table(self) -> None:
+        sx, sy = self.table_size
+        m = 0.05
+        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=(sx / 2 + m, sy / 2 + m, 0.02), physicsClientId=self.client)
+        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=(sx / 2 + m, sy / 2 + m, 0.02),
+                                  rgbaColor=(0.62, 0.66, 0.6, 1), physicsClientId=self.client)
+        self.table = p.createMultiBody(0, col, vis, basePosition=(sx / 2, sy / 2, -0.02), physicsClientId=self.client)
+        p.changeDynamics(self.table, -1, lateralFriction=1.0, restitution=0.0, physicsClientId=self.client)
+
+    def _build_gripper(self) -> None:
+        """Effector plate and two fingers: visual only (no collision), so the gripper
+        never shoves neighbours; the grasp itself is the constraint."""
+        c = self.client
+        plate = p.createVisualShape(p.GEOM_CYLINDER, radius=0.04, length=0.015, rgbaColor=(0.2, 0.2, 0.22, 1),
+                                    physicsClientId=c)
+        finger = p.createVisualShape(p.GEOM_BOX, halfExtents=(0.006, 0.012, 0.04), rgbaColor=(0.85, 0.85, 0.2, 1),
+                                     physicsClientId=c)
+        self._plate = p.createMultiBody(0, -1, plate, basePosition=(0, 0, 1), physicsClientId=c)
+        self._fingers = [p.createMultiBody(0, -1, finger, basePosition=(0, 0, 1), physicsClientId=c) for _ in range(2)]
+        self._finger_gap = 0.12
+
+    def _move_gripper(self, xyz) -> None:
+        x, y, z = xyz
+        c = self.client
+        p.resetBasePositionAndOrientation(self._plate, (x, y, z + 0.055), (0, 0, 0, 1), physicsClientId=c)
+        g = self._finger_gap / 2 + 0.006
+        for f, s in zip(self._fingers, (-1, 1), strict=True):
+            p.resetBasePositionAndOrientation(f, (x + s * g, y, z + 0.01), (0, 0, 0, 1), physicsClientId=c)
+
+    def hide_gripper(self) -> list[int]:
+        """Park the gripper's visuals out of the camera's view (returns what was moved)."""
+        moved = [self._plate, *self._fingers]
+        for b in moved:
+            p.resetBasePositionAndOrientation(b, (0, 0, 50.0), (0, 0, 0, 1), physicsClientId=self.client)
+        return moved
+
+    def show_gripper(self) -> None:
+        self._move_gripper(self.effector)
+
+    def _remove_objects(self) -> None:
+        self._release()
+        for b in self.bodies.values():
+            p.removeBody(b, physicsClientId=self.client)
+        self.bodies.clear()
+
+    def layout(self, which: str = "start") -> None:
+        """Put the scene's start (or goal) arrangement on the table and let it settle."""
+        if which not in ("start", "goal"):
+            raise DriverError(f"layout: expected 'start' or 'goal', got {which!r}")
+        self._remove_objects()
+        cells = resolve_positions(self.scene, which)
+        bases = {o.id: getattr(o, which).on for o in self.scene.objects}
+        z0 = bottoms(self.scene, bases, self.catalogue)
+        for o in self.scene.objects:
+            cls = self.catalogue.get(o.cls)
+            size = (o.size[0] * self.scene.resolution, o.size[1] * self.scene.resolution)
+            x, y = self.scene.cell_to_m(cells[o.id])
+            self.bodies[o.id] = create_body(self.client, cls, size, (x, y, z0[o.id] + cls.height / 2 + 0.001))
+            self._height[o.id] = cls.height
+        self.settle(0.6)
+
+    def settle(self, seconds: float) -> None:
+        for _ in range(int(seconds / self.dt)):
+            self._tick()
+
+    def _tick(self) -> None:
+        p.stepSimulation(physicsClientId=self.client)
+        if self.real_time:
+            time.sleep(self.dt)
+
+    # ------------------------------------------------------------------ Driver protocol
+    def connect(self) -> None:
+        if not p.isConnected(self.client):
+            raise DriverError("the PyBullet stand-in has been closed")
+
+    def home(self) -> None:
+        self._stop.clear()
+        self._run([Op("release", "open gripper"), Op("move", "home", self.home_xyz, self.profile.motion.travel_speed)],
+                  None, None)
+
+    def position(self) -> tuple[float, float, float] | None:
+        return tuple(round(v, 5) for v in self.effector)
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    def close(self) -> None:
+        if p.isConnected(self.client):
+            p.disconnect(self.client)
+
+    def __enter__(self) -> SimDriver:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def check_steps(self, steps: list[Step]) -> None:
+        """Same reachability check as the delta (the stand-in moves like it)."""
+        check_steps(steps, self.profile)
+
+    def release(self) -> None:
+        self._release()
+        self.settle(0.3)
+
+    def execute(self, step: Step, cancel: threading.Event | None = None) -> StepReport:
+        t0 = time.monotonic()
+        self._stop.clear()
+        if step.object not in self.bodies:
+            return StepReport(step.index, StepStatus.FAILED, f"unknown object {step.object!r} on the stand-in",
+                              position=self.position())
+        if self.holding is not None:
+            return StepReport(step.index, StepStatus.FAILED,
+                              f"still holding {self.holding!r} after a stop: call release() first",
+                              position=self.position())
+        try:
+            self._run(step_program(step, self.profile.motion), step, cancel)
+        except _Interrupted as exc:
+            return StepReport(step.index, StepStatus.INTERRUPTED,
+                              f"{exc}; holding {self.holding or 'nothing'}", time.monotonic() - t0, self.position())
+        except DriverError as exc:
+            return StepReport(step.index, StepStatus.FAILED, str(exc), time.monotonic() - t0, self.position())
+        x, y, _ = self._pose(step.object)
+        err = math.dist((x, y), step.place)
+        if err > PLACE_TOLERANCE:
+            return StepReport(step.index, StepStatus.FAILED,
+                              f"{step.object} came to rest {err * 1000:.0f} mm from its place point",
+                              time.monotonic() - t0, self.position())
+        return StepReport(step.index, StepStatus.DONE, f"{step.description or step.object}: done "
+                          f"({err * 1000:.1f} mm from the place point)", time.monotonic() - t0, self.position())
+
+    # ------------------------------------------------------------------ motion
+    def _check(self, cancel: threading.Event | None) -> None:
+        if self._stop.is_set():
+            raise _Interrupted("stopped")
+        if cancel is not None and cancel.is_set():
+            raise _Interrupted("cancelled")
+
+    def _run(self, ops: list[Op], step: Step | None, cancel: threading.Event | None) -> None:
+        for op in ops:
+            self._check(cancel)
+            if op.kind == "move":
+                self._move_to(op.xyz, op.speed, cancel)
+            elif op.kind == "wait":
+                self.settle(0.05)
+            elif op.kind == "grip":
+                assert step is not None
+                self._grip(step)
+                self.settle(self.profile.gripper.dwell_ms / 1000.0)
+            elif op.kind == "release":
+                self._release()
+                self.settle(self.profile.gripper.dwell_ms / 1000.0 if step else 0.0)
+
+    def _move_to(self, target, speed: float, cancel) -> None:
+        """Straight line with a trapezoidal speed profile (the delta's acceleration)."""
+        start = self.effector
+        dist = math.dist(start, target)
+        if dist < 1e-6:
+            return
+        acc = self.profile.motion.acceleration
+        t_acc = speed / acc
+        d_acc = 0.5 * acc * t_acc ** 2
+        if 2 * d_acc > dist:
+            t_acc = math.sqrt(dist / acc)
+            d_acc, t_flat = dist / 2, 0.0
+            speed = acc * t_acc
+        else:
+            t_flat = (dist - 2 * d_acc) / speed
+        total = 2 * t_acc + t_flat
+        n = max(1, int(math.ceil(total / self.dt)))
+        for k in range(1, n + 1):
+            t = min(total, k * self.dt)
+            if t < t_acc:
+                s = 0.5 * acc * t * t
+            elif t < t_acc + t_flat:
+                s = d_acc + speed * (t - t_acc)
+            else:
+                td = total - t
+                s = dist - 0.5 * acc * td * td
+            f = min(1.0, s / dist)
+            self.effector = tuple(a + f * (b - a) for a, b in zip(start, target, strict=True))
+            self._move_gripper(self.effector)
+            if self._grasp is not None:
+                p.changeConstraint(self._grasp, jointChildPivot=self.effector, maxForce=GRASP_FORCE,
+                                   physicsClientId=self.client)
+            self._tick()
+            self._check(cancel)
+        self.effector = tuple(target)
+
+    def _pose(self, oid: str) -> tuple[float, float, float]:
+        """Footprint centre and bottom height of an object."""
+        pos, _ = p.getBasePositionAndOrientation(self.bodies[oid], physicsClientId=self.client)
+        return (pos[0], pos[1], pos[2] - self._height[oid] / 2)
+
+    def _grip(self, step: Step) -> None:
+        body = self.bodies[step.object]
+        x, y, z = self._pose(step.object)
+        o = self.scene.obj(step.object)
+        hx, hy = o.size[0] * self.scene.resolution / 2, o.size[1] * self.scene.resolution / 2
+        ex, ey, ez = self.effector
+        if abs(ex - x) > hx or abs(ey - y) > hy or not (z - 0.005 <= ez <= z + self._height[step.object] + 0.005):
+            raise DriverError(f"grip {step.object}: nothing to grasp at ({ex:.3f}, {ey:.3f}, {ez:.3f}) m; "
+                              f"{step.object} is at ({x:.3f}, {y:.3f}), bottom {z:.3f} m")
+        pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
+        inv_pos, inv_orn = p.invertTransform(pos, orn)
+        local, _ = p.multiplyTransforms(inv_pos, inv_orn, self.effector, (0, 0, 0, 1))
+        self._grasp = p.createConstraint(body, -1, -1, -1, p.JOINT_FIXED, (0, 0, 0), local, self.effector,
+                                         childFrameOrientation=orn, physicsClientId=self.client)
+        p.changeConstraint(self._grasp, maxForce=GRASP_FORCE, physicsClientId=self.client)
+        self.holding = step.object
+        self._finger_gap = step.grip_width or 0.05
+        self._move_gripper(self.effector)
+
+    def _release(self) -> None:
+        if self._grasp is not None:
+            p.removeConstraint(self._grasp, physicsClientId=self.client)
+        self._grasp = None
+        self.holding = None
+        self._finger_gap = 0.12
+
+    # ------------------------------------------------------------------ read-back
+    def read_arrangement(self) -> Arrangement:
+        """Positions and support relations from the physics: an object stands on the
+        body that pushes it up hardest (contact normal pointing up)."""
+        ids = {b: oid for oid, b in self.bodies.items()}
+        positions, on = {}, {}
+        for oid, body in self.bodies.items():
+            positions[oid] = tuple(round(v, 5) for v in self._pose(oid))
+            push: dict[int, float] = {}
+            for c in p.getContactPoints(bodyA=body, physicsClientId=self.client):
+                other, normal_on_b, force = c[2], c[7], c[9]
+                if other == body:
+                    continue
+                if normal_on_b[2] > 0.5:  # B is below A, pushing it up
+                    push[other] = push.get(other, 0.0) + force
+            if not push:
+                on[oid] = "?" if self.holding != oid else None
+                continue
+            best = max(push, key=push.get)
+            on[oid] = ids.get(best) if best != self.table else None
+        return Arrangement(positions, on)
+
+    def check_goal(self, scene: Scene | None = None, tolerance: float = 0.01) -> GoalReport:
+        """Every object against the scene's goal: horizontal error (stacked objects
+        against their stack's goal position) and the base it stands on."""
+        scene = scene or self.scene
+        arr = self.read_arrangement()
+        goal = resolve_positions(scene, "goal")
+        checks = []
+        for o in scene.objects:
+            if o.id not in arr.positions:
+                checks.append(ObjectCheck(o.id, False, math.inf, o.goal.on, None, f"{o.id}: not on the stand-in"))
+                continue
+            gx, gy = scene.cell_to_m(goal[o.id])
+            x, y, _ = arr.positions[o.id]
+            err = math.dist((x, y), (gx, gy))
+            got = arr.on[o.id]
+            ok = err <= tolerance and got == o.goal.on
+            where = f"on {got}" if got else "on the table"
+            want = f"on {o.goal.on}" if o.goal.on else "on the table"
+            msg = f"{o.id}: {err * 1000:.1f} mm from its goal, {where}"
+            if not ok:
+                msg += f" (wanted within {tolerance * 1000:.0f} mm, {want})"
+            checks.append(ObjectCheck(o.id, ok, err, o.goal.on, got, msg))
+        return GoalReport(ok=all(c.ok for c in checks), objects=checks)
+
+    # ------------------------------------------------------------------ camera
+    @property
+    def camera(self) -> SimCamera:
+        """The overhead camera (``driver.camera.grab()``; ``driver.camera()`` works too)."""
+        if self._camera is None:
+            self._camera = SimCamera(self)
+        return self._camera
+
+
+class _Interrupted(Exception):
+    pass
