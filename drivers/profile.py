@@ -68,6 +68,7 @@ class LinkSettings:
     ack_timeout: float = 3.0
     retries: int = 3
     error_grace: float = 0.3
+    home_timeout: float = 30.0  # s without a reply while homing (a firmware may not send busy then)
 
 
 DIALECT_FIELDS = {
@@ -211,7 +212,8 @@ def profile_from_dict(data: dict, src: str = "<profile>") -> RobotProfile:
         raise ProfileError(f"{src}: link.retries: expected a whole number >= 0, got {retries!r}")
     links = LinkSettings(ack_timeout=_num(link, "link", "ack_timeout", src, default=3.0, positive=True),
                          retries=int(retries),
-                         error_grace=_num(link, "link", "error_grace", src, default=0.3))
+                         error_grace=_num(link, "link", "error_grace", src, default=0.3),
+                         home_timeout=_num(link, "link", "home_timeout", src, default=30.0, positive=True))
     return RobotProfile(name=str(data.get("name", Path(src).stem)), port_url=url, baud=int(baud),
                         geometry=geometry, joint_min=jmin, joint_max=jmax, calibration=calibration,
                         motion=motion, gripper=gripper, link=links, dialect=_dialect(dia, src), source=src)
