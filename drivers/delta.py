@@ -247,3 +247,22 @@ class DeltaSerialDriver:
 
 class _Interrupted(Exception):
     pass
+
+
+class EmulatedDeltaDriver(DeltaSerialDriver):
+    """A ``DeltaSerialDriver`` on a firmware emulator it starts itself (on a pty) and
+    stops on :meth:`close`: the "emulator" driver of the console."""
+
+    name = "emulator"
+
+    def __init__(self, profile: RobotProfile | str | None = None, on_line: LineCallback | None = None,
+                 faults=None, time_scale: float = 0.2, busy_interval: float = 0.5) -> None:
+        from drivers.emulator_io import start_emulator
+
+        prof = profile if isinstance(profile, RobotProfile) else load_profile(profile)
+        self.emulator = start_emulator(prof, faults, time_scale=time_scale, busy_interval=busy_interval)
+        super().__init__(self.emulator.url, prof, on_line)
+
+    def close(self) -> None:
+        super().close()
+        self.emulator.stop()
