@@ -28,7 +28,7 @@ from planning.improve import lns_candidate
 from planning.mcts import mcts_solve
 from planning.plan import Progress
 from planning.problem import Problem
-from planning.refine import prune, refine
+from planning.refine import buffer_optimality, prune, refine, reorder
 from planning.simulate import simulate
 from planning.state import Act, State, apply, initial_state, is_goal, return_cost
 
@@ -70,9 +70,12 @@ class SearchConfig:
     mcts_iterations: int = 200  # per attempt under a budget
     mcts_iterations_with_incumbent: int = 20
     refine_incumbents: bool = True
+    buffer_opt_incumbents: bool = False
+    reorder_incumbents: bool = True
     progress_every: float = 0.25
-    attempt_share: float = 0.35  # most of the wall time goal attempts may take once a plan exists
-    lns_share: float = 0.4  # most of the wall time incumbent improvement may take
+    attempt_share: float = 0.15  # most of the wall time goal attempts may take once a plan exists
+    lns_share: float = 0.7  # most of the wall time incumbent improvement may take
+    lns_temperature: float = 0.0  # annealing: accept a worse neighbour with exp(-rel. loss / T)
 
 
 def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: SearchConfig | None = None,
@@ -99,6 +102,7 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
     lns_time = 0.0
     timed = cfg.budget is None  # under a budget every decision must be repeatable
     inc_trace = None
+    cur = None  # the annealing walk's current plan: (actions, trace, cost)
 
     def offer(acts: list[Act], now: float) -> None:
         nonlocal inc_cost, inc_acts, inc_trace, first_t, final_t
@@ -111,6 +115,10 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
         if cfg.refine_incumbents:
             budget_end = min(deadline, time.perf_counter() + 0.25) if timed else None
             acts = prune(p, acts, start, deadline=budget_end)
+            if cfg.buffer_opt_incumbents:
+                acts = buffer_optimality(p, acts, start, max_passes=2, deadline=budget_end)
+            if cfg.reorder_incumbents:
+                acts = reorder(p, acts, start, deadline=budget_end, max_passes=2)
             trace = simulate(p, acts, start)
             cost = trace.total
         if inc_cost is None or cost < inc_cost - 1e-9:
@@ -163,9 +171,18 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
             attempt_time += time.perf_counter() - ta
         if cfg.lns_share > 0 and inc_acts and (not timed or lns_time <= cfg.lns_share * (now - t0)):
             ta = time.perf_counter()
-            cand = lns_candidate(p, inc_acts, inc_trace.states, rng, cfg.n_buf)
+            if cur is None or cfg.lns_temperature <= 0 or (inc_cost < cur[2] - 1e-9 and rng.random() < 0.05):
+                cur = (inc_acts, inc_trace, inc_cost)  # (re)start the walk from the best plan
+            cand = lns_candidate(p, cur[0], cur[1].states, rng, cfg.n_buf)
             if cand is not None:
                 offer(cand, time.perf_counter())
+                tr = simulate(p, cand, start) if cfg.lns_temperature > 0 else None
+                if tr is not None:
+                    loss = (tr.total - cur[2]) / max(cur[2], 1e-9)
+                    frac = min(1.0, (now - t0) / max(time_limit, 1e-9)) if timed else expansions / max(cfg.budget, 1)
+                    temp = cfg.lns_temperature * (1.0 - frac) + 1e-6
+                    if loss < 0 or rng.random() < np.exp(-loss / temp):
+                        cur = (cand, tr, tr.total)
             lns_time += time.perf_counter() - ta
         now = time.perf_counter()
         if on_progress and now - last_report >= cfg.progress_every:

@@ -12,33 +12,93 @@ from __future__ import annotations
 
 import numpy as np
 
-from planning.freespace import occupancy, summed_area, valid_centres
+from planning.freespace import occupancy, summed_area
 from planning.problem import Problem
 from planning.state import Act, State
 
 
 class FreeSpace:
-    """Free-centre masks of one state, computed lazily per object."""
+    """Free-centre masks of one state, computed lazily per object.
+
+    One summed-area table per distinct footprint size gives the occupancy under
+    every window; an object's own footprint is then subtracted analytically
+    (the overlap of two equal rectangles is a product of two 1-D terms), so
+    excluding the object costs no second table.
+    """
 
     def __init__(self, p: Problem, s: State) -> None:
         self.p = p
         self.s = s
         self.base = occupancy(p.grid, s.pos, s.below, p.sizes)
         self._cache: dict[int, np.ndarray] = {}
+        self._win: dict[tuple[int, int], np.ndarray] = {}
+        self._goal_cover: np.ndarray | None = None
+        self._goal_win: dict[tuple[int, int], np.ndarray] = {}
+        self._clear: dict[int, np.ndarray] = {}
+
+    def _windows(self, grid: np.ndarray, store: dict, size: tuple[int, int]) -> np.ndarray:
+        w = store.get(size)
+        if w is None:
+            sat = summed_area(grid)
+            sx, sy = size
+            w = sat[sx:, sy:] - sat[:-sx, sy:] - sat[sx:, :-sy] + sat[:-sx, :-sy]
+            store[size] = w
+        return w
+
+    def _masked(self, win: np.ndarray, size: tuple[int, int], own: tuple[int, int] | None) -> np.ndarray:
+        """Valid centres (H, W) where ``win`` minus the overlap with ``own`` is zero."""
+        H, W = self.p.grid
+        sx, sy = size
+        mask = np.zeros((H, W), dtype=bool)
+        if sx > H or sy > W:
+            return mask
+        if own is None:
+            free = win == 0
+        else:
+            cx = np.arange(win.shape[0]) + sx // 2
+            cy = np.arange(win.shape[1]) + sy // 2
+            ox = np.maximum(0, sx - np.abs(cx - own[0]))
+            oy = np.maximum(0, sy - np.abs(cy - own[1]))
+            free = (win - np.outer(ox, oy)) == 0
+        mask[sx // 2:sx // 2 + win.shape[0], sy // 2:sy // 2 + win.shape[1]] = free
+        return mask
 
     def mask(self, i: int) -> np.ndarray:
         m = self._cache.get(i)
         if m is None:
-            occ = self.base
-            if self.s.below[i] == -1:
-                occ = occ.copy()
-                sx, sy = self.p.sizes[i]
-                x0, y0 = self.s.pos[i][0] - sx // 2, self.s.pos[i][1] - sy // 2
-                occ[max(x0, 0):x0 + sx, max(y0, 0):y0 + sy] -= 1
-            m = valid_centres(summed_area(occ), self.p.sizes[i])
-            if self.s.below[i] == -1:
-                m[self.s.pos[i]] = False  # staying put is not a move
+            size = (int(self.p.sizes[i][0]), int(self.p.sizes[i][1]))
+            own = self.s.pos[i] if self.s.below[i] == -1 else None
+            if size[0] > self.p.grid[0] or size[1] > self.p.grid[1]:
+                m = np.zeros(self.p.grid, dtype=bool)
+            else:
+                m = self._masked(self._windows(self.base, self._win, size), size, own)
+            if own is not None:
+                m[own] = False  # staying put is not a move
             self._cache[i] = m
+        return m
+
+    def goal_clear(self, i: int) -> np.ndarray:
+        """Centres where ``i`` would not cover the goal of another object still to place."""
+        m = self._clear.get(i)
+        if m is None:
+            p, s = self.p, self.s
+            if self._goal_cover is None:
+                cover = np.zeros(p.grid, dtype=np.int16)
+                for j in range(p.n):
+                    if p.goal_below[j] != -1 or (s.below[j] == -1 and s.pos[j] == p.goal_pos[j]):
+                        continue
+                    (gx, gy), (sx, sy) = p.goal_pos[j], p.sizes[j]
+                    x0, y0 = gx - sx // 2, gy - sy // 2
+                    cover[max(x0, 0):x0 + sx, max(y0, 0):y0 + sy] += 1
+                self._goal_cover = cover
+            size = (int(p.sizes[i][0]), int(p.sizes[i][1]))
+            own_goal = p.goal_pos[i] if (p.goal_below[i] == -1 and not (
+                s.below[i] == -1 and s.pos[i] == p.goal_pos[i])) else None
+            if size[0] > p.grid[0] or size[1] > p.grid[1]:
+                m = np.zeros(p.grid, dtype=bool)
+            else:
+                m = self._masked(self._windows(self._goal_cover, self._goal_win, size), size, own_goal)
+            self._clear[i] = m
         return m
 
     def free(self, i: int, cell: tuple[int, int]) -> bool:
@@ -94,10 +154,10 @@ def sample_buffers(p: Problem, mask: np.ndarray, pick: tuple[int, int], final: t
         out.extend(int(b) for b in best)
     rest = k - len(out)
     if rest > 0:
-        pool = np.setdiff1d(np.arange(cells.shape[0]), np.asarray(out, dtype=int), assume_unique=False)
-        if pool.size:
-            pick_idx = rng.choice(pool, size=min(rest, pool.size), replace=False)
-            out.extend(int(b) for b in pick_idx)
+        taken = set(out)
+        draws = rng.choice(cells.shape[0], size=min(cells.shape[0], rest + len(taken)), replace=False)
+        out.extend(int(b) for b in draws if int(b) not in taken)
+        out = out[:k]
     return [(int(cells[b, 0]), int(cells[b, 1])) for b in out]
 
 

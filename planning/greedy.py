@@ -13,22 +13,9 @@ from __future__ import annotations
 import numpy as np
 
 from planning.expansion import FreeSpace, _cells, valid_bases
-from planning.freespace import summed_area, valid_centres
 from planning.mcts import _footprints_overlap, topmost
 from planning.problem import Problem
 from planning.state import Act, State, apply, at_goal
-
-
-def _goal_cover(p: Problem, s: State, skip: int) -> np.ndarray:
-    """Cells covered by the table goals of objects not yet at their goal (except ``skip``)."""
-    cover = np.zeros(p.grid, dtype=np.int16)
-    for i in range(p.n):
-        if i == skip or p.goal_below[i] != -1 or at_goal(p, s, i):
-            continue
-        (gx, gy), (sx, sy) = p.goal_pos[i], p.sizes[i]
-        x0, y0 = gx - sx // 2, gy - sy // 2
-        cover[max(x0, 0):x0 + sx, max(y0, 0):y0 + sy] = 1
-    return cover
 
 
 def best_buffer(p: Problem, s: State, b: int, fs: FreeSpace, rng: np.random.Generator,
@@ -41,8 +28,7 @@ def best_buffer(p: Problem, s: State, b: int, fs: FreeSpace, rng: np.random.Gene
     options: list[tuple[float, Act]] = []
     mask = fs.mask(b)
     if mask.any():
-        cover = _goal_cover(p, s, b)
-        clear = mask & valid_centres(summed_area(cover), p.sizes[b]) if cover.any() else mask
+        clear = mask & fs.goal_clear(b)
         use = clear if clear.any() else mask
         flat = np.flatnonzero(use.ravel())
         cells = _cells(p.grid)[flat]
@@ -118,10 +104,12 @@ def greedy_complete(p: Problem, start: State, rng: np.random.Generator, noise: f
             a = min(cands, key=lambda t: t[0])[1]
         else:
             best: tuple[float, Act] | None = None
+            seen: set[int] = set()
             for k in rem:
                 for b in blockers(p, s, k, above):
-                    if last_buffered.get(b, -10) == step - 1:
+                    if b in seen or last_buffered.get(b, -10) == step - 1:
                         continue
+                    seen.add(b)
                     opt = best_buffer(p, s, b, fs, rng, noise, above)
                     if opt is not None and (best is None or opt[0] < best[0]):
                         best = opt

@@ -131,9 +131,48 @@ def buffer_optimality(p: Problem, acts: list[Act], start: State | None = None, m
     return acts
 
 
+def reorder(p: Problem, acts: list[Act], start: State | None = None, deadline: float | None = None,
+            max_passes: int = 4) -> list[Act]:
+    """Relocate single actions within the sequence (the order is a tour of the arm):
+    keep the best strictly cheaper valid relocation of each action, pass by pass."""
+    start = start or initial_state(p)
+    best = _cost(p, acts, start)
+    if best is None:
+        return acts
+    for _ in range(max_passes):
+        improved = False
+        for i in range(len(acts)):
+            a = acts[i]
+            rest = acts[:i] + acts[i + 1:]
+            choice = None
+            for j in range(len(acts)):
+                if j == i:
+                    continue
+                if deadline is not None and time.perf_counter() > deadline:
+                    return acts
+                cand = rest[:j] + [a] + rest[j:]
+                c = _cost(p, cand, start)
+                if c is not None and c < best - EPS:
+                    best, choice = c, cand
+            if choice is not None:
+                acts, improved = choice, True
+        if not improved:
+            break
+    return acts
+
+
 def refine(p: Problem, acts: list[Act], start: State | None = None, deadline: float | None = None,
            max_passes: int = 4) -> list[Act]:
-    """Pruning, then buffer optimality, then pruning again (bounded)."""
+    """Pruning, buffer optimality, reordering, pruning again; repeated while it pays (bounded)."""
+    start = start or initial_state(p)
     acts = prune(p, acts, start, deadline)
-    acts = buffer_optimality(p, acts, start, max_passes=max_passes, deadline=deadline)
-    return prune(p, acts, start, deadline)
+    best = _cost(p, acts, start)
+    for _ in range(max_passes):
+        acts = buffer_optimality(p, acts, start, max_passes=max_passes, deadline=deadline)
+        acts = reorder(p, acts, start, deadline=deadline, max_passes=max_passes)
+        acts = prune(p, acts, start, deadline)
+        c = _cost(p, acts, start)
+        if c is None or c > best - EPS:
+            break
+        best = c
+    return acts
