@@ -18,6 +18,7 @@ COMMAND_MODULES = [
     "review_cmd",
     "bench_cmd",
     "scenes_cmd",
+    "emulator_cmd",
 ]
 
 EXIT_OK = 0
