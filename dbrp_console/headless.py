@@ -35,9 +35,10 @@ def default_session_dir() -> Path:
     return Path("sessions") / time.strftime("%Y%m%d-%H%M%S")
 
 
-def run_headless(opts: RunOptions, out: TextIO = sys.stdout, driver=None) -> int:
+def run_headless(opts: RunOptions, out: TextIO | None = None, driver=None) -> int:
     """Exit 0 only when every step was acknowledged (and on the stand-in the goal check passed).
     ``driver`` overrides the one the options name (tests pass a test double)."""
+    out = out or sys.stdout
     try:
         scene = load_scene(opts.scene)
     except SceneError as exc:

@@ -52,6 +52,11 @@ def render_map(items: list[MapItem], table: tuple[float, float], cols: int, rows
             return "magenta"
 
     by_id = {i.id: i for i in items}
+
+    def overlap(a: MapItem, b: MapItem) -> bool:
+        """True overlap in metres (a shared terminal cell alone is only coarse drawing)."""
+        return (abs(a.x - b.x) * 2 < a.w + b.w - 1e-9) and (abs(a.y - b.y) * 2 < a.h + b.h - 1e-9)
+
     for it in items:
         if it.on is not None and it.on in by_id:
             continue
@@ -64,7 +69,7 @@ def render_map(items: list[MapItem], table: tuple[float, float], cols: int, rows
         for r in range(max(0, r0), min(rows, r1 + 1)):
             for c in range(max(0, c0), min(cols, c1 + 1)):
                 rr = rows - 1 - r
-                if (rr, c) in owner or off:
+                if off or ((rr, c) in owner and overlap(by_id[owner[(rr, c)]], it)):
                     grid[rr][c] = ("!", "bold red reverse")
                 else:
                     grid[rr][c] = (keys.get(it.id, "?"), style)

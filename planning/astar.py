@@ -72,6 +72,7 @@ class SearchConfig:
     refine_incumbents: bool = True
     buffer_opt_incumbents: bool = False
     reorder_incumbents: bool = True
+    refine_window: float = 0.0  # candidates up to this much costlier than the incumbent get refined too
     progress_every: float = 0.25
     attempt_share: float = 0.15  # most of the wall time goal attempts may take once a plan exists
     lns_share: float = 0.7  # most of the wall time incumbent improvement may take
@@ -110,7 +111,7 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
         if trace is None:
             return
         cost = trace.total
-        if inc_cost is not None and cost >= inc_cost - 1e-9:
+        if inc_cost is not None and cost >= inc_cost * (1.0 + cfg.refine_window) - 1e-9:
             return
         if cfg.refine_incumbents:
             budget_end = min(deadline, time.perf_counter() + 0.25) if timed else None
@@ -118,7 +119,7 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
             if cfg.buffer_opt_incumbents:
                 acts = buffer_optimality(p, acts, start, max_passes=2, deadline=budget_end)
             if cfg.reorder_incumbents:
-                acts = reorder(p, acts, start, deadline=budget_end, max_passes=2)
+                acts = reorder(p, acts, start, deadline=budget_end, max_passes=2, widths=(1,), two_opt=False)
             trace = simulate(p, acts, start)
             cost = trace.total
         if inc_cost is None or cost < inc_cost - 1e-9:

@@ -132,30 +132,41 @@ def buffer_optimality(p: Problem, acts: list[Act], start: State | None = None, m
 
 
 def reorder(p: Problem, acts: list[Act], start: State | None = None, deadline: float | None = None,
-            max_passes: int = 4) -> list[Act]:
-    """Relocate single actions within the sequence (the order is a tour of the arm):
-    keep the best strictly cheaper valid relocation of each action, pass by pass."""
+            max_passes: int = 4, widths: tuple[int, ...] = (1, 2), two_opt: bool = True) -> list[Act]:
+    """Reorder the sequence (the order is a tour of the arm): relocate single actions
+    and pairs (or-opt), reverse segments (2-opt); keep strictly cheaper valid orders."""
     start = start or initial_state(p)
     best = _cost(p, acts, start)
     if best is None:
         return acts
     for _ in range(max_passes):
         improved = False
-        for i in range(len(acts)):
-            a = acts[i]
-            rest = acts[:i] + acts[i + 1:]
-            choice = None
-            for j in range(len(acts)):
-                if j == i:
-                    continue
+        # or-opt: relocate blocks of one or two consecutive actions
+        for width in widths:
+            for i in range(len(acts) - width + 1):
+                block = acts[i:i + width]
+                rest = acts[:i] + acts[i + width:]
+                choice = None
+                for j in range(len(rest) + 1):
+                    if j == i:
+                        continue
+                    if deadline is not None and time.perf_counter() > deadline:
+                        return acts
+                    cand = rest[:j] + block + rest[j:]
+                    c = _cost(p, cand, start)
+                    if c is not None and c < best - EPS:
+                        best, choice = c, cand
+                if choice is not None:
+                    acts, improved = choice, True
+        # 2-opt: reverse a segment of the arm's tour
+        for i in range(len(acts) - 1 if two_opt else 0):
+            for j in range(i + 2, len(acts) + 1):
                 if deadline is not None and time.perf_counter() > deadline:
                     return acts
-                cand = rest[:j] + [a] + rest[j:]
+                cand = acts[:i] + acts[i:j][::-1] + acts[j:]
                 c = _cost(p, cand, start)
                 if c is not None and c < best - EPS:
-                    best, choice = c, cand
-            if choice is not None:
-                acts, improved = choice, True
+                    acts, best, improved = cand, c, True
         if not improved:
             break
     return acts

@@ -70,7 +70,7 @@ class CorrectScreen(StageScreen):
                           f"(t: show {other})"))
         sel = objs[table.cursor_row].id if objs else None
         items = [MapItem(o.id, o.cls, o.x, o.y, o.w, o.h, o.on) for o in objs]
-        m = render_map(items, d.table, 20, 12, keys, frozenset([sel]) if sel else frozenset())
+        m = render_map(items, d.table, 18, 12, keys, frozenset([sel]) if sel else frozenset())
         self.query_one("#map", Static).update(m)
         problems = d.problems()
         box = self.query_one("#problems", Static)
@@ -94,7 +94,7 @@ class CorrectScreen(StageScreen):
         keys = keys_for([o.id for o in objs])
         sel = objs[min(table.cursor_row, len(objs) - 1)].id
         items = [MapItem(o.id, o.cls, o.x, o.y, o.w, o.h, o.on) for o in objs]
-        self.query_one("#map", Static).update(render_map(items, d.table, 20, 12, keys, frozenset([sel])))
+        self.query_one("#map", Static).update(render_map(items, d.table, 18, 12, keys, frozenset([sel])))
 
     # ------------------------------------------------------------------ actions
 

@@ -46,7 +46,8 @@ class ExecuteScreen(StageScreen):
             return
         for st in seg.steps:
             t.add_row(str(s.step_number(st)), st.describe(seg.scene), f"{st.cost:.3f}",
-                      Text(st.status, style=STATUS_STYLE.get(st.status, "")), st.message[:28],
+                      Text(st.status, style=STATUS_STYLE.get(st.status, "")),
+                      "" if st.status == "done" else st.message[:24],
                       key=str(st.index))
         cur = s.current_step()
         if cur is not None:

@@ -17,8 +17,8 @@ HELP_TEXT = f"""[b]DBRP operator console[/b]  (Esc closes this help)
 [b]Correct[/b]     t initial/target · enter edit the cell · : command line
             x delete object · c confirm the scene
             {EDIT_HELP}
-[b]Plan[/b]        p plan · x execute the shown plan · up/down pick an action
-            (maps: the arrangement before and after it)
+[b]Plan[/b]        p plan · o next planner · x execute the shown plan
+            up/down: an action, and the maps before and after it
 [b]Execute[/b]     s step · r run · space pause · a or esc ABORT (stops now)
             t retry · k skip · l replan from the believed arrangement
 [b]Finish[/b]      summary, goal check, where the recording is

@@ -28,7 +28,8 @@ def planner_names() -> list[str]:
 
 class PlanScreen(StageScreen):
     stage = "plan"
-    BINDINGS = [("p", "plan", "plan"), ("x", "execute", "execute plan"), ("n", "next", "next")]
+    BINDINGS = [("p", "plan", "plan"), ("o", "next_planner", "planner"), ("x", "execute", "execute plan"),
+                ("n", "next", "next")]
 
     def __init__(self) -> None:
         super().__init__()
@@ -117,8 +118,8 @@ class PlanScreen(StageScreen):
         keys = keys_for(scene.ids)
         table = (scene.grid[0] * scene.resolution, scene.grid[1] * scene.resolution)
         mover = frozenset([pl.actions[k].object])
-        before = render_map(items_from_scene(scene, pos_b, bas_b), table, 16, 7, keys, mover)
-        after = render_map(items_from_scene(scene, rp.positions[k], rp.bases[k]), table, 16, 7, keys, mover)
+        before = render_map(items_from_scene(scene, pos_b, bas_b), table, 16, 5, keys, mover)
+        after = render_map(items_from_scene(scene, rp.positions[k], rp.bases[k]), table, 16, 5, keys, mover)
         out = Text(f"before {k + 1}", style="bold")
         out.append("\n").append_text(before).append("\n")
         out.append(f"after {k + 1}", style="bold").append("\n").append_text(after)
@@ -138,6 +139,12 @@ class PlanScreen(StageScreen):
 
     def action_next(self) -> None:
         self.app.goto("execute")
+
+    def action_next_planner(self) -> None:
+        names = planner_names()
+        sel = self.query_one("#planner", Select)
+        sel.value = names[(names.index(str(sel.value)) + 1) % len(names)] if sel.value in names else names[0]
+        self.say(f"planner: {sel.value}")
 
     def settings(self) -> tuple[str, float] | None:
         planner = str(self.query_one("#planner", Select).value)

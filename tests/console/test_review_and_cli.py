@@ -74,3 +74,15 @@ def test_review_command_prints_steps(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "== setup (before execution)" in text and "== finish" in text
     assert "reply      ok" in text
+
+
+def test_dbrp_run_on_the_standin_reaches_the_goal_and_records_images(tmp_path, capsys):
+    root = tmp_path / "sim"
+    assert dbrp(["run", "--driver", "sim", "--scene", str(DEMO), "--session-dir", str(root), "--yes"]) == 0
+    out = capsys.readouterr().out
+    assert "stand-in table: all 6 objects at their goals" in out
+    review = read_recording(session_recordings(root))
+    assert sorted(review.images[0]) == ["/camera/initial/image 640x640", "/camera/target/image 640x640"]
+    assert "/camera/initial/detections" in review.entities and "/table/initial" in review.entities
+    assert "/stacks/target" in review.entities and "/plan/path" in review.entities
+    assert any(e.kind == "finish" and "goal reached" in e.text for e in review.events)
