@@ -500,7 +500,6 @@ class Session:
             if self.running is not None:
                 raise SessionError("a step is already running")
             step = self._driver_step(st)
-            self._cancel.clear()
             st.status = StepStatus.RUNNING.value
             st.attempts += 1
             self.running = st
@@ -511,7 +510,11 @@ class Session:
         self._emit("step", index=st.index)
         t0 = time.monotonic()
         try:
-            report = self.driver.execute(step, self._cancel)
+            if self._cancel.is_set():  # abort pressed before the robot was told anything
+                report = StepReport(step=st.index, status=StepStatus.INTERRUPTED,
+                                    message="aborted before the step was sent")
+            else:
+                report = self.driver.execute(step, self._cancel)
         except DriverError as exc:
             report = StepReport(step=st.index, status=StepStatus.FAILED, message=str(exc))
         except Exception as exc:  # noqa: BLE001 - a driver bug must not lose the session
@@ -543,9 +546,14 @@ class Session:
             self.save()
         return st
 
+    def arm(self) -> None:
+        """Clear an earlier abort or pause; the UI calls this (in its own thread) just
+        before it starts a step or a run, so an abort pressed after it is never lost."""
+        self._cancel.clear()
+        self._pause.clear()
+
     def run_all(self) -> StepState | None:
         """Execute steps until all are done, one does not finish, or a pause is asked."""
-        self._pause.clear()
         last = None
         while not self._pause.is_set():
             st = self.current_step()
@@ -578,6 +586,7 @@ class Session:
         if st is None or st.status not in (StepStatus.FAILED.value, StepStatus.INTERRUPTED.value):
             raise SessionError("nothing to retry: no failed or interrupted step")
         st.status, st.message = StepStatus.PENDING.value, ""
+        self._cancel.clear()
         self.save()
         self.decide(f"retry step {st.index + 1}")
         return st

@@ -80,10 +80,12 @@ class ExecuteScreen(StageScreen):
 
     def action_step(self) -> None:
         if not self._busy():
+            self.session.arm()
             self.execute_worker(False)
 
     def action_run(self) -> None:
         if not self._busy():
+            self.session.arm()
             self.execute_worker(True)
 
     @work(thread=True, exclusive=True, group="robot")

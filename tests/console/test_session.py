@@ -137,3 +137,14 @@ def test_bad_scene_file_and_bad_folder_give_clear_messages(make_session, tmp_pat
     (tmp_path / "broken" / "session.json").write_text("{not json")
     with pytest.raises(SessionFileError, match="session.json: not valid JSON"):
         Session.resume(tmp_path / "broken")
+
+
+def test_abort_before_the_step_is_sent_is_not_lost(make_session):
+    drv = FakeDriver()
+    s = planned(make_session, driver=drv)
+    s.arm()
+    s.abort()  # pressed after the UI armed the step but before the worker sent it
+    st = s.execute_next()
+    assert st.status == "interrupted" and drv.executed == [] and not drv.started.is_set()
+    s.retry()
+    assert s.execute_next().status == "done" and drv.executed == [0]
