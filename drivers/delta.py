@@ -30,13 +30,16 @@ class DriverState:
     homed: bool = False
     gripper: str = "unknown"  # "open" | "closed" | "unknown"
     holding: str | None = None
-    position: tuple[float, float, float] | None = None  # table frame, last known
+    position: tuple[float, float, float] | None = None  # table frame, last read back
+    position_ok: bool = False  # True when the firmware reported it and nothing has moved since
     stopped: bool = False
     halted: bool = False
     last_error: str = ""
 
     def describe(self) -> str:
         pos = "unknown" if self.position is None else "(" + ", ".join(f"{v:.3f}" for v in self.position) + ") m"
+        if self.position is not None and not self.position_ok:
+            pos = f"{pos} when last read, unconfirmed since"
         bits = [("connected" if self.connected else "disconnected"), ("homed" if self.homed else "not homed"),
                 f"gripper {self.gripper}", f"holding {self.holding}" if self.holding else "holding nothing",
                 f"at {pos}"]
@@ -59,6 +62,7 @@ class DeltaSerialDriver:
         self.link: GcodeLink | None = None
         self._stop = threading.Event()
         self._busy = threading.Lock()
+        self._gripper_before: tuple[str, str | None] | None = None
 
     # ------------------------------------------------------------------ lifecycle
     def connect(self) -> None:
@@ -123,6 +127,7 @@ class DeltaSerialDriver:
         xyz = gcode.parse_position(reply.lines)
         if xyz is not None:
             self.state.position = tuple(round(v, 5) for v in self.profile.calibration.to_table(*xyz))
+            self.state.position_ok = True
         return self.state.position
 
     def _robot_position(self) -> tuple[float, float, float]:
@@ -158,6 +163,7 @@ class DeltaSerialDriver:
                 link.send_now(self.profile.dialect.emergency_stop)
             except LinkError as exc:
                 self._note_failure(exc)
+            link.abort("emergency stop: the firmware is halted and answers nothing")
 
     def release(self) -> None:
         """Open the gripper where the arm stands (after a stop with something held)."""
@@ -168,17 +174,19 @@ class DeltaSerialDriver:
             self.state.gripper, self.state.holding = "open", None
 
     # ------------------------------------------------------------------ execution
-    def commands_for(self, op: Op) -> list[str]:
+    def commands_for(self, op: Op) -> list[tuple[str, str | None]]:
+        """The dialect lines of one motion op, each with what its acknowledgement means
+        for the known state (``"moved"``, ``"closed"``, ``"open"`` or None)."""
         d, g, cal = self.profile.dialect, self.profile.gripper, self.profile.calibration
         if op.kind == "move":
             x, y, z = cal.to_robot(*op.xyz)
-            return [d.render("move", x=x, y=y, z=z, feed=op.speed * 60000.0)]
+            return [(d.render("move", x=x, y=y, z=z, feed=op.speed * 60000.0), "moved")]
         if op.kind == "wait":
-            return [d.wait]
+            return [(d.wait, None)]
         if op.kind == "grip":
-            return [d.render("grip", angle=g.close_angle), d.render("dwell", ms=g.dwell_ms)]
+            return [(d.render("grip", angle=g.close_angle), "closed"), (d.render("dwell", ms=g.dwell_ms), None)]
         if op.kind == "release":
-            return [d.render("release", angle=g.open_angle), d.render("dwell", ms=g.dwell_ms)]
+            return [(d.render("release", angle=g.open_angle), "open"), (d.render("dwell", ms=g.dwell_ms), None)]
         raise DriverError(f"unknown motion op {op.kind!r}")
 
     def _note_failure(self, exc: Exception) -> None:
@@ -209,15 +217,16 @@ class DeltaSerialDriver:
             outcome, message = StepStatus.DONE, f"{step.description or step.object}: done"
             try:
                 for op in ops:
-                    for cmd in self.commands_for(op):
+                    for cmd, effect in self.commands_for(op):
                         if self._stop.is_set():
                             raise _Interrupted(f"stopped before command {sent + 1} of {total}")
                         if cancel is not None and cancel.is_set():
                             raise _Interrupted(f"cancelled before command {sent + 1} of {total}")
+                        self._before(effect)
                         reply = link.command(cmd)
                         sent += 1
                         report.exchanges.append((gcode.frame(reply.n, cmd), reply.text))
-                    self._after(op, step)
+                        self._after(effect, step)
                     if self._stop.is_set():
                         raise _Interrupted(f"stopped during command {sent} of {total} ({op.label})")
             except _Interrupted as exc:
@@ -225,9 +234,15 @@ class DeltaSerialDriver:
             except FirmwareError as exc:
                 outcome, message = StepStatus.FAILED, f"command {sent + 1} of {total}: {exc}"
                 self._note_failure(exc)
+                if self.state.gripper == "unknown" and self._gripper_before is not None:
+                    # refused, so not done: the gripper is as it was
+                    self.state.gripper, self.state.holding = self._gripper_before
             except LinkError as exc:
-                outcome, message = StepStatus.FAILED, f"command {sent + 1} of {total}: {exc}"
                 self._note_failure(exc)
+                if self._stop.is_set():  # the stop itself ended the command (emergency stop)
+                    outcome, message = StepStatus.INTERRUPTED, f"stopped during command {sent + 1} of {total}: {exc}"
+                else:
+                    outcome, message = StepStatus.FAILED, f"command {sent + 1} of {total}: {exc}"
             if outcome is StepStatus.DONE and self._stop.is_set():
                 outcome, message = StepStatus.INTERRUPTED, "stopped as the last command was acknowledged"
         pos = self.position()
@@ -235,14 +250,20 @@ class DeltaSerialDriver:
             message += f"; state: {self.state.describe()}"
         return replace(report, status=outcome, message=message, seconds=time.monotonic() - t0, position=pos)
 
-    def _after(self, op: Op, step: Step) -> None:
-        """Update the known state once every command of ``op`` is acknowledged."""
-        if op.kind == "grip":
+    def _before(self, effect: str | None) -> None:
+        """Until its ack arrives, a command's effect is not known to have happened or not."""
+        if effect == "moved":
+            self.state.position_ok = False
+        elif effect in ("open", "closed"):
+            self._gripper_before = (self.state.gripper, self.state.holding)
+            self.state.gripper = "unknown"
+
+    def _after(self, effect: str | None, step: Step) -> None:
+        """The firmware acknowledged a command: record what that means."""
+        if effect == "closed":
             self.state.gripper, self.state.holding = "closed", step.object
-        elif op.kind == "release":
+        elif effect == "open":
             self.state.gripper, self.state.holding = "open", None
-        elif op.kind == "move":
-            pass  # the position is read back (M114), not assumed
 
 
 class _Interrupted(Exception):

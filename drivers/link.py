@@ -78,6 +78,7 @@ class Reply:
 
 
 LineCallback = Callable[[str, str], None]  # (direction "send" | "recv" | "note", text)
+_ABORT = "\x00abort"  # queued by abort(): the command in flight gives up at once
 
 
 class GcodeLink:
@@ -96,6 +97,7 @@ class GcodeLink:
         self._closing = threading.Event()
         self._reader: threading.Thread | None = None
         self._next_n = 1
+        self._abort_reason = ""
 
     # ------------------------------------------------------------------ lifecycle
     def open(self) -> None:
@@ -163,6 +165,12 @@ class GcodeLink:
         """Write ``command`` unnumbered at once, ahead of anything queued (out of band)."""
         self._write(command)
 
+    def abort(self, reason: str) -> None:
+        """Make the command in flight (if any) raise :class:`LinkError` now, e.g. after an
+        emergency stop, when no acknowledgement will ever come."""
+        self._abort_reason = reason
+        self._rx.put(_ABORT)
+
     def _drain_stale(self) -> None:
         while True:
             try:
@@ -171,6 +179,8 @@ class GcodeLink:
                 return
             if item is None:
                 raise PortLost(self.lost or f"serial port {self.url} vanished")
+            if item == _ABORT:
+                continue
             self.stats.stale += 1
             self._note("note", f"stale reply ignored: {item}")
 
@@ -228,6 +238,8 @@ class GcodeLink:
                 continue
             if item is None:
                 raise PortLost(self.lost or f"serial port {self.url} vanished")
+            if item == _ABORT:
+                raise LinkError(f"line N{n} {command!r} abandoned: {self._abort_reason}")
             if gcode.is_busy(item):
                 self.stats.busy += 1
                 deadline = time.monotonic() + timeout

@@ -98,3 +98,20 @@ class SimCamera:
         return out
 
     ground_truth = detections
+
+
+def save_png(path, bgr: np.ndarray) -> None:
+    """Write a BGR uint8 image as PNG (zlib only, no imaging library needed)."""
+    import struct
+    import zlib
+
+    rgb = np.ascontiguousarray(bgr[:, :, ::-1])
+    h, w, _ = rgb.shape
+    raw = b"".join(b"\x00" + rgb[i].tobytes() for i in range(h))
+
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF)
+
+    with open(path, "wb") as f:
+        f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+                + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b""))
