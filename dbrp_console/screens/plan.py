@@ -26,14 +26,23 @@ def planner_names() -> list[str]:
         return ["strap+ds"]
 
 
+def compact(a, scene) -> str:
+    """A short action label for the side-by-side view."""
+    if a.kind == "stack":
+        return f"{a.object} on {a.on}"
+    x, y = scene.cell_to_m(a.to)
+    return f"{a.object} > {x:.2f},{y:.2f}"
+
+
 class PlanScreen(StageScreen):
     stage = "plan"
-    BINDINGS = [("p", "plan", "plan"), ("o", "next_planner", "planner"), ("x", "execute", "execute plan"),
-                ("n", "next", "next")]
+    BINDINGS = [("p", "plan", "plan"), ("o", "next_planner", "planner"), ("v", "compare", "compare"),
+                ("x", "execute", "execute plan"), ("n", "next", "next")]
 
     def __init__(self) -> None:
         super().__init__()
         self.shown: str | None = None
+        self.comparing = False
 
     def body(self) -> ComposeResult:
         with Horizontal(id="plan-controls"):
@@ -50,12 +59,15 @@ class PlanScreen(StageScreen):
                 yield DataTable(id="actions", cursor_type="row", zebra_stripes=True)
                 yield Static("", id="plan-legend")
             yield Static("", id="before-after")
+            with Vertical(id="plan-right"):
+                yield Label("", id="other-title")
+                yield DataTable(id="other-actions", cursor_type="none", zebra_stripes=True)
 
     def on_mount(self) -> None:
         cmp_ = self.query_one("#compare", DataTable)
         for c in ("planner", "actions", "cost", "seconds"):
             cmp_.add_column(c, key=c)
-        act = self.query_one("#actions", DataTable)
+        act = self.query_one("#other-actions", DataTable)
         for c in ("#", "action", "cost", "total"):
             act.add_column(c, key=c)
         super().on_mount()
@@ -76,11 +88,14 @@ class PlanScreen(StageScreen):
         if self.shown is None and s.plans:
             self.shown = next(reversed(s.plans))
         self.show_plan()
+        self.show_other()
 
     def show_plan(self) -> None:
         s = self.session
         act = self.query_one("#actions", DataTable)
-        act.clear()
+        act.clear(columns=True)  # column widths follow the (long or compact) labels
+        for c in ("#", "action", "cost", "total"):
+            act.add_column(c, key=c)
         scene = s.current_start_scene()
         if self.shown is None or scene is None or self.shown not in s.plans:
             self.query_one("#before-after", Static).update("no plan yet: p plans" if scene else
@@ -95,7 +110,8 @@ class PlanScreen(StageScreen):
         total = 0.0
         for k, (a, c) in enumerate(zip(pl.actions, rp.action_costs)):
             total += c
-            act.add_row(str(k + 1), a.describe(scene), f"{c:.3f}", f"{total:.3f}", key=str(k))
+            label = compact(a, scene) if self.comparing else a.describe(scene)
+            act.add_row(str(k + 1), label, f"{c:.3f}", f"{total:.3f}", key=str(k))
         act.add_row("", "return home", f"{rp.cost - total:.3f}", f"{rp.cost:.3f}", key="home")
         self.draw_before_after(0)
         keys = keys_for(scene.ids)
@@ -131,6 +147,47 @@ class PlanScreen(StageScreen):
         elif event.data_table.id == "compare" and event.row_key.value not in (None, self.shown):
             self.shown = event.row_key.value
             self.show_plan()
+            self.show_other()
+
+    # ------------------------------------------------------------------ side by side
+
+    def other_plan(self) -> str | None:
+        """The plan shown beside the selected one: the most recent other planner's."""
+        others = [name for name in self.session.plans if name != self.shown]
+        return others[-1] if others else None
+
+    def show_other(self) -> None:
+        table = self.query_one("#other-actions", DataTable)
+        table.clear()
+        name, scene = self.other_plan(), self.session.current_start_scene()
+        title = self.query_one("#other-title", Label)
+        if name is None or scene is None:
+            title.update("plan a second planner to compare (o, then p)")
+            return
+        pl = self.session.plans[name]
+        try:
+            rp = replay(scene, pl.actions, require_goal=False)
+        except PlanError as exc:
+            title.update(f"{name}: no longer fits ({exc})")
+            return
+        title.update(Text(f"{name}: {len(pl.actions)} actions, cost {rp.cost:.3f}", style="bold"))
+        total = 0.0
+        for k, (a, c) in enumerate(zip(pl.actions, rp.action_costs)):
+            total += c
+            table.add_row(str(k + 1), compact(a, scene), f"{c:.3f}", f"{total:.3f}")
+        table.add_row("", "return home", f"{rp.cost - total:.3f}", f"{rp.cost:.3f}")
+
+    def action_compare(self) -> None:
+        """Toggle two plans' action lists side by side (in place of the maps)."""
+        self.comparing = not self.comparing
+        self.query_one("#plan-main").set_class(self.comparing, "comparing")
+        self.show_plan()
+        self.show_other()
+        other = self.other_plan()
+        if self.comparing and other is None:
+            self.say("only one plan so far: choose another planner (o) and plan (p)")
+        elif self.comparing:
+            self.say(f"comparing {self.shown} (left) with {other} (right); v for the maps")
 
     # ------------------------------------------------------------------ actions
 

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import asyncio
+
 import pytest
 
 from dbrp_console.app import ConsoleApp
@@ -62,3 +64,32 @@ def test_execute_screen_after_one_step(snap_compare, app):
 
 def test_help_screen(snap_compare, app):
     assert snap_compare(app, terminal_size=SIZE, press=["f1"])
+
+
+def test_plan_screen_side_by_side(snap_compare, app):
+    """v shows the second planner's actions beside the selected plan's."""
+    ready(app, "plan")
+    assert snap_compare(app, terminal_size=SIZE, press=["v"])
+
+
+def test_side_by_side_lists_both_plans(app):
+    ready(app, "plan")
+    asyncio.run(_side_by_side(app))
+
+
+async def _side_by_side(app):
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        await pilot.press("v")
+        await pilot.pause()
+        screen = app.screen
+        other = screen.query_one("#other-actions")
+        mine = screen.query_one("#actions")
+        plans = app.session.plans
+        shown, second = screen.shown, screen.other_plan()
+        assert {shown, second} == {"strap+ds", "strap"}
+        assert other.row_count == len(plans[second].actions) + 1  # + return home
+        assert mine.row_count == len(plans[shown].actions) + 1
+        assert screen.query_one("#plan-main").has_class("comparing")
+        await pilot.press("v")
+        assert not screen.query_one("#plan-main").has_class("comparing")
