@@ -215,21 +215,26 @@ class SimDriver:
             return StepReport(step.index, StepStatus.FAILED,
                               f"still holding {self.holding!r} after a stop: call release() first",
                               position=self.position())
+        log: list[tuple[str, str]] = []  # (operation sent, what the simulation answered)
         try:
-            self._run(step_program(step, self.profile.motion), step, cancel)
+            self._run(step_program(step, self.profile.motion), step, cancel, log)
         except _Interrupted as exc:
+            log.append(("stop", f"interrupted: {exc}"))
             return StepReport(step.index, StepStatus.INTERRUPTED,
-                              f"{exc}; holding {self.holding or 'nothing'}", time.monotonic() - t0, self.position())
+                              f"{exc}; holding {self.holding or 'nothing'}", time.monotonic() - t0, self.position(),
+                              log)
         except DriverError as exc:
-            return StepReport(step.index, StepStatus.FAILED, str(exc), time.monotonic() - t0, self.position())
+            log.append(("(last operation)", f"error: {exc}"))
+            return StepReport(step.index, StepStatus.FAILED, str(exc), time.monotonic() - t0, self.position(), log)
         x, y, _ = self._pose(step.object)
         err = math.dist((x, y), step.place)
         if err > PLACE_TOLERANCE:
             return StepReport(step.index, StepStatus.FAILED,
                               f"{step.object} came to rest {err * 1000:.0f} mm from its place point",
-                              time.monotonic() - t0, self.position())
+                              time.monotonic() - t0, self.position(), log)
         return StepReport(step.index, StepStatus.DONE, f"{step.description or step.object}: done "
-                          f"({err * 1000:.1f} mm from the place point)", time.monotonic() - t0, self.position())
+                          f"({err * 1000:.1f} mm from the place point)", time.monotonic() - t0, self.position(),
+                          log)
 
     # ------------------------------------------------------------------ motion
     def _check(self, cancel: threading.Event | None) -> None:
@@ -238,7 +243,10 @@ class SimDriver:
         if cancel is not None and cancel.is_set():
             raise _Interrupted("cancelled")
 
-    def _run(self, ops: list[Op], step: Step | None, cancel: threading.Event | None) -> None:
+    def _run(self, ops: list[Op], step: Step | None, cancel: threading.Event | None,
+             log: list[tuple[str, str]] | None = None) -> None:
+        """Run a motion program; ``log`` gets one (operation, outcome) pair per operation,
+        the stand-in's counterpart of the delta's G-code exchanges."""
         for op in ops:
             self._check(cancel)
             if op.kind == "move":
@@ -252,6 +260,13 @@ class SimDriver:
             elif op.kind == "release":
                 self._release()
                 self.settle(self.profile.gripper.dwell_ms / 1000.0 if step else 0.0)
+            if log is not None:
+                head = op.label if op.label.startswith(op.kind) else f"{op.kind} {op.label}"
+                sent = head + (
+                    f" to ({op.xyz[0]:.3f}, {op.xyz[1]:.3f}, {op.xyz[2]:.3f}) at {op.speed:.2f} m/s"
+                    if op.xyz is not None else "")
+                x, y, z = self.effector
+                log.append((sent, f"done at ({x:.3f}, {y:.3f}, {z:.3f})"))
 
     def _move_to(self, target, speed: float, cancel) -> None:
         """Straight line with a trapezoidal speed profile (the delta's acceleration)."""
