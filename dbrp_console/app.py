@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import sys
 import threading
-import time
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
@@ -28,9 +27,9 @@ from dbrp_console.screens.execute import ExecuteScreen
 from dbrp_console.screens.finish import FinishScreen
 from dbrp_console.screens.help import HelpScreen
 from dbrp_console.screens.plan import PlanScreen
-from dbrp_console.session import ConnectConfig, Session, SessionError
+from dbrp_console.session import ConnectConfig, Session, SessionError, new_session
 from dbrp_console.store import SessionFileError
-from planning.scene import SceneError
+from planning.scene import Scene, SceneError
 from planning.scene_io import load_scene
 
 DEMO_SCENE = Path(__file__).resolve().parents[1] / "scenes" / "demo.scene.json"
@@ -56,6 +55,7 @@ PALETTE = [  # (title, help, screen mode or None, action on that screen)
     ("Run all remaining steps", "", "execute", "run"),
     ("ABORT: stop the robot now", "", "execute", "abort"),
     ("Retry the failed step", "", "execute", "retry"),
+    ("Release: open the gripper where the arm stands", "", "execute", "release"),
     ("Skip the current step", "", "execute", "skip"),
     ("Replan from the believed arrangement", "", "execute", "replan"),
     ("Help", "every key", None, "help"),
@@ -163,27 +163,27 @@ class ConsoleApp(App):
         else:
             self.call_from_thread(refresh)
 
+    def task_scene(self) -> Scene:
+        """The scene file the Connect screen names, read afresh."""
+        task = self.session.config.task
+        if not task:
+            raise SessionError("the stand-in needs a task scene (Connect screen, task scene)")
+        try:
+            return load_scene(task)
+        except SceneError as exc:
+            raise SessionError(f"task scene: {exc}") from None
+
     def connect_robot(self) -> None:
         """Build the driver for the session's config and connect + home it (worker thread).
         On a resumed stand-in session the stand-in lays out the believed arrangement."""
         s = self.session
         scene = s.current_start_scene() if s.scene is not None else None
         if scene is None and s.config.task:
-            try:
-                scene = load_scene(s.config.task)
-            except SceneError as exc:
-                raise SessionError(f"task scene: {exc}") from None
+            scene = self.task_scene()
         s.attach_driver(self.driver_factory(s.config, scene))
 
     def capture_standin(self) -> None:
-        s = self.session
-        if not s.config.task:
-            raise SessionError("the stand-in needs a task scene (Connect screen, task scene)")
-        try:
-            scene = load_scene(s.config.task)
-        except SceneError as exc:
-            raise SessionError(f"task scene: {exc}") from None
-        capture_standin(s, scene)
+        capture_standin(self.session, self.task_scene())
 
     def planner_settings(self) -> tuple[str, float]:
         try:
@@ -216,10 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
 def make_session(args) -> Session:
     if args.resume:
         return Session.resume(args.resume, connect_viewer=args.connect)
-    root = Path(args.session_dir) if args.session_dir else Path("sessions") / time.strftime("%Y%m%d-%H%M%S")
-    cfg = ConnectConfig(driver=args.driver, port=args.port, profile=args.profile,
-                        camera="stand-in" if args.driver == "sim" else "files", task=args.scene)
-    return Session.create(root, cfg, connect_viewer=args.connect)
+    return new_session(args.driver, args.scene, args.port, args.profile, args.session_dir, args.connect)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -10,6 +10,7 @@ yet a valid :class:`planning.scene.Scene`; :meth:`Draft.to_scene` builds it.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass, field, replace
 
 from planning.catalogue import Catalogue, default_catalogue
@@ -193,6 +194,7 @@ class Draft:
         if obj.cls not in catalogue.classes:
             raise DraftError(f"{which} object {obj.id!r}: class: unknown class {obj.cls!r} "
                              f"(known: {', '.join(catalogue.names)})")
+        _check_numbers(which, obj)
         objs.append(obj)
         return f"{which}: added {obj.cls} {obj.id} at ({obj.x:g}, {obj.y:g})"
 
@@ -256,19 +258,36 @@ class Draft:
     @classmethod
     def from_dict(cls, data: dict, source: str = "<draft>") -> Draft:
         try:
-            return cls(name=str(data["name"]), table=tuple(data["table"]),
-                       resolution=float(data["resolution"]), mode=str(data["mode"]),
-                       home=tuple(data["home"]) if data.get("home") else None,
-                       pick_place_cost=float(data["pick_place_cost"]),
-                       initial=[DraftObject(**o) for o in data["initial"]],
-                       target=[DraftObject(**o) for o in data["target"]],
-                       pairs=dict(data["pairs"]))
+            d = cls(name=str(data["name"]), table=tuple(data["table"]),
+                    resolution=float(data["resolution"]), mode=str(data["mode"]),
+                    home=tuple(data["home"]) if data.get("home") else None,
+                    pick_place_cost=float(data["pick_place_cost"]),
+                    initial=[DraftObject(**o) for o in data["initial"]],
+                    target=[DraftObject(**o) for o in data["target"]],
+                    pairs=dict(data["pairs"]))
         except (KeyError, TypeError, ValueError) as exc:
             raise DraftError(f"{source}: not a valid draft ({exc})") from None
+        for which in WHICH:
+            for o in d.arrangement(which):
+                try:
+                    _check_numbers(which, o)
+                except DraftError as exc:
+                    raise DraftError(f"{source}: {exc}") from None
+        return d
 
     def copy(self) -> Draft:
         return replace(self, initial=[replace(o) for o in self.initial],
                        target=[replace(o) for o in self.target], pairs=dict(self.pairs))
+
+
+def _check_numbers(which: str, obj: DraftObject) -> None:
+    """Position and footprint must be finite numbers (the footprint positive)."""
+    for name in ("x", "y", "w", "h"):
+        v = getattr(obj, name)
+        ok = isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
+        if not ok or (name in ("w", "h") and v <= 0):
+            raise DraftError(f"{which} object {obj.id!r}: {name}: must be a finite "
+                             f"{'positive ' if name in ('w', 'h') else ''}number, got {v!r}")
 
 
 def _rename(problem: str) -> str:

@@ -4,13 +4,12 @@ confirm, plan, execute every step, finish. Prints one line per stage."""
 from __future__ import annotations
 
 import sys
-import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import TextIO
 
 from dbrp_console.robot import capture_standin, open_robot
-from dbrp_console.session import ConnectConfig, Session, SessionError
+from dbrp_console.session import SessionError, new_session
+from dbrp_console.store import SessionFileError
 from drivers.base import StepStatus
 from planning.scene import SceneError
 from planning.scene_io import load_scene
@@ -31,10 +30,6 @@ class RunOptions:
     connect: str | None = None
 
 
-def default_session_dir() -> Path:
-    return Path("sessions") / time.strftime("%Y%m%d-%H%M%S")
-
-
 def run_headless(opts: RunOptions, out: TextIO | None = None, driver=None) -> int:
     """Exit 0 only when every step was acknowledged (and on the stand-in the goal check passed).
     ``driver`` overrides the one the options name (tests pass a test double)."""
@@ -44,15 +39,16 @@ def run_headless(opts: RunOptions, out: TextIO | None = None, driver=None) -> in
     except SceneError as exc:
         print(f"dbrp run: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    config = ConnectConfig(driver=opts.driver, port=opts.port, profile=opts.profile,
-                           camera="stand-in" if opts.driver == "sim" else "files", task=opts.scene)
-    root = Path(opts.session_dir) if opts.session_dir else default_session_dir()
     try:
-        session = Session.create(root, config, connect_viewer=opts.connect)
-    except (SessionError, ValueError, OSError) as exc:
-        print(f"dbrp run: session folder {root}: {exc}", file=sys.stderr)
+        session = new_session(opts.driver, opts.scene, opts.port, opts.profile, opts.session_dir, opts.connect)
+    except (SessionError, SessionFileError) as exc:
+        print(f"dbrp run: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    print(f"session: {root}", file=out)
+    except OSError as exc:
+        print(f"dbrp run: session folder {opts.session_dir or 'sessions/'}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    config = session.config
+    print(f"session: {session.store.root}", file=out)
     try:
         try:
             drv = driver if driver is not None else open_robot(config, scene)

@@ -8,7 +8,8 @@ Layout of entities (read back by :mod:`dbrp_console.review`):
 - ``robot/position`` the arm over time;
 - ``planner/incumbent``, ``planner/expansions`` planner progress scalars;
 - ``events/<kind>`` one text line per thing that happened, kind in
-  capture, correction, plan, sent, reply, step, decision, finish.
+  capture, correction, plan, sent, reply, step, decision, finish, error
+  (an unexpected failure the console caught and kept running after).
 
 Timelines: ``step`` (0 before execution, k while executing step k) and ``wall``.
 """
@@ -27,8 +28,28 @@ import rerun.blueprint as rrb
 from planning.catalogue import Catalogue, default_catalogue
 from planning.scene import Scene, resolve_positions
 
-EVENT_KINDS = ("capture", "correction", "plan", "sent", "reply", "step", "decision", "finish")
+EVENT_KINDS = ("capture", "correction", "plan", "sent", "reply", "step", "decision", "finish", "error")
 APP_ID = "dbrp-console"
+VIEWER_SCHEMES = ("rerun", "rerun+http", "rerun+https")
+VIEWER_EXAMPLE = "rerun+http://127.0.0.1:9876/proxy"
+
+
+class ViewerURLError(ValueError):
+    """The Rerun viewer address is not one Rerun can connect to; the message says why."""
+
+
+def check_viewer_url(url: str) -> None:
+    """Refuse a viewer address Rerun 0.41 would reject: SCHEME://HOST[:PORT]/proxy."""
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(url)
+    schemes = ", ".join(f"{s}://" for s in VIEWER_SCHEMES)
+    if parts.scheme not in VIEWER_SCHEMES:
+        raise ViewerURLError(f"{url!r}: the scheme must be one of {schemes} (e.g. {VIEWER_EXAMPLE})")
+    if not parts.hostname:
+        raise ViewerURLError(f"{url!r}: no host (e.g. {VIEWER_EXAMPLE})")
+    if parts.path.rstrip("/") != "/proxy" or parts.query or parts.fragment:
+        raise ViewerURLError(f"{url!r}: the path must be /proxy (e.g. {VIEWER_EXAMPLE})")
 
 
 def default_blueprint() -> rrb.Blueprint:
@@ -63,7 +84,11 @@ class Recorder:
         self.rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
         sinks: list = [rr.FileSink(str(self.path))]
         if connect:
-            sinks.append(rr.GrpcSink(connect))
+            check_viewer_url(connect)
+            try:
+                sinks.append(rr.GrpcSink(connect))
+            except RuntimeError as exc:  # rerun's own check of the address
+                raise ViewerURLError(f"{connect!r}: {exc}") from None
         self.rec.set_sinks(*sinks, default_blueprint=default_blueprint())
         self.rec.log("table", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
 

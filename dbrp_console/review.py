@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 ORDER = {"capture": 0, "correction": 1, "plan": 2, "decision": 3, "sent": 4, "reply": 5,
-         "step": 6, "finish": 7}
+         "step": 6, "finish": 7, "error": 8}
 
 
 class ReviewError(ValueError):

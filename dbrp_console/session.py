@@ -9,18 +9,20 @@ rebuilds the session from the folder and never re-runs a step reported done.
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
+import traceback
 import uuid
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from dbrp_console.draft import Draft, DraftError, DraftObject
-from dbrp_console.recording import Recorder
+from dbrp_console.recording import Recorder, ViewerURLError, check_viewer_url
 from dbrp_console.store import SESSION_FORMAT, SessionFileError, SessionStore
 from drivers.base import DriverError, StepReport, StepStatus
-from planning.plan import Action, Plan, PlanResult, Progress, load_plan, save_plan
+from planning.plan import Action, Plan, PlanFileError, PlanResult, Progress, load_plan, save_plan
 from planning.scene import Placement, Scene, SceneError
 from planning.scene_io import load_scene, save_scene
 from planning.validate import PlanError, replay
@@ -42,6 +44,13 @@ class ConnectConfig:
     camera: str = "stand-in"  # stand-in | files | opencv
     images: list[str] = field(default_factory=list)
     task: str | None = None  # scene file the stand-in lays out
+
+    @classmethod
+    def for_driver(cls, driver: str, task: str | None, port: str | None = None,
+                   profile: str | None = None) -> ConnectConfig:
+        """The stand-in comes with its own camera; a real robot starts on image files."""
+        return cls(driver=driver, port=port, profile=profile,
+                   camera="stand-in" if driver == "sim" else "files", task=task)
 
 
 @dataclass
@@ -101,6 +110,11 @@ class Session:
     def __init__(self, root: str | Path, config: ConnectConfig | None = None,
                  planner_fn: Callable[..., PlanResult] | None = None,
                  connect_viewer: str | None = None) -> None:
+        if connect_viewer:
+            try:
+                check_viewer_url(connect_viewer)
+            except ViewerURLError as exc:
+                raise SessionError(f"--connect: {exc}") from None
         self.store = SessionStore(root)
         self.config = config or ConnectConfig()
         self.stage = "connect"
@@ -109,12 +123,14 @@ class Session:
         self.draft: Draft | None = None
         self.scene: Scene | None = None
         self.plans: dict[str, Plan] = {}
+        self.plan_files: dict[str, str] = {}  # planner -> its latest plan file (older ones stay)
         self.segments: list[Segment] = []
         self.corrections: list[dict] = []
         self.images: dict[str, str] = {}
         self.driver = None
         self.camera = None
         self.robot_state = "not connected"
+        self.robot_position: tuple[float, float, float] | None = None  # last reported, never queried by the UI
         self.listeners: list[Listener] = []
         self._planner_fn = planner_fn
         self._connect_viewer = connect_viewer
@@ -122,6 +138,7 @@ class Session:
         self._pause = threading.Event()
         self._lock = threading.RLock()
         self.running: StepState | None = None
+        self._replanning = False
         self.recorder: Recorder | None = None
         self.goal_result: tuple[bool, str] | None = None
 
@@ -142,55 +159,93 @@ class Session:
         """Rebuild from the folder; a step that was running when the session died is
         marked interrupted (its outcome is unknown), never re-run by itself."""
         store = SessionStore(root)
+        where = store.path("session.json")
         data = store.read("session.json")
         if not isinstance(data, dict) or data.get("format") != SESSION_FORMAT:
-            raise SessionFileError(f"{store.path('session.json')}: not a {SESSION_FORMAT} file")
+            raise SessionFileError(f"{where}: not a {SESSION_FORMAT} file")
+        config = data.get("config")
         try:
-            s = cls(root, ConnectConfig(**data["config"]), **kw)
-            s.stage = data["stage"]
-            s.recording_id = data["recording_id"]
-            s.started = float(data["started"])
-            s.images = dict(data.get("images", {}))
-            if store.exists("draft.json"):
-                s.draft = Draft.from_dict(store.read("draft.json"), str(store.path("draft.json")))
-            if store.exists("corrections.json"):
-                s.corrections = list(store.read("corrections.json"))
-            if data.get("scene"):
-                s.scene = load_scene(store.path(data["scene"]))
-            for name, fname in data.get("plans", {}).items():
-                s.plans[name] = load_plan(store.path(fname), s.scene)
-            for k, seg in enumerate(data.get("segments", [])):
-                scene = load_scene(store.path(seg["scene"]))
-                plan = load_plan(store.path(seg["plan"]), scene)
-                steps = []
-                for st, a in zip(seg["steps"], plan.actions, strict=True):
-                    steps.append(StepState(index=int(st["index"]), action=a, cost=float(st["cost"]),
-                                           status=str(st["status"]), message=str(st.get("message", "")),
-                                           attempts=int(st.get("attempts", 0)),
-                                           seconds=float(st.get("seconds", 0.0))))
-                if len(steps) != len(plan.actions):
-                    raise SessionFileError(f"{store.path('session.json')}: segments[{k}] has "
-                                           f"{len(steps)} step states for {len(plan.actions)} actions")
-                s.segments.append(Segment(scene, plan, steps))
-        except (KeyError, TypeError, ValueError) as exc:
-            if isinstance(exc, SessionFileError | SceneError):
+            s = cls(root, ConnectConfig(**config), **kw)
+        except TypeError as exc:
+            raise SessionFileError(f"{where}: config: bad or missing ({exc})") from None
+        reading = ["session.json"]
+        try:
+            s._restore(data, reading)
+        except (PlanFileError, DraftError, SceneError) as exc:  # these name their own file
+            raise SessionFileError(str(exc)) from None
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            if isinstance(exc, SessionFileError):
                 raise
-            raise SessionFileError(f"{store.path('session.json')}: bad or missing field ({exc})") from None
+            raise SessionFileError(f"{where}: {reading[-1]}: bad or missing "
+                                   f"({type(exc).__name__}: {exc})") from None
         s._open_recorder()
-        interrupted = []
-        for seg in s.segments:
-            for st in seg.steps:
-                if st.status == StepStatus.RUNNING.value:
-                    st.status = StepStatus.INTERRUPTED.value
-                    st.message = "the session ended while this step ran; check the robot, then retry or skip"
-                    interrupted.append(st.index + 1)
+        interrupted = s._mark_interrupted()
         s.recorder.event("decision", f"session resumed at stage {s.stage}",
                          interrupted_steps=interrupted)
         s.save()
         return s
 
+    def _restore(self, data: dict, reading: list[str]) -> None:
+        """Read session.json's fields; ``reading[-1]`` names the one being read."""
+        store, where = self.store, self.store.path("session.json")
+        reading.append("stage")
+        if data["stage"] not in STAGES:
+            raise SessionFileError(f"{where}: stage: {data['stage']!r} is not one of {', '.join(STAGES)}")
+        self.stage = data["stage"]
+        reading.append("recording_id")
+        self.recording_id = str(data["recording_id"])
+        reading.append("started")
+        self.started = float(data["started"])
+        reading.append("images")
+        self.images = dict(data.get("images") or {})
+        if store.exists("draft.json"):
+            reading.append("draft.json")
+            self.draft = Draft.from_dict(store.read("draft.json"), str(store.path("draft.json")))
+        if store.exists("corrections.json"):
+            reading.append("corrections.json")
+            self.corrections = list(store.read("corrections.json"))
+        reading.append("scene")
+        if data.get("scene"):
+            self.scene = load_scene(store.path(data["scene"]))
+        for name, fname in dict(data.get("plans") or {}).items():
+            reading.append(f"plans[{name!r}]")
+            if self.scene is None:
+                raise SessionFileError(f"{where}: plans[{name!r}]: a plan but no confirmed scene")
+            self.plans[name] = load_plan(store.path(fname), self.scene)
+            self.plan_files[name] = str(fname)
+        for k, seg in enumerate(data.get("segments") or []):
+            reading.append(f"segments[{k}]")
+            self.segments.append(self._read_segment(k, seg))
+
+    def _read_segment(self, k: int, seg: dict) -> Segment:
+        store = self.store
+        scene = load_scene(store.path(seg["scene"]))
+        plan = load_plan(store.path(seg["plan"]), scene)
+        if len(seg["steps"]) != len(plan.actions):
+            raise SessionFileError(f"{store.path('session.json')}: segments[{k}] has "
+                                   f"{len(seg['steps'])} step states for {len(plan.actions)} actions")
+        steps = [StepState(index=int(st["index"]), action=a, cost=float(st["cost"]),
+                           status=str(st["status"]), message=str(st.get("message", "")),
+                           attempts=int(st.get("attempts", 0)), seconds=float(st.get("seconds", 0.0)))
+                 for st, a in zip(seg["steps"], plan.actions)]
+        return Segment(scene, plan, steps)
+
+    def _mark_interrupted(self) -> list[int]:
+        """A step still marked running when the session died: its outcome is unknown."""
+        interrupted = []
+        for seg in self.segments:
+            for st in seg.steps:
+                if st.status == StepStatus.RUNNING.value:
+                    st.status = StepStatus.INTERRUPTED.value
+                    st.message = "the session ended while this step ran; check the robot, then retry or skip"
+                    interrupted.append(st.index + 1)
+        return interrupted
+
     def _open_recorder(self) -> None:
-        self.recorder = Recorder(self.store.next_recording(), self.recording_id, self._connect_viewer)
+        try:
+            self.recorder = Recorder(self.store.next_recording(), self.recording_id, self._connect_viewer)
+        except ViewerURLError as exc:
+            raise SessionError(f"--connect: {exc}") from None
 
     def close(self) -> None:
         if self.driver is not None:
@@ -215,7 +270,7 @@ class Session:
                 "format": SESSION_FORMAT, "stage": self.stage, "config": asdict(self.config),
                 "recording_id": self.recording_id, "started": self.started, "images": self.images,
                 "scene": "scene.scene.json" if self.scene is not None else None,
-                "plans": {n: f"plans/{n}.plan.json" for n in self.plans},
+                "plans": dict(self.plan_files),
                 "segments": segs,
                 "recordings": [p.name for p in self.store.recordings()]})
 
@@ -228,23 +283,38 @@ class Session:
         self.recorder.event("decision", text, **data)
         self._emit("decision", text=text)
 
+    def record_error(self, where: str, exc: BaseException) -> str:
+        """Record an unexpected failure (a bug, not a refusal) and return the operator's message."""
+        msg = f"{where}: unexpected {type(exc).__name__}: {exc}"
+        with contextlib.suppress(Exception):  # the message still reaches the operator
+            self.recorder.event("error", msg, level="ERROR",
+                                trace="".join(traceback.format_exception(exc)))
+        self._emit("error", message=msg)
+        return msg
+
     # ================================================================== 1. connect
 
     def attach_driver(self, driver) -> None:
-        """Connect and home the robot (the driver object is built by the caller)."""
-        self.driver = driver
+        """Connect and home the robot (the driver object is built by the caller). On
+        failure the driver is closed and the session stays unconnected: connect again."""
+        name = getattr(driver, "name", "?")
+        self.driver = driver  # set now so that an abort can stop the homing
         try:
             driver.connect()
             self.robot_state = "connected"
-            self.recorder.event("sent", "connect", driver=getattr(driver, "name", "?"))
+            self.recorder.event("sent", "connect", driver=name)
             driver.home()
             self.robot_state = "homed"
-            self.recorder.event("reply", "homed", position=driver.position())
-        except DriverError as exc:
-            self.robot_state = f"error: {exc}"
-            self.recorder.event("reply", f"driver error: {exc}", level="ERROR")
-            raise SessionError(f"driver {getattr(driver, 'name', '?')}: {exc}") from None
-        pos = driver.position()
+            pos = driver.position()
+        except Exception as exc:  # noqa: BLE001 - any failure must leave a retryable session
+            self.driver = None
+            why = str(exc) if isinstance(exc, DriverError) else f"{type(exc).__name__}: {exc}"
+            self.robot_state = f"error: {why}"
+            self.recorder.event("reply", f"driver error: {why}", level="ERROR")
+            _close_quietly(driver)
+            raise SessionError(f"driver {name}: {why}") from None
+        self.robot_position = pos
+        self.recorder.event("reply", "homed", position=pos)
         if pos is not None:
             self.recorder.position(pos)
         if self.stage == "connect":
@@ -260,7 +330,15 @@ class Session:
         path = self.store.path(f"images/{which}.png")
         path.parent.mkdir(exist_ok=True)
         tmp = path.with_name(path.stem + ".tmp.png")
-        cv2.imwrite(str(tmp), image)
+        try:
+            ok = cv2.imwrite(str(tmp), image)
+        except cv2.error as exc:
+            ok, why = False, str(exc).strip().splitlines()[-1]
+        else:
+            why = "cv2.imwrite wrote nothing"
+        if not ok:
+            tmp.unlink(missing_ok=True)
+            raise SessionError(f"{path}: cannot write the {which} image ({why})")
         tmp.replace(path)
         self.images[which] = f"images/{which}.png"
         self.recorder.image(which, image)
@@ -375,14 +453,23 @@ class Session:
             rp = replay(scene, result.plan.actions)
         except PlanError as exc:
             raise SessionError(f"planner {planner} returned an invalid plan: {exc}") from None
+        fname = self._new_plan_file(planner)
+        save_plan(result.plan, scene, self.store.path(fname))
         self.plans[planner] = result.plan
-        save_plan(result.plan, scene, self.store.path(f"plans/{planner}.plan.json"))
+        self.plan_files[planner] = fname
         self.recorder.event("plan", f"{planner}: {len(result.plan.actions)} actions, cost {rp.cost:.3f}, "
                                     f"{result.seconds:.2f} s",
                             actions=[a.describe(scene) for a in result.plan.actions],
                             costs=[round(c, 4) for c in rp.action_costs])
         self.save()
         return result
+
+    def _new_plan_file(self, planner: str) -> str:
+        """``plans/P.N.plan.json``: a fresh name for every plan saved, so none is overwritten."""
+        n = 1
+        while self.store.exists(f"plans/{planner}.{n}.plan.json"):
+            n += 1
+        return f"plans/{planner}.{n}.plan.json"
 
     def current_start_scene(self) -> Scene | None:
         """Where a new plan starts: the believed arrangement once execution began."""
@@ -391,7 +478,34 @@ class Session:
         return self.believed_scene()
 
     def choose_plan(self, planner: str) -> Segment:
-        """Execute this planner's plan (from the arrangement it was planned for)."""
+        """Execute this planner's plan (from the believed arrangement), once the whole of
+        it is checked against the robot's workspace; refused while a step or replan runs."""
+        with self._lock:
+            self._refuse_busy()
+            return self._choose_plan(planner)
+
+    def _refuse_busy(self) -> None:
+        if self.running is not None:
+            raise SessionError(f"a step is running (step {self.running.index + 1}): wait for it or abort it")
+        if self._replanning:
+            raise SessionError("a replan is running: wait for it to finish")
+
+    def _check_reach(self, planner: str, scene: Scene, plan: Plan) -> None:
+        """Every point and segment of the plan against the driver's workspace, before
+        anything is sent (drivers without ``check_steps`` are not checked)."""
+        check = getattr(self.driver, "check_steps", None)
+        if check is None or not plan.actions:
+            return
+        from drivers.steps import plan_to_steps
+
+        try:
+            check(plan_to_steps(scene, plan.actions))
+        except DriverError as exc:
+            self.recorder.event("plan", f"{planner} plan refused by the workspace check: {exc}", level="WARN")
+            raise SessionError(f"the {planner} plan leaves the robot's reach, nothing was sent: {exc}; "
+                               "move the objects or plan again") from None
+
+    def _choose_plan(self, planner: str) -> Segment:
         if planner not in self.plans:
             raise SessionError(f"no plan from {planner!r} yet")
         scene = self.current_start_scene()
@@ -401,6 +515,7 @@ class Session:
         except PlanError as exc:
             raise SessionError(f"the {planner} plan does not fit the current arrangement: {exc}; "
                                "plan again") from None
+        self._check_reach(planner, scene, plan)
         seg = Segment(scene, plan, [StepState(k, a, c) for k, (a, c) in
                                     enumerate(zip(plan.actions, rp.action_costs))])
         k = len(self.segments)
@@ -499,6 +614,11 @@ class Session:
                 raise SessionError(f"step {st.index + 1} {st.status}: retry it, skip it or replan")
             if self.running is not None:
                 raise SessionError("a step is already running")
+            if self._replanning:
+                raise SessionError("a replan is running: wait for it to finish")
+            held = self.held_object()
+            if held is not None:
+                raise SessionError(_holding_message(held, st.index + 1))
             step = self._driver_step(st)
             st.status = StepStatus.RUNNING.value
             st.attempts += 1
@@ -536,6 +656,7 @@ class Session:
             self.recorder.event("sent", sent)
             self.recorder.event("reply", reply)
         if report.position is not None:
+            self.robot_position = tuple(report.position)
             self.recorder.position(report.position)
         level = "INFO" if status == StepStatus.DONE.value else "WARN"
         self.recorder.event("step", f"step {st.index + 1} {status}" + (f": {msg}" if msg else ""),
@@ -581,41 +702,96 @@ class Session:
         st = self.running
         self.decide("ABORT" + (f" during step {st.index + 1}" if st else ""))
 
+    def held_object(self) -> str | None:
+        """What the driver says its gripper holds: an object id, ``"?"`` when the
+        gripper's state is unknown, None when empty (or the driver cannot say)."""
+        drv = self.driver
+        if drv is None:
+            return None
+        held = getattr(drv, "holding", None)  # the stand-in
+        state = getattr(drv, "state", None)  # the delta's known state
+        if held is None and state is not None:
+            held = getattr(state, "holding", None)
+            if held is None and getattr(state, "homed", False) and getattr(state, "gripper", "") == "unknown":
+                held = "?"
+        return held if isinstance(held, str) else None
+
+    def release(self) -> str:
+        """Open the gripper where the arm stands (after an abort with something held);
+        blocking, call from a worker. Returns what was held."""
+        with self._lock:
+            self._refuse_busy()
+            drv = self.driver
+            if drv is None:
+                raise SessionError("no robot connected")
+            release = getattr(drv, "release", None)
+            if release is None:
+                raise SessionError(f"driver {getattr(drv, 'name', '?')} cannot open its gripper on request")
+            held = self.held_object() or "nothing"
+            self.decide(f"release the gripper where the arm stands (holding {held})")
+            try:
+                release()
+                self.robot_position = drv.position()
+            except Exception as exc:  # noqa: BLE001 - report, keep the session
+                why = str(exc) if isinstance(exc, DriverError) else f"{type(exc).__name__}: {exc}"
+                self.recorder.event("reply", f"release failed: {why}", level="ERROR")
+                raise SessionError(f"release: {why}") from None
+            self.recorder.event("reply", "gripper open", position=self.robot_position)
+            return held
+
     def retry(self) -> StepState:
-        st = self.current_step()
-        if st is None or st.status not in (StepStatus.FAILED.value, StepStatus.INTERRUPTED.value):
-            raise SessionError("nothing to retry: no failed or interrupted step")
-        st.status, st.message = StepStatus.PENDING.value, ""
-        self._cancel.clear()
-        self.save()
-        self.decide(f"retry step {st.index + 1}")
-        return st
+        """Make the failed or interrupted step pending again (refused while the gripper
+        still holds something: release it and put the object back first)."""
+        with self._lock:
+            self._refuse_busy()
+            st = self.current_step()
+            if st is None or st.status not in (StepStatus.FAILED.value, StepStatus.INTERRUPTED.value):
+                raise SessionError("nothing to retry: no failed or interrupted step")
+            held = self.held_object()
+            if held is not None:
+                raise SessionError(_holding_message(held, st.index + 1))
+            st.status, st.message = StepStatus.PENDING.value, ""
+            self._cancel.clear()
+            self.save()
+            self.decide(f"retry step {st.index + 1}")
+            return st
 
     def skip(self) -> StepState:
-        st = self.current_step()
-        if st is None:
-            raise SessionError("nothing to skip")
-        if self.running is st:
-            raise SessionError("the step is running; abort it first")
-        prev = st.status
-        st.status, st.message = SKIPPED, f"skipped by the operator (was {prev})"
-        self.save()
-        self.decide(f"skip step {st.index + 1} (was {prev})")
-        if self.current_step() is None:
-            self.stage = "finish"
+        with self._lock:
+            self._refuse_busy()
+            st = self.current_step()
+            if st is None:
+                raise SessionError("nothing to skip")
+            prev = st.status
+            st.status, st.message = SKIPPED, f"skipped by the operator (was {prev})"
             self.save()
-        return st
+            self.decide(f"skip step {st.index + 1} (was {prev})")
+            if self.current_step() is None:
+                self.stage = "finish"
+                self.save()
+            return st
+
+    @property
+    def replanning(self) -> bool:
+        return self._replanning
 
     def replan(self, planner: str = "strap+ds", time_limit: float = 5.0, seed: int = 0,
                on_progress: Callable[[Progress], None] | None = None) -> PlanResult:
-        """Plan from the believed arrangement and make that the new segment."""
-        if self.segment is None:
-            raise SessionError("nothing executed yet: plan instead")
-        self.decide(f"replan from the believed arrangement with {planner}")
-        scene = self.believed_scene()
-        result = self.plan(planner, time_limit, seed, on_progress, scene=scene)
-        if result.plan is not None:
-            self.choose_plan(planner)
+        """Plan from the believed arrangement and make that the new segment (blocking;
+        no step may start until it is done)."""
+        with self._lock:
+            self._refuse_busy()
+            if self.segment is None:
+                raise SessionError("nothing executed yet: plan instead")
+            self._replanning = True
+        try:
+            self.decide(f"replan from the believed arrangement with {planner}")
+            result = self.plan(planner, time_limit, seed, on_progress, scene=self.believed_scene())
+            if result.plan is not None:
+                with self._lock:
+                    self._choose_plan(planner)
+        finally:
+            self._replanning = False
         return result
 
     # ================================================================== 6. finish
@@ -678,3 +854,29 @@ def _goal_result(got) -> tuple[bool, str]:
         return (not got), "matches the target" if not got else "; ".join(map(str, got))
     ok = bool(getattr(got, "ok", getattr(got, "passed", False)))
     return ok, str(getattr(got, "message", "matches the target" if ok else "does not match the target"))
+
+
+def _holding_message(held: str, step: int) -> str:
+    what = "the gripper may still hold an object (its state is unknown)" if held == "?" else \
+        f"the gripper still holds {held!r}"
+    return (f"step {step}: {what}: hold the object and press o to open the gripper (or take it out "
+            "by hand), put it back where the step picks it from, then retry; or skip or replan")
+
+
+def _close_quietly(driver) -> None:
+    """Close a driver that failed to connect; its own error is the one reported."""
+    with contextlib.suppress(Exception):  # the connect error is what the operator needs
+        driver.close()
+
+
+def default_session_dir() -> Path:
+    return Path("sessions") / time.strftime("%Y%m%d-%H%M%S")
+
+
+def new_session(driver: str, task: str | None, port: str | None = None, profile: str | None = None,
+                session_dir: str | Path | None = None, connect: str | None = None,
+                **kw) -> Session:
+    """A new session folder (default ``sessions/DATE-TIME``) for this driver and task."""
+    root = Path(session_dir) if session_dir else default_session_dir()
+    return Session.create(root, ConnectConfig.for_driver(driver, task, port, profile),
+                          connect_viewer=connect, **kw)

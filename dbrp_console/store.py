@@ -7,7 +7,7 @@ DIR/corrections.json       every confirmed change, in order
 DIR/scene.scene.json       the confirmed scene (dbrp-scene/1)
 DIR/segment-K.scene.json   the scene each (re)plan started from
 DIR/segment-K.plan.json    the plan being executed in segment K (dbrp-plan/1)
-DIR/plans/P.plan.json      every planner's result, for comparison
+DIR/plans/P.N.plan.json    every plan planner P made (N = 1, 2, ...), none overwritten
 DIR/images/*.png           camera captures
 DIR/recording.rrd          the Rerun recording (recording.partN.rrd after a resume)
 ```

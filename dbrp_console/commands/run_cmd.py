@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
 import sys
 
 from dbrp_console.headless import EXIT_BAD_INPUT, RunOptions, run_headless
+from planning import DEFAULT_PLANNER, PLANNERS
 
 
 def register(sub) -> None:
@@ -17,7 +19,7 @@ def register(sub) -> None:
     p.add_argument("--port", metavar="URL", help="serial port URL (serial driver)")
     p.add_argument("--profile", metavar="FILE", help="robot profile TOML (default scenes/robots/delta.toml)")
     p.add_argument("--scene", required=True, metavar="FILE", help="task scene file")
-    p.add_argument("--planner", default="strap+ds")
+    p.add_argument("--planner", default=DEFAULT_PLANNER, choices=PLANNERS)
     p.add_argument("-t", "--time-limit", type=float, default=5.0, metavar="SECONDS")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--session-dir", metavar="DIR", help="session folder (default sessions/DATE-TIME)")
@@ -30,8 +32,9 @@ def run(args) -> int:
     if not args.yes:
         print("dbrp run: the robot will move without asking; add --yes to confirm", file=sys.stderr)
         return EXIT_BAD_INPUT
-    if args.time_limit <= 0:
-        print(f"dbrp run: --time-limit: must be positive, got {args.time_limit}", file=sys.stderr)
+    if not math.isfinite(args.time_limit) or args.time_limit <= 0:
+        print(f"dbrp run: --time-limit: must be a positive number of seconds, got {args.time_limit}",
+              file=sys.stderr)
         return EXIT_BAD_INPUT
     return run_headless(RunOptions(driver=args.driver, scene=args.scene, port=args.port,
                                    profile=args.profile, planner=args.planner, time_limit=args.time_limit,

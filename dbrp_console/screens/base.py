@@ -63,3 +63,8 @@ class StageScreen(Screen):
         msg = self.query_one("#message", Static)
         msg.update(Text(text, style="bold red" if error else "green"))
         msg.set_class(error, "error")
+
+    def worker_failed(self, where: str, exc: Exception) -> None:
+        """From a worker thread: an unexpected exception is recorded and shown, never fatal."""
+        msg = self.session.record_error(where, exc)
+        self.app.call_from_thread(self.say, msg, True)

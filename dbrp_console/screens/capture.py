@@ -60,6 +60,9 @@ class CaptureScreen(StageScreen):
         except (SessionError, CameraError) as exc:
             self.app.call_from_thread(self.say, str(exc), True)
             return
+        except Exception as exc:  # noqa: BLE001 - recorded and shown; the console stays up
+            self.worker_failed("grab from the stand-in", exc)
+            return
         self.app.call_from_thread(self._captured, "captured both arrangements from the stand-in")
 
     def _captured(self, text: str) -> None:

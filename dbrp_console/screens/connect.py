@@ -41,7 +41,7 @@ class ConnectScreen(StageScreen):
     def refresh_view(self) -> None:
         s = self.session
         drv = s.driver
-        pos = drv.position() if drv is not None else None
+        pos = s.robot_position  # as last reported; the UI thread never queries the robot
         where = f"  at ({pos[0]:.3f}, {pos[1]:.3f}, {pos[2]:.3f})" if pos else ""
         self.query_one("#robot-state", Static).update(
             f"robot: {getattr(drv, 'name', '-') if drv else '-'}  state: {s.robot_state}{where}\n"
@@ -72,7 +72,11 @@ class ConnectScreen(StageScreen):
         try:
             self.app.connect_robot()
         except SessionError as exc:
-            self.app.call_from_thread(self.say, str(exc), True)
+            self.app.call_from_thread(self.say, f"{exc}; fix it and connect again (c)", True)
+            self.app.call_from_thread(self.refresh_view)
+            return
+        except Exception as exc:  # noqa: BLE001 - recorded and shown; the console stays up
+            self.worker_failed("connect", exc)
             self.app.call_from_thread(self.refresh_view)
             return
         self.app.call_from_thread(self._connected)

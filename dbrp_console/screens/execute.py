@@ -1,5 +1,7 @@
 """5. Execute: step, run, pause, abort (driver.stop() from the UI thread while the step
-runs in a worker); each step's state; retry, skip or replan after a failure or abort."""
+runs in a worker); each step's state; retry, skip or replan after a failure or abort, and
+release (open the gripper) when an abort left something held. The UI thread never talks
+to the robot: the position shown is the last one the driver reported."""
 
 from __future__ import annotations
 
@@ -22,7 +24,11 @@ class ExecuteScreen(StageScreen):
     stage = "execute"
     BINDINGS = [("s", "step", "step"), ("r", "run", "run"), ("space", "pause", "pause"),
                 ("a", "abort", "ABORT"), ("escape", "abort", "abort"), ("t", "retry", "retry"),
-                ("k", "skip", "skip"), ("l", "replan", "replan")]
+                ("k", "skip", "skip"), ("l", "replan", "replan"), ("o", "release", "release")]
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.replanning = False
 
     def body(self) -> ComposeResult:
         with Horizontal(id="exec-main"):
@@ -63,18 +69,23 @@ class ExecuteScreen(StageScreen):
         m.append("\n").append_text(render_map(items, table, 20, 9, keys, hi))
         m.append("\n").append_text(legend(items, keys, 23))
         self.query_one("#believed", Static).update(m)
-        drv = s.driver
-        p = drv.position() if drv is not None else None
+        p = s.robot_position
         done = sum(1 for x in seg.steps if x.status == "done")
+        held = s.held_object()
         self.query_one("#robot-line", Static).update(
             f"robot {s.robot_state}" + (f" at ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f})" if p else "")
-            + f"   {done}/{len(seg.steps)} done" + ("   RUNNING" if s.running else ""))
+            + f"   {done}/{len(seg.steps)} done" + ("   RUNNING" if s.running else "")
+            + ("   REPLANNING" if self.replanning else "")
+            + (f"   HOLDING {held} (o releases)" if held else ""))
 
     # ------------------------------------------------------------------ actions
 
     def _busy(self) -> bool:
         if self.session.running is not None or self.app.robot_busy:
             self.say("the robot is moving: a or esc aborts", True)
+            return True
+        if self.replanning or self.session.replanning:
+            self.say("replanning: wait for the new plan", True)
             return True
         return False
 
@@ -99,6 +110,9 @@ class ExecuteScreen(StageScreen):
                 st = self.session.execute_next()
         except SessionError as exc:
             self.app.call_from_thread(self.say, str(exc), True)
+            return
+        except Exception as exc:  # noqa: BLE001 - recorded and shown; the console stays up
+            self.worker_failed("run" if run_all else "step", exc)
             return
         finally:
             self.app.robot_busy = False
@@ -153,18 +167,46 @@ class ExecuteScreen(StageScreen):
     def action_replan(self) -> None:
         if self._busy():
             return
+        self.replanning = True  # no step, retry or skip until the new plan is in
         self.say("replanning from the believed arrangement…")
-        self.replan_worker()
+        self.replan_worker(*self.app.planner_settings())
 
     @work(thread=True, exclusive=True, group="planner")
-    def replan_worker(self) -> None:
-        planner, t = self.app.planner_settings()
+    def replan_worker(self, planner: str, t: float) -> None:
         try:
             result = self.session.replan(planner, t)
         except SessionError as exc:
             self.app.call_from_thread(self.say, str(exc), True)
             return
+        except Exception as exc:  # noqa: BLE001 - recorded and shown; the console stays up
+            self.worker_failed("replan", exc)
+            return
+        finally:
+            self.replanning = False
+            self.app.call_from_thread(self.refresh_view)
         msg = (f"replanned with {planner}: {len(result.plan.actions)} actions, cost {result.plan.cost:.3f}"
                if result.plan else f"no plan from {planner}: {result.message}")
-        self.app.call_from_thread(self.refresh_view)
         self.app.call_from_thread(self.say, msg, result.plan is None)
+
+    def action_release(self) -> None:
+        if self._busy():
+            return
+        self.say("opening the gripper where the arm stands: hold the object…")
+        self.release_worker()
+
+    @work(thread=True, exclusive=True, group="robot")
+    def release_worker(self) -> None:
+        self.app.robot_busy = True
+        try:
+            held = self.session.release()
+        except SessionError as exc:
+            self.app.call_from_thread(self.say, str(exc), True)
+            return
+        except Exception as exc:  # noqa: BLE001 - recorded and shown; the console stays up
+            self.worker_failed("release", exc)
+            return
+        finally:
+            self.app.robot_busy = False
+            self.app.call_from_thread(self.refresh_view)
+        self.app.call_from_thread(self.say, f"gripper open (was holding {held}); put the object back "
+                                            "where the step picks it from, then t retries")

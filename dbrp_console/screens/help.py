@@ -20,7 +20,7 @@ HELP_TEXT = f"""[b]DBRP operator console[/b]  (Esc closes this help)
 [b]Plan[/b]        p plan · o next planner · x execute the shown plan
             up/down: an action, and the maps before and after it
 [b]Execute[/b]     s step · r run · space pause · a or esc ABORT (stops now)
-            t retry · k skip · l replan from the believed arrangement
+            t retry · k skip · o release · l replan (believed arrangement)
 [b]Finish[/b]      summary, goal check, where the recording is
 
 Every confirmed change is saved in the session folder.

@@ -4,6 +4,8 @@ planner's result side by side."""
 
 from __future__ import annotations
 
+import math
+
 from rich.text import Text
 from textual import work
 from textual.app import ComposeResult
@@ -208,7 +210,7 @@ class PlanScreen(StageScreen):
         raw = self.query_one("#time-limit", Input).value
         try:
             t = float(raw)
-            if t <= 0:
+            if not math.isfinite(t) or t <= 0:
                 raise ValueError
         except ValueError:
             self.say(f"time limit: expected a positive number of seconds, got {raw!r}", True)
@@ -237,6 +239,9 @@ class PlanScreen(StageScreen):
             result = self.session.plan(planner, t, 0, progress)
         except SessionError as exc:
             self.app.call_from_thread(self.say, str(exc), True)
+            return
+        except Exception as exc:  # noqa: BLE001 - recorded and shown; the console stays up
+            self.worker_failed(f"planner {planner}", exc)
             return
         self.app.call_from_thread(self._planned, planner, result)
 

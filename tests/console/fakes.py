@@ -1,5 +1,5 @@
-"""Test double for the robot: implements the ``drivers.base.Driver`` protocol, moves
-nothing, answers each step after ``step_seconds`` unless cancelled. Not product code."""
+"""Test doubles for the robot: implement the ``drivers.base.Driver`` protocol, move
+nothing, answer each step after ``step_seconds`` unless cancelled. Not product code."""
 
 from __future__ import annotations
 
@@ -12,9 +12,15 @@ from drivers.base import DriverError, Step, StepReport, StepStatus
 class FakeDriver:
     name = "fake"
 
-    def __init__(self, step_seconds: float = 0.0, fail_at: set[int] | None = None) -> None:
+    def __init__(self, step_seconds: float = 0.0, fail_at: set[int] | None = None,
+                 hold_on_stop: bool = False) -> None:
         self.step_seconds = step_seconds
         self.fail_at = set(fail_at or ())
+        self.hold_on_stop = hold_on_stop  # a stop mid-step leaves the object in the gripper
+        self.holding: str | None = None
+        self.releases = 0
+        self.closes = 0
+        self.position_threads: list[int] = []  # which threads asked for the position
         self.connected = False
         self.executed: list[int] = []  # step indices reported done, in order
         self.started = threading.Event()  # set when a step begins (tests wait on it)
@@ -38,6 +44,8 @@ class FakeDriver:
         while time.monotonic() - t0 < self.step_seconds:
             if self._stop.is_set() or (cancel is not None and cancel.is_set()):
                 self.started.clear()
+                if self.hold_on_stop:
+                    self.holding = step.object
                 return StepReport(step.index, StepStatus.INTERRUPTED, "stopped by the operator",
                                   time.monotonic() - t0, self._pos, [(sent, "ok"), ("M112", "stopped")])
             time.sleep(0.005)
@@ -56,7 +64,37 @@ class FakeDriver:
         self._stop.set()
 
     def close(self) -> None:
+        self.closes += 1
         self.connected = False
 
+    def release(self) -> None:
+        self.releases += 1
+        self.holding = None
+
     def position(self):
+        self.position_threads.append(threading.get_ident())
         return self._pos
+
+
+class FailingConnectDriver(FakeDriver):
+    """A robot whose port cannot be opened."""
+
+    def connect(self) -> None:
+        raise DriverError("cannot open /dev/ttyUSB9: no such device")
+
+
+class ReachDriver(FakeDriver):
+    """Checks plans against the bundled delta profile's workspace, as the real drivers do."""
+
+    def __init__(self, **kw) -> None:
+        super().__init__(**kw)
+        from drivers.profile import load_profile
+
+        self.profile = load_profile(None)
+        self.checked: list[int] = []  # number of steps in each checked plan
+
+    def check_steps(self, steps: list[Step]) -> None:
+        from drivers.workspace import check_steps
+
+        self.checked.append(len(steps))
+        check_steps(steps, self.profile)

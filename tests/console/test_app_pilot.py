@@ -6,11 +6,13 @@ dialog and the palette use the protocol test double (no physics needed)."""
 from __future__ import annotations
 
 import asyncio
+import threading
 
 from dbrp_console.app import ConsoleApp
+from dbrp_console.review import read_recording, session_recordings
 from dbrp_console.session import ConnectConfig, Session
 from tests.console.conftest import DEMO
-from tests.console.fakes import FakeDriver
+from tests.console.fakes import FailingConnectDriver, FakeDriver
 
 
 def message(app) -> str:
@@ -196,3 +198,112 @@ async def _test_palette_and_help(tmp_path):
         await pilot.press("enter")
         await pilot.pause(0.3)
         assert app.current_mode == "plan"
+
+
+async def until(pilot, cond, what: str, timeout: float = 10.0) -> None:
+    for _ in range(int(timeout / 0.01)):
+        if cond():
+            return
+        await pilot.pause(0.01)
+    raise AssertionError(f"{what} never happened: {message(pilot.app)}")
+
+
+async def settle(pilot) -> None:
+    await pilot.app.workers.wait_for_complete()
+    await pilot.pause()
+
+
+def test_failures_keep_the_console_up(tmp_path):
+    asyncio.run(_test_failures_keep_the_console_up(tmp_path))
+
+
+async def _test_failures_keep_the_console_up(tmp_path):
+    """A failed connect can be retried; a bad time limit is refused; a planner bug is shown
+    and recorded, and the console keeps running."""
+    robots = [FailingConnectDriver(), FakeDriver()]
+
+    def broken_planner(*a, **kw):
+        raise RuntimeError("planner bug")
+
+    root = tmp_path / "e"
+    session = Session.create(root, ConnectConfig(driver="sim", task=str(DEMO)), planner_fn=broken_planner)
+    app = ConsoleApp(session, driver_factory=lambda cfg, scene: robots.pop(0))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.press("c")
+        await settle(pilot)
+        assert "cannot open /dev/ttyUSB9" in message(app) and "connect again" in message(app)
+        assert session.driver is None and app.current_mode == "connect"
+        await pilot.press("c")
+        await settle(pilot)
+        assert session.robot_state == "homed" and app.current_mode == "capture", message(app)
+        session.load_scene_file(DEMO)
+        session.confirm_scene()
+        app.goto("plan")
+        await pilot.pause()
+        app.screen.query_one("#time-limit").value = "nan"
+        app.screen.action_plan()
+        await pilot.pause()
+        assert "time limit: expected a positive number of seconds, got 'nan'" in message(app)
+        app.screen.query_one("#time-limit").value = "1"
+        app.screen.action_plan()
+        await settle(pilot)
+        assert app.is_running
+        assert "planner strap+ds: unexpected RuntimeError: planner bug" in message(app), message(app)
+    review = read_recording(session_recordings(root))
+    assert any(e.kind == "error" and "planner bug" in e.text for e in review.events)
+
+
+def test_release_after_an_abort_and_replan_blocks_steps(tmp_path):
+    asyncio.run(_test_release_after_an_abort_and_replan_blocks_steps(tmp_path))
+
+
+async def _test_release_after_an_abort_and_replan_blocks_steps(tmp_path):
+    from planning import plan as real_plan
+
+    gate, inside = threading.Event(), threading.Event()
+
+    def planner(*a, **kw):
+        if kw.get("time_limit") == 5.0 and len(session.segments) == 1:  # the replan
+            inside.set()
+            assert gate.wait(10.0)
+        return real_plan(*a, **kw)
+
+    robot = FakeDriver(step_seconds=10.0, hold_on_stop=True)
+    session = Session.create(tmp_path / "r", ConnectConfig(driver="sim", task=str(DEMO)), planner_fn=planner)
+    app = ConsoleApp(session, driver_factory=lambda cfg, scene: robot)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.press("c")
+        await settle(pilot)
+        session.load_scene_file(DEMO)
+        session.confirm_scene()
+        session.plan("strap+ds", 2.0)
+        session.choose_plan("strap+ds")
+        first = session.segment.steps[0].action.object
+        app.goto("execute")
+        await pilot.pause()
+        await pilot.press("s")
+        await started(pilot, robot)
+        await pilot.press("a")
+        await settle(pilot)
+        assert robot.holding == first
+        assert f"HOLDING {first}" in str(app.screen.query_one("#robot-line").render())
+        await pilot.press("t")
+        await pilot.pause()
+        assert f"the gripper still holds '{first}'" in message(app) and "press o" in message(app)
+        await pilot.press("o")
+        await settle(pilot)
+        assert robot.releases == 1 and robot.holding is None and "gripper open" in message(app)
+        robot.step_seconds = 0.0
+        await pilot.press("t")
+        await settle(pilot)
+        assert session.segment.steps[0].status == "done", message(app)
+        await pilot.press("l")
+        await until(pilot, inside.is_set, "the replan")
+        await pilot.press("s")
+        await pilot.pause()
+        assert "replanning: wait for the new plan" in message(app)
+        assert robot.executed == [0]
+        gate.set()
+        await settle(pilot)
+        assert len(session.segments) == 2 and "replanned with strap+ds" in message(app), message(app)
+    assert threading.get_ident() not in robot.position_threads  # the UI thread never asked the robot

@@ -89,3 +89,21 @@ def test_draft_file_round_trip(demo_scene):
     assert Draft.from_dict(d.to_dict()).to_dict() == d.to_dict()
     with pytest.raises(DraftError, match="draft.json: not a valid draft"):
         Draft.from_dict({"name": "x"}, "draft.json")
+
+
+@pytest.mark.parametrize("field, value", [("x", float("nan")), ("y", float("inf")), ("w", 0.0),
+                                          ("h", float("-inf"))])
+def test_add_refuses_non_finite_numbers(demo_scene, field, value):
+    d = Draft.from_scene(demo_scene)
+    obj = DraftObject("cube-9", "box", 0.5, 0.5, 0.1, 0.1)
+    setattr(obj, field, value)
+    with pytest.raises(DraftError, match=rf"target object 'cube-9': {field}: must be a finite"):
+        d.add("target", obj)
+    assert all(o.id != "cube-9" for o in d.target) and d.problems() == []
+
+
+def test_draft_file_with_nan_names_the_file_object_and_field(demo_scene):
+    data = Draft.from_scene(demo_scene).to_dict()
+    data["initial"][1]["y"] = float("nan")
+    with pytest.raises(DraftError, match=r"draft.json: initial object 'spoon-1': y: must be a finite number"):
+        Draft.from_dict(data, "s/draft.json")

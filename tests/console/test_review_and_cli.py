@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import io
 
+import pytest
+
 from dbrp_console.cli import main as dbrp
 from dbrp_console.headless import RunOptions, run_headless
 from dbrp_console.review import format_review, read_recording, session_recordings
@@ -86,3 +88,22 @@ def test_dbrp_run_on_the_standin_reaches_the_goal_and_records_images(tmp_path, c
     assert "/camera/initial/detections" in review.entities and "/table/initial" in review.entities
     assert "/stacks/target" in review.entities and "/plan/path" in review.entities
     assert any(e.kind == "finish" and "goal reached" in e.text for e in review.events)
+
+
+def test_run_refuses_bad_planner_time_limit_and_viewer_url(tmp_path, capsys):
+    base = ["run", "--driver", "sim", "--scene", str(DEMO), "--yes", "--session-dir", str(tmp_path / "s")]
+    with pytest.raises(SystemExit) as exc:
+        dbrp(base + ["--planner", "bogus"])
+    assert exc.value.code == 2 and "--planner: invalid choice: 'bogus'" in capsys.readouterr().err
+    assert dbrp(base + ["-t", "nan"]) == 2
+    assert "--time-limit: must be a positive number of seconds, got nan" in capsys.readouterr().err
+    assert dbrp(base + ["--connect", "localhost:9876"]) == 2
+    assert "dbrp run: --connect: 'localhost:9876': the scheme must be one of rerun://" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
+
+
+def test_console_refuses_a_bad_viewer_url(tmp_path, capsys):
+    from dbrp_console.app import main as console
+
+    assert console(["--connect", "bogus", "--session-dir", str(tmp_path / "c")]) == 2
+    assert "dbrp-console: --connect: 'bogus': the scheme must be one of" in capsys.readouterr().err

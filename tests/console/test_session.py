@@ -3,14 +3,24 @@
 from __future__ import annotations
 
 import json
+import re
 import threading
 
+import numpy as np
 import pytest
 
-from dbrp_console.session import Session, SessionError
+from dbrp_console.draft import DraftError
+from dbrp_console.editcmd import apply_command
+from dbrp_console.session import ConnectConfig, Session, SessionError
 from dbrp_console.store import SessionFileError
 from planning.validate import replay
-from tests.console.fakes import FakeDriver
+from tests.console.conftest import DEMO
+from tests.console.fakes import FailingConnectDriver, FakeDriver, ReachDriver
+
+FAR_SCENE = {"format": "dbrp-scene/1", "name": "far", "table": {"size": [2.0, 2.0], "resolution": 0.01},
+             "robot": {"mode": "stationary", "pick_place_cost": 0.2},
+             "objects": [{"id": "box-1", "class": "box", "start": {"at": [0.5, 0.5]},
+                          "goal": {"at": [1.8, 1.8]}}]}
 
 
 def planned(make_session, driver=None, name="session"):
@@ -33,7 +43,7 @@ def test_full_run_reaches_goal_and_saves_everything(make_session):
     assert summary.cost_executed == pytest.approx(summary.cost_planned)
     data = json.loads((s.store.root / "session.json").read_text())
     assert [st["status"] for st in data["segments"][0]["steps"]] == ["done"] * len(s.segment.steps)
-    for name in ("scene.scene.json", "draft.json", "segment-0.plan.json", "plans/strap+ds.plan.json",
+    for name in ("scene.scene.json", "draft.json", "segment-0.plan.json", "plans/strap+ds.1.plan.json",
                  "recording.rrd"):
         assert (s.store.root / name).is_file(), name
 
@@ -148,3 +158,190 @@ def test_abort_before_the_step_is_sent_is_not_lost(make_session):
     assert st.status == "interrupted" and drv.executed == [] and not drv.started.is_set()
     s.retry()
     assert s.execute_next().status == "done" and drv.executed == [0]
+
+
+def running_step(s, drv):
+    """Start the current step in a worker thread; return the thread once the robot is in it."""
+    worker = threading.Thread(target=s.execute_next)
+    worker.start()
+    assert drv.started.wait(5.0)
+    return worker
+
+
+def test_failed_connect_can_be_retried(tmp_path):
+    s = Session.create(tmp_path / "c", ConnectConfig(driver="serial", port="fake", task=str(DEMO)))
+    broken = FailingConnectDriver()
+    with pytest.raises(SessionError, match="driver fake: cannot open /dev/ttyUSB9: no such device"):
+        s.attach_driver(broken)
+    assert s.driver is None and broken.closes == 1 and s.stage == "connect"
+    s.attach_driver(FakeDriver())
+    assert s.robot_state == "homed" and s.stage == "capture"
+    s.close()
+
+
+def test_replan_choose_skip_retry_refused_while_a_step_runs(make_session):
+    drv = FakeDriver(step_seconds=5.0)
+    s = planned(make_session, driver=drv)
+    worker = running_step(s, drv)
+    for op in (lambda: s.replan("strap+ds", 1.0), lambda: s.choose_plan("strap+ds"), s.skip, s.retry,
+               s.release):
+        with pytest.raises(SessionError, match="a step is running"):
+            op()
+    s.abort()
+    worker.join(5.0)
+    assert len(s.segments) == 1 and s.segment.steps[0].status == "interrupted"
+
+
+def test_no_step_starts_while_a_replan_runs(make_session):
+    from planning import plan as real_plan
+
+    gate, inside = threading.Event(), threading.Event()
+
+    def slow_planner(*a, **kw):
+        inside.set()
+        assert gate.wait(10.0)
+        return real_plan(*a, **kw)
+
+    s = planned(make_session)
+    assert s.execute_next().status == "done"
+    s._planner_fn = slow_planner
+    worker = threading.Thread(target=s.replan, args=("strap+ds", 1.0))
+    worker.start()
+    assert inside.wait(10.0)
+    with pytest.raises(SessionError, match="a replan is running"):
+        s.execute_next()
+    with pytest.raises(SessionError, match="a replan is running"):
+        s.choose_plan("strap+ds")
+    gate.set()
+    worker.join(10.0)
+    assert len(s.segments) == 2 and s.execute_next().status == "done"
+
+
+def test_non_finite_coordinates_are_refused_with_object_and_field(make_session):
+    s = make_session()
+    s.load_scene_file(s.config.task)
+    before = len(s.corrections)
+    with pytest.raises(DraftError, match=r"initial object 'box-2': x: must be a finite number, got nan"):
+        apply_command(s, "initial", "add box nan 0.1")
+    with pytest.raises(DraftError, match=r"target object 'apple-2': y: must be a finite number, got inf"):
+        apply_command(s, "target", "add apple 0.2 inf")
+    assert len(s.corrections) == before and s.problems() == []
+
+
+def test_bad_viewer_url_is_refused_before_any_folder_is_made(tmp_path):
+    for url, why in (("bogus", "the scheme must be one of rerun://"),
+                     ("rerun+http://127.0.0.1:9876", "the path must be /proxy")):
+        with pytest.raises(SessionError, match=re.escape(f"--connect: '{url}': {why}")):
+            Session.create(tmp_path / "v", ConnectConfig(), connect_viewer=url)
+    assert not (tmp_path / "v").exists()
+
+
+def test_abort_while_holding_needs_release_before_retry(make_session):
+    drv = FakeDriver(step_seconds=5.0, hold_on_stop=True)
+    s = planned(make_session, driver=drv)
+    first = s.segment.steps[0].action.object
+    worker = running_step(s, drv)
+    s.abort()
+    worker.join(5.0)
+    assert drv.holding == first
+    with pytest.raises(SessionError, match=f"step 1: the gripper still holds '{first}': .*press o"):
+        s.retry()
+    assert s.current_step().status == "interrupted"
+    assert s.release() == first and drv.releases == 1 and drv.holding is None
+    drv.step_seconds = 0.0
+    s.retry()
+    assert s.execute_next().status == "done" and drv.executed == [0]
+
+
+def test_release_on_the_delta_state_and_unknown_gripper(make_session):
+    from drivers.delta import DriverState
+
+    drv = FakeDriver()
+    s = make_session(driver=drv)
+    drv.state = DriverState(connected=True, homed=True, gripper="closed", holding="mug-1")
+    assert s.held_object() == "mug-1"
+    drv.state = DriverState(connected=True, homed=True, gripper="unknown")
+    assert s.held_object() == "?"
+    drv.state = DriverState(connected=True, homed=True, gripper="open")
+    assert s.held_object() is None
+
+
+def test_unreachable_plan_is_refused_before_anything_is_sent(make_session, tmp_path):
+    far = tmp_path / "far.scene.json"
+    far.write_text(json.dumps(FAR_SCENE))
+    drv = ReachDriver()
+    s = make_session(driver=drv)
+    s.load_scene_file(far)
+    s.confirm_scene()
+    assert s.plan("strap+ds", 2.0).plan is not None
+    with pytest.raises(SessionError, match=r"the strap\+ds plan leaves the robot's reach, nothing was sent: "
+                                           r"step 1: point 'over place' at table \(1.800, 1.800, 0.150\) m"):
+        s.choose_plan("strap+ds")
+    assert drv.checked == [1] and s.segments == [] and drv.executed == [] and not drv.started.is_set()
+
+
+def test_the_demo_plan_passes_the_workspace_check(make_session):
+    drv = ReachDriver()
+    s = planned(make_session, driver=drv)
+    assert drv.checked == [len(s.segment.steps)]
+
+
+def test_step_reports_update_the_cached_position(make_session):
+    drv = FakeDriver()
+    s = planned(make_session, driver=drv)
+    asked = len(drv.position_threads)
+    s.execute_next()
+    assert s.robot_position == drv._pos != (0.5, 0.5, 0.2)  # where the report says the arm ended
+    assert len(drv.position_threads) == asked  # taken from the report, not queried
+
+
+def test_every_plan_file_is_kept_and_resume_loads_the_latest(make_session):
+    s = make_session()
+    s.load_scene_file(s.config.task)
+    s.confirm_scene()
+    first = s.plan("strap+ds", 1.0, seed=0).plan
+    second = s.plan("strap+ds", 1.0, seed=1).plan
+    root = s.store.root
+    assert (root / "plans/strap+ds.1.plan.json").is_file() and (root / "plans/strap+ds.2.plan.json").is_file()
+    assert first is not None and second is not None
+    s.close()
+    r = Session.resume(root)
+    assert r.plan_files == {"strap+ds": "plans/strap+ds.2.plan.json"}
+    assert r.plans["strap+ds"].actions == second.actions
+    r.close()
+
+
+def broken_copy(make_session, edit):
+    """A finished-planning session folder, then ``edit(root, data)`` breaks it."""
+    s = planned(make_session)
+    root = s.store.root
+    s.close()
+    data = json.loads((root / "session.json").read_text())
+    edit(root, data)
+    (root / "session.json").write_text(json.dumps(data))
+    return root
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda root, d: d.update(stage="bogus"), r"session.json: stage: 'bogus' is not one of connect, capture"),
+    (lambda root, d: d.update(config=None), r"session.json: config: bad or missing"),
+    (lambda root, d: d.update(started="soon"), r"session.json: started: bad or missing \(ValueError"),
+    (lambda root, d: d["segments"][0].update(steps=[]), r"segments\[0\] has 0 step states for 5 actions"),
+    (lambda root, d: d["segments"][0].update(steps=[{"status": "done"}] * 5),
+     r"session.json: segments\[0\]: bad or missing \(KeyError: 'index'\)"),
+    (lambda root, d: d["segments"].append("junk"), r"session.json: segments\[1\]: bad or missing"),
+    (lambda root, d: (root / "segment-0.plan.json").write_text('{"format": "nope"}'),
+     r"segment-0.plan.json: not a dbrp-plan/1 file"),
+    (lambda root, d: (root / "draft.json").write_text('{"name": 3}'), r"draft.json: not a valid draft"),
+])
+def test_malformed_session_folder_names_the_file_and_field(make_session, edit, message):
+    root = broken_copy(make_session, edit)
+    with pytest.raises(SessionFileError, match=message):
+        Session.resume(root)
+
+
+def test_image_that_cannot_be_written_names_the_file(make_session):
+    s = make_session()
+    with pytest.raises(SessionError, match=r"images/initial.png: cannot write the initial image"):
+        s.capture_image("initial", np.zeros((0, 0, 3), dtype=np.uint8))
+    assert "initial" not in s.images and not (s.store.root / "images" / "initial.png").exists()
