@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
@@ -9,6 +10,7 @@ import numpy as np
 
 from planning.astar import SearchConfig, astar
 from planning.catalogue import Catalogue, default_catalogue
+from planning.feasibility import infeasibility_reason
 from planning.mcts import mcts_solve
 from planning.plan import Action, Plan, PlanResult, Progress
 from planning.problem import Problem, compile_problem
@@ -57,8 +59,10 @@ def plan(scene: Scene, planner: str = DEFAULT_PLANNER, time_limit: float = 10.0,
     the incumbent is returned.
     """
     stacking = stacking_of(planner)
-    if time_limit <= 0:
-        raise PlannerError(f"time limit must be positive, got {time_limit}")
+    if not math.isfinite(time_limit) or time_limit <= 0:
+        raise PlannerError(f"time limit must be a positive number of seconds, got {time_limit}")
+    if budget is not None and budget < 1:
+        raise PlannerError(f"budget must be at least 1, got {budget}")
     if buffers < 1:
         raise PlannerError(f"--buffers must be at least 1, got {buffers}")
     catalogue = catalogue or default_catalogue()
@@ -66,6 +70,9 @@ def plan(scene: Scene, planner: str = DEFAULT_PLANNER, time_limit: float = 10.0,
     t0 = time.perf_counter()
     p = compile_problem(scene, stacking, catalogue)
     rng = np.random.default_rng(seed)
+    reason = infeasibility_reason(p)
+    if reason is not None:
+        return PlanResult(None, False, time.perf_counter() - t0, 0, message=reason)
     if is_goal(p, initial_state(p)):
         pl = Plan(scene.name, scene.mode, [], 0.0, planner, seed, time_limit, 0.0)
         return PlanResult(pl, True, 0.0, 0, 0.0, 0.0, "already at the goal", [(0.0, 0.0)])

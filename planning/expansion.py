@@ -14,7 +14,7 @@ import numpy as np
 
 from planning.freespace import occupancy, summed_area
 from planning.problem import Problem
-from planning.state import Act, State
+from planning.state import Act, State, extents_of, stack_fits
 
 
 class FreeSpace:
@@ -29,7 +29,8 @@ class FreeSpace:
     def __init__(self, p: Problem, s: State) -> None:
         self.p = p
         self.s = s
-        self.base = occupancy(p.grid, s.pos, s.below, p.sizes)
+        self.ext = extents_of(p, s)
+        self.base = occupancy(p.grid, s.pos, s.below, p.sizes, extents=self.ext)
         self._cache: dict[int, np.ndarray] = {}
         self._win: dict[tuple[int, int], np.ndarray] = {}
         self._goal_cover: np.ndarray | None = None
@@ -66,7 +67,7 @@ class FreeSpace:
     def mask(self, i: int) -> np.ndarray:
         m = self._cache.get(i)
         if m is None:
-            size = (int(self.p.sizes[i][0]), int(self.p.sizes[i][1]))
+            size = (int(self.ext[i][0]), int(self.ext[i][1]))
             own = self.s.pos[i] if self.s.below[i] == -1 else None
             if size[0] > self.p.grid[0] or size[1] > self.p.grid[1]:
                 m = np.zeros(self.p.grid, dtype=bool)
@@ -108,7 +109,7 @@ class FreeSpace:
             return bool(m[cell])
         p, s = self.p, self.s
         H, W = p.grid
-        sx, sy = int(p.sizes[i][0]), int(p.sizes[i][1])
+        sx, sy = int(self.ext[i][0]), int(self.ext[i][1])
         x0, y0 = cell[0] - sx // 2, cell[1] - sy // 2
         if x0 < 0 or y0 < 0 or x0 + sx > H or y0 + sy > W:
             return False
@@ -173,8 +174,12 @@ def valid_bases(p: Problem, s: State, i: int, above: list[int]) -> list[int]:
         own.add(k)
         k = above[k]
     row = p.can_stack[i]
-    return [j for j in range(p.n) if row[j] and above[j] == -1 and j != i and j not in own
-            and s.below[i] != j]
+    out = [j for j in range(p.n) if row[j] and above[j] == -1 and j != i and j not in own
+           and s.below[i] != j]
+    if out and p.wide_children:
+        ext = extents_of(p, s)
+        out = [j for j in out if stack_fits(p, s, i, j, ext)]
+    return out
 
 
 def expand(p: Problem, s: State, rng: np.random.Generator, n_buf: int = 4, last_obj: int = -1,

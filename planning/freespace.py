@@ -10,13 +10,34 @@ from __future__ import annotations
 import numpy as np
 
 
-def occupancy(grid: tuple[int, int], pos, below, sizes: np.ndarray, exclude: int = -1) -> np.ndarray:
-    """Count of table-level footprints covering each cell (``exclude``: an object left out)."""
+def chain_extents(below, sizes: np.ndarray) -> np.ndarray:
+    """``(n, 2)``: per object, the footprint of what moves with it (itself and everything
+    above it), the per-axis maximum of their sizes. A spoon lying across a mug makes the
+    mug's stack as long as the spoon; the planner must keep that much room free."""
+    n = len(below)
+    ext = np.array(sizes, dtype=int).reshape(n, 2).copy()
+    above = [-1] * n
+    for i, b in enumerate(below):
+        if b != -1:
+            above[b] = i
+    for i in range(n):
+        k = above[i]
+        while k != -1:
+            ext[i] = np.maximum(ext[i], sizes[k])
+            k = above[k]
+    return ext
+
+
+def occupancy(grid: tuple[int, int], pos, below, sizes: np.ndarray, exclude: int = -1,
+              extents: np.ndarray | None = None) -> np.ndarray:
+    """Count of table-level stack footprints covering each cell (``exclude``: a stack left
+    out). A stack covers its root's cell with the extent of everything in it."""
     occ = np.zeros(grid, dtype=np.int16)
+    ext = chain_extents(below, sizes) if extents is None else extents
     for i, (p, b) in enumerate(zip(pos, below)):
         if b != -1 or i == exclude:
             continue
-        sx, sy = sizes[i]
+        sx, sy = ext[i]
         x0, y0 = p[0] - sx // 2, p[1] - sy // 2
         occ[max(x0, 0):x0 + sx, max(y0, 0):y0 + sy] += 1
     return occ

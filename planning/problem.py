@@ -35,6 +35,7 @@ class Problem:
     metric: Metric
     stacking: str
     separation: np.ndarray  # (n,) min centre distance to any other footprint it cannot overlap
+    wide_children: bool = False  # some object is wider than another on an axis: stacks may grow
 
     @property
     def mode(self) -> str:
@@ -91,4 +92,5 @@ def compile_problem(scene: Scene, stacking: str = "ds", catalogue: Catalogue | N
         c_pp=scene.pick_place_cost, nu=normaliser(scene.grid),
         metric=make_metric(scene.mode, scene.grid, paper=paper_metric), stacking=stacking,
         separation=_min_separation(sizes),
+        wide_children=bool(n and not (sizes == sizes[0]).all()),
     )

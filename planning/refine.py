@@ -15,7 +15,7 @@ from planning.expansion import _cells
 from planning.freespace import occupancy, summed_area, valid_centres
 from planning.problem import Problem
 from planning.simulate import simulate
-from planning.state import Act, State, initial_state
+from planning.state import Act, State, extents_of, initial_state
 
 EPS = 1e-9
 
@@ -95,8 +95,9 @@ def buffer_optimality(p: Problem, acts: list[Act], start: State | None = None, m
             mask = None
             for t in range(b + 1, i + 1):
                 s = states[t]
-                occ = occupancy(p.grid, s.pos, s.below, p.sizes, exclude=o)
-                m = valid_centres(summed_area(occ), p.sizes[o])
+                ext = extents_of(p, s)
+                occ = occupancy(p.grid, s.pos, s.below, p.sizes, exclude=o, extents=ext)
+                m = valid_centres(summed_area(occ), ext[o])
                 mask = m if mask is None else (mask & m)
                 if not mask.any():
                     break

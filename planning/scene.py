@@ -191,9 +191,24 @@ def check_arrangement(scene: Scene, which: str, catalogue: Catalogue) -> list[st
                 break
             seen.append(cur)
             cur = getattr(by_id[cur], which).on
-    # overlaps between table-level footprints
-    table = [(o.id, footprint_bounds(getattr(o, which).at, o.size)) for o in scene.objects
-             if getattr(o, which).on is None and getattr(o, which).at is not None]
+    # overlaps between table-level stacks (a stack is as wide as its widest member)
+    if problems:
+        return problems
+    roots = {}
+    for o in scene.objects:
+        r = o
+        while getattr(r, which).on is not None:
+            r = by_id[getattr(r, which).on]
+        roots.setdefault(r.id, []).append(o)
+    table = []
+    for rid, members in roots.items():
+        size = (max(m.size[0] for m in members), max(m.size[1] for m in members))
+        at = getattr(by_id[rid], which).at
+        b = footprint_bounds(at, size)
+        if size != by_id[rid].size and (b[0] < 0 or b[2] < 0 or b[1] > h - 1 or b[3] > w - 1):
+            problems.append(f"object {rid!r}: its stack in {which} reaches off the table "
+                            f"(a wider object stands on it)")
+        table.append((rid, b))
     for i in range(len(table)):
         for j in range(i + 1, len(table)):
             if _overlap(table[i][1], table[j][1]):

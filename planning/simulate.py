@@ -14,6 +14,7 @@ from planning.state import (
     Act,
     State,
     apply,
+    extents_of,
     initial_state,
     is_goal,
     may_pick,
@@ -35,8 +36,9 @@ def legal(p: Problem, s: State, a: Act) -> bool:
         return a.on is not None and may_stack(p, s, a.obj, a.on, above)
     if not may_pick(p, s, a.obj, above) or a.to is None:
         return False
-    occ = occupancy(p.grid, s.pos, s.below, p.sizes, exclude=a.obj)
-    return is_free(occ, a.to, p.sizes[a.obj])
+    ext = extents_of(p, s)
+    occ = occupancy(p.grid, s.pos, s.below, p.sizes, exclude=a.obj, extents=ext)
+    return is_free(occ, a.to, ext[a.obj])
 
 
 def simulate(p: Problem, acts: list[Act], start: State | None = None, require_goal: bool = True) -> Trace | None:

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planning.freespace import is_free, occupancy
+from planning.freespace import chain_extents, is_free, occupancy
 from planning.problem import Problem
 
 
@@ -95,16 +95,53 @@ def may_stack(p: Problem, s: State, i: int, j: int, above: list[int] | None = No
         if k == j:
             return False
         k = above[k]
-    return may_pick(p, s, i, above)
+    return may_pick(p, s, i, above) and stack_fits(p, s, i, j)
+
+
+def extents_of(p: Problem, s: State) -> np.ndarray:
+    """Stack footprints of ``s`` (:func:`planning.freespace.chain_extents`); when every
+    object has one size they are just the sizes, and nothing is computed."""
+    return chain_extents(s.below, p.sizes) if p.wide_children else p.sizes
+
+
+def root_of(s: State, j: int) -> int:
+    while s.below[j] != -1:
+        j = s.below[j]
+    return j
+
+
+def stack_fits(p: Problem, s: State, i: int, j: int, extents: np.ndarray | None = None) -> bool:
+    """Whether the stack under ``j`` still has room on the table once ``i``'s stack is put
+    on it (a wider child makes the stack's footprint grow). Always true when ``i``'s
+    stack is no wider than ``j``'s root stack."""
+    if not p.wide_children:
+        return True
+    ext = extents_of(p, s) if extents is None else extents
+    r = root_of(s, j)
+    grown = np.maximum(ext[r], ext[i])
+    if (grown <= ext[r]).all():
+        return True
+    below = list(s.below)
+    below[i] = -2  # i's stack leaves its place (not on the table, not on anything)
+    others = [k for k in range(p.n) if k != r]
+    occ = np.zeros(p.grid, dtype=np.int16)
+    for k in others:
+        if below[k] != -1:
+            continue
+        sx, sy = ext[k]
+        x0, y0 = s.pos[k][0] - sx // 2, s.pos[k][1] - sy // 2
+        occ[max(x0, 0):x0 + sx, max(y0, 0):y0 + sy] += 1
+    return is_free(occ, s.pos[r], grown)
 
 
 def may_move(p: Problem, s: State, i: int, to: tuple[int, int], occ: np.ndarray | None = None) -> bool:
     """Whether ``i`` (with its stack) may be put on the table at ``to``."""
     if not may_pick(p, s, i):
         return False
+    ext = extents_of(p, s)
     if occ is None:
-        occ = occupancy(p.grid, s.pos, s.below, p.sizes, exclude=i)
-    return is_free(occ, to, p.sizes[i])
+        occ = occupancy(p.grid, s.pos, s.below, p.sizes, exclude=i, extents=ext)
+    return is_free(occ, to, ext[i])
 
 
 def apply(p: Problem, s: State, a: Act) -> tuple[State, float]:

@@ -57,6 +57,31 @@ def replay(scene: Scene, actions: list[Action], stacking: str = "ds", paper_metr
             oid = base[oid]
         return oid
 
+    def chain(oid: str | None) -> list[str]:
+        out = []
+        while oid is not None:
+            out.append(oid)
+            oid = top(oid)
+        return out
+
+    def extent(members: list[str]) -> tuple[int, int]:
+        """Footprint of a stack: the widest of its members on each axis."""
+        return (max(objs[m].size[0] for m in members), max(objs[m].size[1] for m in members))
+
+    def room(k: int, who: str, at: tuple[int, int], size: tuple[int, int], skip: set[str]) -> None:
+        """The stack footprint ``size`` at ``at`` must be on the table and clear of every
+        other stack on the table (``skip``: stacks not counted)."""
+        x0, x1, y0, y1 = footprint_bounds(at, size)
+        if x0 < 0 or y0 < 0 or x1 > H - 1 or y1 > W - 1:
+            raise PlanError(k, f"{who} at {at} would stand off the table")
+        for other, p in table_pos.items():
+            if other in skip:
+                continue
+            members = [m for m in chain(other) if m not in skip]
+            ox0, ox1, oy0, oy1 = footprint_bounds(p, extent(members))
+            if not (x1 < ox0 or ox1 < x0 or y1 < oy0 or oy1 < y0):
+                raise PlanError(k, f"{who} at {at} would overlap {other!r}")
+
     def where(oid: str) -> tuple[int, int]:
         return table_pos[root(oid)]
 
@@ -91,21 +116,19 @@ def replay(scene: Scene, actions: list[Action], stacking: str = "ds", paper_metr
                     raise PlanError(k, f"{b!r} stands on {o!r}: stacking would make a cycle")
                 cur = top(cur)
             place = where(b)
+            moving = chain(o)
+            r = root(b)
+            grown = extent(chain(r) + moving)
+            if grown != extent(chain(r)):  # a wider child: the stack needs more room
+                room(k, f"stack of {r!r} with {o!r} on {b!r}", table_pos[r], grown, {r, *moving})
             table_pos.pop(o, None)
             base[o] = b
         elif a.kind == "move":
             if a.to is None:
                 raise PlanError(k, f"move of {o!r} has no target cell")
             place = (int(a.to[0]), int(a.to[1]))
-            x0, x1, y0, y1 = footprint_bounds(place, objs[o].size)
-            if x0 < 0 or y0 < 0 or x1 > H - 1 or y1 > W - 1:
-                raise PlanError(k, f"{o!r} at {place} would stand off the table")
-            for other, p in table_pos.items():
-                if other == o:
-                    continue
-                ox0, ox1, oy0, oy1 = footprint_bounds(p, objs[other].size)
-                if not (x1 < ox0 or ox1 < x0 or y1 < oy0 or oy1 < y0):
-                    raise PlanError(k, f"{o!r} at {place} would overlap {other!r}")
+            moving = chain(o)
+            room(k, repr(o), place, extent(moving), set(moving))
             base[o] = None
             table_pos[o] = place
         else:

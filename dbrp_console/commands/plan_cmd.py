@@ -53,7 +53,7 @@ def run(args) -> int:
     if not args.quiet and not args.json and sys.stderr.isatty():
         print(file=sys.stderr)
     if not result.solved:
-        print(f"dbrp: no plan: {scene.name}: {result.message} with {args.planner}", file=sys.stderr)
+        print(f"dbrp: no plan with {args.planner}: {scene.name}: {result.message}", file=sys.stderr)
         return EXIT_NO_PLAN
     pl = result.plan
     if args.output:

@@ -465,8 +465,8 @@ def run_bench(scene_paths: list[str], planners: list[str], out_dir: str | os.Pat
               planner_fn: PlannerFn | None = None, progress_stream=None,
               max_tasks_per_child: int = 10) -> BenchSummary:
     """Run (or resume) a campaign into ``out_dir``."""
-    if time_limit <= 0:
-        raise BenchError(f"--time-limit must be positive, got {time_limit}")
+    if not math.isfinite(time_limit) or time_limit <= 0:
+        raise BenchError(f"--time-limit must be a positive number of seconds, got {time_limit}")
     out = Path(out_dir)
     existing = read_runs(out / RUNS_FILE)
     try:

@@ -5,10 +5,19 @@ from __future__ import annotations
 import heapq
 import itertools
 
+from planning.freespace import is_free, occupancy
 from planning.problem import Problem
 from planning.scene import Placement, Scene, SceneObject
-from planning.state import Act, State, apply, initial_state, is_goal, may_pick, may_stack, return_cost
-from planning.freespace import is_free, occupancy
+from planning.state import (
+    Act,
+    State,
+    apply,
+    initial_state,
+    is_goal,
+    may_pick,
+    may_stack,
+    return_cost,
+)
 
 
 def obj(oid: str, cls: str, start, goal, size=(1, 1)) -> SceneObject:

@@ -2,10 +2,10 @@
 
 import pytest
 
-from planning import PLANNERS, load_scene, plan, stacking_of
+from planning import PLANNERS, PlannerError, load_scene, plan, stacking_of
+from planning.api import from_actions
 from planning.problem import compile_problem
 from planning.refine import refine
-from planning.api import from_actions
 from planning.simulate import simulate
 from planning.validate import validate
 from tests.planning.helpers import obj, optimal_costs, tiny_scene
@@ -34,7 +34,7 @@ def test_seed_and_budget_make_runs_repeatable(planner):
     assert a.plan.actions == b.plan.actions and a.plan.cost == b.plan.cost
 
 
-def test_strap_ds_finds_the_optimum_of_a_tiny_scene():
+def test_strap_ds_comes_within_5_percent_of_the_optimum_of_a_tiny_scene():
     objs = [obj("spoon", "spoon", (0, 0), (2, 3)), obj("bowl", "bowl", (0, 1), (2, 2)),
             obj("box", "box", (1, 3), (0, 3))]
     scene = tiny_scene(objs)
@@ -44,7 +44,7 @@ def test_strap_ds_finds_the_optimum_of_a_tiny_scene():
 
     hstar = best[initial_state(p).key][1]
     r = plan(scene, "strap+ds", time_limit=60, seed=0, budget=3000, buffers=12)
-    assert r.plan.cost == pytest.approx(hstar, abs=1e-9) or r.plan.cost < hstar * 1.05
+    assert hstar - 1e-9 <= r.plan.cost <= hstar * 1.05  # never below the true optimum
 
 
 def test_refinement_never_costlier_or_invalid():
@@ -64,6 +64,13 @@ def test_unsolvable_scene_reports_no_plan():
     scene = tiny_scene(objs, grid=(3, 6))
     r = plan(scene, "strap+ds", time_limit=1.0, seed=0)
     assert not r.solved and r.plan is None and "no plan" in r.message
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), 0.0, -1.0])
+def test_bad_time_limits_are_refused(bad):
+    scene = tiny_scene([obj("apple", "apple", (1, 1), (2, 2))])
+    with pytest.raises(PlannerError, match="time limit"):
+        plan(scene, "strap+ds", time_limit=bad)
 
 
 def test_already_solved_scene_is_an_empty_plan():

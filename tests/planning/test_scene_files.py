@@ -101,7 +101,8 @@ def test_catalogue_rules_and_override(tmp_path):
     assert cat.can_stack("mug", "basket") and not cat.can_stack("box", "pot")
     assert [cat.by_label(i).name for i in range(12)] == [
         "fork", "spoon", "knife", "apple", "pear", "banana", "paper-cup", "mug", "bowl", "basket", "box", "pot"]
-    data = json.loads(open(cat.source).read())
+    with open(cat.source) as fh:
+        data = json.load(fh)
     data["groups"]["high-mass"]["may_stand_on"] = ["primary-base", "secondary-base"]
     f = tmp_path / "cat.json"
     f.write_text(json.dumps(data))

@@ -51,6 +51,12 @@ def random_action(p, s, rng):
     return None
 
 
+def _root(s, k):
+    while s.below[k] != -1:
+        k = s.below[k]
+    return k
+
+
 def check_invariants(p, s):
     cat = default_catalogue()
     # one object per base, stable stacks, no cycles
@@ -67,8 +73,11 @@ def check_invariants(p, s):
         # carried objects share their root's cell
         assert s.pos[i] == s.pos[k]
     occ = occupancy(p.grid, s.pos, s.below, p.sizes)
-    assert occ.max() <= 1  # no overlap
-    table_area = sum(int(p.sizes[i][0] * p.sizes[i][1]) for i in range(p.n) if s.below[i] == -1)
+    assert occ.max() <= 1  # no overlap (a stack takes the room of its widest member)
+    roots = [i for i in range(p.n) if s.below[i] == -1]
+    members = {r: [k for k in range(p.n) if _root(s, k) == r] for r in roots}
+    table_area = sum(max(int(p.sizes[k][0]) for k in members[r]) * max(int(p.sizes[k][1]) for k in members[r])
+                     for r in roots)
     assert occ.sum() == table_area  # nothing off the table
 
 
@@ -96,6 +105,27 @@ def test_random_sequences_keep_invariants(seed, n, steps, stacking):
     final = rep.positions[-1] if rep.positions else None
     if final:
         assert all(final[oid] == s.pos[i] for i, oid in enumerate(scene.ids))
+
+
+def test_a_wide_child_needs_room_for_the_whole_stack():
+    """A spoon across a mug sticks out: the mug's stack takes the spoon's length, so the
+    stack may not be built next to a neighbour it would reach, nor moved into a gap
+    that only the mug fits."""
+    scene = tiny_scene([obj("spoon", "spoon", (1, 3), (1, 3), size=(1, 5)), obj("mug", "mug", (4, 4), (4, 4)),
+                        obj("pot", "pot", (4, 6), (4, 6))], grid=(6, 8))
+    p = compile_problem(scene, "ds")
+    s = initial_state(p)
+    assert not legal(p, s, Act("stack", 0, on=1))  # the spoon would reach over the pot
+    s, _ = apply(p, s, Act("move", 1, to=(4, 2)))
+    assert legal(p, s, Act("stack", 0, on=1))
+    s, _ = apply(p, s, Act("stack", 0, on=1))
+    assert not legal(p, s, Act("move", 1, to=(1, 6)))  # the spoon would hang off the table
+    assert legal(p, s, Act("move", 1, to=(1, 3)))
+    import pytest
+
+    from planning.validate import PlanError
+    with pytest.raises(PlanError, match="overlap 'pot'"):
+        replay(scene, to_actions(p, [Act("stack", 0, on=1)]), require_goal=False)
 
 
 def test_moving_a_base_carries_its_stack():
