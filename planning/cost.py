@@ -61,6 +61,8 @@ class RingMetric(Metric):
         dists = (x, self.W - 1 - y, self.H - 1 - x, y)
         return min(range(4), key=lambda k: (dists[k], k))
 
+    offsets = (0, 0, 0, 0)  # per edge, added to the true ring position (see PaperRingMetric)
+
     def index(self, p: tuple[int, int]) -> float:
         """Position of a cell's projection along the ring, clockwise from cell (0, 0)."""
         got = self._cache.get(p)
@@ -69,15 +71,8 @@ class RingMetric(Metric):
         x, y = p
         H, W = self.H, self.W
         e = self.edge(x, y)
-        if e == 0:
-            v = y
-        elif e == 1:
-            v = (W - 1) + x
-        elif e == 2:
-            v = (W - 1) + (H - 1) + (W - 1 - y)
-        else:
-            v = (self.P - x) % self.P
-        v = float(v)
+        v = (y, (W - 1) + x, (W - 1) + (H - 1) + (W - 1 - y), self.P - x)[e] + self.offsets[e]
+        v = float(v % self.P)
         self._cache[p] = v
         return v
 
@@ -97,37 +92,17 @@ class RingMetric(Metric):
         H, W = self.H, self.W
         dists = np.stack([x, W - 1 - y, H - 1 - x, y], axis=1)
         e = np.argmin(dists, axis=1)  # argmin returns the first minimum: the tie order
-        v = np.choose(e, [y, (W - 1) + x, (W - 1) + (H - 1) + (W - 1 - y), np.mod(self.P - x, self.P)])
-        return v
+        v = np.choose(e, [y, (W - 1) + x, (W - 1) + (H - 1) + (W - 1 - y), self.P - x])
+        return np.mod(v + np.asarray(self.offsets, dtype=float)[e], self.P)
 
 
 @dataclass
 class PaperRingMetric(RingMetric):
-    """The authors' ring numbering (bottom row and left column one cell further on)."""
+    """The authors' ring numbering: their code numbers the bottom row and the left column
+    one cell further on than the true ring (``W + (H-1) + (W-1-y)`` and ``P - x + 1``)."""
 
     name = "paper-ring"
-
-    def index(self, p: tuple[int, int]) -> float:
-        got = self._cache.get(p)
-        if got is not None:
-            return got
-        x, y = p
-        H, W = self.H, self.W
-        e = self.edge(x, y)
-        if e == 0:
-            v = y
-        elif e == 1:
-            v = (W - 1) + x
-        elif e == 2:
-            v = W + (H - 1) + (W - 1 - y)
-        else:
-            v = self.P - x + 1
-        v = float(v)
-        self._cache[p] = v
-        return v
-
-    def index_many(self, pts: np.ndarray) -> np.ndarray:
-        return np.array([self.index((int(p[0]), int(p[1]))) for p in pts], dtype=float)
+    offsets = (0, 0, 1, 1)
 
 
 def make_metric(mode: str, grid: tuple[int, int], paper: bool = False) -> Metric:

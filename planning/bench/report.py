@@ -411,9 +411,10 @@ def plot_vs_n(rep: Report, path: Path, quantity: str) -> Path:
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
     handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=min(4, max(1, len(labels))), fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.06 + 0.04 * math.ceil(len(labels) / 4), 1, 1))
-    fig.savefig(path, dpi=110)
+    ncol = min(2 * len(settings), max(1, len(labels)))
+    fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.05 + 0.045 * math.ceil(len(labels) / ncol), 1, 1))
+    fig.savefig(path, dpi=110, bbox_inches="tight")  # never crop the legend
     plt.close(fig)
     return path
 
@@ -471,7 +472,7 @@ def plot_anytime(rep: Report, path: Path, points: int = 200) -> Path | None:
                     labels.append(lab)
     fig.legend(handles, labels, loc="lower center", ncol=min(6, max(1, len(labels))), fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0.07, 1, 1))
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, bbox_inches="tight")  # never crop the legend
     plt.close(fig)
     return path
 
