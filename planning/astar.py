@@ -28,9 +28,9 @@ from planning.improve import lns_candidate
 from planning.mcts import mcts_solve
 from planning.plan import Progress
 from planning.problem import Problem
-from planning.refine import buffer_optimality, prune, refine, reorder
+from planning.refine import buffer_optimality, prune, reorder
 from planning.simulate import simulate
-from planning.state import Act, State, apply, initial_state, is_goal, return_cost
+from planning.state import Act, State, apply, initial_state, is_goal
 
 
 @dataclass
@@ -224,16 +224,3 @@ def _goal_attempt(p: Problem, node: _Node, rng: np.random.Generator, cfg: Search
             if g2 < best_g.get(s2.key, float("inf")) - 1e-12:
                 best_g[s2.key] = g2
                 heapq.heappush(open_heap, (g2 + h(s2), next(counter), _Node(s2, g2, node, a, node.depth + 1)))
-
-
-def final_refine(p: Problem, acts: list[Act], deadline: float | None) -> list[Act]:
-    return refine(p, acts, deadline=deadline)
-
-
-def total_cost(p: Problem, acts: list[Act]) -> float:
-    t = simulate(p, acts)
-    assert t is not None
-    return t.total
-
-
-__all__ = ["astar", "SearchConfig", "SearchResult", "final_refine", "total_cost", "return_cost"]
