@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from planning.carry import improve_by_carrying
 from planning.expansion import FreeSpace, expand
 from planning.greedy import greedy_complete
 from planning.heuristic import Heuristic
@@ -72,6 +73,7 @@ class SearchConfig:
     refine_incumbents: bool = True
     buffer_opt_incumbents: bool = False
     reorder_incumbents: bool = True
+    carry_incumbents: bool = True  # carry insertion (planning.carry) on every new incumbent
     refine_window: float = 0.0  # candidates up to this much costlier than the incumbent get refined too
     progress_every: float = 0.25
     attempt_share: float = 0.15  # most of the wall time goal attempts may take once a plan exists
@@ -120,6 +122,8 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
                 acts = buffer_optimality(p, acts, start, max_passes=2, deadline=budget_end)
             if cfg.reorder_incumbents:
                 acts = reorder(p, acts, start, deadline=budget_end, max_passes=2, widths=(1,), two_opt=False)
+            if cfg.carry_incumbents:
+                acts = improve_by_carrying(p, acts, start, deadline=budget_end, max_rounds=3)
             trace = simulate(p, acts, start)
             cost = trace.total
         if inc_cost is None or cost < inc_cost - 1e-9:

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 
+from planning.carry import improve_by_carrying
 from planning.expansion import _cells
 from planning.freespace import occupancy, summed_area, valid_centres
 from planning.problem import Problem
@@ -175,13 +176,15 @@ def reorder(p: Problem, acts: list[Act], start: State | None = None, deadline: f
 
 def refine(p: Problem, acts: list[Act], start: State | None = None, deadline: float | None = None,
            max_passes: int = 4) -> list[Act]:
-    """Pruning, buffer optimality, reordering, pruning again; repeated while it pays (bounded)."""
+    """Pruning, buffer optimality, reordering, carry insertion, pruning again; repeated
+    while it pays (bounded)."""
     start = start or initial_state(p)
     acts = prune(p, acts, start, deadline)
     best = _cost(p, acts, start)
     for _ in range(max_passes):
         acts = buffer_optimality(p, acts, start, max_passes=max_passes, deadline=deadline)
         acts = reorder(p, acts, start, deadline=deadline, max_passes=max_passes)
+        acts = improve_by_carrying(p, acts, start, deadline=deadline)
         acts = prune(p, acts, start, deadline)
         c = _cost(p, acts, start)
         if c is None or c > best - EPS:
