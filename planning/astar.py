@@ -74,6 +74,8 @@ class SearchConfig:
     buffer_opt_incumbents: bool = False
     reorder_incumbents: bool = True
     carry_incumbents: bool = True  # carry insertion (planning.carry) on every new incumbent
+    carry_rounds: int = 3  # hill-climbing rounds of carry insertion per incumbent
+    incumbent_refine_seconds: float = 0.25  # wall-time cap on refining one new incumbent
     refine_window: float = 0.0  # candidates up to this much costlier than the incumbent get refined too
     progress_every: float = 0.25
     attempt_share: float = 0.15  # most of the wall time goal attempts may take once a plan exists
@@ -116,14 +118,14 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
         if inc_cost is not None and cost >= inc_cost * (1.0 + cfg.refine_window) - 1e-9:
             return
         if cfg.refine_incumbents:
-            budget_end = min(deadline, time.perf_counter() + 0.25) if timed else None
+            budget_end = min(deadline, time.perf_counter() + cfg.incumbent_refine_seconds) if timed else None
             acts = prune(p, acts, start, deadline=budget_end)
             if cfg.buffer_opt_incumbents:
                 acts = buffer_optimality(p, acts, start, max_passes=2, deadline=budget_end)
             if cfg.reorder_incumbents:
                 acts = reorder(p, acts, start, deadline=budget_end, max_passes=2, widths=(1,), two_opt=False)
             if cfg.carry_incumbents:
-                acts = improve_by_carrying(p, acts, start, deadline=budget_end, max_rounds=3)
+                acts = improve_by_carrying(p, acts, start, deadline=budget_end, max_rounds=cfg.carry_rounds)
             trace = simulate(p, acts, start)
             cost = trace.total
         if inc_cost is None or cost < inc_cost - 1e-9:
