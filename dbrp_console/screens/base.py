@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 from rich.text import Text
 from textual.app import ComposeResult
 from textual.screen import Screen
 from textual.widgets import Footer, Header, Static
+
+from dbrp_console.session import SessionError
+
+FAILED = object()  # what :meth:`StageScreen.guarded` returns when its call did not succeed
 
 STAGE_TITLES = [("connect", "Connect"), ("capture", "Capture"), ("correct", "Correct"),
                 ("plan", "Plan"), ("execute", "Execute"), ("finish", "Finish")]
@@ -68,3 +75,17 @@ class StageScreen(Screen):
         """From a worker thread: an unexpected exception is recorded and shown, never fatal."""
         msg = self.session.record_error(where, exc)
         self.app.call_from_thread(self.say, msg, True)
+
+    def guarded(self, where: str, call: Callable[[], Any],
+                expected: tuple[type[Exception], ...] = (SessionError,),
+                hint: str = "") -> Any:
+        """From a worker thread: run ``call``; an ``expected`` error is shown as it is
+        (plus ``hint``), any other is recorded and shown by :meth:`worker_failed`. Either
+        way the console stays up, and :data:`FAILED` comes back instead of a result."""
+        try:
+            return call()
+        except expected as exc:
+            self.app.call_from_thread(self.say, f"{exc}{hint}", True)
+        except Exception as exc:  # noqa: BLE001 - recorded and shown; the console stays up
+            self.worker_failed(where, exc)
+        return FAILED

@@ -8,7 +8,7 @@ from textual.containers import Horizontal
 from textual.widgets import Button, Input, Static
 
 from dbrp_console.camera import CameraError, ImageFilesCamera
-from dbrp_console.screens.base import StageScreen
+from dbrp_console.screens.base import FAILED, StageScreen
 from dbrp_console.session import SessionError
 
 
@@ -55,13 +55,8 @@ class CaptureScreen(StageScreen):
 
     @work(thread=True, exclusive=True, group="robot")
     def grab_worker(self) -> None:
-        try:
-            self.app.capture_standin()
-        except (SessionError, CameraError) as exc:
-            self.app.call_from_thread(self.say, str(exc), True)
-            return
-        except Exception as exc:  # noqa: BLE001 - recorded and shown; the console stays up
-            self.worker_failed("grab from the stand-in", exc)
+        if self.guarded("grab from the stand-in", self.app.capture_standin,
+                        expected=(SessionError, CameraError)) is FAILED:
             return
         self.app.call_from_thread(self._captured, "captured both arrangements from the stand-in")
 

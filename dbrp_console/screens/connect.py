@@ -9,8 +9,7 @@ from textual.widgets import Button, Input, Label, Select, Static
 
 from dbrp_console.camera import CAMERA_KINDS
 from dbrp_console.robot import DRIVER_LABELS
-from dbrp_console.screens.base import StageScreen
-from dbrp_console.session import SessionError
+from dbrp_console.screens.base import FAILED, StageScreen
 
 CAMERA_LABELS = {"stand-in": "stand-in camera", "files": "image files", "opencv": "OpenCV device"}
 
@@ -69,14 +68,7 @@ class ConnectScreen(StageScreen):
 
     @work(thread=True, exclusive=True, group="robot")
     def connect_worker(self) -> None:
-        try:
-            self.app.connect_robot()
-        except SessionError as exc:
-            self.app.call_from_thread(self.say, f"{exc}; fix it and connect again (c)", True)
-            self.app.call_from_thread(self.refresh_view)
-            return
-        except Exception as exc:  # noqa: BLE001 - recorded and shown; the console stays up
-            self.worker_failed("connect", exc)
+        if self.guarded("connect", self.app.connect_robot, hint="; fix it and connect again (c)") is FAILED:
             self.app.call_from_thread(self.refresh_view)
             return
         self.app.call_from_thread(self._connected)

@@ -12,7 +12,7 @@ from textual.containers import Horizontal
 from textual.widgets import DataTable, Static
 
 from dbrp_console.mapview import items_from_scene, keys_for, legend, render_map
-from dbrp_console.screens.base import StageScreen
+from dbrp_console.screens.base import FAILED, StageScreen
 from dbrp_console.session import SessionError
 from planning.scene import resolve_positions
 
@@ -104,20 +104,13 @@ class ExecuteScreen(StageScreen):
         self.app.robot_busy = True
         self.app.call_from_thread(self.say, "running…" if run_all else "one step…")
         try:
-            if run_all:
-                st = self.session.run_all()
-            else:
-                st = self.session.execute_next()
-        except SessionError as exc:
-            self.app.call_from_thread(self.say, str(exc), True)
-            return
-        except Exception as exc:  # noqa: BLE001 - recorded and shown; the console stays up
-            self.worker_failed("run" if run_all else "step", exc)
-            return
+            st = self.guarded("run" if run_all else "step",
+                              self.session.run_all if run_all else self.session.execute_next)
         finally:
             self.app.robot_busy = False
             self.app.call_from_thread(self.refresh_view)
-        self.app.call_from_thread(self._after, st)
+        if st is not FAILED:
+            self.app.call_from_thread(self._after, st)
 
     def _after(self, st) -> None:
         if st is None:
@@ -174,16 +167,12 @@ class ExecuteScreen(StageScreen):
     @work(thread=True, exclusive=True, group="planner")
     def replan_worker(self, planner: str, t: float) -> None:
         try:
-            result = self.session.replan(planner, t)
-        except SessionError as exc:
-            self.app.call_from_thread(self.say, str(exc), True)
-            return
-        except Exception as exc:  # noqa: BLE001 - recorded and shown; the console stays up
-            self.worker_failed("replan", exc)
-            return
+            result = self.guarded("replan", lambda: self.session.replan(planner, t))
         finally:
             self.replanning = False
             self.app.call_from_thread(self.refresh_view)
+        if result is FAILED:
+            return
         msg = (f"replanned with {planner}: {len(result.plan.actions)} actions, cost {result.plan.cost:.3f}"
                if result.plan else f"no plan from {planner}: {result.message}")
         self.app.call_from_thread(self.say, msg, result.plan is None)
@@ -198,15 +187,11 @@ class ExecuteScreen(StageScreen):
     def release_worker(self) -> None:
         self.app.robot_busy = True
         try:
-            held = self.session.release()
-        except SessionError as exc:
-            self.app.call_from_thread(self.say, str(exc), True)
-            return
-        except Exception as exc:  # noqa: BLE001 - recorded and shown; the console stays up
-            self.worker_failed("release", exc)
-            return
+            held = self.guarded("release", self.session.release)
         finally:
             self.app.robot_busy = False
             self.app.call_from_thread(self.refresh_view)
+        if held is FAILED:
+            return
         self.app.call_from_thread(self.say, f"gripper open (was holding {held}); put the object back "
                                             "where the step picks it from, then t retries")

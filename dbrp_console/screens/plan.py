@@ -13,7 +13,7 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import Button, DataTable, Input, Label, ProgressBar, Select, Static
 
 from dbrp_console.mapview import items_from_scene, keys_for, legend, render_map
-from dbrp_console.screens.base import StageScreen
+from dbrp_console.screens.base import FAILED, StageScreen
 from dbrp_console.session import SessionError
 from planning.scene import resolve_positions
 from planning.validate import PlanError, replay
@@ -235,15 +235,9 @@ class PlanScreen(StageScreen):
         def progress(p) -> None:
             self.app.call_from_thread(self._progress, p, t)
 
-        try:
-            result = self.session.plan(planner, t, 0, progress)
-        except SessionError as exc:
-            self.app.call_from_thread(self.say, str(exc), True)
-            return
-        except Exception as exc:  # noqa: BLE001 - recorded and shown; the console stays up
-            self.worker_failed(f"planner {planner}", exc)
-            return
-        self.app.call_from_thread(self._planned, planner, result)
+        result = self.guarded(f"planner {planner}", lambda: self.session.plan(planner, t, 0, progress))
+        if result is not FAILED:
+            self.app.call_from_thread(self._planned, planner, result)
 
     def _progress(self, p, t: float) -> None:
         self.query_one("#bar", ProgressBar).update(progress=min(t, p.elapsed))
