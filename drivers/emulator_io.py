@@ -18,16 +18,45 @@ from drivers.emulator import Faults, FirmwareEmulator
 from drivers.profile import RobotProfile, default_profile
 
 
-class PtyTransport:
+class _Transport:
+    """What both transports share: one writer at a time, writes after close or to a
+    gone client dropped silently (the emulator never dies of its client), close once."""
+
+    def __init__(self) -> None:
+        self._closed = threading.Event()
+        self._wlock = threading.Lock()
+
+    def _send(self, data: bytes) -> None:  # the transport's raw write
+        raise NotImplementedError
+
+    def _release(self) -> None:  # free the transport's descriptors
+        raise NotImplementedError
+
+    def write(self, line: str) -> None:
+        if self._closed.is_set():
+            return
+        try:
+            with self._wlock:
+                self._send((line + "\n").encode("ascii", "replace"))
+        except OSError:
+            pass
+
+    def close(self) -> None:
+        if self._closed.is_set():
+            return
+        self._closed.set()
+        self._release()
+
+
+class PtyTransport(_Transport):
     """The emulator holds the master side; clients open :attr:`path` (the slave)."""
 
     def __init__(self) -> None:
+        super().__init__()
         self.master, self._slave = os.openpty()
         tty.setraw(self._slave)  # no echo, no line discipline: bytes pass untouched
         self.path = os.ttyname(self._slave)
         self.url = self.path
-        self._closed = threading.Event()
-        self._wlock = threading.Lock()
 
     def serve(self, emu: FirmwareEmulator) -> None:
         while not self._closed.is_set():
@@ -46,28 +75,20 @@ class PtyTransport:
             if data:
                 emu.feed_bytes(data)
 
-    def write(self, line: str) -> None:
-        if self._closed.is_set():
-            return
-        try:
-            with self._wlock:
-                os.write(self.master, (line + "\n").encode("ascii", "replace"))
-        except OSError:
-            pass
+    def _send(self, data: bytes) -> None:
+        os.write(self.master, data)
 
-    def close(self) -> None:
-        if self._closed.is_set():
-            return
-        self._closed.set()
+    def _release(self) -> None:
         for fd in (self.master, self._slave):
             with contextlib.suppress(OSError):
                 os.close(fd)
 
 
-class TcpTransport:
+class TcpTransport(_Transport):
     """Listens on 127.0.0.1 only; one client at a time (``socket://127.0.0.1:PORT``)."""
 
     def __init__(self, port: int = 0) -> None:
+        super().__init__()
         self._srv = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         self._srv.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self._srv.bind(("127.0.0.1", port))
@@ -77,8 +98,6 @@ class TcpTransport:
         self.url = f"socket://127.0.0.1:{self.port}"
         self.path = self.url
         self._client: socket.socket | None = None
-        self._closed = threading.Event()
-        self._wlock = threading.Lock()
 
     def serve(self, emu: FirmwareEmulator) -> None:
         while not self._closed.is_set():
@@ -103,20 +122,12 @@ class TcpTransport:
             self._client = None
             conn.close()
 
-    def write(self, line: str) -> None:
+    def _send(self, data: bytes) -> None:
         c = self._client
-        if c is None or self._closed.is_set():
-            return
-        try:
-            with self._wlock:
-                c.sendall((line + "\n").encode("ascii", "replace"))
-        except OSError:
-            pass
+        if c is not None:  # no client yet (or it left): the line has nobody to reach
+            c.sendall(data)
 
-    def close(self) -> None:
-        if self._closed.is_set():
-            return
-        self._closed.set()
+    def _release(self) -> None:
         c = self._client
         if c is not None:
             with contextlib.suppress(OSError):
