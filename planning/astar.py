@@ -75,6 +75,7 @@ class SearchConfig:
     reorder_incumbents: bool = True
     carry_incumbents: bool = True  # carry insertion (planning.carry) on every new incumbent
     carry_rounds: int = 3  # hill-climbing rounds of carry insertion per incumbent
+    carry_lookahead: int = 0  # stepping stones per local optimum of carry insertion on incumbents
     incumbent_refine_seconds: float = 0.25  # wall-time cap on refining one new incumbent
     refine_window: float = 0.0  # candidates up to this much costlier than the incumbent get refined too
     progress_every: float = 0.25
@@ -125,7 +126,8 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
             if cfg.reorder_incumbents:
                 acts = reorder(p, acts, start, deadline=budget_end, max_passes=2, widths=(1,), two_opt=False)
             if cfg.carry_incumbents:
-                acts = improve_by_carrying(p, acts, start, deadline=budget_end, max_rounds=cfg.carry_rounds)
+                acts = improve_by_carrying(p, acts, start, deadline=budget_end, max_rounds=cfg.carry_rounds,
+                                           lookahead=cfg.carry_lookahead)
             trace = simulate(p, acts, start)
             cost = trace.total
         if inc_cost is None or cost < inc_cost - 1e-9:

@@ -16,15 +16,26 @@ import time
 
 from planning.problem import Problem
 from planning.simulate import Trace, simulate
-from planning.state import Act, State, initial_state
+from planning.state import Act, State, apply, initial_state, return_cost
 
 EPS = 1e-9
 
 
-def _suffix_cost(p: Problem, trace: Trace, acts: list[Act], frm: int) -> float | None:
-    """Total cost of ``acts`` when its first ``frm`` actions equal the traced plan's."""
+def _suffix_cost(p: Problem, trace: Trace, acts: list[Act], frm: int,
+                 bound: float = float("inf")) -> float | None:
+    """Total cost of ``acts`` when its first ``frm`` actions equal the traced plan's;
+    ``None`` when it is invalid or (checked first, without the costly legality tests)
+    not below ``bound``."""
+    head = sum(trace.costs[:frm])
+    s = trace.states[frm]
+    c = head
+    for a in acts[frm:]:  # cost only: transitions without the occupancy checks
+        s, step = apply(p, s, a)
+        c += step
+    if c + return_cost(p, s) >= bound:
+        return None
     tail = simulate(p, acts[frm:], trace.states[frm])
-    return None if tail is None else sum(trace.costs[:frm]) + tail.total
+    return None if tail is None else head + tail.total
 
 
 def carry_candidates(p: Problem, acts: list[Act], m: int, j: int,
@@ -59,10 +70,46 @@ def carry_candidates(p: Problem, acts: list[Act], m: int, j: int,
     return out
 
 
+class _OutOfTime(Exception):
+    pass
+
+
+def _scan(p: Problem, acts: list[Act], trace: Trace, deadline: float | None,
+          keep: int = 0, bound: float = float("inf")) -> list[tuple[float, list[Act]]]:
+    """The cheapest ``max(1, keep)`` valid carry neighbours of ``acts`` that cost less
+    than ``bound``, cheapest first. Raises :class:`_OutOfTime` past the deadline."""
+    found: list[tuple[float, list[Act]]] = []
+    worst = bound
+    for m in range(len(acts)):
+        i = acts[m].obj
+        for j in range(p.n):
+            if j == i or not p.can_stack[i, j]:
+                continue
+            for frm, cand in carry_candidates(p, acts, m, j):
+                if deadline is not None and time.perf_counter() > deadline:
+                    raise _OutOfTime
+                c = _suffix_cost(p, trace, cand, frm, bound=worst)
+                if c is None:
+                    continue
+                found.append((c, cand))
+                if len(found) > 4 * max(1, keep):
+                    found.sort(key=lambda t: t[0])
+                    del found[max(1, keep):]
+                    worst = found[-1][0]
+    found.sort(key=lambda t: t[0])
+    return found[:max(1, keep)]
+
+
 def improve_by_carrying(p: Problem, acts: list[Act], start: State | None = None,
-                        deadline: float | None = None, max_rounds: int = 8) -> list[Act]:
+                        deadline: float | None = None, max_rounds: int = 8,
+                        lookahead: int = 0) -> list[Act]:
     """Hill-climb with :func:`carry_candidates` over every action and base (best
-    improvement per round); stops at a local optimum, the deadline or ``max_rounds``."""
+    improvement per round); stops at a local optimum, the deadline or ``max_rounds``.
+
+    With ``lookahead = K``, a local optimum is not the end: the ``K`` cheapest
+    non-improving neighbours are tried as stepping stones, and one is taken if a
+    neighbour of it beats the plan (an object relayed from one carrier to another
+    often pays only after both rides are in)."""
     if p.stacking != "ds":
         return acts  # a stack that carries may not move: nothing can ride
     start = start or initial_state(p)
@@ -70,21 +117,25 @@ def improve_by_carrying(p: Problem, acts: list[Act], start: State | None = None,
     if trace is None:
         return acts
     best = trace.total
-    for _ in range(max_rounds):
-        choice: list[Act] | None = None
-        for m in range(len(acts)):
-            i = acts[m].obj
-            for j in range(p.n):
-                if j == i or not p.can_stack[i, j]:
-                    continue
-                for frm, cand in carry_candidates(p, acts, m, j):
-                    if deadline is not None and time.perf_counter() > deadline:
-                        return choice if choice is not None else acts
-                    c = _suffix_cost(p, trace, cand, frm)
-                    if c is not None and c < best - EPS:
-                        best, choice = c, cand
-        if choice is None:
-            break
-        acts = choice
-        trace = simulate(p, acts, start)
+    try:
+        for _ in range(max_rounds):
+            found = _scan(p, acts, trace, deadline, keep=lookahead,
+                          bound=float("inf") if lookahead else best - EPS)
+            if found and found[0][0] < best - EPS:
+                best, acts = found[0][0], found[0][1]
+                trace = simulate(p, acts, start)
+                continue
+            step = None
+            for _c, stone in found[:lookahead]:
+                t2 = simulate(p, stone, start)
+                nxt = _scan(p, stone, t2, deadline, bound=best - EPS)
+                if nxt and nxt[0][0] < best - EPS:
+                    step = nxt[0]
+                    break
+            if step is None:
+                break
+            best, acts = step
+            trace = simulate(p, acts, start)
+    except _OutOfTime:
+        pass
     return acts

@@ -175,7 +175,7 @@ def reorder(p: Problem, acts: list[Act], start: State | None = None, deadline: f
 
 
 def refine(p: Problem, acts: list[Act], start: State | None = None, deadline: float | None = None,
-           max_passes: int = 4) -> list[Act]:
+           max_passes: int = 4, carry_lookahead: int = 25) -> list[Act]:
     """Pruning, buffer optimality, reordering, carry insertion, pruning again; repeated
     while it pays (bounded)."""
     start = start or initial_state(p)
@@ -184,7 +184,7 @@ def refine(p: Problem, acts: list[Act], start: State | None = None, deadline: fl
     for _ in range(max_passes):
         acts = buffer_optimality(p, acts, start, max_passes=max_passes, deadline=deadline)
         acts = reorder(p, acts, start, deadline=deadline, max_passes=max_passes)
-        acts = improve_by_carrying(p, acts, start, deadline=deadline)
+        acts = improve_by_carrying(p, acts, start, deadline=deadline, lookahead=carry_lookahead)
         acts = prune(p, acts, start, deadline)
         c = _cost(p, acts, start)
         if c is None or c > best - EPS:

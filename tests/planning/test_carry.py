@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from planning.api import to_actions
+from planning.api import from_actions, plan, to_actions
 from planning.carry import carry_candidates, improve_by_carrying
+from planning.generate import GenerateConfig, generate_scenes
 from planning.problem import compile_problem
 from planning.simulate import simulate
 from planning.state import Act
@@ -49,3 +50,19 @@ def test_candidates_keep_every_other_action_and_add_exactly_one_ride():
         assert cand[:frm] == acts[:frm]
         assert cand.count(Act("stack", 0, on=1)) == 1
         assert [a for a in cand if a.obj == 1] == [a for a in acts if a.obj == 1]
+
+
+def test_lookahead_is_never_worse_and_always_valid():
+    cfg = GenerateConfig(phi=0.2, n=5, grid=(101, 201), mode="mobile")
+    gains = 0
+    for scene in generate_scenes(cfg, 3, seed=4):
+        p = compile_problem(scene, "ds")
+        raw = plan(scene, "strap", time_limit=5, seed=0, budget=30, refine=False)
+        acts = from_actions(p, raw.plan.actions)
+        plain = improve_by_carrying(p, acts)
+        deep = improve_by_carrying(p, acts, lookahead=5)
+        c_plain, c_deep = simulate(p, plain).total, simulate(p, deep).total
+        assert c_deep <= c_plain + 1e-9 <= simulate(p, acts).total + 1e-9
+        assert abs(validate(scene, to_actions(p, deep)) - c_deep) < 1e-9
+        gains += c_deep < simulate(p, acts).total - 1e-6
+    assert gains  # the no-stacking plans of mobile scenes leave rides to find
