@@ -76,7 +76,8 @@ def plan(scene: Scene, planner: str = DEFAULT_PLANNER, time_limit: float = 10.0,
     if is_goal(p, initial_state(p)):
         pl = Plan(scene.name, scene.mode, [], 0.0, planner, seed, time_limit, 0.0)
         return PlanResult(pl, True, 0.0, 0, 0.0, 0.0, "already at the goal", [(0.0, 0.0)])
-    search_share = 0.85 if refine else 1.0
+    cfg = config or SearchConfig(n_buf=buffers, budget=budget)
+    search_share = 1.0 - cfg.refine_share if refine else 1.0
     expansions = 0
     history: list[tuple[float, float]] = []
     first_t = final_t = None
@@ -89,7 +90,6 @@ def plan(scene: Scene, planner: str = DEFAULT_PLANNER, time_limit: float = 10.0,
             first_t = final_t = time.perf_counter() - t0
             history.append((first_t, simulate(p, acts).total))
     else:
-        cfg = config or SearchConfig(n_buf=buffers, budget=budget)
         cfg.n_buf, cfg.budget = buffers, budget
         sr = astar(p, rng, time_limit * search_share, cfg, on_progress, should_stop)
         acts, expansions = sr.actions, sr.expansions

@@ -8,7 +8,9 @@
   slice of the iteration budget) when greedy gets stuck; the completed plan is
   pruned, kept as incumbent if cheaper, and its first successor is pushed.
 - Anytime: on time-out or budget the incumbent is returned; the search stops
-  early once the best open ``f`` cannot beat the incumbent.
+  early once the best open ``f`` cannot beat the incumbent, and (wall-clock runs
+  only) then keeps proposing neighbours of the incumbent until they stall: the
+  proof holds only for the buffers the search sampled.
 """
 
 from __future__ import annotations
@@ -81,7 +83,9 @@ class SearchConfig:
     progress_every: float = 0.25
     attempt_share: float = 0.15  # most of the wall time goal attempts may take once a plan exists
     lns_share: float = 0.7  # most of the wall time incumbent improvement may take
-    lns_temperature: float = 0.0  # annealing: accept a worse neighbour with exp(-rel. loss / T)
+    refine_share: float = 0.15  # of the time limit, kept for the final refinement (planning.api.plan)
+    polish_stall: float = 0.25  # after the search is exhausted: keep improving the incumbent until
+    # this share of the time limit passes without a gain (0: stop at once)
 
 
 def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: SearchConfig | None = None,
@@ -108,7 +112,6 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
     lns_time = 0.0
     timed = cfg.budget is None  # under a budget every decision must be repeatable
     inc_trace = None
-    cur = None  # the annealing walk's current plan: (actions, trace, cost)
 
     def offer(acts: list[Act], now: float) -> None:
         nonlocal inc_cost, inc_acts, inc_trace, first_t, final_t
@@ -180,18 +183,9 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
             attempt_time += time.perf_counter() - ta
         if cfg.lns_share > 0 and inc_acts and (not timed or lns_time <= cfg.lns_share * (now - t0)):
             ta = time.perf_counter()
-            if cur is None or cfg.lns_temperature <= 0 or (inc_cost < cur[2] - 1e-9 and rng.random() < 0.05):
-                cur = (inc_acts, inc_trace, inc_cost)  # (re)start the walk from the best plan
-            cand = lns_candidate(p, cur[0], cur[1].states, rng, cfg.n_buf)
+            cand = lns_candidate(p, inc_acts, inc_trace.states, rng, cfg.n_buf)
             if cand is not None:
                 offer(cand, time.perf_counter())
-                tr = simulate(p, cand, start) if cfg.lns_temperature > 0 else None
-                if tr is not None:
-                    loss = (tr.total - cur[2]) / max(cur[2], 1e-9)
-                    frac = min(1.0, (now - t0) / max(time_limit, 1e-9)) if timed else expansions / max(cfg.budget, 1)
-                    temp = cfg.lns_temperature * (1.0 - frac) + 1e-6
-                    if loss < 0 or rng.random() < np.exp(-loss / temp):
-                        cur = (cand, tr, tr.total)
             lns_time += time.perf_counter() - ta
         now = time.perf_counter()
         if on_progress and now - last_report >= cfg.progress_every:
@@ -199,7 +193,28 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
             on_progress(Progress(now - t0, expansions, inc_cost, open_heap[0][0] if open_heap else None))
     if not open_heap and inc_cost is not None:
         proved = True
+    if proved and timed and cfg.polish_stall > 0 and inc_acts:
+        _polish(p, rng, cfg, deadline, cfg.polish_stall * time_limit, should_stop, offer,
+                lambda: (inc_acts, inc_trace, inc_cost))
     return SearchResult(inc_acts, inc_cost, expansions, first_t, final_t, history, proved)
+
+
+def _polish(p: Problem, rng: np.random.Generator, cfg: SearchConfig, deadline: float, stall: float,
+            should_stop: Callable[[], bool] | None, offer, incumbent) -> None:
+    """After the A* has exhausted its sampled graph: the best plan is optimal only
+    among the buffers it sampled, so keep proposing neighbours (outside that graph)
+    until ``stall`` seconds pass without a gain or the time is up."""
+    last_gain = time.perf_counter()
+    while True:
+        now = time.perf_counter()
+        if now > deadline or now - last_gain > stall or (should_stop is not None and should_stop()):
+            return
+        acts, trace, cost = incumbent()
+        cand = lns_candidate(p, acts, trace.states, rng, cfg.n_buf)
+        if cand is not None:
+            offer(cand, time.perf_counter())
+            if incumbent()[2] < cost - 1e-9:
+                last_gain = time.perf_counter()
 
 
 def _goal_attempt(p: Problem, node: _Node, rng: np.random.Generator, cfg: SearchConfig, deadline: float,
