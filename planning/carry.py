@@ -3,11 +3,12 @@
 The greedy completions that feed the search rarely stack an object on another
 just so that it rides along; the authors' best mobile plans do it all the
 time. This move takes one action of object ``i`` (going to ``X``), and
-instead stacks ``i`` on an object ``j`` shortly before one of ``j``'s moves,
-then puts ``i`` at ``X`` shortly after it: ``i`` travels with ``j`` for free.
-Repeated, it builds chains (``i`` on ``j`` on ``l``). Every candidate is
-replayed exactly from the first action it changes and kept only when the
-whole plan gets strictly cheaper, so the move can never break a plan.
+instead stacks ``i`` on an object ``j`` somewhere before one of ``j``'s moves,
+then puts ``i`` at ``X`` somewhere after it: ``i`` travels with ``j`` for free.
+Repeated, it builds chains (``i`` on ``j`` on ``l``) and relays (``i`` on ``j``,
+then on ``l``). Every candidate is replayed exactly from the first action it
+changes and kept only when the whole plan gets strictly cheaper, so the move
+can never break a plan.
 """
 
 from __future__ import annotations
@@ -43,11 +44,12 @@ def carry_candidates(p: Problem, acts: list[Act], m: int, j: int,
     """Plans in which object ``i = acts[m].obj`` rides on ``j`` instead of making the
     action ``acts[m]``: ``stack i on j`` goes up to ``before`` slots ahead of a move of
     ``j``, and an action of ``i`` up to ``after`` slots after that move (``None``:
-    anywhere; narrow windows missed most of the gains on the authors' mobile scenes). Two variants:
-    *detour* re-inserts ``acts[m]`` itself (``i``'s later actions stay), *deliver*
-    drops all of ``i``'s actions from ``m`` on and re-inserts only its last one (the
-    ride replaces ``i``'s whole remaining route). Each candidate comes with the
-    index of its first change."""
+    anywhere; narrow windows missed most of the gains on the authors' mobile scenes).
+
+    Two variants: *detour* re-inserts ``acts[m]`` itself (``i``'s later actions
+    stay); *deliver* drops all of ``i``'s actions from ``m`` on and re-inserts only
+    its last one (the ride replaces ``i``'s whole remaining route). Each candidate
+    comes with the index of its first change."""
     i = acts[m].obj
     prev_i = max((t for t in range(m) if acts[t].obj == i), default=-1)
     later = [t for t in range(m + 1, len(acts)) if acts[t].obj == i]
