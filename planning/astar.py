@@ -79,7 +79,7 @@ class SearchConfig:
     carry_rounds: int = 3  # hill-climbing rounds of carry insertion per incumbent
     carry_lookahead: int = 0  # stepping stones per local optimum of carry insertion on incumbents
     incumbent_refine_seconds: float = 0.25  # wall-time cap on refining one new incumbent
-    refine_window: float = 0.0  # candidates up to this much costlier than the incumbent get refined too
+    refine_window: float = 0.1  # candidates up to this much costlier than the incumbent get refined too
     progress_every: float = 0.25
     attempt_share: float = 0.15  # most of the wall time goal attempts may take once a plan exists
     lns_share: float = 0.7  # most of the wall time incumbent improvement may take
