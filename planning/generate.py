@@ -16,7 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from planning.catalogue import Catalogue, default_catalogue
-from planning.scene import Placement, Scene, SceneObject, footprint_bounds, validate_scene
+from planning.scene import (
+    Placement,
+    Scene,
+    SceneError,
+    SceneObject,
+    footprint_bounds,
+    validate_scene,
+)
 
 
 class GenerateError(ValueError):
@@ -156,7 +163,12 @@ def generate_scene(cfg: GenerateConfig, seed: int, index: int = 0,
                       resolution=cfg.resolution, mode=cfg.mode,
                       metadata={"phi": area / (cfg.grid[0] * cfg.grid[1]), "phi_target": cfg.phi,
                                 "seed": seed, "index": index, "scene_id": index, "explicit_home": False})
-        return validate_scene(scene, catalogue)
+        try:
+            return validate_scene(scene, catalogue)
+        except SceneError:
+            # a child wider than its base widens the stack (the wide-stack rule), which the
+            # placement sampler does not foresee: reject the draw, as for any other misfit
+            continue
     raise GenerateError(
         f"no room: could not place {cfg.n} objects of {'catalogue sizes' if cfg.class_sizes else f'{d}x{d} cells'} "
         f"on a {cfg.grid[0]}x{cfg.grid[1]} table after {cfg.max_restarts} restarts (phi={cfg.phi}); "

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from dbrp_console.cli import main
@@ -38,6 +38,7 @@ def test_side_rejects_bad_parameters():
 @settings(max_examples=15, deadline=None)
 @given(n=st.integers(1, 12), phi=st.sampled_from([0.1, 0.2, 0.35]), seed=st.integers(0, 2**16),
        stacks=st.booleans(), class_sizes=st.booleans())
+@example(n=3, phi=0.1, seed=1815, stacks=True, class_sizes=True)  # a spoon widening a mug's stack
 def test_generated_scenes_are_valid_and_goal_differs(n, phi, seed, stacks, class_sizes):
     cfg = GenerateConfig(phi=phi, n=n, stacks=stacks, class_sizes=class_sizes)
     s = generate_scene(cfg, seed, 0)
