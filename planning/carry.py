@@ -62,7 +62,7 @@ def carry_candidates(p: Problem, acts: list[Act], m: int, j: int,
     out: list[tuple[int, list[Act]]] = []
     for a, rest in variants:
         for k, b in enumerate(rest):
-            if b.obj != j or k < prev_i + 1:
+            if b.obj != j:
                 continue
             for t in range(max(prev_i + 1, k - before + 1), k + 1):
                 with_ride = rest[:t] + [ride] + rest[t:]
@@ -80,6 +80,7 @@ def _scan(p: Problem, acts: list[Act], trace: Trace, deadline: float | None,
           keep: int = 0, bound: float = float("inf")) -> list[tuple[float, list[Act]]]:
     """The cheapest ``max(1, keep)`` valid carry neighbours of ``acts`` that cost less
     than ``bound``, cheapest first. Raises :class:`_OutOfTime` past the deadline."""
+    n_keep = max(1, keep)
     found: list[tuple[float, list[Act]]] = []
     worst = bound
     for m in range(len(acts)):
@@ -94,12 +95,12 @@ def _scan(p: Problem, acts: list[Act], trace: Trace, deadline: float | None,
                 if c is None:
                     continue
                 found.append((c, cand))
-                if len(found) > 4 * max(1, keep):
+                if len(found) > 4 * n_keep:  # trim now and then; the bound tightens
                     found.sort(key=lambda t: t[0])
-                    del found[max(1, keep):]
+                    del found[n_keep:]
                     worst = found[-1][0]
     found.sort(key=lambda t: t[0])
-    return found[:max(1, keep)]
+    return found[:n_keep]
 
 
 def improve_by_carrying(p: Problem, acts: list[Act], start: State | None = None,
