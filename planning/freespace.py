@@ -43,6 +43,26 @@ def occupancy(grid: tuple[int, int], pos, below, sizes: np.ndarray, exclude: int
     return occ
 
 
+def fits_among(grid: tuple[int, int], pos, below, ext, i: int, centre) -> bool:
+    """Whether ``i``'s stack (extent ``ext[i]``) fits at ``centre``: inside the table and
+    overlapping no other table-level stack. The same answer as :func:`is_free` on
+    ``occupancy(..., exclude=i)``, by rectangle tests instead of a grid: one placement
+    query costs O(n), not O(H W)."""
+    sx, sy = int(ext[i][0]), int(ext[i][1])
+    x0, y0 = centre[0] - sx // 2, centre[1] - sy // 2
+    if x0 < 0 or y0 < 0 or x0 + sx > grid[0] or y0 + sy > grid[1]:
+        return False
+    x1, y1 = x0 + sx, y0 + sy
+    for k, (q, b) in enumerate(zip(pos, below)):
+        if b != -1 or k == i:
+            continue
+        kx, ky = int(ext[k][0]), int(ext[k][1])
+        kx0, ky0 = q[0] - kx // 2, q[1] - ky // 2
+        if kx0 < x1 and x0 < kx0 + kx and ky0 < y1 and y0 < ky0 + ky:
+            return False
+    return True
+
+
 def summed_area(occ: np.ndarray) -> np.ndarray:
     """Zero-padded integral image: ``S[i, j] = occ[:i, :j].sum()``."""
     s = np.zeros((occ.shape[0] + 1, occ.shape[1] + 1), dtype=np.int32)

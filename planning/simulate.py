@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from planning.freespace import is_free, occupancy
+from planning.freespace import fits_among
 from planning.problem import Problem
 from planning.state import (
     Act,
@@ -36,9 +36,7 @@ def legal(p: Problem, s: State, a: Act) -> bool:
         return a.on is not None and may_stack(p, s, a.obj, a.on, above)
     if not may_pick(p, s, a.obj, above) or a.to is None:
         return False
-    ext = extents_of(p, s)
-    occ = occupancy(p.grid, s.pos, s.below, p.sizes, exclude=a.obj, extents=ext)
-    return is_free(occ, a.to, ext[a.obj])
+    return fits_among(p.grid, s.pos, s.below, extents_of(p, s), a.obj, a.to)
 
 
 def simulate(p: Problem, acts: list[Act], start: State | None = None, require_goal: bool = True) -> Trace | None:

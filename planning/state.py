@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from planning.freespace import chain_extents, is_free, occupancy
+from planning.freespace import chain_extents, fits_among, is_free
 from planning.problem import Problem
 
 
@@ -140,7 +140,7 @@ def may_move(p: Problem, s: State, i: int, to: tuple[int, int], occ: np.ndarray 
         return False
     ext = extents_of(p, s)
     if occ is None:
-        occ = occupancy(p.grid, s.pos, s.below, p.sizes, exclude=i, extents=ext)
+        return fits_among(p.grid, s.pos, s.below, ext, i, to)
     return is_free(occ, to, ext[i])
 
 

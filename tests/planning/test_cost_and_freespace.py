@@ -5,7 +5,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planning.cost import EuclideanMetric, PaperRingMetric, RingMetric
-from planning.freespace import is_free, summed_area, valid_centres
+from planning.freespace import (
+    chain_extents,
+    fits_among,
+    is_free,
+    occupancy,
+    summed_area,
+    valid_centres,
+)
 
 
 def test_ring_projection_and_tie_order():
@@ -49,3 +56,22 @@ def test_summed_area_matches_brute_force(seed, sx, sy):
     for x in range(12):
         for y in range(15):
             assert mask[x, y] == is_free(occ, (x, y), (sx, sy))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 10_000))
+def test_rectangle_test_matches_occupancy_grid(seed):
+    """fits_among (rectangle tests) answers like is_free on the occupancy grid, stacks and
+    footprints of several sizes included."""
+    rng = np.random.default_rng(seed)
+    n, grid = 6, (14, 17)
+    sizes = rng.integers(1, 6, size=(n, 2))
+    pos = [tuple(int(v) for v in rng.integers(0, 14, size=2)) for _ in range(n)]
+    below = [-1] * n
+    below[1] = 0  # object 1 stands on 0: its stack is 0's, and it covers nothing itself
+    ext = chain_extents(below, sizes)
+    for i in (0, 2, 3):
+        occ = occupancy(grid, pos, below, sizes, exclude=i, extents=ext)
+        for x in range(grid[0]):
+            for y in range(grid[1]):
+                assert fits_among(grid, pos, below, ext, i, (x, y)) == is_free(occ, (x, y), ext[i])
