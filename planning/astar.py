@@ -28,7 +28,9 @@ from planning.expansion import FreeSpace, expand
 from planning.greedy import greedy_complete
 from planning.heuristic import Heuristic
 from planning.improve import lns_candidate
+from planning.insertion import improve_by_inserting
 from planning.mcts import mcts_solve
+from planning.order import best_order
 from planning.plan import Progress
 from planning.problem import Problem
 from planning.refine import buffer_optimality, prune, reorder
@@ -78,12 +80,14 @@ class SearchConfig:
     carry_incumbents: bool = True  # carry insertion (planning.carry) on every new incumbent
     carry_rounds: int = 3  # hill-climbing rounds of carry insertion per incumbent
     carry_lookahead: int = 0  # stepping stones per local optimum of carry insertion on incumbents
+    order_nodes: int = 2000  # search nodes for the exact best order of every new incumbent (0: off)
+    insert_incumbents: int = 0  # rounds of buffer insertion (planning.insertion) on every new incumbent
     incumbent_refine_seconds: float = 0.25  # wall-time cap on refining one new incumbent
     refine_window: float = 0.1  # candidates up to this much costlier than the incumbent get refined too
     progress_every: float = 0.25
     attempt_share: float = 0.15  # most of the wall time goal attempts may take once a plan exists
     lns_share: float = 0.7  # most of the wall time incumbent improvement may take
-    refine_share: float = 0.15  # of the time limit, kept for the final refinement (planning.api.plan)
+    refine_share: float = 0.3  # of the time limit, kept for the final refinement (planning.api.plan)
     polish_stall: float = 0.25  # after the search is exhausted: keep improving the incumbent until
     # this share of the time limit passes without a gain (0: stop at once)
 
@@ -131,6 +135,11 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
             if cfg.carry_incumbents:
                 acts = improve_by_carrying(p, acts, start, deadline=budget_end, max_rounds=cfg.carry_rounds,
                                            lookahead=cfg.carry_lookahead)
+            if cfg.order_nodes:
+                acts = best_order(p, acts, start, node_limit=cfg.order_nodes, deadline=budget_end)
+            if cfg.insert_incumbents:
+                acts = improve_by_inserting(p, acts, start, deadline=budget_end, keep=3,
+                                            max_rounds=cfg.insert_incumbents, order_nodes=cfg.order_nodes)
             trace = simulate(p, acts, start)
             cost = trace.total
         if inc_cost is None or cost < inc_cost - 1e-9:

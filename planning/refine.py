@@ -14,6 +14,8 @@ import numpy as np
 from planning.carry import improve_by_carrying
 from planning.expansion import _cells
 from planning.freespace import occupancy, summed_area, valid_centres
+from planning.insertion import improve_by_inserting
+from planning.order import best_order
 from planning.problem import Problem
 from planning.simulate import simulate
 from planning.state import Act, State, extents_of, initial_state
@@ -175,16 +177,22 @@ def reorder(p: Problem, acts: list[Act], start: State | None = None, deadline: f
 
 
 def refine(p: Problem, acts: list[Act], start: State | None = None, deadline: float | None = None,
-           max_passes: int = 4, carry_lookahead: int = 25) -> list[Act]:
-    """Pruning, buffer optimality, reordering, carry insertion, pruning again; repeated
-    while it pays (bounded)."""
+           max_passes: int = 4, carry_lookahead: int = 25, order_nodes: int = 20000,
+           insert_buffers: bool = True) -> list[Act]:
+    """Pruning, buffer optimality, reordering (local, then exact up to ``order_nodes``
+    search nodes: :func:`planning.order.best_order`), carry insertion, buffer insertion
+    (:mod:`planning.insertion`), pruning again; repeated while it pays (bounded)."""
     start = start or initial_state(p)
     acts = prune(p, acts, start, deadline)
     best = _cost(p, acts, start)
     for _ in range(max_passes):
         acts = buffer_optimality(p, acts, start, max_passes=max_passes, deadline=deadline)
         acts = reorder(p, acts, start, deadline=deadline, max_passes=max_passes)
+        if order_nodes:
+            acts = best_order(p, acts, start, node_limit=order_nodes, deadline=deadline)
         acts = improve_by_carrying(p, acts, start, deadline=deadline, lookahead=carry_lookahead)
+        if insert_buffers:
+            acts = improve_by_inserting(p, acts, start, deadline=deadline)
         acts = prune(p, acts, start, deadline)
         c = _cost(p, acts, start)
         if c is None or c > best - EPS:

@@ -1,0 +1,102 @@
+"""Buffer insertion: give an object one more stop, then find the best order again.
+
+A plan's set of actions fixes what the arm must do; reordering (local or exact,
+:mod:`planning.order`) and carry insertion (:mod:`planning.carry`) can only
+rearrange or merge those. Some cheaper plans need an action the plan does not
+have: a box moved early to a spot where it can collect a bowl and then a mug on
+its way to its goal, or an apple parked by the edge the base passes anyway.
+
+:func:`insertion_candidates` puts one extra action of object ``o`` before
+action ``k``, for every ``k`` and every object that is moved again later: a
+move to a table cell free from ``k`` until ``o``'s next action (the few cells
+cheapest by the legs they change), or a stack on any base ``o`` may stand on.
+:func:`improve_by_inserting` replays them all, takes the cheapest few (an extra
+action alone nearly always costs more), and keeps the first whose best order
+(:func:`planning.order.best_order`) is strictly cheaper than the plan.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from planning.expansion import FreeSpace, _cells
+from planning.order import best_order
+from planning.problem import Problem
+from planning.simulate import Trace, simulate
+from planning.state import Act, State, initial_state
+
+EPS = 1e-9
+
+
+def _place(states: list[State], acts: list[Act], k: int) -> tuple[int, int]:
+    a = acts[k]
+    return a.to if a.kind == "move" else states[k].pos[a.on]
+
+
+def insertion_candidates(p: Problem, acts: list[Act], trace: Trace, cells_per_slot: int = 2) -> list[list[Act]]:
+    """Plans with one extra action of some object ``o`` before action ``k``, where ``o``
+    acts again at some ``i >= k`` (so the extra stop is a buffer, left again later)."""
+    states = trace.states
+    free = [FreeSpace(p, s) for s in states]
+    cells = _cells(p.grid)
+    out: list[list[Act]] = []
+    for k in range(len(acts)):
+        nxt = acts[k]
+        for o in range(p.n):
+            if nxt.obj == o or (k > 0 and acts[k - 1].obj == o):
+                continue  # next to one of o's own actions the extra stop would merge away
+            i = next((t for t in range(k + 1, len(acts)) if acts[t].obj == o), None)
+            if i is None:
+                continue
+            mask = free[k].mask(o).copy()
+            for t in range(k + 1, i + 1):
+                mask &= free[t].mask(o)
+                if not mask.any():
+                    break
+            if mask.any():
+                at = cells[np.flatnonzero(mask.ravel())]
+                # the legs that change with the cell q: o's pick -> q, q -> the next pick,
+                # and at o's next action: the arm -> q, q -> that action's place
+                score = (p.metric.d_many(states[k].pos[o], at) + p.metric.d_many(states[k].pos[nxt.obj], at)
+                         + p.metric.d_many(states[i].arm, at) + p.metric.d_many(_place(states, acts, i), at))
+                m = min(cells_per_slot, score.size)
+                for c in np.argpartition(score, m - 1)[:m]:
+                    out.append(acts[:k] + [Act("move", o, to=(int(at[c, 0]), int(at[c, 1])))] + acts[k:])
+            if p.stacking != "ns":
+                for j in np.flatnonzero(p.can_stack[o]):
+                    out.append(acts[:k] + [Act("stack", o, on=int(j))] + acts[k:])
+    return out
+
+
+def improve_by_inserting(p: Problem, acts: list[Act], start: State | None = None, deadline: float | None = None,
+                         keep: int = 12, max_rounds: int = 6, order_nodes: int = 3000) -> list[Act]:
+    """Hill-climb on buffer insertion: per round, order the cheapest ``keep`` valid
+    insertions exactly and take the first that beats the plan; stop when none does."""
+    start = start or initial_state(p)
+    trace = simulate(p, acts, start)
+    if trace is None:
+        return acts
+    best = trace.total
+    for _ in range(max_rounds):
+        scored: list[tuple[float, int, list[Act]]] = []
+        for n, cand in enumerate(insertion_candidates(p, acts, trace)):
+            if deadline is not None and n % 32 == 0 and time.perf_counter() > deadline:
+                return acts
+            t = simulate(p, cand, start)
+            if t is not None:
+                scored.append((t.total, n, cand))
+        scored.sort(key=lambda x: (x[0], x[1]))
+        found = False
+        for _, _, cand in scored[:keep]:
+            if deadline is not None and time.perf_counter() > deadline:
+                return acts
+            ordered = best_order(p, cand, start, node_limit=order_nodes, deadline=deadline)
+            t = simulate(p, ordered, start)
+            if t.total < best - EPS:
+                acts, trace, best, found = ordered, t, t.total, True
+                break
+        if not found:
+            break
+    return acts
