@@ -16,27 +16,10 @@ from __future__ import annotations
 import time
 
 from planning.problem import Problem
-from planning.simulate import Trace, simulate
-from planning.state import Act, State, apply, initial_state, return_cost
+from planning.simulate import Trace, simulate, suffix_cost
+from planning.state import Act, State, initial_state
 
 EPS = 1e-9
-
-
-def _suffix_cost(p: Problem, trace: Trace, acts: list[Act], frm: int,
-                 bound: float = float("inf")) -> float | None:
-    """Total cost of ``acts`` when its first ``frm`` actions equal the traced plan's;
-    ``None`` when it is invalid or (checked first, without the costly legality tests)
-    not below ``bound``."""
-    head = sum(trace.costs[:frm])
-    s = trace.states[frm]
-    c = head
-    for a in acts[frm:]:  # cost only: transitions without the occupancy checks
-        s, step = apply(p, s, a)
-        c += step
-    if c + return_cost(p, s) >= bound:
-        return None
-    tail = simulate(p, acts[frm:], trace.states[frm])
-    return None if tail is None else head + tail.total
 
 
 def carry_candidates(p: Problem, acts: list[Act], m: int, j: int,
@@ -91,7 +74,7 @@ def _scan(p: Problem, acts: list[Act], trace: Trace, deadline: float | None,
             for frm, cand in carry_candidates(p, acts, m, j):
                 if deadline is not None and time.perf_counter() > deadline:
                     raise _OutOfTime
-                c = _suffix_cost(p, trace, cand, frm, bound=worst)
+                c = suffix_cost(p, trace, cand, frm, bound=worst)
                 if c is None:
                     continue
                 found.append((c, cand))

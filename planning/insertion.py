@@ -24,24 +24,20 @@ import numpy as np
 from planning.expansion import FreeSpace, _cells
 from planning.order import best_order
 from planning.problem import Problem
-from planning.simulate import Trace, simulate
+from planning.simulate import Trace, place_of, simulate, suffix_cost
 from planning.state import Act, State, initial_state
 
 EPS = 1e-9
 
 
-def _place(states: list[State], acts: list[Act], k: int) -> tuple[int, int]:
-    a = acts[k]
-    return a.to if a.kind == "move" else states[k].pos[a.on]
-
-
-def insertion_candidates(p: Problem, acts: list[Act], trace: Trace, cells_per_slot: int = 2) -> list[list[Act]]:
-    """Plans with one extra action of some object ``o`` before action ``k``, where ``o``
-    acts again at some ``i >= k`` (so the extra stop is a buffer, left again later)."""
+def insertion_candidates(p: Problem, acts: list[Act], trace: Trace,
+                         cells_per_slot: int = 2) -> list[tuple[int, list[Act]]]:
+    """``(k, plan)``: plans with one extra action of some object ``o`` before action
+    ``k``, where ``o`` acts again later (so the extra stop is a buffer, left again)."""
     states = trace.states
     free = [FreeSpace(p, s) for s in states]
     cells = _cells(p.grid)
-    out: list[list[Act]] = []
+    out: list[tuple[int, list[Act]]] = []
     for k in range(len(acts)):
         nxt = acts[k]
         for o in range(p.n):
@@ -60,13 +56,13 @@ def insertion_candidates(p: Problem, acts: list[Act], trace: Trace, cells_per_sl
                 # the legs that change with the cell q: o's pick -> q, q -> the next pick,
                 # and at o's next action: the arm -> q, q -> that action's place
                 score = (p.metric.d_many(states[k].pos[o], at) + p.metric.d_many(states[k].pos[nxt.obj], at)
-                         + p.metric.d_many(states[i].arm, at) + p.metric.d_many(_place(states, acts, i), at))
+                         + p.metric.d_many(states[i].arm, at) + p.metric.d_many(place_of(states, acts, i), at))
                 m = min(cells_per_slot, score.size)
                 for c in np.argpartition(score, m - 1)[:m]:
-                    out.append(acts[:k] + [Act("move", o, to=(int(at[c, 0]), int(at[c, 1])))] + acts[k:])
+                    out.append((k, acts[:k] + [Act("move", o, to=(int(at[c, 0]), int(at[c, 1])))] + acts[k:]))
             if p.stacking != "ns":
                 for j in np.flatnonzero(p.can_stack[o]):
-                    out.append(acts[:k] + [Act("stack", o, on=int(j))] + acts[k:])
+                    out.append((k, acts[:k] + [Act("stack", o, on=int(j))] + acts[k:]))
     return out
 
 
@@ -81,12 +77,18 @@ def improve_by_inserting(p: Problem, acts: list[Act], start: State | None = None
     best = trace.total
     for _ in range(max_rounds):
         scored: list[tuple[float, int, list[Act]]] = []
-        for n, cand in enumerate(insertion_candidates(p, acts, trace)):
+        worst = float("inf")
+        for n, (k, cand) in enumerate(insertion_candidates(p, acts, trace)):
             if deadline is not None and n % 32 == 0 and time.perf_counter() > deadline:
                 return acts
-            t = simulate(p, cand, start)
-            if t is not None:
-                scored.append((t.total, n, cand))
+            c = suffix_cost(p, trace, cand, k, bound=worst)
+            if c is None:
+                continue
+            scored.append((c, n, cand))
+            if len(scored) > 4 * keep:  # keep the cheapest; the bound skips costlier replays
+                scored.sort(key=lambda x: (x[0], x[1]))
+                del scored[keep:]
+                worst = scored[-1][0] + EPS
         scored.sort(key=lambda x: (x[0], x[1]))
         found = False
         for _, _, cand in scored[:keep]:

@@ -17,7 +17,7 @@ from planning.freespace import occupancy, summed_area, valid_centres
 from planning.insertion import improve_by_inserting
 from planning.order import best_order
 from planning.problem import Problem
-from planning.simulate import simulate
+from planning.simulate import place_of, simulate
 from planning.state import Act, State, extents_of, initial_state
 
 EPS = 1e-9
@@ -69,11 +69,6 @@ def _next_on(acts: list[Act], b: int) -> int | None:
     return None
 
 
-def _place(trace_states: list[State], acts: list[Act], k: int) -> tuple[int, int]:
-    a = acts[k]
-    return a.to if a.kind == "move" else trace_states[k].pos[a.on]
-
-
 def buffer_optimality(p: Problem, acts: list[Act], start: State | None = None, max_passes: int = 4,
                       top_k: int = 4, deadline: float | None = None) -> list[Act]:
     """Re-choose every buffer (an action on an object that is moved again later) among
@@ -109,12 +104,12 @@ def buffer_optimality(p: Problem, acts: list[Act], start: State | None = None, m
                 pick_b = states[b].pos[o]
                 score = p.metric.d_many(pick_b, cells)
                 if i == b + 1:
-                    score = score + p.metric.d_many(_place(states, acts, i), cells)
+                    score = score + p.metric.d_many(place_of(states, acts, i), cells)
                 else:
                     # legs: pick_b -> q, q -> next pick, last place before i -> q, q -> place_i
                     score = score + p.metric.d_many(states[b + 1].pos[acts[b + 1].obj], cells)
                     score = score + p.metric.d_many(states[i].arm, cells)
-                    score = score + p.metric.d_many(_place(states, acts, i), cells)
+                    score = score + p.metric.d_many(place_of(states, acts, i), cells)
                 k = min(top_k, score.size)
                 for c in np.argpartition(score, k - 1)[:k] if k < score.size else range(score.size):
                     q = (int(cells[c, 0]), int(cells[c, 1]))

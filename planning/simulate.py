@@ -30,6 +30,12 @@ class Trace:
     total: float  # including the return home
 
 
+def place_of(states: list[State], acts: list[Act], k: int) -> tuple[int, int]:
+    """Where action ``k`` puts its object, ``states[k]`` being the state before it."""
+    a = acts[k]
+    return a.to if a.kind == "move" else states[k].pos[a.on]
+
+
 def legal(p: Problem, s: State, a: Act) -> bool:
     above = s.above()
     if a.kind == "stack":
@@ -57,3 +63,20 @@ def simulate(p: Problem, acts: list[Act], start: State | None = None, require_go
 def plan_cost(p: Problem, acts: list[Act], start: State | None = None) -> float | None:
     t = simulate(p, acts, start)
     return None if t is None else t.total
+
+
+def suffix_cost(p: Problem, trace: Trace, acts: list[Act], frm: int,
+                bound: float = float("inf")) -> float | None:
+    """Total cost of ``acts`` when its first ``frm`` actions equal the traced plan's;
+    ``None`` when it is invalid or (checked first, without the costly legality tests)
+    not below ``bound``."""
+    head = sum(trace.costs[:frm])
+    s = trace.states[frm]
+    c = head
+    for a in acts[frm:]:  # cost only: transitions without the occupancy checks
+        s, step = apply(p, s, a)
+        c += step
+    if c + return_cost(p, s) >= bound:
+        return None
+    tail = simulate(p, acts[frm:], trace.states[frm])
+    return None if tail is None else head + tail.total

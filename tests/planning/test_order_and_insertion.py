@@ -70,14 +70,14 @@ def test_insertion_adds_one_buffer_before_a_later_action_of_the_same_object():
     acts = [Act("move", 1, to=(20, 20)), Act("move", 0, to=(30, 30)), Act("move", 1, to=(2, 30))]
     cands = insertion_candidates(p, acts, simulate(p, acts))
     assert cands
-    for cand in cands:
+    for k, cand in cands:
         assert len(cand) == len(acts) + 1
-        extra = next(k for k in range(len(acts)) if cand[k] != acts[k]) if cand[:-1] != acts else len(acts)
-        assert cand[:extra] + cand[extra + 1:] == acts
-        o = cand[extra].obj
-        assert any(a.obj == o for a in cand[extra + 1:])  # o is moved again: the stop is a buffer
-        if cand[extra].kind == "stack":
-            assert p.can_stack[o, cand[extra].on]
+        assert cand[:k] + cand[k + 1:] == acts  # exactly one action added, before action k
+        o = cand[k].obj
+        assert o != acts[k].obj and any(a.obj == o for a in cand[k + 1:])  # a buffer, left again
+        if cand[k].kind == "stack":
+            assert p.can_stack[o, cand[k].on]
+    assert any(cand[k].kind == "move" for k, cand in cands)
 
 
 def test_insertion_is_never_worse_always_valid_and_finds_gains():
@@ -93,3 +93,4 @@ def test_insertion_is_never_worse_always_valid_and_finds_gains():
         assert abs(validate(scene, to_actions(p, better)) - after) < 1e-9
         gains += after < before - 1e-6
     assert gains
+
