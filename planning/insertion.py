@@ -18,6 +18,7 @@ action alone nearly always costs more), and keeps the first whose best order
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -31,13 +32,13 @@ EPS = 1e-9
 
 
 def insertion_candidates(p: Problem, acts: list[Act], trace: Trace,
-                         cells_per_slot: int = 2) -> list[tuple[int, list[Act]]]:
+                         cells_per_slot: int = 2) -> Iterator[tuple[int, list[Act]]]:
     """``(k, plan)``: plans with one extra action of some object ``o`` before action
-    ``k``, where ``o`` acts again later (so the extra stop is a buffer, left again)."""
+    ``k``, where ``o`` acts again later (so the extra stop is a buffer, left again).
+    A generator: a caller with a deadline may stop it between any two plans."""
     states = trace.states
-    free = [FreeSpace(p, s) for s in states]
+    free = [FreeSpace(p, s) for s in states]  # masks are computed lazily, per object
     cells = _cells(p.grid)
-    out: list[tuple[int, list[Act]]] = []
     for k in range(len(acts)):
         nxt = acts[k]
         for o in range(p.n):
@@ -59,11 +60,10 @@ def insertion_candidates(p: Problem, acts: list[Act], trace: Trace,
                          + p.metric.d_many(states[i].arm, at) + p.metric.d_many(place_of(states, acts, i), at))
                 m = min(cells_per_slot, score.size)
                 for c in np.argpartition(score, m - 1)[:m]:
-                    out.append((k, acts[:k] + [Act("move", o, to=(int(at[c, 0]), int(at[c, 1])))] + acts[k:]))
+                    yield k, acts[:k] + [Act("move", o, to=(int(at[c, 0]), int(at[c, 1])))] + acts[k:]
             if p.stacking != "ns":
                 for j in np.flatnonzero(p.can_stack[o]):
-                    out.append((k, acts[:k] + [Act("stack", o, on=int(j))] + acts[k:]))
-    return out
+                    yield k, acts[:k] + [Act("stack", o, on=int(j))] + acts[k:]
 
 
 def improve_by_inserting(p: Problem, acts: list[Act], start: State | None = None, deadline: float | None = None,
@@ -71,6 +71,8 @@ def improve_by_inserting(p: Problem, acts: list[Act], start: State | None = None
     """Hill-climb on buffer insertion: per round, order the cheapest ``keep`` valid
     insertions exactly and take the first that beats the plan; stop when none does."""
     start = start or initial_state(p)
+    if deadline is not None and time.perf_counter() > deadline:
+        return acts
     trace = simulate(p, acts, start)
     if trace is None:
         return acts
@@ -79,7 +81,7 @@ def improve_by_inserting(p: Problem, acts: list[Act], start: State | None = None
         scored: list[tuple[float, int, list[Act]]] = []
         worst = float("inf")
         for n, (k, cand) in enumerate(insertion_candidates(p, acts, trace)):
-            if deadline is not None and n % 32 == 0 and time.perf_counter() > deadline:
+            if deadline is not None and n % 16 == 0 and time.perf_counter() > deadline:
                 return acts
             c = suffix_cost(p, trace, cand, k, bound=worst)
             if c is None:

@@ -32,6 +32,8 @@ def best_order(p: Problem, acts: list[Act], start: State | None = None, node_lim
     """The cheapest valid interleaving of ``acts`` that keeps each object's actions in
     order; ``acts`` itself when none is cheaper or the search runs out of nodes or time."""
     start = start or initial_state(p)
+    if deadline is not None and time.perf_counter() > deadline:
+        return acts
     trace = simulate(p, acts, start)
     if trace is None or len(acts) < 3:
         return acts
@@ -58,7 +60,7 @@ def best_order(p: Problem, acts: list[Act], start: State | None = None, node_lim
         if best_g.get((done, s.key), float("inf")) < g - 1e-12:
             continue
         popped += 1
-        if popped > node_limit or (deadline is not None and popped % 64 == 0 and time.perf_counter() > deadline):
+        if popped > node_limit or (deadline is not None and time.perf_counter() > deadline):
             break
         left = total - len(order) - 1
         for oi, o in enumerate(objs):

@@ -180,15 +180,23 @@ def refine(p: Problem, acts: list[Act], start: State | None = None, deadline: fl
     start = start or initial_state(p)
     acts = prune(p, acts, start, deadline)
     best = _cost(p, acts, start)
+
+    def late() -> bool:
+        return deadline is not None and time.perf_counter() > deadline
+
+    steps = [lambda a: buffer_optimality(p, a, start, max_passes=max_passes, deadline=deadline),
+             lambda a: reorder(p, a, start, deadline=deadline, max_passes=max_passes)]
+    if order_nodes:
+        steps.append(lambda a: best_order(p, a, start, node_limit=order_nodes, deadline=deadline))
+    steps.append(lambda a: improve_by_carrying(p, a, start, deadline=deadline, lookahead=carry_lookahead))
+    if insert_buffers:
+        steps.append(lambda a: improve_by_inserting(p, a, start, deadline=deadline))
+    steps.append(lambda a: prune(p, a, start, deadline))
     for _ in range(max_passes):
-        acts = buffer_optimality(p, acts, start, max_passes=max_passes, deadline=deadline)
-        acts = reorder(p, acts, start, deadline=deadline, max_passes=max_passes)
-        if order_nodes:
-            acts = best_order(p, acts, start, node_limit=order_nodes, deadline=deadline)
-        acts = improve_by_carrying(p, acts, start, deadline=deadline, lookahead=carry_lookahead)
-        if insert_buffers:
-            acts = improve_by_inserting(p, acts, start, deadline=deadline)
-        acts = prune(p, acts, start, deadline)
+        for step in steps:
+            if late():  # every step keeps the plan valid, so stopping between two is safe
+                return acts
+            acts = step(acts)
         c = _cost(p, acts, start)
         if c is None or c > best - EPS:
             break

@@ -68,7 +68,7 @@ def test_insertion_adds_one_buffer_before_a_later_action_of_the_same_object():
                        grid=(40, 44))
     p = compile_problem(scene, "ds")
     acts = [Act("move", 1, to=(20, 20)), Act("move", 0, to=(30, 30)), Act("move", 1, to=(2, 30))]
-    cands = insertion_candidates(p, acts, simulate(p, acts))
+    cands = list(insertion_candidates(p, acts, simulate(p, acts)))
     assert cands
     for k, cand in cands:
         assert len(cand) == len(acts) + 1
