@@ -5,8 +5,10 @@ from __future__ import annotations
 import heapq
 import itertools
 
+from planning.api import from_actions, plan
 from planning.freespace import is_free, occupancy
-from planning.problem import Problem
+from planning.generate import GenerateConfig, generate_scenes
+from planning.problem import Problem, compile_problem
 from planning.scene import Placement, Scene, SceneObject
 from planning.state import (
     Act,
@@ -84,3 +86,13 @@ def optimal_costs(p: Problem) -> dict[tuple, float]:
                 dist[k0] = dk + c
                 heapq.heappush(heap, (dk + c, k0))
     return {k: (states[k], v) for k, v in dist.items()}
+
+
+def unrefined_mobile_plans(n: int, count: int, seed: int, planner: str = "strap+ds"):
+    """``(scene, problem, acts)`` for generated mobile scenes, each with a short
+    unrefined plan (30 expansions): plans that refinement steps still have room to improve."""
+    cfg = GenerateConfig(phi=0.2, n=n, grid=(101, 201), mode="mobile")
+    for scene in generate_scenes(cfg, count, seed=seed):
+        p = compile_problem(scene, "ds")
+        raw = plan(scene, planner, time_limit=5, seed=0, budget=30, refine=False)
+        yield scene, p, from_actions(p, raw.plan.actions)

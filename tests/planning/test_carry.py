@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-from planning.api import from_actions, plan, to_actions
+from planning.api import to_actions
 from planning.carry import carry_candidates, improve_by_carrying
-from planning.generate import GenerateConfig, generate_scenes
 from planning.problem import compile_problem
 from planning.simulate import simulate
 from planning.state import Act
 from planning.validate import validate
 
-from .helpers import obj, tiny_scene
+from .helpers import obj, tiny_scene, unrefined_mobile_plans
 
 
 def _pair_scene(mode: str = "stationary"):
@@ -53,12 +52,8 @@ def test_candidates_keep_every_other_action_and_add_exactly_one_ride():
 
 
 def test_lookahead_is_never_worse_and_always_valid():
-    cfg = GenerateConfig(phi=0.2, n=5, grid=(101, 201), mode="mobile")
     gains = 0
-    for scene in generate_scenes(cfg, 3, seed=4):
-        p = compile_problem(scene, "ds")
-        raw = plan(scene, "strap", time_limit=5, seed=0, budget=30, refine=False)
-        acts = from_actions(p, raw.plan.actions)
+    for scene, p, acts in unrefined_mobile_plans(n=5, count=3, seed=4, planner="strap"):
         plain = improve_by_carrying(p, acts)
         deep = improve_by_carrying(p, acts, lookahead=5)
         c_plain, c_deep = simulate(p, plain).total, simulate(p, deep).total

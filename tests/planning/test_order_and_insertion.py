@@ -15,7 +15,7 @@ from planning.simulate import simulate
 from planning.state import Act
 from planning.validate import validate
 
-from .helpers import obj, tiny_scene
+from .helpers import obj, tiny_scene, unrefined_mobile_plans
 
 
 def interleavings(acts: list[Act]):
@@ -81,12 +81,8 @@ def test_insertion_adds_one_buffer_before_a_later_action_of_the_same_object():
 
 
 def test_insertion_is_never_worse_always_valid_and_finds_gains():
-    cfg = GenerateConfig(phi=0.2, n=6, grid=(101, 201), mode="mobile")
     gains = 0
-    for scene in generate_scenes(cfg, 4, seed=3):
-        p = compile_problem(scene, "ds")
-        raw = plan(scene, "strap+ds", time_limit=5, seed=0, budget=30, refine=False)
-        acts = from_actions(p, raw.plan.actions)
+    for scene, p, acts in unrefined_mobile_plans(n=6, count=4, seed=3):
         better = improve_by_inserting(p, acts)
         before, after = simulate(p, acts).total, simulate(p, better).total
         assert after <= before + 1e-9
