@@ -28,7 +28,6 @@ from planning.expansion import FreeSpace, expand
 from planning.greedy import greedy_complete
 from planning.heuristic import Heuristic
 from planning.improve import lns_candidate
-from planning.insertion import improve_by_inserting
 from planning.mcts import mcts_solve
 from planning.order import best_order
 from planning.plan import Progress
@@ -81,7 +80,6 @@ class SearchConfig:
     carry_rounds: int = 3  # hill-climbing rounds of carry insertion per incumbent
     carry_lookahead: int = 0  # stepping stones per local optimum of carry insertion on incumbents
     order_nodes: int = 2000  # search nodes for the exact best order of every new incumbent (0: off)
-    insert_incumbents: int = 0  # rounds of buffer insertion (planning.insertion) on every new incumbent
     incumbent_refine_seconds: float = 0.25  # wall-time cap on refining one new incumbent
     refine_window: float = 0.1  # candidates up to this much costlier than the incumbent get refined too
     progress_every: float = 0.25
@@ -137,9 +135,6 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
                                            lookahead=cfg.carry_lookahead)
             if cfg.order_nodes:
                 acts = best_order(p, acts, start, node_limit=cfg.order_nodes, deadline=budget_end)
-            if cfg.insert_incumbents:
-                acts = improve_by_inserting(p, acts, start, deadline=budget_end, keep=3,
-                                            max_rounds=cfg.insert_incumbents, order_nodes=cfg.order_nodes)
             trace = simulate(p, acts, start)
             cost = trace.total
         if inc_cost is None or cost < inc_cost - 1e-9:

@@ -172,30 +172,23 @@ def reorder(p: Problem, acts: list[Act], start: State | None = None, deadline: f
 
 
 def refine(p: Problem, acts: list[Act], start: State | None = None, deadline: float | None = None,
-           max_passes: int = 4, carry_lookahead: int = 25, order_nodes: int = 20000,
-           insert_buffers: bool = True) -> list[Act]:
+           max_passes: int = 4, carry_lookahead: int = 25, order_nodes: int = 20000) -> list[Act]:
     """Pruning, buffer optimality, reordering (local, then exact up to ``order_nodes``
     search nodes: :func:`planning.order.best_order`), carry insertion, buffer insertion
     (:mod:`planning.insertion`), pruning again; repeated while it pays (bounded)."""
     start = start or initial_state(p)
     acts = prune(p, acts, start, deadline)
     best = _cost(p, acts, start)
-
-    def late() -> bool:
-        return deadline is not None and time.perf_counter() > deadline
-
-    steps = [lambda a: buffer_optimality(p, a, start, max_passes=max_passes, deadline=deadline),
-             lambda a: reorder(p, a, start, deadline=deadline, max_passes=max_passes)]
-    if order_nodes:
-        steps.append(lambda a: best_order(p, a, start, node_limit=order_nodes, deadline=deadline))
-    steps.append(lambda a: improve_by_carrying(p, a, start, deadline=deadline, lookahead=carry_lookahead))
-    if insert_buffers:
-        steps.append(lambda a: improve_by_inserting(p, a, start, deadline=deadline))
-    steps.append(lambda a: prune(p, a, start, deadline))
+    steps = (lambda a: buffer_optimality(p, a, start, max_passes=max_passes, deadline=deadline),
+             lambda a: reorder(p, a, start, deadline=deadline, max_passes=max_passes),
+             lambda a: best_order(p, a, start, node_limit=order_nodes, deadline=deadline) if order_nodes else a,
+             lambda a: improve_by_carrying(p, a, start, deadline=deadline, lookahead=carry_lookahead),
+             lambda a: improve_by_inserting(p, a, start, deadline=deadline),
+             lambda a: prune(p, a, start, deadline))
     for _ in range(max_passes):
         for step in steps:
-            if late():  # every step keeps the plan valid, so stopping between two is safe
-                return acts
+            if deadline is not None and time.perf_counter() > deadline:
+                return acts  # every step keeps the plan valid, so stopping between two is safe
             acts = step(acts)
         c = _cost(p, acts, start)
         if c is None or c > best - EPS:
