@@ -35,9 +35,20 @@ from planning.scene_io import load_scene
 DEMO_SCENE = Path(__file__).resolve().parents[1] / "scenes" / "demo.scene.json"
 
 # Plain, high-contrast colours that survive a basic 256-colour terminal over SSH.
-CONSOLE_THEME = Theme(name="dbrp", primary="#3b82f6", secondary="#14b8a6", accent="#f59e0b",
-                      warning="#f59e0b", error="#ef4444", success="#22c55e", foreground="#e5e5e5",
-                      background="#101010", surface="#1c1c1c", panel="#262626", dark=True)
+CONSOLE_THEME = Theme(
+    name="dbrp",
+    primary="#3b82f6",
+    secondary="#14b8a6",
+    accent="#f59e0b",
+    warning="#f59e0b",
+    error="#ef4444",
+    success="#22c55e",
+    foreground="#e5e5e5",
+    background="#101010",
+    surface="#1c1c1c",
+    panel="#262626",
+    dark=True,
+)
 
 PALETTE = [  # (title, help, screen mode or None, action on that screen)
     ("Go to Connect", "driver, profile, camera; connect and home", "connect", None),
@@ -83,8 +94,12 @@ class ConsoleCommands(Provider):
         for title, help_, mode, action in PALETTE:
             score = matcher.match(title)
             if score > 0:
-                yield Hit(score, matcher.highlight(title), partial(self._run, mode, action),
-                          help=help_ or None)
+                yield Hit(
+                    score,
+                    matcher.highlight(title),
+                    partial(self._run, mode, action),
+                    help=help_ or None,
+                )
 
 
 class ConsoleApp(App):
@@ -93,8 +108,14 @@ class ConsoleApp(App):
     CSS_PATH = "console.tcss"
     TITLE = "DBRP console"
     COMMANDS = App.COMMANDS | {ConsoleCommands}
-    MODES = {"connect": ConnectScreen, "capture": CaptureScreen, "correct": CorrectScreen,
-             "plan": PlanScreen, "execute": ExecuteScreen, "finish": FinishScreen}
+    MODES = {
+        "connect": ConnectScreen,
+        "capture": CaptureScreen,
+        "correct": CorrectScreen,
+        "plan": PlanScreen,
+        "execute": ExecuteScreen,
+        "finish": FinishScreen,
+    }
     BINDINGS = [
         Binding("f1", "help", "help"),
         Binding("f2", "goto('connect')", "connect", show=False),
@@ -106,9 +127,12 @@ class ConsoleApp(App):
         Binding("ctrl+q", "quit_console", "quit", priority=True),
     ]
 
-    def __init__(self, session: Session,
-                 driver_factory: Callable[[ConnectConfig, object], object] = open_robot,
-                 start: str | None = None) -> None:
+    def __init__(
+        self,
+        session: Session,
+        driver_factory: Callable[[ConnectConfig, object], object] = open_robot,
+        start: str | None = None,
+    ) -> None:
         super().__init__()
         self.session = session
         self.driver_factory = driver_factory
@@ -120,7 +144,9 @@ class ConsoleApp(App):
         self.register_theme(CONSOLE_THEME)
         self.theme = "dbrp"
         self.sub_title = str(self.session.store.root)
-        self.switch_mode(self._start or ("connect" if self.session.driver is None else self.resume_stage()))
+        self.switch_mode(
+            self._start or ("connect" if self.session.driver is None else self.resume_stage())
+        )
 
     # ------------------------------------------------------------------ navigation
 
@@ -142,10 +168,12 @@ class ConsoleApp(App):
 
     def action_quit_console(self) -> None:
         if self.session.running is not None or self.robot_busy:
+
             def answer(yes: bool | None) -> None:
                 if yes:
                     self.session.abort()
                     self.exit()
+
             self.push_screen(Confirm("The robot is moving. Abort it and quit?"), answer)
         else:
             self.exit()
@@ -200,23 +228,34 @@ class ConsoleApp(App):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="dbrp-console", description="Operator console for tabletop "
-                                "rearrangement with dynamic buffers (opens on the PyBullet stand-in "
-                                "with the bundled demo task).")
+    p = argparse.ArgumentParser(
+        prog="dbrp-console",
+        description="Operator console for tabletop "
+        "rearrangement with dynamic buffers (opens on the PyBullet stand-in "
+        "with the bundled demo task).",
+    )
     p.add_argument("--resume", metavar="DIR", help="continue the session in DIR")
-    p.add_argument("--session-dir", metavar="DIR", help="folder for a new session (default sessions/DATE-TIME)")
+    p.add_argument(
+        "--session-dir", metavar="DIR", help="folder for a new session (default sessions/DATE-TIME)"
+    )
     p.add_argument("--driver", choices=("sim", "serial", "emulator"), default="sim")
     p.add_argument("--port", metavar="URL")
     p.add_argument("--profile", metavar="FILE")
-    p.add_argument("--scene", metavar="FILE", default=str(DEMO_SCENE), help="task scene (default: the demo)")
-    p.add_argument("--connect", metavar="URL", help="also stream the recording to a running Rerun viewer")
+    p.add_argument(
+        "--scene", metavar="FILE", default=str(DEMO_SCENE), help="task scene (default: the demo)"
+    )
+    p.add_argument(
+        "--connect", metavar="URL", help="also stream the recording to a running Rerun viewer"
+    )
     return p
 
 
 def make_session(args) -> Session:
     if args.resume:
         return Session.resume(args.resume, connect_viewer=args.connect)
-    return new_session(args.driver, args.scene, args.port, args.profile, args.session_dir, args.connect)
+    return new_session(
+        args.driver, args.scene, args.port, args.profile, args.session_dir, args.connect
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -92,8 +92,10 @@ class StandInCamera:
     def __init__(self, driver) -> None:
         cam = getattr(driver, "camera", None)
         if cam is None or not hasattr(cam, "grab"):
-            raise CameraError(f"driver {getattr(driver, 'name', driver)!r} has no camera "
-                              "(the stand-in camera needs the sim driver)")
+            raise CameraError(
+                f"driver {getattr(driver, 'name', driver)!r} has no camera "
+                "(the stand-in camera needs the sim driver)"
+            )
         self.cam = cam
         self.name = "stand-in camera"
 
@@ -129,8 +131,9 @@ def _field(obj, *names):
     return None
 
 
-def open_camera(kind: str, driver=None, files: list[str] | None = None,
-                device: int | str = 0) -> CameraSource:
+def open_camera(
+    kind: str, driver=None, files: list[str] | None = None, device: int | str = 0
+) -> CameraSource:
     if kind == "stand-in":
         return StandInCamera(driver)
     if kind == "files":

@@ -28,7 +28,9 @@ EXIT_NO_PLAN = 3
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="dbrp", description="Tabletop rearrangement with dynamic buffers")
+    parser = argparse.ArgumentParser(
+        prog="dbrp", description="Tabletop rearrangement with dynamic buffers"
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name in COMMAND_MODULES:

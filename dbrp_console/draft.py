@@ -55,22 +55,38 @@ class Draft:
     # ------------------------------------------------------------------ building
 
     @classmethod
-    def from_scene(cls, scene: Scene, source: str = "file",
-                   confidence: float | None = None) -> Draft:
+    def from_scene(
+        cls, scene: Scene, source: str = "file", confidence: float | None = None
+    ) -> Draft:
         """Both arrangements of a scene; ids pair with themselves."""
         res = scene.resolution
         home = scene.home if scene.metadata.get("explicit_home") else None
-        d = cls(name=scene.name, table=(scene.grid[0] * res, scene.grid[1] * res), resolution=res,
-                mode=scene.mode, home=None if home is None else scene.cell_to_m(home),
-                pick_place_cost=scene.pick_place_cost)
+        d = cls(
+            name=scene.name,
+            table=(scene.grid[0] * res, scene.grid[1] * res),
+            resolution=res,
+            mode=scene.mode,
+            home=None if home is None else scene.cell_to_m(home),
+            pick_place_cost=scene.pick_place_cost,
+        )
         for which, attr in (("initial", "start"), ("target", "goal")):
             cells = resolve_positions(scene, attr)
             objs = getattr(d, which)
             for o in scene.objects:
                 x, y = scene.cell_to_m(cells[o.id])
-                objs.append(DraftObject(o.id, o.cls, x, y, round(o.size[0] * res, 6),
-                                        round(o.size[1] * res, 6), getattr(o, attr).on,
-                                        confidence, source))
+                objs.append(
+                    DraftObject(
+                        o.id,
+                        o.cls,
+                        x,
+                        y,
+                        round(o.size[0] * res, 6),
+                        round(o.size[1] * res, 6),
+                        getattr(o, attr).on,
+                        confidence,
+                        source,
+                    )
+                )
         d.pairs = {o.id: o.id for o in scene.objects}
         return d
 
@@ -100,7 +116,9 @@ class Draft:
             elif t not in tgt:
                 out.append(f"initial object {o.id!r}: paired with unknown target object {t!r}")
             elif tgt[t].cls != o.cls:
-                out.append(f"initial object {o.id!r}: class {o.cls} but its target {t!r} is a {tgt[t].cls}")
+                out.append(
+                    f"initial object {o.id!r}: class {o.cls} but its target {t!r} is a {tgt[t].cls}"
+                )
         for o in self.target:
             if o.id not in paired_targets:
                 out.append(f"target object {o.id!r}: unpaired (no initial object)")
@@ -138,23 +156,33 @@ class Draft:
             objects.append(SceneObject(o.id, o.cls, size, start, goal))
         grid = (int(round(self.table[0] / res)), int(round(self.table[1] / res)))
         home = cell(*self.home) if self.home is not None else None
-        return Scene(name=self.name, grid=grid, objects=tuple(objects), resolution=res, mode=self.mode,
-                     home=home, pick_place_cost=self.pick_place_cost,
-                     metadata={"explicit_home": home is not None})
+        return Scene(
+            name=self.name,
+            grid=grid,
+            objects=tuple(objects),
+            resolution=res,
+            mode=self.mode,
+            home=home,
+            pick_place_cost=self.pick_place_cost,
+            metadata={"explicit_home": home is not None},
+        )
 
     # ------------------------------------------------------------------ edits
     # Each edit either applies and returns a one-line description for the log,
     # or raises DraftError and leaves the draft as it was.
 
-    def set_field(self, which: str, oid: str, name: str, value: str,
-                  catalogue: Catalogue | None = None) -> str:
+    def set_field(
+        self, which: str, oid: str, name: str, value: str, catalogue: Catalogue | None = None
+    ) -> str:
         catalogue = catalogue or default_catalogue()
         o = self.find(which, oid)
         if name == "cls":
             value = value.strip()
             if value not in catalogue.classes:
-                raise DraftError(f"{which} object {oid!r}: class: unknown class {value!r} "
-                                 f"(known: {', '.join(catalogue.names)})")
+                raise DraftError(
+                    f"{which} object {oid!r}: class: unknown class {value!r} "
+                    f"(known: {', '.join(catalogue.names)})"
+                )
             old = o.cls
             o.cls = value
             return f"{which} {oid}: class {old} -> {value}"
@@ -162,21 +190,27 @@ class Draft:
             try:
                 v = float(value)
             except (TypeError, ValueError):
-                raise DraftError(f"{which} object {oid!r}: {name}: expected a number in metres, "
-                                 f"got {value!r}") from None
+                raise DraftError(
+                    f"{which} object {oid!r}: {name}: expected a number in metres, got {value!r}"
+                ) from None
             if not math.isfinite(v) or (name in ("w", "h") and v <= 0):
-                raise DraftError(f"{which} object {oid!r}: {name}: must be a finite "
-                                 f"{'positive ' if name in ('w', 'h') else ''}number, got {value!r}")
+                raise DraftError(
+                    f"{which} object {oid!r}: {name}: must be a finite "
+                    f"{'positive ' if name in ('w', 'h') else ''}number, got {value!r}"
+                )
             if name in ("x", "y") and o.on is not None:
-                raise DraftError(f"{which} object {oid!r}: {name}: it stands on {o.on!r}; "
-                                 "remove the stack relation to place it on the table")
+                raise DraftError(
+                    f"{which} object {oid!r}: {name}: it stands on {o.on!r}; "
+                    "remove the stack relation to place it on the table"
+                )
             old = getattr(o, name)
             setattr(o, name, round(v, 6))
             if name in ("x", "y"):
                 self._carry(which, oid)
             return f"{which} {oid}: {name} {old:g} -> {v:g}"
-        raise DraftError(f"{which} object {oid!r}: field {name!r} cannot be edited "
-                         f"(editable: class, x, y, w, h)")
+        raise DraftError(
+            f"{which} object {oid!r}: field {name!r} cannot be edited (editable: class, x, y, w, h)"
+        )
 
     def _carry(self, which: str, base: str) -> None:
         """Objects stacked on a moved base take its position."""
@@ -192,8 +226,10 @@ class Draft:
         if not obj.id or any(o.id == obj.id for o in objs):
             raise DraftError(f"{which}: id {obj.id!r} is empty or already used")
         if obj.cls not in catalogue.classes:
-            raise DraftError(f"{which} object {obj.id!r}: class: unknown class {obj.cls!r} "
-                             f"(known: {', '.join(catalogue.names)})")
+            raise DraftError(
+                f"{which} object {obj.id!r}: class: unknown class {obj.cls!r} "
+                f"(known: {', '.join(catalogue.names)})"
+            )
         _check_numbers(which, obj)
         objs.append(obj)
         return f"{which}: added {obj.cls} {obj.id} at ({obj.x:g}, {obj.y:g})"
@@ -248,23 +284,33 @@ class Draft:
     # ------------------------------------------------------------------ files
 
     def to_dict(self) -> dict:
-        return {"format": "dbrp-draft/1", "name": self.name, "table": list(self.table),
-                "resolution": self.resolution, "mode": self.mode,
-                "home": list(self.home) if self.home else None,
-                "pick_place_cost": self.pick_place_cost,
-                "initial": [asdict(o) for o in self.initial],
-                "target": [asdict(o) for o in self.target], "pairs": dict(self.pairs)}
+        return {
+            "format": "dbrp-draft/1",
+            "name": self.name,
+            "table": list(self.table),
+            "resolution": self.resolution,
+            "mode": self.mode,
+            "home": list(self.home) if self.home else None,
+            "pick_place_cost": self.pick_place_cost,
+            "initial": [asdict(o) for o in self.initial],
+            "target": [asdict(o) for o in self.target],
+            "pairs": dict(self.pairs),
+        }
 
     @classmethod
     def from_dict(cls, data: dict, source: str = "<draft>") -> Draft:
         try:
-            d = cls(name=str(data["name"]), table=tuple(data["table"]),
-                    resolution=float(data["resolution"]), mode=str(data["mode"]),
-                    home=tuple(data["home"]) if data.get("home") else None,
-                    pick_place_cost=float(data["pick_place_cost"]),
-                    initial=[DraftObject(**o) for o in data["initial"]],
-                    target=[DraftObject(**o) for o in data["target"]],
-                    pairs=dict(data["pairs"]))
+            d = cls(
+                name=str(data["name"]),
+                table=tuple(data["table"]),
+                resolution=float(data["resolution"]),
+                mode=str(data["mode"]),
+                home=tuple(data["home"]) if data.get("home") else None,
+                pick_place_cost=float(data["pick_place_cost"]),
+                initial=[DraftObject(**o) for o in data["initial"]],
+                target=[DraftObject(**o) for o in data["target"]],
+                pairs=dict(data["pairs"]),
+            )
         except (KeyError, TypeError, ValueError) as exc:
             raise DraftError(f"{source}: not a valid draft ({exc})") from None
         for which in WHICH:
@@ -276,8 +322,12 @@ class Draft:
         return d
 
     def copy(self) -> Draft:
-        return replace(self, initial=[replace(o) for o in self.initial],
-                       target=[replace(o) for o in self.target], pairs=dict(self.pairs))
+        return replace(
+            self,
+            initial=[replace(o) for o in self.initial],
+            target=[replace(o) for o in self.target],
+            pairs=dict(self.pairs),
+        )
 
 
 def _check_numbers(which: str, obj: DraftObject) -> None:
@@ -286,11 +336,17 @@ def _check_numbers(which: str, obj: DraftObject) -> None:
         v = getattr(obj, name)
         ok = isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v)
         if not ok or (name in ("w", "h") and v <= 0):
-            raise DraftError(f"{which} object {obj.id!r}: {name}: must be a finite "
-                             f"{'positive ' if name in ('w', 'h') else ''}number, got {v!r}")
+            raise DraftError(
+                f"{which} object {obj.id!r}: {name}: must be a finite "
+                f"{'positive ' if name in ('w', 'h') else ''}number, got {v!r}"
+            )
 
 
 def _rename(problem: str) -> str:
     """The planner's words for the two arrangements are start/goal; the console's initial/target."""
-    return (problem.replace(" in start", " in initial").replace(" in goal", " in target")
-            .replace(": start ", ": initial ").replace(": goal ", ": target "))
+    return (
+        problem.replace(" in start", " in initial")
+        .replace(" in goal", " in target")
+        .replace(": start ", ": initial ")
+        .replace(": goal ", ": target ")
+    )

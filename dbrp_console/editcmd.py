@@ -17,8 +17,10 @@ import shlex
 
 from dbrp_console.draft import DraftError
 
-HELP = ("class ID CLASS · set ID x|y|w|h V · move ID X Y · add CLS X Y\n"
-        "            del ID · on ID BASE · off ID · pair ID TARGET · unpair ID")
+HELP = (
+    "class ID CLASS · set ID x|y|w|h V · move ID X Y · add CLS X Y\n"
+    "            del ID · on ID BASE · off ID · pair ID TARGET · unpair ID"
+)
 
 
 def apply_command(session, which: str, line: str) -> tuple[str, list[str]]:
@@ -50,7 +52,9 @@ def apply_command(session, which: str, line: str) -> tuple[str, list[str]]:
         try:
             x, y = float(args[1]), float(args[2])
         except ValueError:
-            raise DraftError(f"add: X and Y must be numbers in metres, got {args[1]!r} {args[2]!r}") from None
+            raise DraftError(
+                f"add: X and Y must be numbers in metres, got {args[1]!r} {args[2]!r}"
+            ) from None
         return session.add_object(which, args[0], x, y)
     if cmd in ("del", "delete"):
         need(1, "del ID")

@@ -40,7 +40,9 @@ def run_headless(opts: RunOptions, out: TextIO | None = None, driver=None) -> in
         print(f"dbrp run: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     try:
-        session = new_session(opts.driver, opts.scene, opts.port, opts.profile, opts.session_dir, opts.connect)
+        session = new_session(
+            opts.driver, opts.scene, opts.port, opts.profile, opts.session_dir, opts.connect
+        )
     except (SessionError, SessionFileError) as exc:
         print(f"dbrp run: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -59,11 +61,16 @@ def run_headless(opts: RunOptions, out: TextIO | None = None, driver=None) -> in
         print(f"robot: {getattr(drv, 'name', opts.driver)} {session.robot_state}", file=out)
         if opts.driver == "sim":
             capture_standin(session, scene)
-            print("capture: initial and target images from the stand-in; objects from its ground truth",
-                  file=out)
+            print(
+                "capture: initial and target images from the stand-in; objects from its ground truth",
+                file=out,
+            )
         else:
             session.load_scene_file(opts.scene)
-            print("capture: objects from the scene file (table taken to be in the start arrangement)", file=out)
+            print(
+                "capture: objects from the scene file (table taken to be in the start arrangement)",
+                file=out,
+            )
         problems = session.problems()
         if problems:
             for p in problems:
@@ -76,12 +83,20 @@ def run_headless(opts: RunOptions, out: TextIO | None = None, driver=None) -> in
             print(f"dbrp run: no plan from {opts.planner}: {result.message}", file=sys.stderr)
             return EXIT_NO_PLAN
         seg = session.choose_plan(opts.planner)
-        print(f"plan: {opts.planner}, {len(seg.steps)} actions, cost {result.plan.cost:.3f} "
-              f"(return home included)", file=out)
+        print(
+            f"plan: {opts.planner}, {len(seg.steps)} actions, cost {result.plan.cost:.3f} "
+            f"(return home included)",
+            file=out,
+        )
         while session.current_step() is not None:
             st = session.execute_next()
-            print(f"  step {st.index + 1}/{len(seg.steps)} {st.status:<11} {st.describe(seg.scene)}"
-                  + (f"  ({st.message})" if st.message and st.status != StepStatus.DONE.value else ""), file=out)
+            print(
+                f"  step {st.index + 1}/{len(seg.steps)} {st.status:<11} {st.describe(seg.scene)}"
+                + (
+                    f"  ({st.message})" if st.message and st.status != StepStatus.DONE.value else ""
+                ),
+                file=out,
+            )
             if st.status != StepStatus.DONE.value:
                 break
         summary = session.finish()

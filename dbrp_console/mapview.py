@@ -34,15 +34,23 @@ def keys_for(ids: list[str]) -> dict[str, str]:
     return {oid: KEYS[i % len(KEYS)] for i, oid in enumerate(ids)}
 
 
-def render_map(items: list[MapItem], table: tuple[float, float], cols: int, rows: int,
-               keys: dict[str, str] | None = None, highlight: frozenset[str] = frozenset(),
-               catalogue: Catalogue | None = None) -> Text:
+def render_map(
+    items: list[MapItem],
+    table: tuple[float, float],
+    cols: int,
+    rows: int,
+    keys: dict[str, str] | None = None,
+    highlight: frozenset[str] = frozenset(),
+    catalogue: Catalogue | None = None,
+) -> Text:
     """The map as ``rows`` lines of ``cols`` characters plus a frame."""
     catalogue = catalogue or default_catalogue()
     keys = keys or keys_for([i.id for i in items])
     cols, rows = max(4, cols), max(3, rows)
     sx, sy = table[0] / cols, table[1] / rows
-    grid: list[list[tuple[str, str]]] = [[("·", "grey30") for _ in range(cols)] for _ in range(rows)]
+    grid: list[list[tuple[str, str]]] = [
+        [("·", "grey30") for _ in range(cols)] for _ in range(rows)
+    ]
     owner: dict[tuple[int, int], str] = {}
 
     def colour(cls: str) -> str:
@@ -107,7 +115,11 @@ def legend(items: list[MapItem], keys: dict[str, str], width: int = 80) -> Text:
     out = Text()
     line = 0
     for it in items:
-        part = f"{keys.get(it.id, '?')} {it.id}" + (f" on {keys.get(it.on, '?')}" if it.on else "") + " "
+        part = (
+            f"{keys.get(it.id, '?')} {it.id}"
+            + (f" on {keys.get(it.on, '?')}" if it.on else "")
+            + " "
+        )
         if line and line + len(part) > width:
             out.append("\n")
             line = 0
@@ -116,9 +128,20 @@ def legend(items: list[MapItem], keys: dict[str, str], width: int = 80) -> Text:
     return out
 
 
-def items_from_scene(scene: Scene, positions: dict[str, tuple[int, int]],
-                     bases: dict[str, str | None]) -> list[MapItem]:
+def items_from_scene(
+    scene: Scene, positions: dict[str, tuple[int, int]], bases: dict[str, str | None]
+) -> list[MapItem]:
     """Map items for a planner state: cells of every object and who stands on whom."""
     res = scene.resolution
-    return [MapItem(o.id, o.cls, positions[o.id][0] * res, positions[o.id][1] * res,
-                    o.size[0] * res, o.size[1] * res, bases.get(o.id)) for o in scene.objects]
+    return [
+        MapItem(
+            o.id,
+            o.cls,
+            positions[o.id][0] * res,
+            positions[o.id][1] * res,
+            o.size[0] * res,
+            o.size[1] * res,
+            bases.get(o.id),
+        )
+        for o in scene.objects
+    ]

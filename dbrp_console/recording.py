@@ -28,7 +28,17 @@ import rerun.blueprint as rrb
 from planning.catalogue import Catalogue, default_catalogue
 from planning.scene import Scene, resolve_positions
 
-EVENT_KINDS = ("capture", "correction", "plan", "sent", "reply", "step", "decision", "finish", "error")
+EVENT_KINDS = (
+    "capture",
+    "correction",
+    "plan",
+    "sent",
+    "reply",
+    "step",
+    "decision",
+    "finish",
+    "error",
+)
 APP_ID = "dbrp-console"
 VIEWER_SCHEMES = ("rerun", "rerun+http", "rerun+https")
 VIEWER_EXAMPLE = "rerun+http://127.0.0.1:9876/proxy"
@@ -45,7 +55,9 @@ def check_viewer_url(url: str) -> None:
     parts = urlsplit(url)
     schemes = ", ".join(f"{s}://" for s in VIEWER_SCHEMES)
     if parts.scheme not in VIEWER_SCHEMES:
-        raise ViewerURLError(f"{url!r}: the scheme must be one of {schemes} (e.g. {VIEWER_EXAMPLE})")
+        raise ViewerURLError(
+            f"{url!r}: the scheme must be one of {schemes} (e.g. {VIEWER_EXAMPLE})"
+        )
     if not parts.hostname:
         raise ViewerURLError(f"{url!r}: no host (e.g. {VIEWER_EXAMPLE})")
     if parts.path.rstrip("/") != "/proxy" or parts.query or parts.fragment:
@@ -56,9 +68,13 @@ def default_blueprint() -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.Spatial3DView(name="table", origin="/", contents=["table/**", "plan/**", "robot/**"]),
-                rrb.Horizontal(rrb.Spatial2DView(name="initial camera", origin="camera/initial"),
-                               rrb.Spatial2DView(name="target camera", origin="camera/target")),
+                rrb.Spatial3DView(
+                    name="table", origin="/", contents=["table/**", "plan/**", "robot/**"]
+                ),
+                rrb.Horizontal(
+                    rrb.Spatial2DView(name="initial camera", origin="camera/initial"),
+                    rrb.Spatial2DView(name="target camera", origin="camera/target"),
+                ),
             ),
             rrb.Vertical(
                 rrb.TextLogView(name="events", origin="events"),
@@ -74,8 +90,13 @@ def default_blueprint() -> rrb.Blueprint:
 class Recorder:
     """Thin, thread-safe wrapper over one ``RecordingStream`` writing to ``path``."""
 
-    def __init__(self, path: str | Path, recording_id: str, connect: str | None = None,
-                 catalogue: Catalogue | None = None) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        recording_id: str,
+        connect: str | None = None,
+        catalogue: Catalogue | None = None,
+    ) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.catalogue = catalogue or default_catalogue()
@@ -126,13 +147,19 @@ class Recorder:
             self.rec.log(f"camera/{which}/image", rr.Image(bgr, color_model="BGR"))
         self.flush()
 
-    def detections(self, which: str, boxes_xywh: list[tuple[float, float, float, float]],
-                   labels: list[str]) -> None:
+    def detections(
+        self, which: str, boxes_xywh: list[tuple[float, float, float, float]], labels: list[str]
+    ) -> None:
         with self._lock:
             self._time()
-            self.rec.log(f"camera/{which}/detections",
-                         rr.Boxes2D(array=np.asarray(boxes_xywh, dtype=float).reshape(-1, 4),
-                                    array_format=rr.Box2DFormat.XYWH, labels=labels))
+            self.rec.log(
+                f"camera/{which}/detections",
+                rr.Boxes2D(
+                    array=np.asarray(boxes_xywh, dtype=float).reshape(-1, 4),
+                    array_format=rr.Box2DFormat.XYWH,
+                    labels=labels,
+                ),
+            )
 
     def scene(self, scene: Scene, which: str) -> None:
         """Both the 3-D boxes of one arrangement ('start' or 'goal') and its stack graph."""
@@ -155,20 +182,35 @@ class Recorder:
         edges = [(o.id, getattr(o, attr).on) for o in scene.objects if getattr(o, attr).on]
         with self._lock:
             self._time()
-            self.rec.log(f"table/{which}", rr.Boxes3D(centers=centres, half_sizes=halves,
-                                                      colors=colours, labels=labels))
-            self.rec.log(f"stacks/{which}", rr.GraphNodes(node_ids=[o.id for o in scene.objects],
-                                                          labels=[f"{o.id} ({o.cls})" for o in scene.objects]),
-                         rr.GraphEdges(edges=edges, graph_type="directed"))
+            self.rec.log(
+                f"table/{which}",
+                rr.Boxes3D(centers=centres, half_sizes=halves, colors=colours, labels=labels),
+            )
+            self.rec.log(
+                f"stacks/{which}",
+                rr.GraphNodes(
+                    node_ids=[o.id for o in scene.objects],
+                    labels=[f"{o.id} ({o.cls})" for o in scene.objects],
+                ),
+                rr.GraphEdges(edges=edges, graph_type="directed"),
+            )
         self.flush()
 
-    def plan_paths(self, scene: Scene, paths: list[list[tuple[float, float]]], costs: list[float],
-                   first_step: int = 1) -> None:
+    def plan_paths(
+        self,
+        scene: Scene,
+        paths: list[list[tuple[float, float]]],
+        costs: list[float],
+        first_step: int = 1,
+    ) -> None:
         """Each action's arm path (home/previous place -> pick -> place) on the table plane."""
         strips = [[[x, y, 0.15] for x, y in p] for p in paths]
         with self._lock:
             self._time()
-            self.rec.log("plan/path", rr.LineStrips3D(strips, labels=[f"{k + 1}" for k in range(len(strips))]))
+            self.rec.log(
+                "plan/path",
+                rr.LineStrips3D(strips, labels=[f"{k + 1}" for k in range(len(strips))]),
+            )
             for k, c in enumerate(costs):
                 self.rec.set_time("step", sequence=first_step + k)
                 self.rec.log("plan/cost", rr.Scalars(c))
@@ -180,7 +222,9 @@ class Recorder:
             self._time()
             self.rec.log("robot/position", rr.Points3D([list(xyz)], radii=0.01))
 
-    def progress(self, elapsed: float, expansions: int, incumbent: float | None, planner: str) -> None:
+    def progress(
+        self, elapsed: float, expansions: int, incumbent: float | None, planner: str
+    ) -> None:
         with self._lock:
             self._time()
             if incumbent is not None:
@@ -198,6 +242,6 @@ class Recorder:
     def _colour(self, cls: str) -> list[int]:
         try:
             h = self.catalogue.get(cls).colour.lstrip("#")
-            return [int(h[i:i + 2], 16) for i in (0, 2, 4)]
+            return [int(h[i : i + 2], 16) for i in (0, 2, 4)]
         except (ValueError, IndexError):
             return [200, 0, 200]

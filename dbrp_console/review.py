@@ -12,8 +12,17 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
 
-ORDER = {"capture": 0, "correction": 1, "plan": 2, "decision": 3, "sent": 4, "reply": 5,
-         "step": 6, "finish": 7, "error": 8}
+ORDER = {
+    "capture": 0,
+    "correction": 1,
+    "plan": 2,
+    "decision": 3,
+    "sent": 4,
+    "reply": 5,
+    "step": 6,
+    "finish": 7,
+    "error": 8,
+}
 
 
 class ReviewError(ValueError):
@@ -33,7 +42,9 @@ class Event:
 class Review:
     files: list[str]
     events: list[Event] = field(default_factory=list)
-    images: dict[int, list[str]] = field(default_factory=lambda: defaultdict(list))  # step -> descriptions
+    images: dict[int, list[str]] = field(
+        default_factory=lambda: defaultdict(list)
+    )  # step -> descriptions
     action_costs: dict[int, float] = field(default_factory=dict)  # step -> planned cost
     incumbents: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))
     positions: int = 0
@@ -77,10 +88,18 @@ def read_recording(paths: list[str | Path]) -> Review:
             rb = ch.to_record_batch()
             steps = [s if s is not None else 0 for s in _col(rb, "step")]
             if "TextLog:text" in rb.schema.names and ent.startswith("/events/"):
-                walls = rb.column("wall").cast("int64").to_pylist() if "wall" in rb.schema.names else [0] * rb.num_rows
-                for st, w, txt, lvl in zip(steps, walls, _col(rb, "TextLog:text"), _col(rb, "TextLog:level")):
+                walls = (
+                    rb.column("wall").cast("int64").to_pylist()
+                    if "wall" in rb.schema.names
+                    else [0] * rb.num_rows
+                )
+                for st, w, txt, lvl in zip(
+                    steps, walls, _col(rb, "TextLog:text"), _col(rb, "TextLog:level")
+                ):
                     for t, lv in zip(txt or [], lvl or ["INFO"] * len(txt or [])):
-                        review.events.append(Event(int(st), int(w or 0), ent.split("/")[2], str(lv), str(t)))
+                        review.events.append(
+                            Event(int(st), int(w or 0), ent.split("/")[2], str(lv), str(t))
+                        )
             elif "Image:format" in rb.schema.names:
                 for st, fmt in zip(steps, _col(rb, "Image:format")):
                     f = (fmt or [{}])[0]
@@ -91,7 +110,9 @@ def read_recording(paths: list[str | Path]) -> Review:
                     for st, v in zip(steps, vals):
                         review.action_costs[int(st)] = float(v[0])
                 elif ent.startswith("/planner/") and ent.endswith("/incumbent"):
-                    review.incumbents[ent.split("/")[2].replace("\\", "")].extend(float(v[0]) for v in vals)
+                    review.incumbents[ent.split("/")[2].replace("\\", "")].extend(
+                        float(v[0]) for v in vals
+                    )
             elif ent == "/robot/position":
                 review.positions += rb.num_rows
     review.events.sort(key=lambda e: (e.step, e.wall_ns))
@@ -114,11 +135,15 @@ def session_recordings(target: str | Path) -> list[Path]:
 
 
 def format_review(review: Review) -> str:
-    lines = [f"recording: {', '.join(review.files)}",
-             f"events: {len(review.events)} ({', '.join(f'{k} {v}' for k, v in sorted(review.kinds().items()))}); "
-             f"images: {sum(len(v) for v in review.images.values())}; robot positions: {review.positions}"]
+    lines = [
+        f"recording: {', '.join(review.files)}",
+        f"events: {len(review.events)} ({', '.join(f'{k} {v}' for k, v in sorted(review.kinds().items()))}); "
+        f"images: {sum(len(v) for v in review.images.values())}; robot positions: {review.positions}",
+    ]
     for planner, inc in sorted(review.incumbents.items()):
-        lines.append(f"planner {planner}: {len(inc)} progress reports, incumbent {inc[0]:.3f} -> {inc[-1]:.3f}")
+        lines.append(
+            f"planner {planner}: {len(inc)} progress reports, incumbent {inc[0]:.3f} -> {inc[-1]:.3f}"
+        )
     for step, events in review.by_step().items():
         if step == 0:
             head = "setup (before execution)"

@@ -12,18 +12,25 @@ from dbrp_console.session import ConnectConfig, Session, SessionError
 from planning.scene import Scene
 
 DRIVERS = ("sim", "serial", "emulator")
-DRIVER_LABELS = {"sim": "PyBullet stand-in", "serial": "delta robot (serial URL)",
-                 "emulator": "firmware emulator"}
+DRIVER_LABELS = {
+    "sim": "PyBullet stand-in",
+    "serial": "delta robot (serial URL)",
+    "emulator": "firmware emulator",
+}
 
 
 def open_robot(config: ConnectConfig, scene: Scene | None):
     """Build (not connect) the driver the config names."""
     if config.driver not in DRIVERS:
-        raise SessionError(f"driver: unknown driver {config.driver!r} (expected {', '.join(DRIVERS)})")
+        raise SessionError(
+            f"driver: unknown driver {config.driver!r} (expected {', '.join(DRIVERS)})"
+        )
     if config.driver == "sim" and scene is None:
         raise SessionError("driver sim: the stand-in needs a task scene to lay out (--scene FILE)")
     if config.driver == "serial" and not config.port:
-        raise SessionError("driver serial: give the port URL (--port, e.g. /dev/ttyUSB0 or socket://host:port)")
+        raise SessionError(
+            "driver serial: give the port URL (--port, e.g. /dev/ttyUSB0 or socket://host:port)"
+        )
     import drivers
 
     opener = getattr(drivers, "open_driver", None)
@@ -45,9 +52,11 @@ def open_robot(config: ConnectConfig, scene: Scene | None):
             from drivers.delta import DeltaSerialDriver
 
             return DeltaSerialDriver(config.port, config.profile)
-        raise SessionError("driver emulator: this build opens the emulator only through "
-                           "drivers.open_driver; start it with `dbrp emulator` and connect as serial "
-                           "to the URL it prints")
+        raise SessionError(
+            "driver emulator: this build opens the emulator only through "
+            "drivers.open_driver; start it with `dbrp emulator` and connect as serial "
+            "to the URL it prints"
+        )
     except ImportError as exc:
         raise SessionError(f"driver {config.driver}: not available in this build ({exc})") from None
     except (ValueError, OSError, RuntimeError) as exc:
@@ -70,8 +79,19 @@ def draft_from_detections(scene: Scene, initial: list, target: list) -> Draft:
         for det in dets:
             ref = known.get(det.id)
             w, h = (ref.w, ref.h) if ref is not None else cat.get(det.cls).footprint
-            objs.append(DraftObject(det.id, det.cls, round(det.table_xy[0], 3), round(det.table_xy[1], 3),
-                                    w, h, det.on, det.confidence, "stand-in ground truth"))
+            objs.append(
+                DraftObject(
+                    det.id,
+                    det.cls,
+                    round(det.table_xy[0], 3),
+                    round(det.table_xy[1], 3),
+                    w,
+                    h,
+                    det.on,
+                    det.confidence,
+                    "stand-in ground truth",
+                )
+            )
         setattr(d, which, objs)
     tgt = {o.id for o in d.target}
     d.pairs = {o.id: o.id for o in d.initial if o.id in tgt}

@@ -46,11 +46,17 @@ class ConnectConfig:
     task: str | None = None  # scene file the stand-in lays out
 
     @classmethod
-    def for_driver(cls, driver: str, task: str | None, port: str | None = None,
-                   profile: str | None = None) -> ConnectConfig:
+    def for_driver(
+        cls, driver: str, task: str | None, port: str | None = None, profile: str | None = None
+    ) -> ConnectConfig:
         """The stand-in comes with its own camera; a real robot starts on image files."""
-        return cls(driver=driver, port=port, profile=profile,
-                   camera="stand-in" if driver == "sim" else "files", task=task)
+        return cls(
+            driver=driver,
+            port=port,
+            profile=profile,
+            camera="stand-in" if driver == "sim" else "files",
+            task=task,
+        )
 
 
 @dataclass
@@ -90,14 +96,21 @@ class Summary:
     goal_message: str
 
     def lines(self) -> list[str]:
-        goal = ("not checked" if self.goal_reached is None
-                else "reached" if self.goal_reached else "NOT reached")
-        return [f"actions: {self.actions_done} done, {self.actions_skipped} skipped, "
-                f"{self.actions_planned} planned ({self.replans} replans)",
-                f"cost: planned {self.cost_planned:.3f}, executed {self.cost_executed:.3f}",
-                f"time: {self.seconds:.1f} s",
-                f"goal: {goal}{': ' + self.goal_message if self.goal_message else ''}",
-                "recording: " + ", ".join(self.recording)]
+        goal = (
+            "not checked"
+            if self.goal_reached is None
+            else "reached"
+            if self.goal_reached
+            else "NOT reached"
+        )
+        return [
+            f"actions: {self.actions_done} done, {self.actions_skipped} skipped, "
+            f"{self.actions_planned} planned ({self.replans} replans)",
+            f"cost: planned {self.cost_planned:.3f}, executed {self.cost_executed:.3f}",
+            f"time: {self.seconds:.1f} s",
+            f"goal: {goal}{': ' + self.goal_message if self.goal_message else ''}",
+            "recording: " + ", ".join(self.recording),
+        ]
 
 
 Listener = Callable[[str, dict], None]
@@ -107,9 +120,13 @@ class Session:
     """State and operations of one session; thread-safe where the UI needs it to be
     (``abort`` from the UI thread while ``execute_next`` runs in a worker)."""
 
-    def __init__(self, root: str | Path, config: ConnectConfig | None = None,
-                 planner_fn: Callable[..., PlanResult] | None = None,
-                 connect_viewer: str | None = None) -> None:
+    def __init__(
+        self,
+        root: str | Path,
+        config: ConnectConfig | None = None,
+        planner_fn: Callable[..., PlanResult] | None = None,
+        connect_viewer: str | None = None,
+    ) -> None:
         if connect_viewer:
             try:
                 check_viewer_url(connect_viewer)
@@ -130,7 +147,9 @@ class Session:
         self.driver = None
         self.camera = None
         self.robot_state = "not connected"
-        self.robot_position: tuple[float, float, float] | None = None  # last reported, never queried by the UI
+        self.robot_position: tuple[float, float, float] | None = (
+            None  # last reported, never queried by the UI
+        )
         self.listeners: list[Listener] = []
         self._planner_fn = planner_fn
         self._connect_viewer = connect_viewer
@@ -149,8 +168,7 @@ class Session:
         s = cls(root, config, **kw)
         s.store.create()
         s._open_recorder()
-        s.recorder.event("decision", f"session started in {s.store.root}",
-                         config=asdict(s.config))
+        s.recorder.event("decision", f"session started in {s.store.root}", config=asdict(s.config))
         s.save()
         return s
 
@@ -176,12 +194,14 @@ class Session:
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
             if isinstance(exc, SessionFileError):
                 raise
-            raise SessionFileError(f"{where}: {reading[-1]}: bad or missing "
-                                   f"({type(exc).__name__}: {exc})") from None
+            raise SessionFileError(
+                f"{where}: {reading[-1]}: bad or missing ({type(exc).__name__}: {exc})"
+            ) from None
         s._open_recorder()
         interrupted = s._mark_interrupted()
-        s.recorder.event("decision", f"session resumed at stage {s.stage}",
-                         interrupted_steps=interrupted)
+        s.recorder.event(
+            "decision", f"session resumed at stage {s.stage}", interrupted_steps=interrupted
+        )
         s.save()
         return s
 
@@ -190,7 +210,9 @@ class Session:
         store, where = self.store, self.store.path("session.json")
         reading.append("stage")
         if data["stage"] not in STAGES:
-            raise SessionFileError(f"{where}: stage: {data['stage']!r} is not one of {', '.join(STAGES)}")
+            raise SessionFileError(
+                f"{where}: stage: {data['stage']!r} is not one of {', '.join(STAGES)}"
+            )
         self.stage = data["stage"]
         reading.append("recording_id")
         self.recording_id = str(data["recording_id"])
@@ -222,12 +244,22 @@ class Session:
         scene = load_scene(store.path(seg["scene"]))
         plan = load_plan(store.path(seg["plan"]), scene)
         if len(seg["steps"]) != len(plan.actions):
-            raise SessionFileError(f"{store.path('session.json')}: segments[{k}] has "
-                                   f"{len(seg['steps'])} step states for {len(plan.actions)} actions")
-        steps = [StepState(index=int(st["index"]), action=a, cost=float(st["cost"]),
-                           status=str(st["status"]), message=str(st.get("message", "")),
-                           attempts=int(st.get("attempts", 0)), seconds=float(st.get("seconds", 0.0)))
-                 for st, a in zip(seg["steps"], plan.actions)]
+            raise SessionFileError(
+                f"{store.path('session.json')}: segments[{k}] has "
+                f"{len(seg['steps'])} step states for {len(plan.actions)} actions"
+            )
+        steps = [
+            StepState(
+                index=int(st["index"]),
+                action=a,
+                cost=float(st["cost"]),
+                status=str(st["status"]),
+                message=str(st.get("message", "")),
+                attempts=int(st.get("attempts", 0)),
+                seconds=float(st.get("seconds", 0.0)),
+            )
+            for st, a in zip(seg["steps"], plan.actions)
+        ]
         return Segment(scene, plan, steps)
 
     def _mark_interrupted(self) -> list[int]:
@@ -237,13 +269,17 @@ class Session:
             for st in seg.steps:
                 if st.status == StepStatus.RUNNING.value:
                     st.status = StepStatus.INTERRUPTED.value
-                    st.message = "the session ended while this step ran; check the robot, then retry or skip"
+                    st.message = (
+                        "the session ended while this step ran; check the robot, then retry or skip"
+                    )
                     interrupted.append(st.index + 1)
         return interrupted
 
     def _open_recorder(self) -> None:
         try:
-            self.recorder = Recorder(self.store.next_recording(), self.recording_id, self._connect_viewer)
+            self.recorder = Recorder(
+                self.store.next_recording(), self.recording_id, self._connect_viewer
+            )
         except ViewerURLError as exc:
             raise SessionError(f"--connect: {exc}") from None
 
@@ -262,17 +298,38 @@ class Session:
         with self._lock:
             segs = []
             for k, seg in enumerate(self.segments):
-                segs.append({"scene": f"segment-{k}.scene.json", "plan": f"segment-{k}.plan.json",
-                             "steps": [{"index": s.index, "cost": s.cost, "status": s.status,
-                                        "message": s.message, "attempts": s.attempts,
-                                        "seconds": round(s.seconds, 3)} for s in seg.steps]})
-            self.store.write("session.json", {
-                "format": SESSION_FORMAT, "stage": self.stage, "config": asdict(self.config),
-                "recording_id": self.recording_id, "started": self.started, "images": self.images,
-                "scene": "scene.scene.json" if self.scene is not None else None,
-                "plans": dict(self.plan_files),
-                "segments": segs,
-                "recordings": [p.name for p in self.store.recordings()]})
+                segs.append(
+                    {
+                        "scene": f"segment-{k}.scene.json",
+                        "plan": f"segment-{k}.plan.json",
+                        "steps": [
+                            {
+                                "index": s.index,
+                                "cost": s.cost,
+                                "status": s.status,
+                                "message": s.message,
+                                "attempts": s.attempts,
+                                "seconds": round(s.seconds, 3),
+                            }
+                            for s in seg.steps
+                        ],
+                    }
+                )
+            self.store.write(
+                "session.json",
+                {
+                    "format": SESSION_FORMAT,
+                    "stage": self.stage,
+                    "config": asdict(self.config),
+                    "recording_id": self.recording_id,
+                    "started": self.started,
+                    "images": self.images,
+                    "scene": "scene.scene.json" if self.scene is not None else None,
+                    "plans": dict(self.plan_files),
+                    "segments": segs,
+                    "recordings": [p.name for p in self.store.recordings()],
+                },
+            )
 
     def _emit(self, kind: str, **data) -> None:
         for fn in list(self.listeners):
@@ -287,8 +344,9 @@ class Session:
         """Record an unexpected failure (a bug, not a refusal) and return the operator's message."""
         msg = f"{where}: unexpected {type(exc).__name__}: {exc}"
         with contextlib.suppress(Exception):  # the message still reaches the operator
-            self.recorder.event("error", msg, level="ERROR",
-                                trace="".join(traceback.format_exception(exc)))
+            self.recorder.event(
+                "error", msg, level="ERROR", trace="".join(traceback.format_exception(exc))
+            )
         self._emit("error", message=msg)
         return msg
 
@@ -343,18 +401,24 @@ class Session:
         self.images[which] = f"images/{which}.png"
         self.recorder.image(which, image)
         if boxes:
-            self.recorder.detections(which, [(b.x, b.y, b.w, b.h) for b in boxes],
-                                     [b.label for b in boxes])
-        self.recorder.event("capture", f"{which} image captured ({image.shape[1]}x{image.shape[0]})",
-                            boxes=len(boxes))
+            self.recorder.detections(
+                which, [(b.x, b.y, b.w, b.h) for b in boxes], [b.label for b in boxes]
+            )
+        self.recorder.event(
+            "capture",
+            f"{which} image captured ({image.shape[1]}x{image.shape[0]})",
+            boxes=len(boxes),
+        )
         self.save()
         return str(path)
 
     def load_draft(self, draft: Draft, how: str) -> None:
         self.draft = draft
         self.store.write("draft.json", draft.to_dict())
-        self.recorder.event("capture", f"objects from {how}: {len(draft.initial)} initial, "
-                                       f"{len(draft.target)} target")
+        self.recorder.event(
+            "capture",
+            f"objects from {how}: {len(draft.initial)} initial, {len(draft.target)} target",
+        )
         self.stage = "correct"
         self.save()
         self._emit("draft")
@@ -394,7 +458,9 @@ class Session:
 
         cat = default_catalogue()
         if cls not in cat.classes:
-            raise DraftError(f"{which}: class: unknown class {cls!r} (known: {', '.join(cat.names)})")
+            raise DraftError(
+                f"{which}: class: unknown class {cls!r} (known: {', '.join(cat.names)})"
+            )
         w, h = cat.get(cls).footprint
         obj = DraftObject(self.draft.new_id(which, cls), cls, x, y, w, h, source="operator")
         return self.edit("add", which, obj)
@@ -428,8 +494,14 @@ class Session:
             raise SessionError("the planner (planning.plan) is not available in this build")
         return fn
 
-    def plan(self, planner: str = "strap+ds", time_limit: float = 5.0, seed: int = 0,
-             on_progress: Callable[[Progress], None] | None = None, scene: Scene | None = None) -> PlanResult:
+    def plan(
+        self,
+        planner: str = "strap+ds",
+        time_limit: float = 5.0,
+        seed: int = 0,
+        on_progress: Callable[[Progress], None] | None = None,
+        scene: Scene | None = None,
+    ) -> PlanResult:
         """Run one planner (blocking; the TUI calls it from a worker thread)."""
         scene = scene or self.current_start_scene()
         if scene is None:
@@ -442,8 +514,9 @@ class Session:
                 on_progress(p)
 
         try:
-            result = self._planner()(scene, planner=planner, time_limit=time_limit, seed=seed,
-                                     on_progress=progress)
+            result = self._planner()(
+                scene, planner=planner, time_limit=time_limit, seed=seed, on_progress=progress
+            )
         except (ValueError, SceneError) as exc:
             raise SessionError(f"planner {planner}: {exc}") from None
         if result.plan is None:
@@ -457,10 +530,13 @@ class Session:
         save_plan(result.plan, scene, self.store.path(fname))
         self.plans[planner] = result.plan
         self.plan_files[planner] = fname
-        self.recorder.event("plan", f"{planner}: {len(result.plan.actions)} actions, cost {rp.cost:.3f}, "
-                                    f"{result.seconds:.2f} s",
-                            actions=[a.describe(scene) for a in result.plan.actions],
-                            costs=[round(c, 4) for c in rp.action_costs])
+        self.recorder.event(
+            "plan",
+            f"{planner}: {len(result.plan.actions)} actions, cost {rp.cost:.3f}, "
+            f"{result.seconds:.2f} s",
+            actions=[a.describe(scene) for a in result.plan.actions],
+            costs=[round(c, 4) for c in rp.action_costs],
+        )
         self.save()
         return result
 
@@ -486,7 +562,9 @@ class Session:
 
     def _refuse_busy(self) -> None:
         if self.running is not None:
-            raise SessionError(f"a step is running (step {self.running.index + 1}): wait for it or abort it")
+            raise SessionError(
+                f"a step is running (step {self.running.index + 1}): wait for it or abort it"
+            )
         if self._replanning:
             raise SessionError("a replan is running: wait for it to finish")
 
@@ -501,9 +579,13 @@ class Session:
         try:
             check(plan_to_steps(scene, plan.actions))
         except DriverError as exc:
-            self.recorder.event("plan", f"{planner} plan refused by the workspace check: {exc}", level="WARN")
-            raise SessionError(f"the {planner} plan leaves the robot's reach, nothing was sent: {exc}; "
-                               "move the objects or plan again") from None
+            self.recorder.event(
+                "plan", f"{planner} plan refused by the workspace check: {exc}", level="WARN"
+            )
+            raise SessionError(
+                f"the {planner} plan leaves the robot's reach, nothing was sent: {exc}; "
+                "move the objects or plan again"
+            ) from None
 
     def _choose_plan(self, planner: str) -> Segment:
         if planner not in self.plans:
@@ -513,19 +595,29 @@ class Session:
         try:
             rp = replay(scene, plan.actions)
         except PlanError as exc:
-            raise SessionError(f"the {planner} plan does not fit the current arrangement: {exc}; "
-                               "plan again") from None
+            raise SessionError(
+                f"the {planner} plan does not fit the current arrangement: {exc}; plan again"
+            ) from None
         self._check_reach(planner, scene, plan)
-        seg = Segment(scene, plan, [StepState(k, a, c) for k, (a, c) in
-                                    enumerate(zip(plan.actions, rp.action_costs))])
+        seg = Segment(
+            scene,
+            plan,
+            [StepState(k, a, c) for k, (a, c) in enumerate(zip(plan.actions, rp.action_costs))],
+        )
         k = len(self.segments)
         save_scene(scene, self.store.path(f"segment-{k}.scene.json"))
         save_plan(plan, scene, self.store.path(f"segment-{k}.plan.json"))
         self.segments.append(seg)
-        self.recorder.plan_paths(scene, self.arm_paths(scene, plan.actions), rp.action_costs,
-                                 first_step=self.step_number(seg.steps[0]) if seg.steps else 1)
-        self.decide(f"execute the {planner} plan ({len(plan.actions)} actions, cost {rp.cost:.3f})",
-                    segment=k)
+        self.recorder.plan_paths(
+            scene,
+            self.arm_paths(scene, plan.actions),
+            rp.action_costs,
+            first_step=self.step_number(seg.steps[0]) if seg.steps else 1,
+        )
+        self.decide(
+            f"execute the {planner} plan ({len(plan.actions)} actions, cost {rp.cost:.3f})",
+            segment=k,
+        )
         self.stage = "execute"
         self.save()
         return seg
@@ -541,8 +633,13 @@ class Session:
         for k, a in enumerate(actions):
             pick = before[a.object]
             place = rp.positions[k][a.object]
-            out.append([(arm[0] * res, arm[1] * res), (pick[0] * res, pick[1] * res),
-                        (place[0] * res, place[1] * res)])
+            out.append(
+                [
+                    (arm[0] * res, arm[1] * res),
+                    (pick[0] * res, pick[1] * res),
+                    (place[0] * res, place[1] * res),
+                ]
+            )
             arm, before = place, rp.positions[k]
         return out
 
@@ -574,8 +671,10 @@ class Session:
             return seg.scene
         rp = replay(seg.scene, done, require_goal=False)
         pos, bases = rp.positions[-1], rp.bases[-1]
-        objs = tuple(replace(o, start=Placement(on=bases[o.id]) if bases[o.id] else Placement(at=pos[o.id]))
-                     for o in seg.scene.objects)
+        objs = tuple(
+            replace(o, start=Placement(on=bases[o.id]) if bases[o.id] else Placement(at=pos[o.id]))
+            for o in seg.scene.objects
+        )
         return replace(seg.scene, objects=objs)
 
     def current_step(self) -> StepState | None:
@@ -596,8 +695,10 @@ class Session:
         try:
             replay(seg.scene, done + [st.action], require_goal=False)
         except PlanError as exc:
-            raise SessionError(f"step {st.index + 1} ({st.describe(seg.scene)}) is not possible from the "
-                               f"believed arrangement: {exc.reason}; replan") from None
+            raise SessionError(
+                f"step {st.index + 1} ({st.describe(seg.scene)}) is not possible from the "
+                f"believed arrangement: {exc.reason}; replan"
+            ) from None
         steps = plan_to_steps(seg.scene, done + [st.action])
         return replace(steps[-1], index=st.index)
 
@@ -625,21 +726,33 @@ class Session:
             self.running = st
             self.save()
         self.recorder.set_step(self.step_number(st))
-        self.recorder.event("sent", f"step {st.index + 1}: {step.description or st.describe(self.segment.scene)}",
-                            pick=step.pick, place=step.place, object=step.object, action=step.kind)
+        self.recorder.event(
+            "sent",
+            f"step {st.index + 1}: {step.description or st.describe(self.segment.scene)}",
+            pick=step.pick,
+            place=step.place,
+            object=step.object,
+            action=step.kind,
+        )
         self._emit("step", index=st.index)
         t0 = time.monotonic()
         try:
             if self._cancel.is_set():  # abort pressed before the robot was told anything
-                report = StepReport(step=st.index, status=StepStatus.INTERRUPTED,
-                                    message="aborted before the step was sent")
+                report = StepReport(
+                    step=st.index,
+                    status=StepStatus.INTERRUPTED,
+                    message="aborted before the step was sent",
+                )
             else:
                 report = self.driver.execute(step, self._cancel)
         except DriverError as exc:
             report = StepReport(step=st.index, status=StepStatus.FAILED, message=str(exc))
         except Exception as exc:  # noqa: BLE001 - a driver bug must not lose the session
-            report = StepReport(step=st.index, status=StepStatus.FAILED,
-                                message=f"driver raised {type(exc).__name__}: {exc}")
+            report = StepReport(
+                step=st.index,
+                status=StepStatus.FAILED,
+                message=f"driver raised {type(exc).__name__}: {exc}",
+            )
         with self._lock:
             status = StepStatus(report.status).value
             if status == StepStatus.DONE.value and self._cancel.is_set():
@@ -659,8 +772,13 @@ class Session:
             self.robot_position = tuple(report.position)
             self.recorder.position(report.position)
         level = "INFO" if status == StepStatus.DONE.value else "WARN"
-        self.recorder.event("step", f"step {st.index + 1} {status}" + (f": {msg}" if msg else ""),
-                            level=level, cost=round(st.cost, 4), seconds=round(st.seconds, 3))
+        self.recorder.event(
+            "step",
+            f"step {st.index + 1} {status}" + (f": {msg}" if msg else ""),
+            level=level,
+            cost=round(st.cost, 4),
+            seconds=round(st.seconds, 3),
+        )
         self._emit("step", index=st.index)
         if self.current_step() is None and self.segment.steps:
             self.stage = "finish"
@@ -712,7 +830,11 @@ class Session:
         state = getattr(drv, "state", None)  # the delta's known state
         if held is None and state is not None:
             held = getattr(state, "holding", None)
-            if held is None and getattr(state, "homed", False) and getattr(state, "gripper", "") == "unknown":
+            if (
+                held is None
+                and getattr(state, "homed", False)
+                and getattr(state, "gripper", "") == "unknown"
+            ):
                 held = "?"
         return held if isinstance(held, str) else None
 
@@ -726,7 +848,9 @@ class Session:
                 raise SessionError("no robot connected")
             release = getattr(drv, "release", None)
             if release is None:
-                raise SessionError(f"driver {getattr(drv, 'name', '?')} cannot open its gripper on request")
+                raise SessionError(
+                    f"driver {getattr(drv, 'name', '?')} cannot open its gripper on request"
+                )
             held = self.held_object() or "nothing"
             self.decide(f"release the gripper where the arm stands (holding {held})")
             try:
@@ -745,7 +869,10 @@ class Session:
         with self._lock:
             self._refuse_busy()
             st = self.current_step()
-            if st is None or st.status not in (StepStatus.FAILED.value, StepStatus.INTERRUPTED.value):
+            if st is None or st.status not in (
+                StepStatus.FAILED.value,
+                StepStatus.INTERRUPTED.value,
+            ):
                 raise SessionError("nothing to retry: no failed or interrupted step")
             held = self.held_object()
             if held is not None:
@@ -775,8 +902,13 @@ class Session:
     def replanning(self) -> bool:
         return self._replanning
 
-    def replan(self, planner: str = "strap+ds", time_limit: float = 5.0, seed: int = 0,
-               on_progress: Callable[[Progress], None] | None = None) -> PlanResult:
+    def replan(
+        self,
+        planner: str = "strap+ds",
+        time_limit: float = 5.0,
+        seed: int = 0,
+        on_progress: Callable[[Progress], None] | None = None,
+    ) -> PlanResult:
         """Plan from the believed arrangement and make that the new segment (blocking;
         no step may start until it is done)."""
         with self._lock:
@@ -814,8 +946,11 @@ class Session:
             ok = ok and sim_ok
             msg = f"{msg}; stand-in table: {sim_msg}"
         self.goal_result = (ok, msg)
-        self.recorder.event("finish", f"goal {'reached' if ok else 'NOT reached'}: {msg}",
-                            level="INFO" if ok else "WARN")
+        self.recorder.event(
+            "finish",
+            f"goal {'reached' if ok else 'NOT reached'}: {msg}",
+            level="INFO" if ok else "WARN",
+        )
         return ok, msg
 
     def summary(self) -> Summary:
@@ -824,15 +959,24 @@ class Session:
         first = self.segments[0] if self.segments else None
         planned = replay(first.scene, first.plan.actions).cost if first else 0.0
         # each segment's executed actions plus its return home, by the same replay as planning
-        executed = sum(replay(sg.scene, self.done_actions(sg), require_goal=False).cost
-                       for sg in self.segments if self.done_actions(sg))
+        executed = sum(
+            replay(sg.scene, self.done_actions(sg), require_goal=False).cost
+            for sg in self.segments
+            if self.done_actions(sg)
+        )
         gr = self.goal_result
-        return Summary(actions_planned=len(first.plan.actions) if first else 0,
-                       actions_done=len(done), actions_skipped=len(skipped),
-                       cost_planned=planned, cost_executed=executed,
-                       seconds=time.time() - self.started, replans=max(0, len(self.segments) - 1),
-                       recording=[str(p) for p in self.store.recordings()],
-                       goal_reached=None if gr is None else gr[0], goal_message="" if gr is None else gr[1])
+        return Summary(
+            actions_planned=len(first.plan.actions) if first else 0,
+            actions_done=len(done),
+            actions_skipped=len(skipped),
+            cost_planned=planned,
+            cost_executed=executed,
+            seconds=time.time() - self.started,
+            replans=max(0, len(self.segments) - 1),
+            recording=[str(p) for p in self.store.recordings()],
+            goal_reached=None if gr is None else gr[0],
+            goal_message="" if gr is None else gr[1],
+        )
 
     def finish(self) -> Summary:
         self.recorder.set_step(sum(len(sg.steps) for sg in self.segments) + 1)
@@ -853,14 +997,21 @@ def _goal_result(got) -> tuple[bool, str]:
     if isinstance(got, list | tuple):
         return (not got), "matches the target" if not got else "; ".join(map(str, got))
     ok = bool(getattr(got, "ok", getattr(got, "passed", False)))
-    return ok, str(getattr(got, "message", "matches the target" if ok else "does not match the target"))
+    return ok, str(
+        getattr(got, "message", "matches the target" if ok else "does not match the target")
+    )
 
 
 def _holding_message(held: str, step: int) -> str:
-    what = "the gripper may still hold an object (its state is unknown)" if held == "?" else \
-        f"the gripper still holds {held!r}"
-    return (f"step {step}: {what}: hold the object and press o to open the gripper (or take it out "
-            "by hand), put it back where the step picks it from, then retry; or skip or replan")
+    what = (
+        "the gripper may still hold an object (its state is unknown)"
+        if held == "?"
+        else f"the gripper still holds {held!r}"
+    )
+    return (
+        f"step {step}: {what}: hold the object and press o to open the gripper (or take it out "
+        "by hand), put it back where the step picks it from, then retry; or skip or replan"
+    )
 
 
 def _close_quietly(driver) -> None:
@@ -873,10 +1024,17 @@ def default_session_dir() -> Path:
     return Path("sessions") / time.strftime("%Y%m%d-%H%M%S")
 
 
-def new_session(driver: str, task: str | None, port: str | None = None, profile: str | None = None,
-                session_dir: str | Path | None = None, connect: str | None = None,
-                **kw) -> Session:
+def new_session(
+    driver: str,
+    task: str | None,
+    port: str | None = None,
+    profile: str | None = None,
+    session_dir: str | Path | None = None,
+    connect: str | None = None,
+    **kw,
+) -> Session:
     """A new session folder (default ``sessions/DATE-TIME``) for this driver and task."""
     root = Path(session_dir) if session_dir else default_session_dir()
-    return Session.create(root, ConnectConfig.for_driver(driver, task, port, profile),
-                          connect_viewer=connect, **kw)
+    return Session.create(
+        root, ConnectConfig.for_driver(driver, task, port, profile), connect_viewer=connect, **kw
+    )

@@ -36,8 +36,10 @@ class SessionStore:
 
     def create(self) -> None:
         if self.path("session.json").exists():
-            raise SessionFileError(f"{self.root}: already holds a session; resume it with "
-                                   f"--resume {self.root} or choose another folder")
+            raise SessionFileError(
+                f"{self.root}: already holds a session; resume it with "
+                f"--resume {self.root} or choose another folder"
+            )
         self.root.mkdir(parents=True, exist_ok=True)
         (self.root / "images").mkdir(exist_ok=True)
         (self.root / "plans").mkdir(exist_ok=True)
@@ -70,7 +72,9 @@ class SessionStore:
         return self.path(f"recording.part{n}.rrd")
 
     def recordings(self) -> list[Path]:
-        parts = sorted(self.root.glob("recording.part*.rrd"),
-                       key=lambda p: int(p.name.split("part")[1].split(".")[0]))
+        parts = sorted(
+            self.root.glob("recording.part*.rrd"),
+            key=lambda p: int(p.name.split("part")[1].split(".")[0]),
+        )
         first = self.path("recording.rrd")
         return ([first] if first.exists() else []) + parts

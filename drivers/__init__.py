@@ -9,7 +9,15 @@ from drivers.base import Driver, DriverError, Step, StepReport, StepStatus
 
 DRIVER_NAMES = ("sim", "serial", "emulator")
 
-__all__ = ["DRIVER_NAMES", "Driver", "DriverError", "Step", "StepReport", "StepStatus", "open_driver"]
+__all__ = [
+    "DRIVER_NAMES",
+    "Driver",
+    "DriverError",
+    "Step",
+    "StepReport",
+    "StepStatus",
+    "open_driver",
+]
 
 
 def open_driver(name: str, **kwargs) -> Driver:
@@ -37,11 +45,17 @@ def open_driver(name: str, **kwargs) -> Driver:
             from drivers.delta import DeltaSerialDriver
 
             _only(name, kwargs, {"port_url", "profile", "on_line"})
-            return DeltaSerialDriver(kwargs.get("port_url"), kwargs.get("profile"), kwargs.get("on_line"))
+            return DeltaSerialDriver(
+                kwargs.get("port_url"), kwargs.get("profile"), kwargs.get("on_line")
+            )
         if name == "emulator":
             from drivers.delta import EmulatedDeltaDriver
 
-            _only(name, kwargs, {"port_url", "profile", "on_line", "faults", "time_scale", "busy_interval"})
+            _only(
+                name,
+                kwargs,
+                {"port_url", "profile", "on_line", "faults", "time_scale", "busy_interval"},
+            )
             kwargs.pop("port_url", None)  # the emulator makes its own port
             return EmulatedDeltaDriver(**kwargs)
     except ProfileError as exc:
@@ -52,4 +66,6 @@ def open_driver(name: str, **kwargs) -> Driver:
 def _only(name: str, kwargs: dict, allowed: set[str]) -> None:
     extra = sorted(set(kwargs) - allowed)
     if extra:
-        raise DriverError(f"driver {name}: unknown option(s) {', '.join(extra)} (allowed: {', '.join(sorted(allowed))})")
+        raise DriverError(
+            f"driver {name}: unknown option(s) {', '.join(extra)} (allowed: {', '.join(sorted(allowed))})"
+        )

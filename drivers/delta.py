@@ -37,12 +37,20 @@ class DriverState:
     last_error: str = ""
 
     def describe(self) -> str:
-        pos = "unknown" if self.position is None else "(" + ", ".join(f"{v:.3f}" for v in self.position) + ") m"
+        pos = (
+            "unknown"
+            if self.position is None
+            else "(" + ", ".join(f"{v:.3f}" for v in self.position) + ") m"
+        )
         if self.position is not None and not self.position_ok:
             pos = f"{pos} when last read, unconfirmed since"
-        bits = [("connected" if self.connected else "disconnected"), ("homed" if self.homed else "not homed"),
-                f"gripper {self.gripper}", f"holding {self.holding}" if self.holding else "holding nothing",
-                f"at {pos}"]
+        bits = [
+            ("connected" if self.connected else "disconnected"),
+            ("homed" if self.homed else "not homed"),
+            f"gripper {self.gripper}",
+            f"holding {self.holding}" if self.holding else "holding nothing",
+            f"at {pos}",
+        ]
         if self.halted:
             bits.append("HALTED (emergency stop)")
         elif self.stopped:
@@ -53,8 +61,12 @@ class DriverState:
 class DeltaSerialDriver:
     name = "serial"
 
-    def __init__(self, port_url: str | None = None, profile: RobotProfile | str | None = None,
-                 on_line: LineCallback | None = None) -> None:
+    def __init__(
+        self,
+        port_url: str | None = None,
+        profile: RobotProfile | str | None = None,
+        on_line: LineCallback | None = None,
+    ) -> None:
         self.profile = profile if isinstance(profile, RobotProfile) else load_profile(profile)
         self.port_url = port_url or self.profile.port_url
         self.on_line = on_line
@@ -81,7 +93,9 @@ class DeltaSerialDriver:
         if self.link is None or not self.state.connected:
             raise DriverError("the serial driver is not connected: call connect() first")
         if self.state.halted:
-            raise DriverError("the robot is halted by an emergency stop: reset the controller and reconnect")
+            raise DriverError(
+                "the robot is halted by an emergency stop: reset the controller and reconnect"
+            )
         return self.link
 
     def home(self) -> None:
@@ -91,7 +105,9 @@ class DeltaSerialDriver:
             self.state.stopped = False
             try:
                 link.command(self.profile.dialect.home, timeout=self.profile.link.home_timeout)
-                link.command(self.profile.dialect.render("release", angle=self.profile.gripper.open_angle))
+                link.command(
+                    self.profile.dialect.render("release", angle=self.profile.gripper.open_angle)
+                )
                 link.command(self.profile.dialect.wait, timeout=self.profile.link.home_timeout)
             except LinkError as exc:
                 self._note_failure(exc)
@@ -126,7 +142,9 @@ class DeltaSerialDriver:
             return self.state.position
         xyz = gcode.parse_position(reply.lines)
         if xyz is not None:
-            self.state.position = tuple(round(v, 5) for v in self.profile.calibration.to_table(*xyz))
+            self.state.position = tuple(
+                round(v, 5) for v in self.profile.calibration.to_table(*xyz)
+            )
             self.state.position_ok = True
         return self.state.position
 
@@ -169,7 +187,9 @@ class DeltaSerialDriver:
         """Open the gripper where the arm stands (after a stop with something held)."""
         link = self._require()
         with self._busy:
-            link.command(self.profile.dialect.render("release", angle=self.profile.gripper.open_angle))
+            link.command(
+                self.profile.dialect.render("release", angle=self.profile.gripper.open_angle)
+            )
             link.command(self.profile.dialect.wait)
             self.state.gripper, self.state.holding = "open", None
 
@@ -184,9 +204,15 @@ class DeltaSerialDriver:
         if op.kind == "wait":
             return [(d.wait, None)]
         if op.kind == "grip":
-            return [(d.render("grip", angle=g.close_angle), "closed"), (d.render("dwell", ms=g.dwell_ms), None)]
+            return [
+                (d.render("grip", angle=g.close_angle), "closed"),
+                (d.render("dwell", ms=g.dwell_ms), None),
+            ]
         if op.kind == "release":
-            return [(d.render("release", angle=g.open_angle), "open"), (d.render("dwell", ms=g.dwell_ms), None)]
+            return [
+                (d.render("release", angle=g.open_angle), "open"),
+                (d.render("dwell", ms=g.dwell_ms), None),
+            ]
         raise DriverError(f"unknown motion op {op.kind!r}")
 
     def _note_failure(self, exc: Exception) -> None:
@@ -202,12 +228,20 @@ class DeltaSerialDriver:
         except DriverError as exc:
             return replace(report, status=StepStatus.FAILED, message=str(exc))
         if not self.state.homed:
-            return replace(report, status=StepStatus.FAILED, message="the robot is not homed: call home() first")
+            return replace(
+                report,
+                status=StepStatus.FAILED,
+                message="the robot is not homed: call home() first",
+            )
         try:
             check_steps([step], self.profile, start=self._robot_position())
         except WorkspaceError as exc:
-            return replace(report, status=StepStatus.FAILED, message=f"not sent: {exc}",
-                           position=self.state.position)
+            return replace(
+                report,
+                status=StepStatus.FAILED,
+                message=f"not sent: {exc}",
+                position=self.state.position,
+            )
         with self._busy:
             self._stop.clear()
             self.state.stopped = False
@@ -240,15 +274,23 @@ class DeltaSerialDriver:
             except LinkError as exc:
                 self._note_failure(exc)
                 if self._stop.is_set():  # the stop itself ended the command (emergency stop)
-                    outcome, message = StepStatus.INTERRUPTED, f"stopped during command {sent + 1} of {total}: {exc}"
+                    outcome, message = (
+                        StepStatus.INTERRUPTED,
+                        f"stopped during command {sent + 1} of {total}: {exc}",
+                    )
                 else:
                     outcome, message = StepStatus.FAILED, f"command {sent + 1} of {total}: {exc}"
             if outcome is StepStatus.DONE and self._stop.is_set():
-                outcome, message = StepStatus.INTERRUPTED, "stopped as the last command was acknowledged"
+                outcome, message = (
+                    StepStatus.INTERRUPTED,
+                    "stopped as the last command was acknowledged",
+                )
         pos = self.position()
         if outcome is not StepStatus.DONE:
             message += f"; state: {self.state.describe()}"
-        return replace(report, status=outcome, message=message, seconds=time.monotonic() - t0, position=pos)
+        return replace(
+            report, status=outcome, message=message, seconds=time.monotonic() - t0, position=pos
+        )
 
     def _before(self, effect: str | None) -> None:
         """Until its ack arrives, a command's effect is not known to have happened or not."""
@@ -276,12 +318,20 @@ class EmulatedDeltaDriver(DeltaSerialDriver):
 
     name = "emulator"
 
-    def __init__(self, profile: RobotProfile | str | None = None, on_line: LineCallback | None = None,
-                 faults=None, time_scale: float = 0.2, busy_interval: float = 0.5) -> None:
+    def __init__(
+        self,
+        profile: RobotProfile | str | None = None,
+        on_line: LineCallback | None = None,
+        faults=None,
+        time_scale: float = 0.2,
+        busy_interval: float = 0.5,
+    ) -> None:
         from drivers.emulator_io import start_emulator
 
         prof = profile if isinstance(profile, RobotProfile) else load_profile(profile)
-        self.emulator = start_emulator(prof, faults, time_scale=time_scale, busy_interval=busy_interval)
+        self.emulator = start_emulator(
+            prof, faults, time_scale=time_scale, busy_interval=busy_interval
+        )
         super().__init__(self.emulator.url, prof, on_line)
 
     def close(self) -> None:

@@ -34,7 +34,9 @@ class Faults:
     """Fault injection: probabilities are per command, drawn from ``random.Random(seed)``."""
 
     drop_ack: float = 0.0  # run the command, never send its ok
-    garble: float = 0.0  # flip a bit: half the time in the received line (checksum error), else in the ok
+    garble: float = (
+        0.0  # flip a bit: half the time in the received line (checksum error), else in the ok
+    )
     resend: float = 0.0  # ask for the line again although it arrived intact
     delay: float = 0.0  # seconds of latency before every reply
     error_on: tuple[str, ...] = ()  # command words answered with an Error: line (not run)
@@ -45,11 +47,15 @@ class Faults:
         for name in ("drop_ack", "garble", "resend"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
-                raise ValueError(f"--{name.replace('_', '-')}: a probability must be in [0, 1], got {v}")
+                raise ValueError(
+                    f"--{name.replace('_', '-')}: a probability must be in [0, 1], got {v}"
+                )
         if self.delay < 0:
             raise ValueError(f"--delay: must not be negative, got {self.delay}")
         if self.disconnect_after is not None and self.disconnect_after < 0:
-            raise ValueError(f"--disconnect-after: must not be negative, got {self.disconnect_after}")
+            raise ValueError(
+                f"--disconnect-after: must not be negative, got {self.disconnect_after}"
+            )
 
 
 @dataclass
@@ -81,15 +87,21 @@ def move_seconds(dist_mm: float, speed_mm_s: float, accel_mm_s2: float) -> float
     """Time of a trapezoidal (or triangular) velocity profile over ``dist_mm``."""
     if dist_mm <= 0:
         return 0.0
-    d_acc = speed_mm_s ** 2 / accel_mm_s2
+    d_acc = speed_mm_s**2 / accel_mm_s2
     if dist_mm >= d_acc:
         return dist_mm / speed_mm_s + speed_mm_s / accel_mm_s2
     return 2.0 * math.sqrt(dist_mm / accel_mm_s2)
 
 
 class FirmwareEmulator:
-    def __init__(self, profile: RobotProfile, faults: Faults | None = None, time_scale: float = 1.0,
-                 busy_interval: float = 2.0, max_speed: float | None = None) -> None:
+    def __init__(
+        self,
+        profile: RobotProfile,
+        faults: Faults | None = None,
+        time_scale: float = 1.0,
+        busy_interval: float = 2.0,
+        max_speed: float | None = None,
+    ) -> None:
         if time_scale <= 0:
             raise ValueError(f"--time-scale: must be positive, got {time_scale}")
         self.profile = profile
@@ -99,10 +111,17 @@ class FirmwareEmulator:
         self.max_speed = (max_speed or 2.0 * profile.motion.travel_speed) * 1000.0  # mm/s
         self.rng = random.Random(self.faults.seed)
         d = profile.dialect
-        self.codes = {"home": d.code("home"), "move": d.code("move"), "wait": d.code("wait"),
-                      "grip": d.code("grip"), "dwell": d.code("dwell"), "position": d.code("position"),
-                      "quick_stop": d.code("quick_stop"), "emergency_stop": d.code("emergency_stop"),
-                      "reset_line": d.code("reset_line")}
+        self.codes = {
+            "home": d.code("home"),
+            "move": d.code("move"),
+            "wait": d.code("wait"),
+            "grip": d.code("grip"),
+            "dwell": d.code("dwell"),
+            "position": d.code("position"),
+            "quick_stop": d.code("quick_stop"),
+            "emergency_stop": d.code("emergency_stop"),
+            "reset_line": d.code("reset_line"),
+        }
         self.events: list[EmulatorEvent] = []
         self.homed = False
         self.killed = False
@@ -230,7 +249,9 @@ class FirmwareEmulator:
                 end = self._motion.t1 if until is None else max(until, self._motion.t1)
                 if now >= end or self._stop_gen != gen or self.killed:
                     return self._stop_gen == gen
-                self._cond.wait(min(end - now, max(0.0, last_busy + self.busy_interval - now), 0.05) + 1e-4)
+                self._cond.wait(
+                    min(end - now, max(0.0, last_busy + self.busy_interval - now), 0.05) + 1e-4
+                )
             if time.monotonic() - last_busy >= self.busy_interval:
                 last_busy = time.monotonic()
                 self._reply("echo:busy: processing")
@@ -260,13 +281,17 @@ class FirmwareEmulator:
                 self._ok()
                 return
             if code != self.codes["reset_line"] and f.n != self.last_n + 1:
-                self._reply(f"Error:Line Number is not Last Line Number+1, Last Line: {self.last_n}")
+                self._reply(
+                    f"Error:Line Number is not Last Line Number+1, Last Line: {self.last_n}"
+                )
                 self._reply(f"Resend: {self.last_n + 1}")
                 self._ok()
                 return
             if r_resend < fa.resend:
                 self._event("fault", f"resend requested for intact line N{f.n}")
-                self._reply(f"Error:Line Number is not Last Line Number+1, Last Line: {self.last_n}")
+                self._reply(
+                    f"Error:Line Number is not Last Line Number+1, Last Line: {self.last_n}"
+                )
                 self._reply(f"Resend: {self.last_n + 1}")
                 self._ok()
                 return
@@ -283,7 +308,10 @@ class FirmwareEmulator:
             self._event("fault", f"ok dropped for {f.command}")
             return
         if garble_out:
-            bad = "".join(chr(ord(c) ^ (1 << self.rng.randrange(5))) if k == 0 else c for k, c in enumerate("ok"))
+            bad = "".join(
+                chr(ord(c) ^ (1 << self.rng.randrange(5))) if k == 0 else c
+                for k, c in enumerate("ok")
+            )
             self._event("fault", f"ok garbled to {bad!r} for {f.command}")
             self._reply(bad)
             return
@@ -319,13 +347,18 @@ class FirmwareEmulator:
             return True
         if code == c["grip"]:
             self.gripper_angle = p.get("S", self.gripper_angle)
-            self._event("grip", f"gripper to {self.gripper_angle:.0f} deg "
-                                f"({'closed' if self.gripper_closed else 'open'})")
+            self._event(
+                "grip",
+                f"gripper to {self.gripper_angle:.0f} deg "
+                f"({'closed' if self.gripper_closed else 'open'})",
+            )
             return True
         if code == c["position"]:
             x, y, z = self.position
             ang = inverse(self.profile.geometry, x, y, z)
-            self._reply(f"X:{x:.2f} Y:{y:.2f} Z:{z:.2f} E:0.00 Count A:{ang[0]:.2f} B:{ang[1]:.2f} C:{ang[2]:.2f}")
+            self._reply(
+                f"X:{x:.2f} Y:{y:.2f} Z:{z:.2f} E:0.00 Count A:{ang[0]:.2f} B:{ang[1]:.2f} C:{ang[2]:.2f}"
+            )
             return True
         if code == c["quick_stop"]:
             self._quick_stop("queued")
@@ -341,7 +374,10 @@ class FirmwareEmulator:
         with self._cond:
             here = self._motion.at(now)
             dist = math.dist(here, target) if dist is None else dist
-            secs = move_seconds(dist, speed_mm_s, self.profile.motion.acceleration * 1000.0) * self.time_scale
+            secs = (
+                move_seconds(dist, speed_mm_s, self.profile.motion.acceleration * 1000.0)
+                * self.time_scale
+            )
             self._motion = Motion(here, tuple(target), now, now + secs)
             self._cond.notify_all()
 
@@ -361,12 +397,18 @@ class FirmwareEmulator:
             self.feed = p["F"]
         r = reach(self.profile, target)
         if not r.ok:
-            self._reply(f"Error:Move out of reach: X{target[0]:.2f} Y{target[1]:.2f} Z{target[2]:.2f}: {r.reason}")
+            self._reply(
+                f"Error:Move out of reach: X{target[0]:.2f} Y{target[1]:.2f} Z{target[2]:.2f}: {r.reason}"
+            )
             return True
         bad = first_unreachable(self.profile, here, target)
         if bad is not None:
-            self._reply(f"Error:Move leaves the workspace near X{bad[0]:.2f} Y{bad[1]:.2f} Z{bad[2]:.2f}")
+            self._reply(
+                f"Error:Move leaves the workspace near X{bad[0]:.2f} Y{bad[1]:.2f} Z{bad[2]:.2f}"
+            )
             return True
         self._start_move(target, min(self.feed / 60.0, self.max_speed))
-        self._event("move", f"to X{target[0]:.2f} Y{target[1]:.2f} Z{target[2]:.2f} F{self.feed:.0f}")
+        self._event(
+            "move", f"to X{target[0]:.2f} Y{target[1]:.2f} Z{target[2]:.2f} F{self.feed:.0f}"
+        )
         return True

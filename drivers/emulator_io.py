@@ -158,12 +158,19 @@ class RunningEmulator:
         self.stop()
 
 
-def start_emulator(profile: RobotProfile | None = None, faults: Faults | None = None, time_scale: float = 1.0,
-                   busy_interval: float = 2.0, tcp_port: int | None = None) -> RunningEmulator:
+def start_emulator(
+    profile: RobotProfile | None = None,
+    faults: Faults | None = None,
+    time_scale: float = 1.0,
+    busy_interval: float = 2.0,
+    tcp_port: int | None = None,
+) -> RunningEmulator:
     """Run an emulator in background threads on a new pty (default) or a TCP port."""
     profile = profile or default_profile()
     emu = FirmwareEmulator(profile, faults, time_scale=time_scale, busy_interval=busy_interval)
-    transport: PtyTransport | TcpTransport = PtyTransport() if tcp_port is None else TcpTransport(tcp_port)
+    transport: PtyTransport | TcpTransport = (
+        PtyTransport() if tcp_port is None else TcpTransport(tcp_port)
+    )
     emu.attach(transport.write, transport.close)
     emu.url = transport.url
     emu.start()

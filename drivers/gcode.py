@@ -101,5 +101,6 @@ def is_error(line: str) -> bool:
 def is_line_error(line: str) -> bool:
     """Checksum / line-number complaints: they precede a ``Resend:`` and are not fatal."""
     low = line.lower()
-    return is_error(line) and ("checksum" in low or "line number" in low or "last line" in low
-                               or "no line number" in low)
+    return is_error(line) and (
+        "checksum" in low or "line number" in low or "last line" in low or "no line number" in low
+    )

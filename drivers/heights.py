@@ -20,15 +20,19 @@ def is_container(cat: Catalogue, cls: str) -> bool:
     return c.rest < c.height - 1e-9
 
 
-def fits_inside(cat: Catalogue, child_size: tuple[float, float], base_cls: str,
-                base_size: tuple[float, float]) -> bool:
+def fits_inside(
+    cat: Catalogue, child_size: tuple[float, float], base_cls: str, base_size: tuple[float, float]
+) -> bool:
     if not is_container(cat, base_cls):
         return False
-    return all(cs <= bs - 2 * WALL - FIT_MARGIN for cs, bs in zip(child_size, base_size, strict=True))
+    return all(
+        cs <= bs - 2 * WALL - FIT_MARGIN for cs, bs in zip(child_size, base_size, strict=True)
+    )
 
 
-def support_height(cat: Catalogue, child_size: tuple[float, float], base_cls: str,
-                   base_size: tuple[float, float]) -> float:
+def support_height(
+    cat: Catalogue, child_size: tuple[float, float], base_cls: str, base_size: tuple[float, float]
+) -> float:
     """Height above the base's bottom at which a child of ``child_size`` (m) rests."""
     base = cat.get(base_cls)
     return base.rest if fits_inside(cat, child_size, base_cls, base_size) else base.height
@@ -46,8 +50,12 @@ def bottoms(scene: Scene, bases: dict[str, str | None], cat: Catalogue) -> dict[
     def bottom(oid: str) -> float:
         if oid not in out:
             b = bases[oid]
-            out[oid] = 0.0 if b is None else bottom(b) + support_height(
-                cat, size_m(scene, oid), scene.obj(b).cls, size_m(scene, b))
+            out[oid] = (
+                0.0
+                if b is None
+                else bottom(b)
+                + support_height(cat, size_m(scene, oid), scene.obj(b).cls, size_m(scene, b))
+            )
         return out[oid]
 
     for oid in bases:
@@ -57,4 +65,6 @@ def bottoms(scene: Scene, bases: dict[str, str | None], cat: Catalogue) -> dict[
 
 def tops(scene: Scene, bases: dict[str, str | None], cat: Catalogue) -> dict[str, float]:
     """Top height of every object (bottom plus the class height)."""
-    return {oid: z + cat.get(scene.obj(oid).cls).height for oid, z in bottoms(scene, bases, cat).items()}
+    return {
+        oid: z + cat.get(scene.obj(oid).cls).height for oid, z in bottoms(scene, bases, cat).items()
+    }

@@ -46,9 +46,9 @@ def _angle_yz(g: DeltaGeometry, x0, y0, z0):
     y1 = -0.5 * TAN30 * g.base_side
     y0 = y0 - 0.5 * TAN30 * g.effector_side
     with np.errstate(divide="ignore", invalid="ignore"):
-        a = (x0 * x0 + y0 * y0 + z0 * z0 + g.upper_arm ** 2 - g.forearm ** 2 - y1 * y1) / (2.0 * z0)
+        a = (x0 * x0 + y0 * y0 + z0 * z0 + g.upper_arm**2 - g.forearm**2 - y1 * y1) / (2.0 * z0)
         b = (y1 - y0) / z0
-        d = -(a + b * y1) ** 2 + g.upper_arm * (b * b * g.upper_arm + g.upper_arm)
+        d = -((a + b * y1) ** 2) + g.upper_arm * (b * b * g.upper_arm + g.upper_arm)
         yj = (y1 - a * b - np.sqrt(np.where(d >= 0, d, np.nan))) / (b * b + 1.0)
         zj = a + b * yj
         theta = np.degrees(np.arctan2(-zj, y1 - yj))

@@ -82,8 +82,13 @@ _ABORT = "\x00abort"  # queued by abort(): the command in flight gives up at onc
 
 
 class GcodeLink:
-    def __init__(self, url: str, baud: int = 250000, settings: LinkSettings | None = None,
-                 on_line: LineCallback | None = None) -> None:
+    def __init__(
+        self,
+        url: str,
+        baud: int = 250000,
+        settings: LinkSettings | None = None,
+        on_line: LineCallback | None = None,
+    ) -> None:
         self.url = url
         self.baud = baud
         self.settings = settings or LinkSettings()
@@ -102,10 +107,14 @@ class GcodeLink:
     # ------------------------------------------------------------------ lifecycle
     def open(self) -> None:
         try:
-            self._port = serial.serial_for_url(self.url, baudrate=self.baud, timeout=0.05, write_timeout=2.0)
+            self._port = serial.serial_for_url(
+                self.url, baudrate=self.baud, timeout=0.05, write_timeout=2.0
+            )
         except (serial.SerialException, OSError, ValueError) as exc:
             raise LinkError(f"cannot open serial port {self.url!r}: {exc}") from None
-        self._reader = threading.Thread(target=self._read_loop, name=f"gcode-rx {self.url}", daemon=True)
+        self._reader = threading.Thread(
+            target=self._read_loop, name=f"gcode-rx {self.url}", daemon=True
+        )
         self._reader.start()
 
     def close(self) -> None:
@@ -132,7 +141,9 @@ class GcodeLink:
         while not self._closing.is_set():
             try:
                 chunk = port.read(max(1, port.in_waiting))
-            except Exception as exc:  # pyserial raises SerialException, OSError, TypeError on a dead fd
+            except (
+                Exception
+            ) as exc:  # pyserial raises SerialException, OSError, TypeError on a dead fd
                 if not self._closing.is_set():
                     self.lost = f"serial port {self.url} vanished ({exc})"
                     self._note("note", self.lost)
@@ -228,10 +239,14 @@ class GcodeLink:
                 if attempts >= self.settings.retries:
                     raise LinkTimeout(
                         f"no acknowledgement for line N{n} {command!r} from {self.url} after "
-                        f"{attempts} retries ({timeout:g} s each)") from None
+                        f"{attempts} retries ({timeout:g} s each)"
+                    ) from None
                 attempts += 1
                 self.stats.retries += 1
-                self._note("note", f"ack timeout on N{n}: sending it again ({attempts}/{self.settings.retries})")
+                self._note(
+                    "note",
+                    f"ack timeout on N{n}: sending it again ({attempts}/{self.settings.retries})",
+                )
                 self._write(line)
                 after_resend = None
                 deadline = time.monotonic() + timeout
@@ -253,8 +268,10 @@ class GcodeLink:
                     self.stats.acked_by_resend += 1
                     after_resend = "taken"
                 else:
-                    raise LinkError(f"firmware asked to resend line {m} while line N{n} {command!r} "
-                                    f"is the one in flight; the link is out of step")
+                    raise LinkError(
+                        f"firmware asked to resend line {m} while line N{n} {command!r} "
+                        f"is the one in flight; the link is out of step"
+                    )
                 deadline = time.monotonic() + timeout
                 continue
             if gcode.is_line_error(item):

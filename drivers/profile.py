@@ -36,13 +36,21 @@ class Calibration:
         """Table metres to robot millimetres."""
         c, s = math.cos(math.radians(self.rotation_deg)), math.sin(math.radians(self.rotation_deg))
         xm, ym = x * 1000.0, y * 1000.0
-        return (self.origin[0] + c * xm - s * ym, self.origin[1] + s * xm + c * ym, self.table_z + z * 1000.0)
+        return (
+            self.origin[0] + c * xm - s * ym,
+            self.origin[1] + s * xm + c * ym,
+            self.table_z + z * 1000.0,
+        )
 
     def to_table(self, x: float, y: float, z: float) -> tuple[float, float, float]:
         """Robot millimetres to table metres."""
         c, s = math.cos(math.radians(self.rotation_deg)), math.sin(math.radians(self.rotation_deg))
         dx, dy = x - self.origin[0], y - self.origin[1]
-        return ((c * dx + s * dy) / 1000.0, (-s * dx + c * dy) / 1000.0, (z - self.table_z) / 1000.0)
+        return (
+            (c * dx + s * dy) / 1000.0,
+            (-s * dx + c * dy) / 1000.0,
+            (z - self.table_z) / 1000.0,
+        )
 
 
 @dataclass(frozen=True)
@@ -72,9 +80,16 @@ class LinkSettings:
 
 
 DIALECT_FIELDS = {
-    "home": set(), "move": {"x", "y", "z", "feed"}, "wait": set(), "grip": {"angle"},
-    "release": {"angle"}, "dwell": {"ms"}, "position": set(), "quick_stop": set(),
-    "emergency_stop": set(), "reset_line": {"n"},
+    "home": set(),
+    "move": {"x", "y", "z", "feed"},
+    "wait": set(),
+    "grip": {"angle"},
+    "release": {"angle"},
+    "dwell": {"ms"},
+    "position": set(),
+    "quick_stop": set(),
+    "emergency_stop": set(),
+    "reset_line": {"n"},
 }
 
 
@@ -126,8 +141,9 @@ def _section(data: dict, name: str, src: str, required: bool = True) -> dict:
     return sec
 
 
-def _num(sec: dict, sect: str, key: str, src: str, default: float | None = None,
-         positive: bool = False) -> float:
+def _num(
+    sec: dict, sect: str, key: str, src: str, default: float | None = None, positive: bool = False
+) -> float:
     if key not in sec:
         if default is not None:
             return default
@@ -142,8 +158,11 @@ def _num(sec: dict, sect: str, key: str, src: str, default: float | None = None,
 
 def _vec(sec: dict, sect: str, key: str, n: int, src: str) -> tuple[float, ...]:
     v = sec.get(key)
-    if not isinstance(v, list) or len(v) != n or not all(
-            isinstance(a, int | float) and not isinstance(a, bool) for a in v):
+    if (
+        not isinstance(v, list)
+        or len(v) != n
+        or not all(isinstance(a, int | float) and not isinstance(a, bool) for a in v)
+    ):
         raise ProfileError(f"{src}: {sect}.{key}: expected a list of {n} numbers, got {v!r}")
     return tuple(float(a) for a in v)
 
@@ -152,7 +171,9 @@ def _dialect(sec: dict, src: str) -> Dialect:
     values = {}
     for key, raw in sec.items():
         if key not in DIALECT_FIELDS:
-            raise ProfileError(f"{src}: dialect.{key}: unknown command (known: {', '.join(DIALECT_FIELDS)})")
+            raise ProfileError(
+                f"{src}: dialect.{key}: unknown command (known: {', '.join(DIALECT_FIELDS)})"
+            )
         if not isinstance(raw, str) or not raw.strip():
             raise ProfileError(f"{src}: dialect.{key}: expected a non-empty string")
         try:
@@ -161,8 +182,10 @@ def _dialect(sec: dict, src: str) -> Dialect:
             raise ProfileError(f"{src}: dialect.{key}: bad template ({exc})") from None
         unknown = names - DIALECT_FIELDS[key]
         if unknown:
-            raise ProfileError(f"{src}: dialect.{key}: unknown field(s) {sorted(unknown)} "
-                               f"(allowed: {sorted(DIALECT_FIELDS[key]) or 'none'})")
+            raise ProfileError(
+                f"{src}: dialect.{key}: unknown field(s) {sorted(unknown)} "
+                f"(allowed: {sorted(DIALECT_FIELDS[key]) or 'none'})"
+            )
         values[key] = raw.strip()
     return Dialect(**values)
 
@@ -182,9 +205,12 @@ def profile_from_dict(data: dict, src: str = "<profile>") -> RobotProfile:
     baud = _num(port, "port", "baud", src, positive=True)
     try:
         geometry = DeltaGeometry(
-            base_side=_num(geo, "geometry", "base_side", src), effector_side=_num(geo, "geometry", "effector_side", src),
-            upper_arm=_num(geo, "geometry", "upper_arm", src), forearm=_num(geo, "geometry", "forearm", src),
-            tool_offset=_num(geo, "geometry", "tool_offset", src, default=0.0))
+            base_side=_num(geo, "geometry", "base_side", src),
+            effector_side=_num(geo, "geometry", "effector_side", src),
+            upper_arm=_num(geo, "geometry", "upper_arm", src),
+            forearm=_num(geo, "geometry", "forearm", src),
+            tool_offset=_num(geo, "geometry", "tool_offset", src, default=0.0),
+        )
     except ValueError as exc:
         if isinstance(exc, ProfileError):
             raise
@@ -192,10 +218,14 @@ def profile_from_dict(data: dict, src: str = "<profile>") -> RobotProfile:
     jmin = _num(lim, "limits", "joint_min_deg", src)
     jmax = _num(lim, "limits", "joint_max_deg", src)
     if jmin >= jmax:
-        raise ProfileError(f"{src}: limits: joint_min_deg ({jmin}) must be below joint_max_deg ({jmax})")
-    calibration = Calibration(origin=_vec(cal, "calibration", "origin", 2, src),  # type: ignore[arg-type]
-                              rotation_deg=_num(cal, "calibration", "rotation_deg", src, default=0.0),
-                              table_z=_num(cal, "calibration", "table_z", src))
+        raise ProfileError(
+            f"{src}: limits: joint_min_deg ({jmin}) must be below joint_max_deg ({jmax})"
+        )
+    calibration = Calibration(
+        origin=_vec(cal, "calibration", "origin", 2, src),  # type: ignore[arg-type]
+        rotation_deg=_num(cal, "calibration", "rotation_deg", src, default=0.0),
+        table_z=_num(cal, "calibration", "table_z", src),
+    )
     motion = Motion(
         home=_vec(mot, "motion", "home", 3, src),  # type: ignore[arg-type]
         travel_z_min=_num(mot, "motion", "travel_z_min", src),
@@ -203,20 +233,36 @@ def profile_from_dict(data: dict, src: str = "<profile>") -> RobotProfile:
         travel_speed=_num(mot, "motion", "travel_speed", src, positive=True),
         approach_speed=_num(mot, "motion", "approach_speed", src, positive=True),
         acceleration=_num(mot, "motion", "acceleration", src, positive=True),
-        segment_step=_num(mot, "motion", "segment_step", src, default=0.005, positive=True))
-    gripper = Gripper(open_angle=_num(grip, "gripper", "open_angle", src),
-                      close_angle=_num(grip, "gripper", "close_angle", src),
-                      dwell_ms=_num(grip, "gripper", "dwell_ms", src, default=300.0))
+        segment_step=_num(mot, "motion", "segment_step", src, default=0.005, positive=True),
+    )
+    gripper = Gripper(
+        open_angle=_num(grip, "gripper", "open_angle", src),
+        close_angle=_num(grip, "gripper", "close_angle", src),
+        dwell_ms=_num(grip, "gripper", "dwell_ms", src, default=300.0),
+    )
     retries = _num(link, "link", "retries", src, default=3.0)
     if retries < 0 or retries != int(retries):
         raise ProfileError(f"{src}: link.retries: expected a whole number >= 0, got {retries!r}")
-    links = LinkSettings(ack_timeout=_num(link, "link", "ack_timeout", src, default=3.0, positive=True),
-                         retries=int(retries),
-                         error_grace=_num(link, "link", "error_grace", src, default=0.3),
-                         home_timeout=_num(link, "link", "home_timeout", src, default=30.0, positive=True))
-    return RobotProfile(name=str(data.get("name", Path(src).stem)), port_url=url, baud=int(baud),
-                        geometry=geometry, joint_min=jmin, joint_max=jmax, calibration=calibration,
-                        motion=motion, gripper=gripper, link=links, dialect=_dialect(dia, src), source=src)
+    links = LinkSettings(
+        ack_timeout=_num(link, "link", "ack_timeout", src, default=3.0, positive=True),
+        retries=int(retries),
+        error_grace=_num(link, "link", "error_grace", src, default=0.3),
+        home_timeout=_num(link, "link", "home_timeout", src, default=30.0, positive=True),
+    )
+    return RobotProfile(
+        name=str(data.get("name", Path(src).stem)),
+        port_url=url,
+        baud=int(baud),
+        geometry=geometry,
+        joint_min=jmin,
+        joint_max=jmax,
+        calibration=calibration,
+        motion=motion,
+        gripper=gripper,
+        link=links,
+        dialect=_dialect(dia, src),
+        source=src,
+    )
 
 
 def load_profile(path: str | os.PathLike | None = None) -> RobotProfile:

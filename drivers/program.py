@@ -30,23 +30,26 @@ def step_program(step: Step, motion: Motion) -> list[Op]:
     qx, qy = step.place
     grasp = step.pick_z
     put = step.place_z + step.grasp_offset + RELEASE_GAP
-    ops = [Op("release", "open gripper"),
-           Op("move", "over pick", (px, py, travel), fast)]
+    ops = [Op("release", "open gripper"), Op("move", "over pick", (px, py, travel), fast)]
     if grasp + motion.approach_height < travel:
         ops.append(Op("move", "approach pick", (px, py, grasp + motion.approach_height), fast))
-    ops += [Op("move", "grasp height", (px, py, grasp), slow),
-            Op("wait", "settle at grasp"),
-            Op("grip", f"grip {step.object}"),
-            Op("move", "lift", (px, py, min(travel, grasp + motion.approach_height)), slow),
-            Op("move", "raise to travel", (px, py, travel), fast),
-            Op("move", "over place", (qx, qy, travel), fast)]
+    ops += [
+        Op("move", "grasp height", (px, py, grasp), slow),
+        Op("wait", "settle at grasp"),
+        Op("grip", f"grip {step.object}"),
+        Op("move", "lift", (px, py, min(travel, grasp + motion.approach_height)), slow),
+        Op("move", "raise to travel", (px, py, travel), fast),
+        Op("move", "over place", (qx, qy, travel), fast),
+    ]
     if put + motion.approach_height < travel:
         ops.append(Op("move", "approach place", (qx, qy, put + motion.approach_height), fast))
-    ops += [Op("move", "place height", (qx, qy, put), slow),
-            Op("wait", "settle at place"),
-            Op("release", f"release {step.object}"),
-            Op("move", "retreat", (qx, qy, travel), fast),
-            Op("wait", "end of step")]
+    ops += [
+        Op("move", "place height", (qx, qy, put), slow),
+        Op("wait", "settle at place"),
+        Op("release", f"release {step.object}"),
+        Op("move", "retreat", (qx, qy, travel), fast),
+        Op("wait", "end of step"),
+    ]
     return ops
 
 

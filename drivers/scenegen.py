@@ -51,7 +51,9 @@ class _Table:
                 return False
         return True
 
-    def free(self, hx, hy, ignore=(), far_from=None, tries: int = 4000) -> tuple[float, float] | None:
+    def free(
+        self, hx, hy, ignore=(), far_from=None, tries: int = 4000
+    ) -> tuple[float, float] | None:
         best = None
         for _ in range(tries):
             x = round(self.rng.uniform(hx + EDGE, self.size - hx - EDGE), 2)
@@ -157,7 +159,9 @@ def buffer_task(seed: int, catalogue: Catalogue | None = None, size: float = 1.0
         on[oid] = None
         pos[oid] = spot
         table.spots[oid] = (*spot, hx, hy)
-        actions.append(Action("move", oid, to=(int(round(spot[0] / res)), int(round(spot[1] / res)))))
+        actions.append(
+            Action("move", oid, to=(int(round(spot[0] / res)), int(round(spot[1] / res))))
+        )
 
     def stack(oid: str, base: str) -> None:
         if on[oid] is None:
@@ -201,8 +205,14 @@ def buffer_task(seed: int, catalogue: Catalogue | None = None, size: float = 1.0
     # 5. a second primary base (if any) takes something, and one plain move
     if len(prim) > 1:
         Q = ids[prim[1]]
-        loose = [o for o in ids.values() if on[o] is None and o not in (P, Q) and top_of(o) is None
-                 and cat.can_stack(o.rsplit("-", 1)[0], prim[1])]
+        loose = [
+            o
+            for o in ids.values()
+            if on[o] is None
+            and o not in (P, Q)
+            and top_of(o) is None
+            and cat.can_stack(o.rsplit("-", 1)[0], prim[1])
+        ]
         if loose and top_of(Q) is None:
             stack(rng.choice(loose), Q)
             move(Q)
@@ -215,10 +225,18 @@ def buffer_task(seed: int, catalogue: Catalogue | None = None, size: float = 1.0
         oid = ids[c]
         fp = cat.get(c).footprint
         cells = (max(1, int(round(fp[0] / res))), max(1, int(round(fp[1] / res))))
-        sp = Placement(on=start_on[oid]) if oid in start_on else Placement(
-            at=(int(round(start_at[oid][0] / res)), int(round(start_at[oid][1] / res))))
-        gp = Placement(on=on[oid]) if on[oid] is not None else Placement(
-            at=(int(round(pos[oid][0] / res)), int(round(pos[oid][1] / res))))
+        sp = (
+            Placement(on=start_on[oid])
+            if oid in start_on
+            else Placement(
+                at=(int(round(start_at[oid][0] / res)), int(round(start_at[oid][1] / res)))
+            )
+        )
+        gp = (
+            Placement(on=on[oid])
+            if on[oid] is not None
+            else Placement(at=(int(round(pos[oid][0] / res)), int(round(pos[oid][1] / res))))
+        )
         objects.append(SceneObject(id=oid, cls=c, size=cells, start=sp, goal=gp))
     n = int(round(size / res))
     scene = Scene(name=f"buffers-{seed}", grid=(n, n), objects=tuple(objects), resolution=res)

@@ -70,9 +70,15 @@ class GoalReport:
 class SimDriver:
     name = "sim"
 
-    def __init__(self, scene: Scene, gui: bool = False, catalogue: Catalogue | None = None,
-                 profile: RobotProfile | str | None = None, time_step: float = 1.0 / 240.0,
-                 real_time: bool | None = None) -> None:
+    def __init__(
+        self,
+        scene: Scene,
+        gui: bool = False,
+        catalogue: Catalogue | None = None,
+        profile: RobotProfile | str | None = None,
+        time_step: float = 1.0 / 240.0,
+        real_time: bool | None = None,
+    ) -> None:
         self.scene = scene
         self.catalogue = catalogue or default_catalogue()
         self.profile = profile if isinstance(profile, RobotProfile) else load_profile(profile)
@@ -104,37 +110,65 @@ class SimDriver:
     def _build_table(self) -> None:
         sx, sy = self.table_size
         m = 0.05
-        col = p.createCollisionShape(p.GEOM_BOX, halfExtents=(sx / 2 + m, sy / 2 + m, 0.02), physicsClientId=self.client)
-        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=(sx / 2 + m, sy / 2 + m, 0.02),
-                                  rgbaColor=(0.62, 0.66, 0.6, 1), physicsClientId=self.client)
-        self.table = p.createMultiBody(0, col, vis, basePosition=(sx / 2, sy / 2, -0.02), physicsClientId=self.client)
-        p.changeDynamics(self.table, -1, lateralFriction=1.0, restitution=0.0, physicsClientId=self.client)
+        col = p.createCollisionShape(
+            p.GEOM_BOX, halfExtents=(sx / 2 + m, sy / 2 + m, 0.02), physicsClientId=self.client
+        )
+        vis = p.createVisualShape(
+            p.GEOM_BOX,
+            halfExtents=(sx / 2 + m, sy / 2 + m, 0.02),
+            rgbaColor=(0.62, 0.66, 0.6, 1),
+            physicsClientId=self.client,
+        )
+        self.table = p.createMultiBody(
+            0, col, vis, basePosition=(sx / 2, sy / 2, -0.02), physicsClientId=self.client
+        )
+        p.changeDynamics(
+            self.table, -1, lateralFriction=1.0, restitution=0.0, physicsClientId=self.client
+        )
 
     def _build_gripper(self) -> None:
         """Effector plate and two fingers: visual only (no collision), so the gripper
         never shoves neighbours; the grasp itself is the constraint."""
         c = self.client
-        plate = p.createVisualShape(p.GEOM_CYLINDER, radius=0.04, length=0.015, rgbaColor=(0.2, 0.2, 0.22, 1),
-                                    physicsClientId=c)
-        finger = p.createVisualShape(p.GEOM_BOX, halfExtents=(0.006, 0.012, 0.04), rgbaColor=(0.85, 0.85, 0.2, 1),
-                                     physicsClientId=c)
+        plate = p.createVisualShape(
+            p.GEOM_CYLINDER,
+            radius=0.04,
+            length=0.015,
+            rgbaColor=(0.2, 0.2, 0.22, 1),
+            physicsClientId=c,
+        )
+        finger = p.createVisualShape(
+            p.GEOM_BOX,
+            halfExtents=(0.006, 0.012, 0.04),
+            rgbaColor=(0.85, 0.85, 0.2, 1),
+            physicsClientId=c,
+        )
         self._plate = p.createMultiBody(0, -1, plate, basePosition=(0, 0, 1), physicsClientId=c)
-        self._fingers = [p.createMultiBody(0, -1, finger, basePosition=(0, 0, 1), physicsClientId=c) for _ in range(2)]
+        self._fingers = [
+            p.createMultiBody(0, -1, finger, basePosition=(0, 0, 1), physicsClientId=c)
+            for _ in range(2)
+        ]
         self._finger_gap = 0.12
 
     def _move_gripper(self, xyz) -> None:
         x, y, z = xyz
         c = self.client
-        p.resetBasePositionAndOrientation(self._plate, (x, y, z + 0.055), (0, 0, 0, 1), physicsClientId=c)
+        p.resetBasePositionAndOrientation(
+            self._plate, (x, y, z + 0.055), (0, 0, 0, 1), physicsClientId=c
+        )
         g = self._finger_gap / 2 + 0.006
         for f, s in zip(self._fingers, (-1, 1), strict=True):
-            p.resetBasePositionAndOrientation(f, (x + s * g, y, z + 0.01), (0, 0, 0, 1), physicsClientId=c)
+            p.resetBasePositionAndOrientation(
+                f, (x + s * g, y, z + 0.01), (0, 0, 0, 1), physicsClientId=c
+            )
 
     def hide_gripper(self) -> list[int]:
         """Park the gripper's visuals out of the camera's view (returns what was moved)."""
         moved = [self._plate, *self._fingers]
         for b in moved:
-            p.resetBasePositionAndOrientation(b, (0, 0, 50.0), (0, 0, 0, 1), physicsClientId=self.client)
+            p.resetBasePositionAndOrientation(
+                b, (0, 0, 50.0), (0, 0, 0, 1), physicsClientId=self.client
+            )
         return moved
 
     def show_gripper(self) -> None:
@@ -158,7 +192,9 @@ class SimDriver:
             cls = self.catalogue.get(o.cls)
             size = (o.size[0] * self.scene.resolution, o.size[1] * self.scene.resolution)
             x, y = self.scene.cell_to_m(cells[o.id])
-            self.bodies[o.id] = create_body(self.client, cls, size, (x, y, z0[o.id] + cls.height / 2 + 0.001))
+            self.bodies[o.id] = create_body(
+                self.client, cls, size, (x, y, z0[o.id] + cls.height / 2 + 0.001)
+            )
             self._height[o.id] = cls.height
         self.settle(0.6)
 
@@ -178,8 +214,14 @@ class SimDriver:
 
     def home(self) -> None:
         self._stop.clear()
-        self._run([Op("release", "open gripper"), Op("move", "home", self.home_xyz, self.profile.motion.travel_speed)],
-                  None, None)
+        self._run(
+            [
+                Op("release", "open gripper"),
+                Op("move", "home", self.home_xyz, self.profile.motion.travel_speed),
+            ],
+            None,
+            None,
+        )
 
     def position(self) -> tuple[float, float, float] | None:
         return tuple(round(v, 5) for v in self.effector)
@@ -209,32 +251,56 @@ class SimDriver:
         t0 = time.monotonic()
         self._stop.clear()
         if step.object not in self.bodies:
-            return StepReport(step.index, StepStatus.FAILED, f"unknown object {step.object!r} on the stand-in",
-                              position=self.position())
+            return StepReport(
+                step.index,
+                StepStatus.FAILED,
+                f"unknown object {step.object!r} on the stand-in",
+                position=self.position(),
+            )
         if self.holding is not None:
-            return StepReport(step.index, StepStatus.FAILED,
-                              f"still holding {self.holding!r} after a stop: call release() first",
-                              position=self.position())
+            return StepReport(
+                step.index,
+                StepStatus.FAILED,
+                f"still holding {self.holding!r} after a stop: call release() first",
+                position=self.position(),
+            )
         log: list[tuple[str, str]] = []  # (operation sent, what the simulation answered)
         try:
             self._run(step_program(step, self.profile.motion), step, cancel, log)
         except _Interrupted as exc:
             log.append(("stop", f"interrupted: {exc}"))
-            return StepReport(step.index, StepStatus.INTERRUPTED,
-                              f"{exc}; holding {self.holding or 'nothing'}", time.monotonic() - t0, self.position(),
-                              log)
+            return StepReport(
+                step.index,
+                StepStatus.INTERRUPTED,
+                f"{exc}; holding {self.holding or 'nothing'}",
+                time.monotonic() - t0,
+                self.position(),
+                log,
+            )
         except DriverError as exc:
             log.append(("(last operation)", f"error: {exc}"))
-            return StepReport(step.index, StepStatus.FAILED, str(exc), time.monotonic() - t0, self.position(), log)
+            return StepReport(
+                step.index, StepStatus.FAILED, str(exc), time.monotonic() - t0, self.position(), log
+            )
         x, y, _ = self._pose(step.object)
         err = math.dist((x, y), step.place)
         if err > PLACE_TOLERANCE:
-            return StepReport(step.index, StepStatus.FAILED,
-                              f"{step.object} came to rest {err * 1000:.0f} mm from its place point",
-                              time.monotonic() - t0, self.position(), log)
-        return StepReport(step.index, StepStatus.DONE, f"{step.description or step.object}: done "
-                          f"({err * 1000:.1f} mm from the place point)", time.monotonic() - t0, self.position(),
-                          log)
+            return StepReport(
+                step.index,
+                StepStatus.FAILED,
+                f"{step.object} came to rest {err * 1000:.0f} mm from its place point",
+                time.monotonic() - t0,
+                self.position(),
+                log,
+            )
+        return StepReport(
+            step.index,
+            StepStatus.DONE,
+            f"{step.description or step.object}: done ({err * 1000:.1f} mm from the place point)",
+            time.monotonic() - t0,
+            self.position(),
+            log,
+        )
 
     # ------------------------------------------------------------------ motion
     def _check(self, cancel: threading.Event | None) -> None:
@@ -243,8 +309,13 @@ class SimDriver:
         if cancel is not None and cancel.is_set():
             raise _Interrupted("cancelled")
 
-    def _run(self, ops: list[Op], step: Step | None, cancel: threading.Event | None,
-             log: list[tuple[str, str]] | None = None) -> None:
+    def _run(
+        self,
+        ops: list[Op],
+        step: Step | None,
+        cancel: threading.Event | None,
+        log: list[tuple[str, str]] | None = None,
+    ) -> None:
         """Run a motion program; ``log`` gets one (operation, outcome) pair per operation,
         the stand-in's counterpart of the delta's G-code exchanges."""
         for op in ops:
@@ -264,7 +335,9 @@ class SimDriver:
                 head = op.label if op.label.startswith(op.kind) else f"{op.kind} {op.label}"
                 sent = head + (
                     f" to ({op.xyz[0]:.3f}, {op.xyz[1]:.3f}, {op.xyz[2]:.3f}) at {op.speed:.2f} m/s"
-                    if op.xyz is not None else "")
+                    if op.xyz is not None
+                    else ""
+                )
                 x, y, z = self.effector
                 log.append((sent, f"done at ({x:.3f}, {y:.3f}, {z:.3f})"))
 
@@ -276,7 +349,7 @@ class SimDriver:
             return
         acc = self.profile.motion.acceleration
         t_acc = speed / acc
-        d_acc = 0.5 * acc * t_acc ** 2
+        d_acc = 0.5 * acc * t_acc**2
         if 2 * d_acc > dist:
             t_acc = math.sqrt(dist / acc)
             d_acc, t_flat = dist / 2, 0.0
@@ -298,8 +371,12 @@ class SimDriver:
             self.effector = tuple(a + f * (b - a) for a, b in zip(start, target, strict=True))
             self._move_gripper(self.effector)
             if self._grasp is not None:
-                p.changeConstraint(self._grasp, jointChildPivot=self.effector, maxForce=GRASP_FORCE,
-                                   physicsClientId=self.client)
+                p.changeConstraint(
+                    self._grasp,
+                    jointChildPivot=self.effector,
+                    maxForce=GRASP_FORCE,
+                    physicsClientId=self.client,
+                )
             self._tick()
             self._check(cancel)
         self.effector = tuple(target)
@@ -315,14 +392,30 @@ class SimDriver:
         o = self.scene.obj(step.object)
         hx, hy = o.size[0] * self.scene.resolution / 2, o.size[1] * self.scene.resolution / 2
         ex, ey, ez = self.effector
-        if abs(ex - x) > hx or abs(ey - y) > hy or not (z - 0.005 <= ez <= z + self._height[step.object] + 0.005):
-            raise DriverError(f"grip {step.object}: nothing to grasp at ({ex:.3f}, {ey:.3f}, {ez:.3f}) m; "
-                              f"{step.object} is at ({x:.3f}, {y:.3f}), bottom {z:.3f} m")
+        if (
+            abs(ex - x) > hx
+            or abs(ey - y) > hy
+            or not (z - 0.005 <= ez <= z + self._height[step.object] + 0.005)
+        ):
+            raise DriverError(
+                f"grip {step.object}: nothing to grasp at ({ex:.3f}, {ey:.3f}, {ez:.3f}) m; "
+                f"{step.object} is at ({x:.3f}, {y:.3f}), bottom {z:.3f} m"
+            )
         pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
         inv_pos, inv_orn = p.invertTransform(pos, orn)
         local, _ = p.multiplyTransforms(inv_pos, inv_orn, self.effector, (0, 0, 0, 1))
-        self._grasp = p.createConstraint(body, -1, -1, -1, p.JOINT_FIXED, (0, 0, 0), local, self.effector,
-                                         childFrameOrientation=orn, physicsClientId=self.client)
+        self._grasp = p.createConstraint(
+            body,
+            -1,
+            -1,
+            -1,
+            p.JOINT_FIXED,
+            (0, 0, 0),
+            local,
+            self.effector,
+            childFrameOrientation=orn,
+            physicsClientId=self.client,
+        )
         p.changeConstraint(self._grasp, maxForce=GRASP_FORCE, physicsClientId=self.client)
         self.holding = step.object
         self._finger_gap = step.grip_width or 0.05
@@ -366,7 +459,11 @@ class SimDriver:
         checks = []
         for o in scene.objects:
             if o.id not in arr.positions:
-                checks.append(ObjectCheck(o.id, False, math.inf, o.goal.on, None, f"{o.id}: not on the stand-in"))
+                checks.append(
+                    ObjectCheck(
+                        o.id, False, math.inf, o.goal.on, None, f"{o.id}: not on the stand-in"
+                    )
+                )
                 continue
             gx, gy = scene.cell_to_m(goal[o.id])
             x, y, _ = arr.positions[o.id]

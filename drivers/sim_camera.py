@@ -27,8 +27,14 @@ class SimCamera:
     """Straight down from ``height`` above the table centre; image ``x`` runs along
     table ``x``, image ``y`` along table ``y`` (row 0 at ``y`` = table size)."""
 
-    def __init__(self, driver, width: int = 640, height: int = 640, camera_height: float = 1.6,
-                 margin: float = 0.05) -> None:
+    def __init__(
+        self,
+        driver,
+        width: int = 640,
+        height: int = 640,
+        camera_height: float = 1.6,
+        margin: float = 0.05,
+    ) -> None:
         self.driver = driver
         self.width, self.height = width, height
         sx, sy = driver.table_size
@@ -53,8 +59,15 @@ class SimCamera:
         hidden = [] if show_gripper else self.driver.hide_gripper()
         try:
             _, _, rgba, _, _ = p.getCameraImage(
-                self.width, self.height, self.view, self.proj, renderer=p.ER_TINY_RENDERER,
-                lightDirection=(0.4, -0.3, 1.0), shadow=0, physicsClientId=self.driver.client)
+                self.width,
+                self.height,
+                self.view,
+                self.proj,
+                renderer=p.ER_TINY_RENDERER,
+                lightDirection=(0.4, -0.3, 1.0),
+                shadow=0,
+                physicsClientId=self.driver.client,
+            )
         finally:
             if hidden:
                 self.driver.show_gripper()
@@ -87,14 +100,23 @@ class SimCamera:
             for link in range(p.getNumJoints(body, physicsClientId=self.driver.client)):
                 a, b = p.getAABB(body, link, physicsClientId=self.driver.client)
                 lo, hi = np.minimum(lo, a), np.maximum(hi, b)
-            corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            corners = np.array(
+                [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+            )
             px = self.project(corners)
             x0, y0 = np.clip(px.min(axis=0), 0, [self.width - 1, self.height - 1])
             x1, y1 = np.clip(px.max(axis=0), 0, [self.width - 1, self.height - 1])
             obj = self.driver.scene.obj(oid)
             pos = arr.positions[oid]
-            out.append(SimDetection(cls=obj.cls, id=oid, table_xy=(round(pos[0], 4), round(pos[1], 4)),
-                                    box_px=(float(x0), float(y0), float(x1), float(y1)), on=arr.on[oid]))
+            out.append(
+                SimDetection(
+                    cls=obj.cls,
+                    id=oid,
+                    table_xy=(round(pos[0], 4), round(pos[1], 4)),
+                    box_px=(float(x0), float(y0), float(x1), float(y1)),
+                    on=arr.on[oid],
+                )
+            )
         return out
 
     ground_truth = detections
@@ -110,8 +132,17 @@ def save_png(path, bgr: np.ndarray) -> None:
     raw = b"".join(b"\x00" + rgb[i].tobytes() for i in range(h))
 
     def chunk(tag: bytes, data: bytes) -> bytes:
-        return struct.pack(">I", len(data)) + tag + data + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF)
+        return (
+            struct.pack(">I", len(data))
+            + tag
+            + data
+            + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF)
+        )
 
     with open(path, "wb") as f:
-        f.write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
-                + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b""))
+        f.write(
+            b"\x89PNG\r\n\x1a\n"
+            + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(raw, 9))
+            + chunk(b"IEND", b"")
+        )

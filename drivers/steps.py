@@ -26,9 +26,14 @@ def _above(bases: dict[str, str | None], oid: str) -> tuple[str, ...]:
         cur = nxt
 
 
-def plan_to_steps(scene: Scene, actions: list[Action], catalogue: Catalogue | None = None,
-                  speed: float = 0.2, approach_speed: float = 0.05,
-                  clearance: float = CLEARANCE) -> list[Step]:
+def plan_to_steps(
+    scene: Scene,
+    actions: list[Action],
+    catalogue: Catalogue | None = None,
+    speed: float = 0.2,
+    approach_speed: float = 0.05,
+    clearance: float = CLEARANCE,
+) -> list[Step]:
     """One :class:`Step` per action. The plan is replayed (``planning.validate.replay``,
     goal not required) so a rule-breaking plan raises ``PlanError`` naming the action."""
     cat = catalogue or default_catalogue()
@@ -47,20 +52,34 @@ def plan_to_steps(scene: Scene, actions: list[Action], catalogue: Catalogue | No
         pick_z = pick_base_z + GRASP_FRACTION * cls.height
         if a.kind == "stack":
             place_cell = positions[a.on]
-            place_z = bottom[a.on] + support_height(cat, size_m(scene, a.object), scene.obj(a.on).cls,
-                                                    size_m(scene, a.on))
+            place_z = bottom[a.on] + support_height(
+                cat, size_m(scene, a.object), scene.obj(a.on).cls, size_m(scene, a.on)
+            )
         else:
             place_cell = a.to
             place_z = 0.0
         others = [t for o, t in top.items() if o not in moving]
         tallest = max([0.0, place_z, *others])
         travel_z = tallest + clearance + (pick_z - pick_base_z)
-        steps.append(Step(
-            index=k, object=a.object, kind=a.kind, pick=scene.cell_to_m(positions[a.object]),
-            place=scene.cell_to_m(place_cell), pick_z=round(pick_z, 6), place_z=round(place_z, 6),
-            travel_z=round(travel_z, 6), carried=carried, on=a.on, speed=speed,
-            description=a.describe(scene), pick_base_z=round(pick_base_z, 6),
-            grip_width=min(size_m(scene, a.object)), approach_speed=approach_speed))
+        steps.append(
+            Step(
+                index=k,
+                object=a.object,
+                kind=a.kind,
+                pick=scene.cell_to_m(positions[a.object]),
+                place=scene.cell_to_m(place_cell),
+                pick_z=round(pick_z, 6),
+                place_z=round(place_z, 6),
+                travel_z=round(travel_z, 6),
+                carried=carried,
+                on=a.on,
+                speed=speed,
+                description=a.describe(scene),
+                pick_base_z=round(pick_base_z, 6),
+                grip_width=min(size_m(scene, a.object)),
+                approach_speed=approach_speed,
+            )
+        )
         positions = dict(rep.positions[k])
         bases = dict(rep.bases[k])
     return steps

@@ -31,7 +31,9 @@ class WorkspaceError(DriverError):
         where = f"step {step + 1}" if step is not None else "move"
         t = ", ".join(f"{v:.3f}" for v in table_xyz) if table_xyz is not None else "?"
         r = ", ".join(f"{v:.1f}" for v in robot_xyz)
-        super().__init__(f"{where}: {label} at table ({t}) m = robot ({r}) mm is unreachable: {reason}")
+        super().__init__(
+            f"{where}: {label} at table ({t}) m = robot ({r}) mm is unreachable: {reason}"
+        )
 
 
 @dataclass(frozen=True)
@@ -49,9 +51,13 @@ def explain(profile: RobotProfile, angles: np.ndarray, z: float) -> str:
         if not math.isfinite(a):
             return f"outside the reachable workspace (arm {k} cannot reach)"
         if a < profile.joint_min - 1e-9:
-            return f"arm {k} would be at {a:.1f} deg, past the joint limit {profile.joint_min:.1f} deg"
+            return (
+                f"arm {k} would be at {a:.1f} deg, past the joint limit {profile.joint_min:.1f} deg"
+            )
         if a > profile.joint_max + 1e-9:
-            return f"arm {k} would be at {a:.1f} deg, past the joint limit {profile.joint_max:.1f} deg"
+            return (
+                f"arm {k} would be at {a:.1f} deg, past the joint limit {profile.joint_max:.1f} deg"
+            )
     return ""
 
 
@@ -83,8 +89,9 @@ def first_unreachable(profile: RobotProfile, a, b) -> np.ndarray | None:
     return pts[int(np.argmax(bad))] if bad.any() else None
 
 
-def check_steps(steps: list[Step], profile: RobotProfile,
-                start: tuple[float, float, float] | None = None) -> None:
+def check_steps(
+    steps: list[Step], profile: RobotProfile, start: tuple[float, float, float] | None = None
+) -> None:
     """Raise :class:`WorkspaceError` at the first unreachable point or segment of the
     whole plan (from ``start``, robot mm, default the profile's home)."""
     cal = profile.calibration
@@ -101,6 +108,11 @@ def check_steps(steps: list[Step], profile: RobotProfile,
             bad = first_unreachable(profile, prev, p)
             if bad is not None:
                 why = reach(profile, tuple(bad)).reason
-                raise WorkspaceError(s.index, f"segment to '{op.label}' passes a point", cal.to_table(*bad),
-                                     tuple(bad), why)
+                raise WorkspaceError(
+                    s.index,
+                    f"segment to '{op.label}' passes a point",
+                    cal.to_table(*bad),
+                    tuple(bad),
+                    why,
+                )
             prev = p

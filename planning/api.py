@@ -37,20 +37,37 @@ def stacking_of(planner: str) -> str:
 
 def to_actions(p: Problem, acts: list[Act]) -> list[Action]:
     ids = p.scene.ids
-    return [Action("move", ids[a.obj], to=a.to) if a.kind == "move" else Action("stack", ids[a.obj], on=ids[a.on])
-            for a in acts]
+    return [
+        Action("move", ids[a.obj], to=a.to)
+        if a.kind == "move"
+        else Action("stack", ids[a.obj], on=ids[a.on])
+        for a in acts
+    ]
 
 
 def from_actions(p: Problem, actions: list[Action]) -> list[Act]:
     idx = {oid: i for i, oid in enumerate(p.scene.ids)}
-    return [Act("move", idx[a.object], to=tuple(a.to)) if a.kind == "move" else Act("stack", idx[a.object], on=idx[a.on])
-            for a in actions]
+    return [
+        Act("move", idx[a.object], to=tuple(a.to))
+        if a.kind == "move"
+        else Act("stack", idx[a.object], on=idx[a.on])
+        for a in actions
+    ]
 
 
-def plan(scene: Scene, planner: str = DEFAULT_PLANNER, time_limit: float = 10.0, seed: int = 0,
-         on_progress: Callable[[Progress], None] | None = None, budget: int | None = None,
-         buffers: int = 4, refine: bool = True, catalogue: Catalogue | None = None,
-         should_stop: Callable[[], bool] | None = None, config: SearchConfig | None = None) -> PlanResult:
+def plan(
+    scene: Scene,
+    planner: str = DEFAULT_PLANNER,
+    time_limit: float = 10.0,
+    seed: int = 0,
+    on_progress: Callable[[Progress], None] | None = None,
+    budget: int | None = None,
+    buffers: int = 4,
+    refine: bool = True,
+    catalogue: Catalogue | None = None,
+    should_stop: Callable[[], bool] | None = None,
+    config: SearchConfig | None = None,
+) -> PlanResult:
     """Plan ``scene`` with the named planner.
 
     ``time_limit`` bounds the wall time (refinement included); ``budget`` bounds A*
@@ -82,8 +99,9 @@ def plan(scene: Scene, planner: str = DEFAULT_PLANNER, time_limit: float = 10.0,
     history: list[tuple[float, float]] = []
     first_t = final_t = None
     if planner.startswith("mcts"):
-        res = mcts_solve(p, initial_state(p), rng, deadline=t0 + time_limit * search_share,
-                         max_iterations=budget)
+        res = mcts_solve(
+            p, initial_state(p), rng, deadline=t0 + time_limit * search_share, max_iterations=budget
+        )
         acts = res.actions
         expansions = res.iterations
         if acts is not None:
@@ -93,11 +111,21 @@ def plan(scene: Scene, planner: str = DEFAULT_PLANNER, time_limit: float = 10.0,
         cfg.n_buf, cfg.budget = buffers, budget
         sr = astar(p, rng, time_limit * search_share, cfg, on_progress, should_stop)
         acts, expansions = sr.actions, sr.expansions
-        first_t, final_t, history = sr.first_solution_seconds, sr.final_cost_seconds, list(sr.history)
+        first_t, final_t, history = (
+            sr.first_solution_seconds,
+            sr.final_cost_seconds,
+            list(sr.history),
+        )
     if acts is None:
         secs = time.perf_counter() - t0
-        return PlanResult(None, False, secs, expansions, message=f"no plan found within {time_limit:g} s"
-                          + (f" / {budget} expansions" if budget else ""))
+        return PlanResult(
+            None,
+            False,
+            secs,
+            expansions,
+            message=f"no plan found within {time_limit:g} s"
+            + (f" / {budget} expansions" if budget else ""),
+        )
     if refine:
         before = simulate(p, acts).total
         deadline = None if budget is not None else t0 + time_limit
@@ -110,8 +138,17 @@ def plan(scene: Scene, planner: str = DEFAULT_PLANNER, time_limit: float = 10.0,
     # independent check: a planner bug must never reach the robot
     cost = replay(scene, actions, stacking=stacking, catalogue=catalogue).cost
     secs = time.perf_counter() - t0
-    pl = Plan(scene.name, scene.mode, actions, cost, planner, seed, time_limit, secs,
-              stats={"expansions": expansions, "buffers": buffers, "refined": refine})
+    pl = Plan(
+        scene.name,
+        scene.mode,
+        actions,
+        cost,
+        planner,
+        seed,
+        time_limit,
+        secs,
+        stats={"expansions": expansions, "buffers": buffers, "refined": refine},
+    )
     if on_progress:
         on_progress(Progress(secs, expansions, cost, None, "done"))
     return PlanResult(pl, True, secs, expansions, first_t, final_t, "", history)

@@ -81,18 +81,27 @@ class SearchConfig:
     carry_lookahead: int = 0  # stepping stones per local optimum of carry insertion on incumbents
     order_nodes: int = 2000  # search nodes for the exact best order of every new incumbent (0: off)
     incumbent_refine_seconds: float = 0.25  # wall-time cap on refining one new incumbent
-    refine_window: float = 0.1  # candidates up to this much costlier than the incumbent get refined too
+    refine_window: float = (
+        0.1  # candidates up to this much costlier than the incumbent get refined too
+    )
     progress_every: float = 0.25
     attempt_share: float = 0.15  # most of the wall time goal attempts may take once a plan exists
     lns_share: float = 0.7  # most of the wall time incumbent improvement may take
-    refine_share: float = 0.3  # of the time limit, kept for the final refinement (planning.api.plan)
+    refine_share: float = (
+        0.3  # of the time limit, kept for the final refinement (planning.api.plan)
+    )
     polish_stall: float = 0.25  # after the search is exhausted: keep improving the incumbent until
     # this share of the time limit passes without a gain (0: stop at once)
 
 
-def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: SearchConfig | None = None,
-          on_progress: Callable[[Progress], None] | None = None,
-          should_stop: Callable[[], bool] | None = None) -> SearchResult:
+def astar(
+    p: Problem,
+    rng: np.random.Generator,
+    time_limit: float,
+    config: SearchConfig | None = None,
+    on_progress: Callable[[Progress], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> SearchResult:
     cfg = config or SearchConfig()
     t0 = time.perf_counter()
     deadline = t0 + time_limit
@@ -124,15 +133,25 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
         if inc_cost is not None and cost >= inc_cost * (1.0 + cfg.refine_window) - 1e-9:
             return
         if cfg.refine_incumbents:
-            budget_end = min(deadline, time.perf_counter() + cfg.incumbent_refine_seconds) if timed else None
+            budget_end = (
+                min(deadline, time.perf_counter() + cfg.incumbent_refine_seconds) if timed else None
+            )
             acts = prune(p, acts, start, deadline=budget_end)
             if cfg.buffer_opt_incumbents:
                 acts = buffer_optimality(p, acts, start, max_passes=2, deadline=budget_end)
             if cfg.reorder_incumbents:
-                acts = reorder(p, acts, start, deadline=budget_end, max_passes=2, widths=(1,), two_opt=False)
+                acts = reorder(
+                    p, acts, start, deadline=budget_end, max_passes=2, widths=(1,), two_opt=False
+                )
             if cfg.carry_incumbents:
-                acts = improve_by_carrying(p, acts, start, deadline=budget_end, max_rounds=cfg.carry_rounds,
-                                           lookahead=cfg.carry_lookahead)
+                acts = improve_by_carrying(
+                    p,
+                    acts,
+                    start,
+                    deadline=budget_end,
+                    max_rounds=cfg.carry_rounds,
+                    lookahead=cfg.carry_lookahead,
+                )
             if cfg.order_nodes:
                 acts = best_order(p, acts, start, node_limit=cfg.order_nodes, deadline=budget_end)
             trace = simulate(p, acts, start)
@@ -145,8 +164,15 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
             final_t = elapsed
             history.append((elapsed, cost))
             if on_progress:
-                on_progress(Progress(elapsed, expansions, inc_cost, open_heap[0][0] if open_heap else None,
-                                     "new incumbent"))
+                on_progress(
+                    Progress(
+                        elapsed,
+                        expansions,
+                        inc_cost,
+                        open_heap[0][0] if open_heap else None,
+                        "new incumbent",
+                    )
+                )
 
     while open_heap:
         now = time.perf_counter()
@@ -180,10 +206,13 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
                 heapq.heappush(open_heap, (f2, next(counter), child))
                 if is_goal(p, s2):
                     offer(child.path(), time.perf_counter())
-        if cfg.goal_attempts and (inc_cost is None or not timed
-                                  or attempt_time <= cfg.attempt_share * (now - t0)):
+        if cfg.goal_attempts and (
+            inc_cost is None or not timed or attempt_time <= cfg.attempt_share * (now - t0)
+        ):
             ta = time.perf_counter()
-            _goal_attempt(p, node, rng, cfg, deadline, offer, open_heap, best_g, h, counter, inc_cost)
+            _goal_attempt(
+                p, node, rng, cfg, deadline, offer, open_heap, best_g, h, counter, inc_cost
+            )
             attempt_time += time.perf_counter() - ta
         if cfg.lns_share > 0 and inc_acts and (not timed or lns_time <= cfg.lns_share * (now - t0)):
             ta = time.perf_counter()
@@ -194,17 +223,35 @@ def astar(p: Problem, rng: np.random.Generator, time_limit: float, config: Searc
         now = time.perf_counter()
         if on_progress and now - last_report >= cfg.progress_every:
             last_report = now
-            on_progress(Progress(now - t0, expansions, inc_cost, open_heap[0][0] if open_heap else None))
+            on_progress(
+                Progress(now - t0, expansions, inc_cost, open_heap[0][0] if open_heap else None)
+            )
     if not open_heap and inc_cost is not None:
         proved = True
     if proved and timed and cfg.polish_stall > 0 and inc_acts:
-        _polish(p, rng, cfg, deadline, cfg.polish_stall * time_limit, should_stop, offer,
-                lambda: (inc_acts, inc_trace, inc_cost))
+        _polish(
+            p,
+            rng,
+            cfg,
+            deadline,
+            cfg.polish_stall * time_limit,
+            should_stop,
+            offer,
+            lambda: (inc_acts, inc_trace, inc_cost),
+        )
     return SearchResult(inc_acts, inc_cost, expansions, first_t, final_t, history, proved)
 
 
-def _polish(p: Problem, rng: np.random.Generator, cfg: SearchConfig, deadline: float, stall: float,
-            should_stop: Callable[[], bool] | None, offer, incumbent) -> None:
+def _polish(
+    p: Problem,
+    rng: np.random.Generator,
+    cfg: SearchConfig,
+    deadline: float,
+    stall: float,
+    should_stop: Callable[[], bool] | None,
+    offer,
+    incumbent,
+) -> None:
     """After the A* has exhausted its sampled graph: the best plan is optimal only
     among the buffers it sampled, so keep proposing neighbours (outside that graph)
     until ``stall`` seconds pass without a gain or the time is up."""
@@ -221,8 +268,19 @@ def _polish(p: Problem, rng: np.random.Generator, cfg: SearchConfig, deadline: f
                 last_gain = time.perf_counter()
 
 
-def _goal_attempt(p: Problem, node: _Node, rng: np.random.Generator, cfg: SearchConfig, deadline: float,
-                  offer, open_heap, best_g, h, counter, inc_cost) -> None:
+def _goal_attempt(
+    p: Problem,
+    node: _Node,
+    rng: np.random.Generator,
+    cfg: SearchConfig,
+    deadline: float,
+    offer,
+    open_heap,
+    best_g,
+    h,
+    counter,
+    inc_cost,
+) -> None:
     s = node.state
     tails: list[list[Act]] = []
     for k in range(cfg.greedy_tries):
@@ -236,7 +294,9 @@ def _goal_attempt(p: Problem, node: _Node, rng: np.random.Generator, cfg: Search
         iters = cfg.mcts_iterations if (cfg.budget is not None or inc_cost is not None) else None
         if inc_cost is not None:
             iters = cfg.mcts_iterations_with_incumbent
-        res = mcts_solve(p, s, rng, deadline=now + max(0.0, deadline - now) / 5.0, max_iterations=iters)
+        res = mcts_solve(
+            p, s, rng, deadline=now + max(0.0, deadline - now) / 5.0, max_iterations=iters
+        )
         if res.actions is not None:
             tails.append(res.actions)
     prefix = node.path()
@@ -250,4 +310,6 @@ def _goal_attempt(p: Problem, node: _Node, rng: np.random.Generator, cfg: Search
             g2 = node.g + c
             if g2 < best_g.get(s2.key, float("inf")) - 1e-12:
                 best_g[s2.key] = g2
-                heapq.heappush(open_heap, (g2 + h(s2), next(counter), _Node(s2, g2, node, a, node.depth + 1)))
+                heapq.heappush(
+                    open_heap, (g2 + h(s2), next(counter), _Node(s2, g2, node, a, node.depth + 1))
+                )

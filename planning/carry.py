@@ -22,8 +22,9 @@ from planning.state import Act, State, initial_state
 EPS = 1e-9
 
 
-def carry_candidates(p: Problem, acts: list[Act], m: int, j: int,
-                     before: int | None = None, after: int | None = None) -> list[tuple[int, list[Act]]]:
+def carry_candidates(
+    p: Problem, acts: list[Act], m: int, j: int, before: int | None = None, after: int | None = None
+) -> list[tuple[int, list[Act]]]:
     """Plans in which object ``i = acts[m].obj`` rides on ``j`` instead of making the
     action ``acts[m]``: ``stack i on j`` goes up to ``before`` slots ahead of a move of
     ``j``, and an action of ``i`` up to ``after`` slots after that move (``None``:
@@ -36,7 +37,7 @@ def carry_candidates(p: Problem, acts: list[Act], m: int, j: int,
     i = acts[m].obj
     prev_i = max((t for t in range(m) if acts[t].obj == i), default=-1)
     later = [t for t in range(m + 1, len(acts)) if acts[t].obj == i]
-    variants = [(acts[m], acts[:m] + acts[m + 1:])]
+    variants = [(acts[m], acts[:m] + acts[m + 1 :])]
     if later:
         variants.append((acts[later[-1]], [b for t, b in enumerate(acts) if t < m or b.obj != i]))
     before = len(acts) if before is None else before
@@ -59,8 +60,14 @@ class _OutOfTime(Exception):
     pass
 
 
-def _scan(p: Problem, acts: list[Act], trace: Trace, deadline: float | None,
-          keep: int = 0, bound: float = float("inf")) -> list[tuple[float, list[Act]]]:
+def _scan(
+    p: Problem,
+    acts: list[Act],
+    trace: Trace,
+    deadline: float | None,
+    keep: int = 0,
+    bound: float = float("inf"),
+) -> list[tuple[float, list[Act]]]:
     """The cheapest ``max(1, keep)`` valid carry neighbours of ``acts`` that cost less
     than ``bound``, cheapest first. Raises :class:`_OutOfTime` past the deadline."""
     n_keep = max(1, keep)
@@ -86,9 +93,14 @@ def _scan(p: Problem, acts: list[Act], trace: Trace, deadline: float | None,
     return found[:n_keep]
 
 
-def improve_by_carrying(p: Problem, acts: list[Act], start: State | None = None,
-                        deadline: float | None = None, max_rounds: int = 8,
-                        lookahead: int = 0) -> list[Act]:
+def improve_by_carrying(
+    p: Problem,
+    acts: list[Act],
+    start: State | None = None,
+    deadline: float | None = None,
+    max_rounds: int = 8,
+    lookahead: int = 0,
+) -> list[Act]:
     """Hill-climb with :func:`carry_candidates` over every action and base (best
     improvement per round); stops at a local optimum, the deadline or ``max_rounds``.
 
@@ -105,8 +117,14 @@ def improve_by_carrying(p: Problem, acts: list[Act], start: State | None = None,
     best = trace.total
     try:
         for _ in range(max_rounds):
-            found = _scan(p, acts, trace, deadline, keep=lookahead,
-                          bound=float("inf") if lookahead else best - EPS)
+            found = _scan(
+                p,
+                acts,
+                trace,
+                deadline,
+                keep=lookahead,
+                bound=float("inf") if lookahead else best - EPS,
+            )
             if found and found[0][0] < best - EPS:
                 best, acts = found[0][0], found[0][1]
                 trace = simulate(p, acts, start)

@@ -46,7 +46,9 @@ class FreeSpace:
             store[size] = w
         return w
 
-    def _masked(self, win: np.ndarray, size: tuple[int, int], own: tuple[int, int] | None) -> np.ndarray:
+    def _masked(
+        self, win: np.ndarray, size: tuple[int, int], own: tuple[int, int] | None
+    ) -> np.ndarray:
         """Valid centres (H, W) where ``win`` minus the overlap with ``own`` is zero."""
         H, W = self.p.grid
         sx, sy = size
@@ -61,7 +63,7 @@ class FreeSpace:
             ox = np.maximum(0, sx - np.abs(cx - own[0]))
             oy = np.maximum(0, sy - np.abs(cy - own[1]))
             free = (win - np.outer(ox, oy)) == 0
-        mask[sx // 2:sx // 2 + win.shape[0], sy // 2:sy // 2 + win.shape[1]] = free
+        mask[sx // 2 : sx // 2 + win.shape[0], sy // 2 : sy // 2 + win.shape[1]] = free
         return mask
 
     def mask(self, i: int) -> np.ndarray:
@@ -90,15 +92,20 @@ class FreeSpace:
                         continue
                     (gx, gy), (sx, sy) = p.goal_pos[j], p.sizes[j]
                     x0, y0 = gx - sx // 2, gy - sy // 2
-                    cover[max(x0, 0):x0 + sx, max(y0, 0):y0 + sy] += 1
+                    cover[max(x0, 0) : x0 + sx, max(y0, 0) : y0 + sy] += 1
                 self._goal_cover = cover
             size = (int(p.sizes[i][0]), int(p.sizes[i][1]))
-            own_goal = p.goal_pos[i] if (p.goal_below[i] == -1 and not (
-                s.below[i] == -1 and s.pos[i] == p.goal_pos[i])) else None
+            own_goal = (
+                p.goal_pos[i]
+                if (p.goal_below[i] == -1 and not (s.below[i] == -1 and s.pos[i] == p.goal_pos[i]))
+                else None
+            )
             if size[0] > p.grid[0] or size[1] > p.grid[1]:
                 m = np.zeros(p.grid, dtype=bool)
             else:
-                m = self._masked(self._windows(self._goal_cover, self._goal_win, size), size, own_goal)
+                m = self._masked(
+                    self._windows(self._goal_cover, self._goal_win, size), size, own_goal
+                )
             self._clear[i] = m
         return m
 
@@ -115,7 +122,7 @@ class FreeSpace:
             return False
         if s.below[i] == -1 and tuple(s.pos[i]) == tuple(cell):
             return False
-        covered = int(self.base[x0:x0 + sx, y0:y0 + sy].sum())
+        covered = int(self.base[x0 : x0 + sx, y0 : y0 + sy].sum())
         if covered and s.below[i] == -1:
             ox0, oy0 = s.pos[i][0] - sx // 2, s.pos[i][1] - sy // 2
             ix = max(0, min(x0 + sx, ox0 + sx) - max(x0, ox0))
@@ -136,8 +143,15 @@ def _cells(grid: tuple[int, int]) -> np.ndarray:
     return c
 
 
-def sample_buffers(p: Problem, mask: np.ndarray, pick: tuple[int, int], final: tuple[int, int],
-                   k: int, rng: np.random.Generator, greedy_share: float = 0.5) -> list[tuple[int, int]]:
+def sample_buffers(
+    p: Problem,
+    mask: np.ndarray,
+    pick: tuple[int, int],
+    final: tuple[int, int],
+    k: int,
+    rng: np.random.Generator,
+    greedy_share: float = 0.5,
+) -> list[tuple[int, int]]:
     """Up to ``k`` free cells: the cheapest detours first (``greedy_share`` of them),
     the rest uniformly at random, without repeats."""
     flat = np.flatnonzero(mask.ravel())
@@ -151,12 +165,18 @@ def sample_buffers(p: Problem, mask: np.ndarray, pick: tuple[int, int], final: t
         # a little noise keeps equal-detour cells from always winning in the same order
         detour = detour + rng.random(detour.size) * 1e-3
         take = min(n_greedy, detour.size)
-        best = np.argpartition(detour, take - 1)[:take] if take < detour.size else np.arange(detour.size)
+        best = (
+            np.argpartition(detour, take - 1)[:take]
+            if take < detour.size
+            else np.arange(detour.size)
+        )
         out.extend(int(b) for b in best)
     rest = k - len(out)
     if rest > 0:
         taken = set(out)
-        draws = rng.choice(cells.shape[0], size=min(cells.shape[0], rest + len(taken)), replace=False)
+        draws = rng.choice(
+            cells.shape[0], size=min(cells.shape[0], rest + len(taken)), replace=False
+        )
         out.extend(int(b) for b in draws if int(b) not in taken)
         out = out[:k]
     return [(int(cells[b, 0]), int(cells[b, 1])) for b in out]
@@ -174,25 +194,44 @@ def valid_bases(p: Problem, s: State, i: int, above: list[int]) -> list[int]:
         own.add(k)
         k = above[k]
     row = p.can_stack[i]
-    out = [j for j in range(p.n) if row[j] and above[j] == -1 and j != i and j not in own
-           and s.below[i] != j]
+    out = [
+        j
+        for j in range(p.n)
+        if row[j] and above[j] == -1 and j != i and j not in own and s.below[i] != j
+    ]
     if out and p.wide_children:
         ext = extents_of(p, s)
         out = [j for j in out if stack_fits(p, s, i, j, ext)]
     return out
 
 
-def expand(p: Problem, s: State, rng: np.random.Generator, n_buf: int = 4, last_obj: int = -1,
-           fs: FreeSpace | None = None, remaining: list[int] | None = None,
-           greedy_share: float = 0.5) -> list[Act]:
+def expand(
+    p: Problem,
+    s: State,
+    rng: np.random.Generator,
+    n_buf: int = 4,
+    last_obj: int = -1,
+    fs: FreeSpace | None = None,
+    remaining: list[int] | None = None,
+    greedy_share: float = 0.5,
+) -> list[Act]:
     """Algorithm 1: the sampled successor actions of ``s``."""
     fs = fs or FreeSpace(p, s)
     above = s.above()
     n_stack = max(int(np.floor(0.6 * n_buf)), 1)
     acts: list[Act] = []
-    rem = remaining if remaining is not None else [
-        i for i in range(p.n)
-        if not (s.below[i] == p.goal_below[i] and (p.goal_below[i] != -1 or s.pos[i] == p.goal_pos[i]))]
+    rem = (
+        remaining
+        if remaining is not None
+        else [
+            i
+            for i in range(p.n)
+            if not (
+                s.below[i] == p.goal_below[i]
+                and (p.goal_below[i] != -1 or s.pos[i] == p.goal_pos[i])
+            )
+        ]
+    )
     for k in rem:
         if k == last_obj:
             continue
@@ -216,6 +255,8 @@ def expand(p: Problem, s: State, rng: np.random.Generator, n_buf: int = 4, last_
         if gb == -1 and fs.free(k, p.goal_pos[k]):
             acts.append(Act("move", k, to=p.goal_pos[k]))
         elif n_move > 0:
-            for q in sample_buffers(p, fs.mask(k), s.pos[k], p.final_pos[k], n_move, rng, greedy_share):
+            for q in sample_buffers(
+                p, fs.mask(k), s.pos[k], p.final_pos[k], n_move, rng, greedy_share
+            ):
                 acts.append(Act("move", k, to=q))
     return acts

@@ -28,8 +28,14 @@ def chain_extents(below, sizes: np.ndarray) -> np.ndarray:
     return ext
 
 
-def occupancy(grid: tuple[int, int], pos, below, sizes: np.ndarray, exclude: int = -1,
-              extents: np.ndarray | None = None) -> np.ndarray:
+def occupancy(
+    grid: tuple[int, int],
+    pos,
+    below,
+    sizes: np.ndarray,
+    exclude: int = -1,
+    extents: np.ndarray | None = None,
+) -> np.ndarray:
     """Count of table-level stack footprints covering each cell (``exclude``: a stack left
     out). A stack covers its root's cell with the extent of everything in it."""
     occ = np.zeros(grid, dtype=np.int16)
@@ -39,7 +45,7 @@ def occupancy(grid: tuple[int, int], pos, below, sizes: np.ndarray, exclude: int
             continue
         sx, sy = ext[i]
         x0, y0 = p[0] - sx // 2, p[1] - sy // 2
-        occ[max(x0, 0):x0 + sx, max(y0, 0):y0 + sy] += 1
+        occ[max(x0, 0) : x0 + sx, max(y0, 0) : y0 + sy] += 1
     return occ
 
 
@@ -78,7 +84,7 @@ def valid_centres(sat: np.ndarray, size) -> np.ndarray:
     if sx > H or sy > W:
         return mask
     win = sat[sx:, sy:] - sat[:-sx, sy:] - sat[sx:, :-sy] + sat[:-sx, :-sy]
-    mask[sx // 2:sx // 2 + win.shape[0], sy // 2:sy // 2 + win.shape[1]] = win == 0
+    mask[sx // 2 : sx // 2 + win.shape[0], sy // 2 : sy // 2 + win.shape[1]] = win == 0
     return mask
 
 
@@ -89,4 +95,4 @@ def is_free(occ: np.ndarray, centre, size) -> bool:
     x0, y0 = centre[0] - sx // 2, centre[1] - sy // 2
     if x0 < 0 or y0 < 0 or x0 + sx > H or y0 + sy > W:
         return False
-    return not occ[x0:x0 + sx, y0:y0 + sy].any()
+    return not occ[x0 : x0 + sx, y0 : y0 + sy].any()

@@ -70,8 +70,12 @@ def _overlaps(box: tuple[int, int, int, int], boxes: list[tuple[int, int, int, i
     return any(not (x1 < b0 or b1 < x0 or y1 < c0 or c1 < y0) for b0, b1, c0, c1 in boxes)
 
 
-def sample_centres(sizes: list[tuple[int, int]], grid: tuple[int, int], rng: np.random.Generator,
-                   max_tries: int = 2000) -> list[tuple[int, int]] | None:
+def sample_centres(
+    sizes: list[tuple[int, int]],
+    grid: tuple[int, int],
+    rng: np.random.Generator,
+    max_tries: int = 2000,
+) -> list[tuple[int, int]] | None:
     """Rejection-sample non-overlapping integer centres inside the table, one object at a
     time (``max_tries`` draws each); None when some object found no room."""
     H, W = grid
@@ -94,8 +98,9 @@ def sample_centres(sizes: list[tuple[int, int]], grid: tuple[int, int], rng: np.
     return out
 
 
-def sample_stacks(classes: list[str], catalogue: Catalogue, rng: np.random.Generator,
-                  prob: float) -> list[int | None]:
+def sample_stacks(
+    classes: list[str], catalogue: Catalogue, rng: np.random.Generator, prob: float
+) -> list[int | None]:
     """A random valid stacking: ``below[i]`` is the index ``i`` stands on (None: table).
     Objects are visited in random order; each stands, with probability ``prob``, on a random
     earlier object that may carry it and still has a clear top."""
@@ -105,7 +110,9 @@ def sample_stacks(classes: list[str], catalogue: Catalogue, rng: np.random.Gener
     seen: list[int] = []
     for i in rng.permutation(n).tolist():
         if rng.random() < prob:
-            cands = [j for j in seen if j not in carrying and catalogue.can_stack(classes[i], classes[j])]
+            cands = [
+                j for j in seen if j not in carrying and catalogue.can_stack(classes[i], classes[j])
+            ]
             if cands:
                 j = cands[int(rng.integers(len(cands)))]
                 below[i] = j
@@ -114,9 +121,13 @@ def sample_stacks(classes: list[str], catalogue: Catalogue, rng: np.random.Gener
     return below
 
 
-def _arrangement(cfg: GenerateConfig, classes: list[str], sizes: list[tuple[int, int]],
-                 catalogue: Catalogue, rng: np.random.Generator
-                 ) -> tuple[dict[int, tuple[int, int]], list[int | None]] | None:
+def _arrangement(
+    cfg: GenerateConfig,
+    classes: list[str],
+    sizes: list[tuple[int, int]],
+    catalogue: Catalogue,
+    rng: np.random.Generator,
+) -> tuple[dict[int, tuple[int, int]], list[int | None]] | None:
     """Table cells of the table-level objects and who stands on whom; None if no room."""
     n = len(classes)
     below = sample_stacks(classes, catalogue, rng, cfg.stack_prob) if cfg.stacks else [None] * n
@@ -127,12 +138,19 @@ def _arrangement(cfg: GenerateConfig, classes: list[str], sizes: list[tuple[int,
     return dict(zip(on_table, centres)), below
 
 
-def _placement(cells: dict[int, tuple[int, int]], below: list[int | None], ids: list[str], i: int) -> Placement:
+def _placement(
+    cells: dict[int, tuple[int, int]], below: list[int | None], ids: list[str], i: int
+) -> Placement:
     return Placement(at=cells[i]) if below[i] is None else Placement(on=ids[below[i]])
 
 
-def generate_scene(cfg: GenerateConfig, seed: int, index: int = 0,
-                   catalogue: Catalogue | None = None, name: str | None = None) -> Scene:
+def generate_scene(
+    cfg: GenerateConfig,
+    seed: int,
+    index: int = 0,
+    catalogue: Catalogue | None = None,
+    name: str | None = None,
+) -> Scene:
     """Scene ``index`` of the set drawn with ``seed`` (independent of how many are drawn)."""
     catalogue = catalogue or default_catalogue()
     if cfg.mode not in ("stationary", "mobile"):
@@ -144,8 +162,11 @@ def generate_scene(cfg: GenerateConfig, seed: int, index: int = 0,
     d = paper_side(cfg.n, cfg.phi, cfg.grid)
     for _ in range(cfg.max_restarts):
         classes = [names[int(k)] for k in rng.integers(len(names), size=cfg.n)]
-        sizes = ([class_footprint(catalogue, c, cfg.resolution) for c in classes] if cfg.class_sizes
-                 else [(d, d)] * cfg.n)
+        sizes = (
+            [class_footprint(catalogue, c, cfg.resolution) for c in classes]
+            if cfg.class_sizes
+            else [(d, d)] * cfg.n
+        )
         ids = [f"{c}-{i}" for i, c in enumerate(classes)]
         start = _arrangement(cfg, classes, sizes, catalogue, rng)
         goal = _arrangement(cfg, classes, sizes, catalogue, rng)
@@ -155,14 +176,32 @@ def generate_scene(cfg: GenerateConfig, seed: int, index: int = 0,
         if sp == gp and sb == gb:
             continue  # the goal must differ from the start
 
-        objects = tuple(SceneObject(id=ids[i], cls=classes[i], size=sizes[i],
-                                    start=_placement(sp, sb, ids, i), goal=_placement(gp, gb, ids, i))
-                        for i in range(cfg.n))
+        objects = tuple(
+            SceneObject(
+                id=ids[i],
+                cls=classes[i],
+                size=sizes[i],
+                start=_placement(sp, sb, ids, i),
+                goal=_placement(gp, gb, ids, i),
+            )
+            for i in range(cfg.n)
+        )
         area = sum(s[0] * s[1] for s in sizes)
-        scene = Scene(name=name or f"scene_{index:04d}", grid=tuple(cfg.grid), objects=objects,
-                      resolution=cfg.resolution, mode=cfg.mode,
-                      metadata={"phi": area / (cfg.grid[0] * cfg.grid[1]), "phi_target": cfg.phi,
-                                "seed": seed, "index": index, "scene_id": index, "explicit_home": False})
+        scene = Scene(
+            name=name or f"scene_{index:04d}",
+            grid=tuple(cfg.grid),
+            objects=objects,
+            resolution=cfg.resolution,
+            mode=cfg.mode,
+            metadata={
+                "phi": area / (cfg.grid[0] * cfg.grid[1]),
+                "phi_target": cfg.phi,
+                "seed": seed,
+                "index": index,
+                "scene_id": index,
+                "explicit_home": False,
+            },
+        )
         try:
             return validate_scene(scene, catalogue)
         except SceneError:
@@ -172,11 +211,13 @@ def generate_scene(cfg: GenerateConfig, seed: int, index: int = 0,
     raise GenerateError(
         f"no room: could not place {cfg.n} objects of {'catalogue sizes' if cfg.class_sizes else f'{d}x{d} cells'} "
         f"on a {cfg.grid[0]}x{cfg.grid[1]} table after {cfg.max_restarts} restarts (phi={cfg.phi}); "
-        "lower --phi or --n, or enlarge --grid")
+        "lower --phi or --n, or enlarge --grid"
+    )
 
 
-def generate_scenes(cfg: GenerateConfig, count: int, seed: int,
-                    catalogue: Catalogue | None = None) -> list[Scene]:
+def generate_scenes(
+    cfg: GenerateConfig, count: int, seed: int, catalogue: Catalogue | None = None
+) -> list[Scene]:
     """``count`` scenes, indices ``0..count-1``."""
     if count < 1:
         raise GenerateError(f"count: need at least one scene, got {count}")

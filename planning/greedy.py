@@ -33,9 +33,16 @@ def _off_goal(p: Problem, b: int, k: int) -> np.ndarray:
     return ~np.outer(ox, oy)
 
 
-def best_buffer(p: Problem, s: State, b: int, fs: FreeSpace, rng: np.random.Generator,
-                noise: float = 0.0, above: list[int] | None = None,
-                blocked: int | None = None) -> tuple[float, Act] | None:
+def best_buffer(
+    p: Problem,
+    s: State,
+    b: int,
+    fs: FreeSpace,
+    rng: np.random.Generator,
+    noise: float = 0.0,
+    above: list[int] | None = None,
+    blocked: int | None = None,
+) -> tuple[float, Act] | None:
     """Cheapest place to park blocker ``b`` (a free cell or a base), with its score.
     A cell that still covers the goal of ``blocked`` (the object ``b`` is in the way
     of) is no progress and is never offered."""
@@ -57,8 +64,12 @@ def best_buffer(p: Problem, s: State, b: int, fs: FreeSpace, rng: np.random.Gene
             score = score * (1.0 + noise * rng.random(score.size))
         k = int(np.argmin(score))
         penalty = 0.0 if use is clear else 0.5 / p.nu
-        options.append((base_cost + float(score[k]) + penalty,
-                        Act("move", b, to=(int(cells[k, 0]), int(cells[k, 1])))))
+        options.append(
+            (
+                base_cost + float(score[k]) + penalty,
+                Act("move", b, to=(int(cells[k, 0]), int(cells[k, 1]))),
+            )
+        )
     for j in valid_bases(p, s, b, above):
         q = s.pos[j]
         sc = base_cost + d(pick, q) + d(q, final)
@@ -94,8 +105,13 @@ def blockers(p: Problem, s: State, k: int, above: list[int]) -> list[int]:
     gb = p.goal_below[k]
     if gb == -1:
         goal = p.goal_pos[k]
-        out = [j for j in range(p.n) if j != k and s.below[j] == -1
-               and _footprints_overlap(p, goal, p.sizes[k], s.pos[j], p.sizes[j])]
+        out = [
+            j
+            for j in range(p.n)
+            if j != k
+            and s.below[j] == -1
+            and _footprints_overlap(p, goal, p.sizes[k], s.pos[j], p.sizes[j])
+        ]
         if p.stacking != "ds":
             out = [topmost(s, j, above) for j in out]
         return out
@@ -104,8 +120,9 @@ def blockers(p: Problem, s: State, k: int, above: list[int]) -> list[int]:
     return [k]  # goal base sits in k's own stack: lift k off
 
 
-def _make_room(p: Problem, s: State, above: list[int], rng: np.random.Generator,
-               noise: float) -> tuple[float, Act] | None:
+def _make_room(
+    p: Problem, s: State, above: list[int], rng: np.random.Generator, noise: float
+) -> tuple[float, Act] | None:
     """When no blocker can be parked, free table space by stacking any object on a
     valid base (the cheapest such stack); dense scenes often need exactly this."""
     d = p.d
@@ -121,8 +138,13 @@ def _make_room(p: Problem, s: State, above: list[int], rng: np.random.Generator,
     return min(options, key=lambda t: t[0]) if options else None
 
 
-def greedy_complete(p: Problem, start: State, rng: np.random.Generator, noise: float = 0.0,
-                    max_steps: int | None = None) -> list[Act] | None:
+def greedy_complete(
+    p: Problem,
+    start: State,
+    rng: np.random.Generator,
+    noise: float = 0.0,
+    max_steps: int | None = None,
+) -> list[Act] | None:
     """A complete plan from ``start``, or ``None`` if the greedy rule gets stuck."""
     s = start
     acts: list[Act] = []

@@ -138,7 +138,9 @@ class Heuristic:
 
     def _ring_cover(self, arm: tuple[int, int], pts: list[tuple[int, int]]) -> float:
         metric: RingMetric = self.p.metric  # type: ignore[assignment]
-        idx = sorted({metric.index(arm), metric.index(self.p.home), *(metric.index(q) for q in pts)})
+        idx = sorted(
+            {metric.index(arm), metric.index(self.p.home), *(metric.index(q) for q in pts)}
+        )
         if len(idx) < 2:
             return 0.0
         gaps = [b - a for a, b in zip(idx, idx[1:])]

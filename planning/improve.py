@@ -17,8 +17,14 @@ from planning.problem import Problem
 from planning.state import Act, State, apply
 
 
-def lns_candidate(p: Problem, acts: list[Act], states: list[State], rng: np.random.Generator,
-                  n_buf: int = 4, max_noise: float = 0.4) -> list[Act] | None:
+def lns_candidate(
+    p: Problem,
+    acts: list[Act],
+    states: list[State],
+    rng: np.random.Generator,
+    n_buf: int = 4,
+    max_noise: float = 0.4,
+) -> list[Act] | None:
     """One neighbour of the plan ``acts`` (whose replayed states are ``states``)."""
     if not acts:
         return None

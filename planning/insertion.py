@@ -31,8 +31,9 @@ from planning.state import Act, State, initial_state
 EPS = 1e-9
 
 
-def insertion_candidates(p: Problem, acts: list[Act], trace: Trace,
-                         cells_per_slot: int = 2) -> Iterator[tuple[int, list[Act]]]:
+def insertion_candidates(
+    p: Problem, acts: list[Act], trace: Trace, cells_per_slot: int = 2
+) -> Iterator[tuple[int, list[Act]]]:
     """``(k, plan)``: plans with one extra action of some object ``o`` before action
     ``k``, where ``o`` acts again later (so the extra stop is a buffer, left again).
     A generator: a caller with a deadline may stop it between any two plans."""
@@ -56,18 +57,32 @@ def insertion_candidates(p: Problem, acts: list[Act], trace: Trace,
                 at = cells[np.flatnonzero(mask.ravel())]
                 # the legs that change with the cell q: o's pick -> q, q -> the next pick,
                 # and at o's next action: the arm -> q, q -> that action's place
-                score = (p.metric.d_many(states[k].pos[o], at) + p.metric.d_many(states[k].pos[nxt.obj], at)
-                         + p.metric.d_many(states[i].arm, at) + p.metric.d_many(place_of(states, acts, i), at))
+                score = (
+                    p.metric.d_many(states[k].pos[o], at)
+                    + p.metric.d_many(states[k].pos[nxt.obj], at)
+                    + p.metric.d_many(states[i].arm, at)
+                    + p.metric.d_many(place_of(states, acts, i), at)
+                )
                 m = min(cells_per_slot, score.size)
                 for c in np.argpartition(score, m - 1)[:m]:
-                    yield k, acts[:k] + [Act("move", o, to=(int(at[c, 0]), int(at[c, 1])))] + acts[k:]
+                    yield (
+                        k,
+                        acts[:k] + [Act("move", o, to=(int(at[c, 0]), int(at[c, 1])))] + acts[k:],
+                    )
             if p.stacking != "ns":
                 for j in np.flatnonzero(p.can_stack[o]):
                     yield k, acts[:k] + [Act("stack", o, on=int(j))] + acts[k:]
 
 
-def improve_by_inserting(p: Problem, acts: list[Act], start: State | None = None, deadline: float | None = None,
-                         keep: int = 12, max_rounds: int = 6, order_nodes: int = 3000) -> list[Act]:
+def improve_by_inserting(
+    p: Problem,
+    acts: list[Act],
+    start: State | None = None,
+    deadline: float | None = None,
+    keep: int = 12,
+    max_rounds: int = 6,
+    order_nodes: int = 3000,
+) -> list[Act]:
     """Hill-climb on buffer insertion: per round, order the cheapest ``keep`` valid
     insertions exactly and take the first that beats the plan; stop when none does."""
     start = start or initial_state(p)

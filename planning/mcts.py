@@ -23,7 +23,12 @@ from planning.state import Act, State, apply, at_goal
 def _footprints_overlap(p: Problem, a: tuple[int, int], sa, b: tuple[int, int], sb) -> bool:
     ax0, ay0 = a[0] - sa[0] // 2, a[1] - sa[1] // 2
     bx0, by0 = b[0] - sb[0] // 2, b[1] - sb[1] // 2
-    return not (ax0 + sa[0] - 1 < bx0 or bx0 + sb[0] - 1 < ax0 or ay0 + sa[1] - 1 < by0 or by0 + sb[1] - 1 < ay0)
+    return not (
+        ax0 + sa[0] - 1 < bx0
+        or bx0 + sb[0] - 1 < ax0
+        or ay0 + sa[1] - 1 < by0
+        or by0 + sb[1] - 1 < ay0
+    )
 
 
 def topmost(s: State, i: int, above: list[int]) -> int:
@@ -32,8 +37,9 @@ def topmost(s: State, i: int, above: list[int]) -> int:
     return i
 
 
-def labbe_action(p: Problem, s: State, k: int, rng: np.random.Generator,
-                 fs: FreeSpace | None = None) -> Act | None:
+def labbe_action(
+    p: Problem, s: State, k: int, rng: np.random.Generator, fs: FreeSpace | None = None
+) -> Act | None:
     """The MCTS primitive for object ``k``: to its goal, or clear one blocker."""
     fs = fs or FreeSpace(p, s)
     above = s.above()
@@ -44,8 +50,13 @@ def labbe_action(p: Problem, s: State, k: int, rng: np.random.Generator,
         goal = p.goal_pos[k]
         if fs.free(k, goal):
             return Act("move", k, to=goal)
-        blockers = [j for j in range(p.n) if j != k and s.below[j] == -1
-                    and _footprints_overlap(p, goal, p.sizes[k], s.pos[j], p.sizes[j])]
+        blockers = [
+            j
+            for j in range(p.n)
+            if j != k
+            and s.below[j] == -1
+            and _footprints_overlap(p, goal, p.sizes[k], s.pos[j], p.sizes[j])
+        ]
         if not blockers:
             return None
         b = blockers[int(rng.integers(len(blockers)))]
@@ -60,7 +71,9 @@ def labbe_action(p: Problem, s: State, k: int, rng: np.random.Generator,
     return _clear(p, s, k, rng, fs, above)
 
 
-def _clear(p: Problem, s: State, b: int, rng: np.random.Generator, fs: FreeSpace, above: list[int]) -> Act | None:
+def _clear(
+    p: Problem, s: State, b: int, rng: np.random.Generator, fs: FreeSpace, above: list[int]
+) -> Act | None:
     """Move blocker ``b`` out of the way."""
     if p.stacking != "ds" and above[b] != -1:
         b = topmost(s, b, above)
@@ -106,8 +119,14 @@ class MCTSResult:
     iterations: int
 
 
-def mcts_solve(p: Problem, start: State, rng: np.random.Generator, deadline: float | None = None,
-               max_iterations: int | None = None, c_ucb: float = 0.1) -> MCTSResult:
+def mcts_solve(
+    p: Problem,
+    start: State,
+    rng: np.random.Generator,
+    deadline: float | None = None,
+    max_iterations: int | None = None,
+    c_ucb: float = 0.1,
+) -> MCTSResult:
     """First complete plan found from ``start`` (or ``None`` within the limits)."""
     cap = 2 * p.n + 2
     root = _Node(start, 0)
@@ -130,8 +149,12 @@ def mcts_solve(p: Problem, start: State, rng: np.random.Generator, deadline: flo
             if not node.children:
                 break
             logn = math.log(node.visits + 1)
-            node = max(node.children.values(),
-                       key=lambda c: c.value / (c.visits + 1e-9) + c_ucb * math.sqrt(logn / (c.visits + 1e-9)))
+            node = max(
+                node.children.values(),
+                key=lambda c: (
+                    c.value / (c.visits + 1e-9) + c_ucb * math.sqrt(logn / (c.visits + 1e-9))
+                ),
+            )
         # expansion
         rem = [i for i in range(p.n) if not at_goal(p, node.state, i)]
         if not rem:

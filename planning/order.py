@@ -27,8 +27,13 @@ from planning.state import Act, State, apply, initial_state, is_goal, return_cos
 EPS = 1e-9
 
 
-def best_order(p: Problem, acts: list[Act], start: State | None = None, node_limit: int = 5000,
-               deadline: float | None = None) -> list[Act]:
+def best_order(
+    p: Problem,
+    acts: list[Act],
+    start: State | None = None,
+    node_limit: int = 5000,
+    deadline: float | None = None,
+) -> list[Act]:
     """The cheapest valid interleaving of ``acts`` that keeps each object's actions in
     order; ``acts`` itself when none is cheaper or the search runs out of nodes or time."""
     start = start or initial_state(p)
@@ -72,7 +77,7 @@ def best_order(p: Problem, acts: list[Act], start: State | None = None, node_lim
                 continue
             s2, c = apply(p, s, a)
             g2 = g + c
-            done2 = done[:oi] + (done[oi] + 1,) + done[oi + 1:]
+            done2 = done[:oi] + (done[oi] + 1,) + done[oi + 1 :]
             key = (done2, s2.key)
             if g2 >= best_g.get(key, float("inf")) - 1e-12:
                 continue

@@ -21,8 +21,20 @@ from pathlib import Path
 from planning.plan import Action
 from planning.scene import Scene
 
-COLUMNS = ("phi", "mode", "grid", "n", "scene_id", "alg", "solved", "cost", "seconds",
-           "expansions", "actions", "plan")
+COLUMNS = (
+    "phi",
+    "mode",
+    "grid",
+    "n",
+    "scene_id",
+    "alg",
+    "solved",
+    "cost",
+    "seconds",
+    "expansions",
+    "actions",
+    "plan",
+)
 
 # The authors' names (N_buf = 4, no sorting) of the planners we compare against.
 ALG_TO_OURS = {
@@ -35,7 +47,9 @@ ALG_TO_OURS = {
 }
 OURS_TO_ALG = {v: k for k, v in ALG_TO_OURS.items()}
 
-_ALG_RE = re.compile(r"^(?P<base>Labbe|StrapGA)(?P<stack>\+SS|\+S)?(?P<sort>_sort)?(?:_(?P<nbuf>\d+)b)?$")
+_ALG_RE = re.compile(
+    r"^(?P<base>Labbe|StrapGA)(?P<stack>\+SS|\+S)?(?P<sort>_sort)?(?:_(?P<nbuf>\d+)b)?$"
+)
 
 
 class PaperResultsError(ValueError):
@@ -112,6 +126,7 @@ def _opt_int(v: str) -> int | None:
 
 def parse_row(row: dict, where: str) -> PaperRun:
     """One CSV dict row to a :class:`PaperRun`; raise naming the column on faults."""
+
     def get(col: str) -> str:
         v = row.get(col)
         if v is None:
@@ -155,8 +170,20 @@ def parse_row(row: dict, where: str) -> PaperRun:
         raise PaperResultsError(f"{where}: column {col!r}: {exc}") from None
     if solved and cost is None:
         raise PaperResultsError(f"{where}: column 'cost': a solved row needs a cost")
-    return PaperRun(phi=phi, mode=mode, grid=grid, n=n, scene_id=sid, alg=alg, solved=solved,
-                    cost=cost, seconds=seconds, expansions=exps, actions=acts, codes=codes)
+    return PaperRun(
+        phi=phi,
+        mode=mode,
+        grid=grid,
+        n=n,
+        scene_id=sid,
+        alg=alg,
+        solved=solved,
+        cost=cost,
+        seconds=seconds,
+        expansions=exps,
+        actions=acts,
+        codes=codes,
+    )
 
 
 def iter_paper_runs(path: str | os.PathLike) -> Iterator[PaperRun]:
@@ -170,7 +197,9 @@ def iter_paper_runs(path: str | os.PathLike) -> Iterator[PaperRun]:
         reader = csv.DictReader(fh)
         missing = [c for c in COLUMNS if c not in (reader.fieldnames or [])]
         if missing:
-            raise PaperResultsError(f"{p}: not the authors' results.csv (missing columns: {', '.join(missing)})")
+            raise PaperResultsError(
+                f"{p}: not the authors' results.csv (missing columns: {', '.join(missing)})"
+            )
         for k, row in enumerate(reader, start=2):
             run = parse_row(row, f"{p}: line {k}")
             yield PaperRun(**{**run.__dict__, "line": k})

@@ -71,9 +71,17 @@ def plan_to_dict(plan: Plan, scene: Scene) -> dict:
         else:
             x, y = scene.cell_to_m(a.to)
             acts.append({"kind": "move", "object": a.object, "to": [x, y]})
-    out = {"format": PLAN_FORMAT, "scene": plan.scene, "mode": plan.mode, "planner": plan.planner,
-           "seed": plan.seed, "time_limit": plan.time_limit, "cost": round(plan.cost, 9),
-           "seconds": round(plan.seconds, 3), "actions": acts}
+    out = {
+        "format": PLAN_FORMAT,
+        "scene": plan.scene,
+        "mode": plan.mode,
+        "planner": plan.planner,
+        "seed": plan.seed,
+        "time_limit": plan.time_limit,
+        "cost": round(plan.cost, 9),
+        "seconds": round(plan.seconds, 3),
+        "actions": acts,
+    }
     if plan.stats:
         out["stats"] = plan.stats
     return out
@@ -81,11 +89,13 @@ def plan_to_dict(plan: Plan, scene: Scene) -> dict:
 
 def plan_from_dict(data: dict, scene: Scene, source: str = "<plan>") -> Plan:
     if not isinstance(data, dict) or data.get("format") != PLAN_FORMAT:
-        raise PlanFileError(f"{source}: not a {PLAN_FORMAT} file (\"format\" is "
-                            f"{data.get('format') if isinstance(data, dict) else None!r})")
+        raise PlanFileError(
+            f'{source}: not a {PLAN_FORMAT} file ("format" is '
+            f"{data.get('format') if isinstance(data, dict) else None!r})"
+        )
     raw = data.get("actions")
     if not isinstance(raw, list):
-        raise PlanFileError(f"{source}: \"actions\" must be a list")
+        raise PlanFileError(f'{source}: "actions" must be a list')
     actions = []
     for k, a in enumerate(raw):
         where = f"{source}: actions[{k}]"
@@ -93,24 +103,32 @@ def plan_from_dict(data: dict, scene: Scene, source: str = "<plan>") -> Plan:
             raise PlanFileError(f"{where}: expected an object")
         kind, obj = a.get("kind"), a.get("object")
         if kind not in ("move", "stack"):
-            raise PlanFileError(f"{where}: \"kind\" must be move or stack, got {kind!r}")
+            raise PlanFileError(f'{where}: "kind" must be move or stack, got {kind!r}')
         if not isinstance(obj, str):
-            raise PlanFileError(f"{where}: \"object\" must be an object id")
+            raise PlanFileError(f'{where}: "object" must be an object id')
         if kind == "stack":
             if not isinstance(a.get("on"), str):
-                raise PlanFileError(f"{where}: a stack action needs \"on\": BASE_ID")
+                raise PlanFileError(f'{where}: a stack action needs "on": BASE_ID')
             actions.append(Action("stack", obj, on=a["on"]))
         else:
             to = a.get("to")
             try:
                 xy = (float(to[0]), float(to[1]))
             except (TypeError, ValueError, IndexError):
-                raise PlanFileError(f"{where}: a move action needs \"to\": [x, y] in metres") from None
+                raise PlanFileError(
+                    f'{where}: a move action needs "to": [x, y] in metres'
+                ) from None
             actions.append(Action("move", obj, to=scene.m_to_cell(xy)))
-    return Plan(scene=str(data.get("scene", scene.name)), mode=str(data.get("mode", scene.mode)),
-                actions=actions, cost=float(data.get("cost") or 0.0), planner=str(data.get("planner", "")),
-                seed=data.get("seed"), time_limit=data.get("time_limit"),
-                seconds=float(data.get("seconds") or 0.0))
+    return Plan(
+        scene=str(data.get("scene", scene.name)),
+        mode=str(data.get("mode", scene.mode)),
+        actions=actions,
+        cost=float(data.get("cost") or 0.0),
+        planner=str(data.get("planner", "")),
+        seed=data.get("seed"),
+        time_limit=data.get("time_limit"),
+        seconds=float(data.get("seconds") or 0.0),
+    )
 
 
 def save_plan(plan: Plan, scene: Scene, path: str | os.PathLike) -> None:

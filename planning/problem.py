@@ -64,8 +64,12 @@ def _min_separation(sizes: np.ndarray) -> np.ndarray:
     return out
 
 
-def compile_problem(scene: Scene, stacking: str = "ds", catalogue: Catalogue | None = None,
-                    paper_metric: bool = False) -> Problem:
+def compile_problem(
+    scene: Scene,
+    stacking: str = "ds",
+    catalogue: Catalogue | None = None,
+    paper_metric: bool = False,
+) -> Problem:
     if stacking not in STACKING_MODES:
         raise ValueError(f"unknown stacking mode {stacking!r}")
     catalogue = catalogue or default_catalogue()
@@ -86,11 +90,21 @@ def compile_problem(scene: Scene, stacking: str = "ds", catalogue: Catalogue | N
     goal_pos = tuple(tuple(o.goal.at) if o.goal.on is None else None for o in scene.objects)
     final_pos = tuple(tuple(gp[o]) for o in ids)
     return Problem(
-        scene=scene, n=n, grid=scene.grid, sizes=sizes, can_stack=can,
-        start_pos=start_pos, start_below=start_below, goal_below=goal_below,
-        goal_pos=goal_pos, final_pos=final_pos, home=tuple(scene.home),
-        c_pp=scene.pick_place_cost, nu=normaliser(scene.grid),
-        metric=make_metric(scene.mode, scene.grid, paper=paper_metric), stacking=stacking,
+        scene=scene,
+        n=n,
+        grid=scene.grid,
+        sizes=sizes,
+        can_stack=can,
+        start_pos=start_pos,
+        start_below=start_below,
+        goal_below=goal_below,
+        goal_pos=goal_pos,
+        final_pos=final_pos,
+        home=tuple(scene.home),
+        c_pp=scene.pick_place_cost,
+        nu=normaliser(scene.grid),
+        metric=make_metric(scene.mode, scene.grid, paper=paper_metric),
+        stacking=stacking,
         separation=_min_separation(sizes),
         wide_children=bool(n and not (sizes == sizes[0]).all()),
     )

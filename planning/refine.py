@@ -28,7 +28,9 @@ def _cost(p: Problem, acts: list[Act], start: State) -> float | None:
     return None if t is None else t.total
 
 
-def prune(p: Problem, acts: list[Act], start: State | None = None, deadline: float | None = None) -> list[Act]:
+def prune(
+    p: Problem, acts: list[Act], start: State | None = None, deadline: float | None = None
+) -> list[Act]:
     """Redundancy pruning: merge consecutive actions on one object into the last, drop
     actions that change nothing, then drop any single action whose removal keeps the
     plan valid and makes it cheaper; repeat until nothing changes."""
@@ -53,7 +55,7 @@ def prune(p: Problem, acts: list[Act], start: State | None = None, deadline: flo
         for k in range(len(acts)):
             if deadline is not None and time.perf_counter() > deadline:
                 return acts
-            cand = acts[:k] + acts[k + 1:]
+            cand = acts[:k] + acts[k + 1 :]
             c = _cost(p, cand, start)
             if c is not None and c < best - EPS:
                 acts, best, changed = cand, c, True
@@ -69,8 +71,14 @@ def _next_on(acts: list[Act], b: int) -> int | None:
     return None
 
 
-def buffer_optimality(p: Problem, acts: list[Act], start: State | None = None, max_passes: int = 4,
-                      top_k: int = 4, deadline: float | None = None) -> list[Act]:
+def buffer_optimality(
+    p: Problem,
+    acts: list[Act],
+    start: State | None = None,
+    max_passes: int = 4,
+    top_k: int = 4,
+    deadline: float | None = None,
+) -> list[Act]:
     """Re-choose every buffer (an action on an object that is moved again later) among
     the free cells for the whole interval and the bases that stay clear through it."""
     start = start or initial_state(p)
@@ -121,7 +129,7 @@ def buffer_optimality(p: Problem, acts: list[Act], start: State | None = None, m
                     if p.can_stack[o, j] and not (acts[b].kind == "stack" and acts[b].on == j):
                         cands.append(Act("stack", o, on=j))
             for a in cands:
-                cand = acts[:b] + [a] + acts[b + 1:]
+                cand = acts[:b] + [a] + acts[b + 1 :]
                 t2 = simulate(p, cand, start)
                 if t2 is not None and t2.total < best - EPS:
                     acts, best, trace, improved = cand, t2.total, t2, True
@@ -130,8 +138,15 @@ def buffer_optimality(p: Problem, acts: list[Act], start: State | None = None, m
     return acts
 
 
-def reorder(p: Problem, acts: list[Act], start: State | None = None, deadline: float | None = None,
-            max_passes: int = 4, widths: tuple[int, ...] = (1, 2), two_opt: bool = True) -> list[Act]:
+def reorder(
+    p: Problem,
+    acts: list[Act],
+    start: State | None = None,
+    deadline: float | None = None,
+    max_passes: int = 4,
+    widths: tuple[int, ...] = (1, 2),
+    two_opt: bool = True,
+) -> list[Act]:
     """Reorder the sequence (the order is a tour of the arm): relocate single actions
     and pairs (or-opt), reverse segments (2-opt); keep strictly cheaper valid orders."""
     start = start or initial_state(p)
@@ -143,8 +158,8 @@ def reorder(p: Problem, acts: list[Act], start: State | None = None, deadline: f
         # or-opt: relocate blocks of one or two consecutive actions
         for width in widths:
             for i in range(len(acts) - width + 1):
-                block = acts[i:i + width]
-                rest = acts[:i] + acts[i + width:]
+                block = acts[i : i + width]
+                rest = acts[:i] + acts[i + width :]
                 choice = None
                 for j in range(len(rest) + 1):
                     if j == i:
@@ -171,20 +186,31 @@ def reorder(p: Problem, acts: list[Act], start: State | None = None, deadline: f
     return acts
 
 
-def refine(p: Problem, acts: list[Act], start: State | None = None, deadline: float | None = None,
-           max_passes: int = 4, carry_lookahead: int = 25, order_nodes: int = 20000) -> list[Act]:
+def refine(
+    p: Problem,
+    acts: list[Act],
+    start: State | None = None,
+    deadline: float | None = None,
+    max_passes: int = 4,
+    carry_lookahead: int = 25,
+    order_nodes: int = 20000,
+) -> list[Act]:
     """Pruning, buffer optimality, reordering (local, then exact up to ``order_nodes``
     search nodes: :func:`planning.order.best_order`), carry insertion, buffer insertion
     (:mod:`planning.insertion`), pruning again; repeated while it pays (bounded)."""
     start = start or initial_state(p)
     acts = prune(p, acts, start, deadline)
     best = _cost(p, acts, start)
-    steps = (lambda a: buffer_optimality(p, a, start, max_passes=max_passes, deadline=deadline),
-             lambda a: reorder(p, a, start, deadline=deadline, max_passes=max_passes),
-             lambda a: best_order(p, a, start, node_limit=order_nodes, deadline=deadline) if order_nodes else a,
-             lambda a: improve_by_carrying(p, a, start, deadline=deadline, lookahead=carry_lookahead),
-             lambda a: improve_by_inserting(p, a, start, deadline=deadline),
-             lambda a: prune(p, a, start, deadline))
+    steps = (
+        lambda a: buffer_optimality(p, a, start, max_passes=max_passes, deadline=deadline),
+        lambda a: reorder(p, a, start, deadline=deadline, max_passes=max_passes),
+        lambda a: (
+            best_order(p, a, start, node_limit=order_nodes, deadline=deadline) if order_nodes else a
+        ),
+        lambda a: improve_by_carrying(p, a, start, deadline=deadline, lookahead=carry_lookahead),
+        lambda a: improve_by_inserting(p, a, start, deadline=deadline),
+        lambda a: prune(p, a, start, deadline),
+    )
     for _ in range(max_passes):
         for step in steps:
             if deadline is not None and time.perf_counter() > deadline:

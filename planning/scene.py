@@ -187,7 +187,9 @@ def check_arrangement(scene: Scene, which: str, catalogue: Catalogue) -> list[st
         while cur is not None and cur in by_id:
             if cur in seen:
                 if cur == o.id:
-                    problems.append(f"object {o.id!r}: stacking cycle in {which} ({' -> '.join(seen + [cur])})")
+                    problems.append(
+                        f"object {o.id!r}: stacking cycle in {which} ({' -> '.join(seen + [cur])})"
+                    )
                 break
             seen.append(cur)
             cur = getattr(by_id[cur], which).on
@@ -206,8 +208,10 @@ def check_arrangement(scene: Scene, which: str, catalogue: Catalogue) -> list[st
         at = getattr(by_id[rid], which).at
         b = footprint_bounds(at, size)
         if size != by_id[rid].size and (b[0] < 0 or b[2] < 0 or b[1] > h - 1 or b[3] > w - 1):
-            problems.append(f"object {rid!r}: its stack in {which} reaches off the table "
-                            f"(a wider object stands on it)")
+            problems.append(
+                f"object {rid!r}: its stack in {which} reaches off the table "
+                f"(a wider object stands on it)"
+            )
         table.append((rid, b))
     for i in range(len(table)):
         for j in range(i + 1, len(table)):
@@ -247,7 +251,9 @@ def check_scene(scene: Scene, catalogue: Catalogue | None = None) -> list[str]:
     return problems
 
 
-def validate_scene(scene: Scene, catalogue: Catalogue | None = None, source: str | None = None) -> Scene:
+def validate_scene(
+    scene: Scene, catalogue: Catalogue | None = None, source: str | None = None
+) -> Scene:
     """Raise :class:`SceneError` listing every fault; return the scene when valid."""
     problems = check_scene(scene, catalogue)
     if problems:

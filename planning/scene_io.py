@@ -48,8 +48,13 @@ def _cells(xy: tuple[float, float], res: float) -> tuple[int, int]:
     return int(round(xy[0] / res)), int(round(xy[1] / res))
 
 
-def scene_from_dict(data: dict, catalogue: Catalogue | None = None, source: str = "<scene>",
-                    mode: str | None = None, validate: bool = True) -> Scene:
+def scene_from_dict(
+    data: dict,
+    catalogue: Catalogue | None = None,
+    source: str = "<scene>",
+    mode: str | None = None,
+    validate: bool = True,
+) -> Scene:
     """Build a scene from either format's parsed JSON; raise :class:`SceneError` on faults."""
     catalogue = catalogue or default_catalogue()
     if not isinstance(data, dict):
@@ -59,11 +64,15 @@ def scene_from_dict(data: dict, catalogue: Catalogue | None = None, source: str 
     elif "grid_size" in data and "objects" in data:
         scene = _from_paper(data, catalogue, source)
     elif "format" in data:
-        raise SceneError(f"unknown format {data['format']!r} (expected {SCENE_FORMAT!r})", source=source)
+        raise SceneError(
+            f"unknown format {data['format']!r} (expected {SCENE_FORMAT!r})", source=source
+        )
     else:
         raise SceneError(
-            f"not a scene: expected \"format\": \"{SCENE_FORMAT}\" or the paper's keys "
-            "(scene_id, grid_size, objects)", source=source)
+            f'not a scene: expected "format": "{SCENE_FORMAT}" or the paper\'s keys '
+            "(scene_id, grid_size, objects)",
+            source=source,
+        )
     if mode is not None:
         scene = scene.with_mode(mode)
     if validate:
@@ -89,7 +98,9 @@ def _from_dbrp(data: dict, catalogue: Catalogue, source: str) -> Scene:
         raise SceneError("robot: expected an object", source=source)
     mode = robot.get("mode", "stationary")
     if mode not in MODES:
-        raise SceneError(f"robot.mode: unknown mode {mode!r} (expected stationary or mobile)", source=source)
+        raise SceneError(
+            f"robot.mode: unknown mode {mode!r} (expected stationary or mobile)", source=source
+        )
     home = None
     if robot.get("home") is not None:
         try:
@@ -111,12 +122,12 @@ def _from_dbrp(data: dict, catalogue: Catalogue, source: str) -> Scene:
             continue
         oid = o.get("id")
         if not isinstance(oid, str) or not oid:
-            problems.append(f"{where}: missing or empty \"id\"")
+            problems.append(f'{where}: missing or empty "id"')
             continue
         where = f"object {oid!r}"
         cls = o.get("class")
         if not isinstance(cls, str):
-            problems.append(f"{where}: missing \"class\"")
+            problems.append(f'{where}: missing "class"')
             continue
         try:
             if o.get("size") is not None:
@@ -136,27 +147,37 @@ def _from_dbrp(data: dict, catalogue: Catalogue, source: str) -> Scene:
     if problems:
         raise SceneError(problems, source=source)
     meta = {"explicit_home": home is not None}
-    return Scene(name=str(data.get("name", Path(source).stem)), grid=grid, objects=tuple(objects),
-                 resolution=res, mode=mode, home=home, pick_place_cost=cpp, metadata=meta)
+    return Scene(
+        name=str(data.get("name", Path(source).stem)),
+        grid=grid,
+        objects=tuple(objects),
+        resolution=res,
+        mode=mode,
+        home=home,
+        pick_place_cost=cpp,
+        metadata=meta,
+    )
 
 
 def _placement(p, where: str, res: float) -> Placement:
     if not isinstance(p, dict):
-        raise SceneError(f"{where}: expected {{\"at\": [x, y]}} or {{\"on\": ID}}")
+        raise SceneError(f'{where}: expected {{"at": [x, y]}} or {{"on": ID}}')
     if "on" in p and p["on"] is not None:
         if not isinstance(p["on"], str):
             raise SceneError(f"{where}.on: expected an object id")
         return Placement(on=p["on"])
     if "at" in p:
         return Placement(at=_cells(_num_pair(p["at"], f"{where}.at"), res))
-    raise SceneError(f"{where}: expected \"at\" or \"on\"")
+    raise SceneError(f'{where}: expected "at" or "on"')
 
 
 def _from_paper(data: dict, catalogue: Catalogue, source: str) -> Scene:
     try:
         grid = (int(data["grid_size"][0]), int(data["grid_size"][1]))
     except (TypeError, ValueError, IndexError, KeyError):
-        raise SceneError(f"grid_size: expected [H, W], got {data.get('grid_size')!r}", source=source) from None
+        raise SceneError(
+            f"grid_size: expected [H, W], got {data.get('grid_size')!r}", source=source
+        ) from None
     raw = data["objects"]
     if not isinstance(raw, list) or not raw:
         raise SceneError("objects: expected a non-empty list", source=source)
@@ -186,18 +207,33 @@ def _from_paper(data: dict, catalogue: Catalogue, source: str) -> Scene:
         if base is None:
             return Placement(at=pos)
         if int(base) not in names:
-            raise SceneError(f"object {names[oid]!r}: {field_name} names unknown object {base!r}", source=source)
+            raise SceneError(
+                f"object {names[oid]!r}: {field_name} names unknown object {base!r}", source=source
+            )
         return Placement(on=names[int(base)])
 
     objects = tuple(
-        SceneObject(id=names[oid], cls=cls, size=(size[0], size[1]),
-                    start=place(ip, ib, "initial_base_id", oid), goal=place(tp, tb, "target_base_id", oid))
-        for oid, cls, size, ip, tp, ib, tb in parsed)
+        SceneObject(
+            id=names[oid],
+            cls=cls,
+            size=(size[0], size[1]),
+            start=place(ip, ib, "initial_base_id", oid),
+            goal=place(tp, tb, "target_base_id", oid),
+        )
+        for oid, cls, size, ip, tp, ib, tb in parsed
+    )
     sid = data.get("scene_id")
     name = f"{Path(source.split('#')[0]).stem}#{sid}" if sid is not None else Path(source).stem
     meta = {"paper": True, "scene_id": sid, "phi": data.get("phi"), "explicit_home": False}
-    return Scene(name=name, grid=grid, objects=objects, resolution=0.01,
-                 mode=paper_default_mode(grid), pick_place_cost=0.2, metadata=meta)
+    return Scene(
+        name=name,
+        grid=grid,
+        objects=objects,
+        resolution=0.01,
+        mode=paper_default_mode(grid),
+        pick_place_cost=0.2,
+        metadata=meta,
+    )
 
 
 def _read_json(path: Path) -> object:
@@ -208,8 +244,9 @@ def _read_json(path: Path) -> object:
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
-        raise SceneError(f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})",
-                         source=str(path)) from None
+        raise SceneError(
+            f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})", source=str(path)
+        ) from None
 
 
 def _jsonl_entries(path: Path) -> list[tuple[int, dict]]:
@@ -224,12 +261,15 @@ def _jsonl_entries(path: Path) -> list[tuple[int, dict]]:
         try:
             out.append((i, json.loads(line)))
         except json.JSONDecodeError as exc:
-            raise SceneError(f"line {i + 1} is not valid JSON ({exc.msg})", source=str(path)) from None
+            raise SceneError(
+                f"line {i + 1} is not valid JSON ({exc.msg})", source=str(path)
+            ) from None
     return out
 
 
-def load_scene(path: str | os.PathLike, catalogue: Catalogue | None = None,
-               mode: str | None = None) -> Scene:
+def load_scene(
+    path: str | os.PathLike, catalogue: Catalogue | None = None, mode: str | None = None
+) -> Scene:
     """Load one scene. ``FILE.jsonl#K`` selects a scene of a paper ``.jsonl`` file."""
     spec = str(path)
     selector = None
@@ -239,14 +279,20 @@ def load_scene(path: str | os.PathLike, catalogue: Catalogue | None = None,
     if not p.exists():
         raise SceneError("no such file", source=spec)
     if p.is_dir():
-        raise SceneError("is a directory; give one scene file (commands that take many accept folders)",
-                         source=spec)
+        raise SceneError(
+            "is a directory; give one scene file (commands that take many accept folders)",
+            source=spec,
+        )
     if p.suffix == ".jsonl":
         entries = _jsonl_entries(p)
         if selector is None:
             if len(entries) != 1:
-                raise SceneError(f"holds {len(entries)} scenes; pick one with {spec}#K", source=spec)
-            return scene_from_dict(entries[0][1], catalogue, f"{spec}#{entries[0][1].get('scene_id', 0)}", mode)
+                raise SceneError(
+                    f"holds {len(entries)} scenes; pick one with {spec}#K", source=spec
+                )
+            return scene_from_dict(
+                entries[0][1], catalogue, f"{spec}#{entries[0][1].get('scene_id', 0)}", mode
+            )
         try:
             k = int(selector)
         except ValueError:
@@ -268,7 +314,11 @@ def iter_scene_files(paths: list[str | os.PathLike]) -> Iterator[str]:
             yield str(raw)
         elif p.is_dir():
             for f in sorted(p.rglob("*")):
-                if f.is_file() and (f.suffix == ".jsonl" or f.name.endswith(".json")) and not f.name.endswith(".plan.json"):
+                if (
+                    f.is_file()
+                    and (f.suffix == ".jsonl" or f.name.endswith(".json"))
+                    and not f.name.endswith(".plan.json")
+                ):
                     yield from iter_scene_files([f])
         elif p.suffix == ".jsonl":
             for i, d in _jsonl_entries(p):
@@ -278,8 +328,9 @@ def iter_scene_files(paths: list[str | os.PathLike]) -> Iterator[str]:
             yield str(p)
 
 
-def iter_scenes(paths: list[str | os.PathLike], catalogue: Catalogue | None = None,
-                mode: str | None = None) -> Iterator[tuple[str, Scene]]:
+def iter_scenes(
+    paths: list[str | os.PathLike], catalogue: Catalogue | None = None, mode: str | None = None
+) -> Iterator[tuple[str, Scene]]:
     for spec in iter_scene_files(paths):
         yield spec, load_scene(spec, catalogue, mode)
 
@@ -301,11 +352,19 @@ def scene_to_dict(scene: Scene) -> dict:
         "format": SCENE_FORMAT,
         "name": scene.name,
         "table": {"size": [m(scene.grid[0]), m(scene.grid[1])], "resolution": res},
-        "robot": {"mode": scene.mode, "home": [m(scene.home[0]), m(scene.home[1])],
-                  "pick_place_cost": scene.pick_place_cost},
+        "robot": {
+            "mode": scene.mode,
+            "home": [m(scene.home[0]), m(scene.home[1])],
+            "pick_place_cost": scene.pick_place_cost,
+        },
         "objects": [
-            {"id": o.id, "class": o.cls, "size": [m(o.size[0]), m(o.size[1])],
-             "start": place(o.start), "goal": place(o.goal)}
+            {
+                "id": o.id,
+                "class": o.cls,
+                "size": [m(o.size[0]), m(o.size[1])],
+                "start": place(o.start),
+                "goal": place(o.goal),
+            }
             for o in scene.objects
         ],
     }
@@ -320,15 +379,25 @@ def scene_to_paper(scene: Scene, catalogue: Catalogue | None = None, scene_id: i
     sp, gp = resolve_positions(scene, "start"), resolve_positions(scene, "goal")
     objs = []
     for i, o in enumerate(scene.objects):
-        objs.append({
-            "object_id": i, "label": catalogue.get(o.cls).label, "size": list(o.size),
-            "initial_pos": list(sp[o.id]), "target_pos": list(gp[o.id]),
-            "initial_base_id": idx[o.start.on] if o.start.on else None,
-            "target_base_id": idx[o.goal.on] if o.goal.on else None,
-        })
+        objs.append(
+            {
+                "object_id": i,
+                "label": catalogue.get(o.cls).label,
+                "size": list(o.size),
+                "initial_pos": list(sp[o.id]),
+                "target_pos": list(gp[o.id]),
+                "initial_base_id": idx[o.start.on] if o.start.on else None,
+                "target_base_id": idx[o.goal.on] if o.goal.on else None,
+            }
+        )
     area = sum(o.size[0] * o.size[1] for o in scene.objects)
-    return {"scene_id": scene_id, "phi": area / (scene.grid[0] * scene.grid[1]),
-            "num_objects": len(objs), "grid_size": list(scene.grid), "objects": objs}
+    return {
+        "scene_id": scene_id,
+        "phi": area / (scene.grid[0] * scene.grid[1]),
+        "num_objects": len(objs),
+        "grid_size": list(scene.grid),
+        "objects": objs,
+    }
 
 
 def write_json_atomic(path: str | os.PathLike, data: object) -> None:

@@ -45,7 +45,9 @@ def legal(p: Problem, s: State, a: Act) -> bool:
     return fits_among(p.grid, s.pos, s.below, extents_of(p, s), a.obj, a.to)
 
 
-def simulate(p: Problem, acts: list[Act], start: State | None = None, require_goal: bool = True) -> Trace | None:
+def simulate(
+    p: Problem, acts: list[Act], start: State | None = None, require_goal: bool = True
+) -> Trace | None:
     """Replay ``acts``; ``None`` when an action is illegal or the goal is not reached."""
     s = start or initial_state(p)
     states, costs = [s], []
@@ -65,8 +67,9 @@ def plan_cost(p: Problem, acts: list[Act], start: State | None = None) -> float 
     return None if t is None else t.total
 
 
-def suffix_cost(p: Problem, trace: Trace, acts: list[Act], frm: int,
-                bound: float = float("inf")) -> float | None:
+def suffix_cost(
+    p: Problem, trace: Trace, acts: list[Act], frm: int, bound: float = float("inf")
+) -> float | None:
     """Total cost of ``acts`` when its first ``frm`` actions equal the traced plan's;
     ``None`` when it is invalid or (checked first, without the costly legality tests)
     not below ``bound``."""

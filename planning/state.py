@@ -130,11 +130,13 @@ def stack_fits(p: Problem, s: State, i: int, j: int, extents: np.ndarray | None 
             continue
         sx, sy = ext[k]
         x0, y0 = s.pos[k][0] - sx // 2, s.pos[k][1] - sy // 2
-        occ[max(x0, 0):x0 + sx, max(y0, 0):y0 + sy] += 1
+        occ[max(x0, 0) : x0 + sx, max(y0, 0) : y0 + sy] += 1
     return is_free(occ, s.pos[r], grown)
 
 
-def may_move(p: Problem, s: State, i: int, to: tuple[int, int], occ: np.ndarray | None = None) -> bool:
+def may_move(
+    p: Problem, s: State, i: int, to: tuple[int, int], occ: np.ndarray | None = None
+) -> bool:
     """Whether ``i`` (with its stack) may be put on the table at ``to``."""
     if not may_pick(p, s, i):
         return False

@@ -34,8 +34,14 @@ class Replay:
     bases: list[dict[str, str | None]]
 
 
-def replay(scene: Scene, actions: list[Action], stacking: str = "ds", paper_metric: bool = False,
-           catalogue: Catalogue | None = None, require_goal: bool = True) -> Replay:
+def replay(
+    scene: Scene,
+    actions: list[Action],
+    stacking: str = "ds",
+    paper_metric: bool = False,
+    catalogue: Catalogue | None = None,
+    require_goal: bool = True,
+) -> Replay:
     """Replay ``actions`` from the scene's start; raise :class:`PlanError` at the first fault."""
     catalogue = catalogue or default_catalogue()
     metric = make_metric(scene.mode, scene.grid, paper=paper_metric)
@@ -105,8 +111,11 @@ def replay(scene: Scene, actions: list[Action], stacking: str = "ds", paper_metr
             if b == o:
                 raise PlanError(k, f"{o!r} cannot be stacked on itself")
             if not catalogue.can_stack(objs[o].cls, objs[b].cls):
-                raise PlanError(k, f"unstable stack: a {objs[o].cls} ({o!r}) may not stand on a "
-                                   f"{objs[b].cls} ({b!r})")
+                raise PlanError(
+                    k,
+                    f"unstable stack: a {objs[o].cls} ({o!r}) may not stand on a "
+                    f"{objs[b].cls} ({b!r})",
+                )
             if top(b) is not None:
                 raise PlanError(k, f"base {b!r} already carries {top(b)!r}")
             # b must not be in o's own stack
@@ -145,16 +154,24 @@ def replay(scene: Scene, actions: list[Action], stacking: str = "ds", paper_metr
             g = o.goal
             if g.on is not None:
                 if base[o.id] != g.on:
-                    raise PlanError(None, f"{o.id!r} should stand on {g.on!r} but "
-                                          f"{'stands on ' + repr(base[o.id]) if base[o.id] else 'is on the table'}")
+                    raise PlanError(
+                        None,
+                        f"{o.id!r} should stand on {g.on!r} but "
+                        f"{'stands on ' + repr(base[o.id]) if base[o.id] else 'is on the table'}",
+                    )
             elif base[o.id] is not None or table_pos[o.id] != tuple(g.at):
                 now = f"on {base[o.id]!r}" if base[o.id] else f"at {table_pos[o.id]}"
                 raise PlanError(None, f"{o.id!r} should be at {tuple(g.at)} but is {now}")
     return Replay(cost=total, action_costs=costs, positions=positions, bases=bases)
 
 
-def validate(scene: Scene, plan, stacking: str = "ds", paper_metric: bool = False,
-             catalogue: Catalogue | None = None) -> float:
+def validate(
+    scene: Scene,
+    plan,
+    stacking: str = "ds",
+    paper_metric: bool = False,
+    catalogue: Catalogue | None = None,
+) -> float:
     """Check a plan (or a list of actions) against the scene; return its cost ``J``."""
     actions = plan.actions if hasattr(plan, "actions") else list(plan)
     return replay(scene, actions, stacking, paper_metric, catalogue).cost

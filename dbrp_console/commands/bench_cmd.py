@@ -1,8 +1,8 @@
 """``dbrp bench``: run planners over scene sets, report, and replay the authors' plans.
 
-    dbrp bench --scenes PATH... --planners strap+ds,strap --time-limit 5 --out DIR [--report DIR]
-    dbrp bench report --runs DIR... --out docs/benchmarks/NAME [--paper-results CSV]
-    dbrp bench paper-check --results CSV --scenes DIR [--out docs/benchmarks/paper_replay.md]
+dbrp bench --scenes PATH... --planners strap+ds,strap --time-limit 5 --out DIR [--report DIR]
+dbrp bench report --runs DIR... --out docs/benchmarks/NAME [--paper-results CSV]
+dbrp bench paper-check --results CSV --scenes DIR [--out docs/benchmarks/paper_replay.md]
 """
 
 from __future__ import annotations
@@ -18,28 +18,46 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "bench", help="benchmark planners over scene sets; report; replay the authors' plans",
+        "bench",
+        help="benchmark planners over scene sets; report; replay the authors' plans",
         description="ACTION is `run` (the default), `report` or `paper-check`.",
-        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=__doc__,
+    )
     p.add_argument("action", nargs="?", default="run", choices=("run", "report", "paper-check"))
     r = p.add_argument_group("run")
-    r.add_argument("--scenes", nargs="+", metavar="PATH",
-                   help="scene files, .jsonl files or folders (paper-check: the authors' scenes folder)")
+    r.add_argument(
+        "--scenes",
+        nargs="+",
+        metavar="PATH",
+        help="scene files, .jsonl files or folders (paper-check: the authors' scenes folder)",
+    )
     r.add_argument("--planners", default="strap+ds", help="comma-separated (default strap+ds)")
     r.add_argument("--time-limit", type=float, help="seconds per run")
     r.add_argument("--budget", type=int, default=None, help="expansion / iteration budget per run")
     r.add_argument("--buffers", type=int, default=4, help="N_buf (default 4)")
     r.add_argument("--no-refine", action="store_true", help="skip plan refinement")
-    r.add_argument("--workers", type=int, default=1, help="parallel runs, one core each (0: inline)")
+    r.add_argument(
+        "--workers", type=int, default=1, help="parallel runs, one core each (0: inline)"
+    )
     r.add_argument("--seed", type=int, nargs="+", default=[0], help="one or more seeds (default 0)")
-    r.add_argument("--mode", choices=("stationary", "mobile"), default=None,
-                   help="override the scenes' robot mode")
+    r.add_argument(
+        "--mode",
+        choices=("stationary", "mobile"),
+        default=None,
+        help="override the scenes' robot mode",
+    )
     r.add_argument("--engine", choices=("local", "ray"), default="local")
     r.add_argument("--address", default=None, help="Ray cluster address (with --engine ray)")
     r.add_argument("--max-tasks-per-child", type=int, default=10)
-    r.add_argument("--report", metavar="DIR", default=None, help="also write the report into DIR at the end")
-    r.add_argument("--out", metavar="DIR", help="run: where runs.csv goes; report: the report folder; "
-                   "paper-check: the Markdown file")
+    r.add_argument(
+        "--report", metavar="DIR", default=None, help="also write the report into DIR at the end"
+    )
+    r.add_argument(
+        "--out",
+        metavar="DIR",
+        help="run: where runs.csv goes; report: the report folder; paper-check: the Markdown file",
+    )
     g = p.add_argument_group("report")
     g.add_argument("--runs", nargs="+", metavar="DIR", help="folders written by dbrp bench")
     g.add_argument("--paper-results", metavar="CSV", default=None, help="the authors' results.csv")
@@ -91,14 +109,34 @@ def _run(args: argparse.Namespace) -> int:
         return _err("--workers must not be negative")
     planners = parse_planners(args.planners)
     t0 = time.monotonic()
-    s = run_bench(args.scenes, planners, args.out, args.time_limit, seeds=args.seed, budget=args.budget,
-                  buffers=args.buffers, mode=args.mode, refine=not args.no_refine, workers=args.workers,
-                  engine=args.engine, address=args.address, max_tasks_per_child=args.max_tasks_per_child)
-    print(f"{s.ran} runs in {time.monotonic() - t0:.1f} s ({s.skipped} already done), {s.solved} solved, "
-          f"{s.failed} invalid or failed; rows in {Path(args.out) / 'runs.csv'}")
+    s = run_bench(
+        args.scenes,
+        planners,
+        args.out,
+        args.time_limit,
+        seeds=args.seed,
+        budget=args.budget,
+        buffers=args.buffers,
+        mode=args.mode,
+        refine=not args.no_refine,
+        workers=args.workers,
+        engine=args.engine,
+        address=args.address,
+        max_tasks_per_child=args.max_tasks_per_child,
+    )
+    print(
+        f"{s.ran} runs in {time.monotonic() - t0:.1f} s ({s.skipped} already done), {s.solved} solved, "
+        f"{s.failed} invalid or failed; rows in {Path(args.out) / 'runs.csv'}"
+    )
     if args.report:
-        path = write_report([args.out], args.report, args.paper_results, args.title, not args.no_figures,
-                            _command_line())
+        path = write_report(
+            [args.out],
+            args.report,
+            args.paper_results,
+            args.title,
+            not args.no_figures,
+            _command_line(),
+        )
         print(f"report: {path}")
     return EXIT_FAILED if s.failed else EXIT_OK
 
@@ -110,8 +148,9 @@ def _report(args: argparse.Namespace) -> int:
         return _err("report: --runs: give the folders dbrp bench wrote")
     if not args.out:
         return _err("report: --out: give the report folder (e.g. docs/benchmarks/NAME)")
-    path = write_report(args.runs, args.out, args.paper_results, args.title, not args.no_figures,
-                        _command_line())
+    path = write_report(
+        args.runs, args.out, args.paper_results, args.title, not args.no_figures, _command_line()
+    )
     print(f"report: {path}")
     return EXIT_OK
 
@@ -134,6 +173,8 @@ def _paper_check(args: argparse.Namespace) -> int:
     tmp = out.with_name(out.name + ".tmp")
     tmp.write_text(md)
     tmp.replace(out)
-    print(f"checked {s.checked} solved plans in {secs:.1f} s: {s.valid} valid, {s.matching} match their "
-          f"stored cost within {args.tol:g} (worst error {s.worst_error:.3g}); summary in {out}")
+    print(
+        f"checked {s.checked} solved plans in {secs:.1f} s: {s.valid} valid, {s.matching} match their "
+        f"stored cost within {args.tol:g} (worst error {s.worst_error:.3g}); summary in {out}"
+    )
     return EXIT_OK if s.matching == s.checked else EXIT_FAILED

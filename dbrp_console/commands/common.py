@@ -20,7 +20,9 @@ def fail(message: str, code: int = 2) -> int:
 
 
 def add_catalogue_arg(parser) -> None:
-    parser.add_argument("--catalogue", metavar="FILE", help="object catalogue (default: scenes/catalogue.json)")
+    parser.add_argument(
+        "--catalogue", metavar="FILE", help="object catalogue (default: scenes/catalogue.json)"
+    )
 
 
 def load_inputs(args, need_plan: bool = False):
@@ -36,7 +38,11 @@ def load_inputs(args, need_plan: bool = False):
 
 def _describe(exc: Exception) -> str:
     if isinstance(exc, SceneError) and len(exc.problems) > 1:
-        head = f"{exc.source}: {len(exc.problems)} problems" if exc.source else f"{len(exc.problems)} problems"
+        head = (
+            f"{exc.source}: {len(exc.problems)} problems"
+            if exc.source
+            else f"{len(exc.problems)} problems"
+        )
         return head + "\n" + "\n".join(f"  - {p}" for p in exc.problems)
     return str(exc)
 

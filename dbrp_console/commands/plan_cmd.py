@@ -14,17 +14,29 @@ EXIT_NO_PLAN = 3
 
 
 def register(sub) -> None:
-    p = sub.add_parser("plan", help="plan a rearrangement scene",
-                       description="Plan a scene (dbrp-scene/1 or the paper's format; FILE.jsonl#K picks "
-                                   "one scene of a .jsonl file). Exit 3 when no plan is found in time.")
+    p = sub.add_parser(
+        "plan",
+        help="plan a rearrangement scene",
+        description="Plan a scene (dbrp-scene/1 or the paper's format; FILE.jsonl#K picks "
+        "one scene of a .jsonl file). Exit 3 when no plan is found in time.",
+    )
     p.add_argument("scene", help="scene file")
     p.add_argument("-p", "--planner", default=DEFAULT_PLANNER, choices=PLANNERS)
     p.add_argument("-t", "--time-limit", type=float, default=10.0, metavar="SECONDS")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--budget", type=int, default=None, metavar="N",
-                   help="expansion (A*) or iteration (MCTS) budget; with --seed the run is repeatable")
-    p.add_argument("--buffers", type=int, default=4, help="N_buf, buffers sampled per object (default 4)")
-    p.add_argument("--mode", choices=("stationary", "mobile"), help="override the scene's robot mode")
+    p.add_argument(
+        "--budget",
+        type=int,
+        default=None,
+        metavar="N",
+        help="expansion (A*) or iteration (MCTS) budget; with --seed the run is repeatable",
+    )
+    p.add_argument(
+        "--buffers", type=int, default=4, help="N_buf, buffers sampled per object (default 4)"
+    )
+    p.add_argument(
+        "--mode", choices=("stationary", "mobile"), help="override the scene's robot mode"
+    )
     p.add_argument("--no-refine", action="store_true", help="skip plan refinement")
     p.add_argument("-o", "--output", metavar="PLAN.json", help="write the plan file here")
     p.add_argument("--json", action="store_true", help="print the plan as JSON")
@@ -43,11 +55,24 @@ def run(args) -> int:
         if args.quiet or args.json or not sys.stderr.isatty():
             return
         inc = f"{pr.incumbent_cost:.4f}" if pr.incumbent_cost is not None else "-"
-        print(f"\r  {pr.elapsed:5.1f} s  expansions {pr.expansions:7d}  best {inc}   ", end="", file=sys.stderr)
+        print(
+            f"\r  {pr.elapsed:5.1f} s  expansions {pr.expansions:7d}  best {inc}   ",
+            end="",
+            file=sys.stderr,
+        )
 
     try:
-        result = plan(scene, args.planner, time_limit=args.time_limit, seed=args.seed, budget=args.budget,
-                      buffers=args.buffers, refine=not args.no_refine, catalogue=cat, on_progress=progress)
+        result = plan(
+            scene,
+            args.planner,
+            time_limit=args.time_limit,
+            seed=args.seed,
+            budget=args.budget,
+            buffers=args.buffers,
+            refine=not args.no_refine,
+            catalogue=cat,
+            on_progress=progress,
+        )
     except PlannerError as exc:
         return fail(str(exc))
     if not args.quiet and not args.json and sys.stderr.isatty():
@@ -65,8 +90,10 @@ def run(args) -> int:
         print(json.dumps(plan_to_dict(pl, scene), indent=1))
         return 0
     rep = replay(scene, pl.actions, catalogue=cat)
-    print(f"{scene.name}: {len(pl.actions)} actions, cost {pl.cost:.4f} ({scene.mode}, {args.planner}, "
-          f"{result.seconds:.2f} s, {result.expansions} expansions)")
+    print(
+        f"{scene.name}: {len(pl.actions)} actions, cost {pl.cost:.4f} ({scene.mode}, {args.planner}, "
+        f"{result.seconds:.2f} s, {result.expansions} expansions)"
+    )
     running = 0.0
     for k, (a, c) in enumerate(zip(pl.actions, rep.action_costs), start=1):
         running += c

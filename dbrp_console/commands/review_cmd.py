@@ -8,9 +8,12 @@ from dbrp_console.review import ReviewError, format_review, read_recording, sess
 
 
 def register(sub) -> None:
-    p = sub.add_parser("review", help="read a session recording back, step by step",
-                       description="Show what was planned, sent, answered and decided in a session's "
-                                   ".rrd recording (or every recording part of a session folder).")
+    p = sub.add_parser(
+        "review",
+        help="read a session recording back, step by step",
+        description="Show what was planned, sent, answered and decided in a session's "
+        ".rrd recording (or every recording part of a session folder).",
+    )
     p.add_argument("recording", help="FILE.rrd or a session folder")
     p.set_defaults(handler=run)
 

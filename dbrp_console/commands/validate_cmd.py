@@ -11,11 +11,20 @@ def register(sub) -> None:
     p = sub.add_parser("validate", help="check a plan against a scene and recompute its cost")
     p.add_argument("scene", help="scene file")
     p.add_argument("plan", help="dbrp-plan/1 file")
-    p.add_argument("--paper-metric", action="store_true",
-                   help="mobile cost in the authors' ring numbering (to compare with their stored costs)")
-    p.add_argument("--stacking", choices=("ds", "ss", "ns"), default=None,
-                   help="rules to check (default: from the plan's planner name, else ds)")
-    p.add_argument("--mode", choices=("stationary", "mobile"), help="override the scene's robot mode")
+    p.add_argument(
+        "--paper-metric",
+        action="store_true",
+        help="mobile cost in the authors' ring numbering (to compare with their stored costs)",
+    )
+    p.add_argument(
+        "--stacking",
+        choices=("ds", "ss", "ns"),
+        default=None,
+        help="rules to check (default: from the plan's planner name, else ds)",
+    )
+    p.add_argument(
+        "--mode", choices=("stationary", "mobile"), help="override the scene's robot mode"
+    )
     add_catalogue_arg(p)
     p.set_defaults(handler=run)
 
@@ -27,12 +36,18 @@ def run(args) -> int:
         return fail(str(exc))
     stacking = args.stacking or (stacking_of(pl.planner) if pl.planner in PLANNERS else "ds")
     try:
-        rep = replay(scene, pl.actions, stacking=stacking, paper_metric=args.paper_metric, catalogue=cat)
+        rep = replay(
+            scene, pl.actions, stacking=stacking, paper_metric=args.paper_metric, catalogue=cat
+        )
     except PlanError as exc:
         print(f"INVALID: {exc}")
         return 1
-    metric = "authors' ring metric" if args.paper_metric and scene.mode == "mobile" else "true metric"
-    print(f"valid: {len(pl.actions)} actions, cost {rep.cost:.6f} ({scene.mode}, {metric}, rules {stacking})")
+    metric = (
+        "authors' ring metric" if args.paper_metric and scene.mode == "mobile" else "true metric"
+    )
+    print(
+        f"valid: {len(pl.actions)} actions, cost {rep.cost:.6f} ({scene.mode}, {metric}, rules {stacking})"
+    )
     if pl.cost and abs(pl.cost - rep.cost) > 1e-6 and not args.paper_metric:
         print(f"note: the plan file says cost {pl.cost:.6f}")
     return 0

@@ -14,8 +14,14 @@ from dbrp_console.session import SessionError
 
 FAILED = object()  # what :meth:`StageScreen.guarded` returns when its call did not succeed
 
-STAGE_TITLES = [("connect", "Connect"), ("capture", "Capture"), ("correct", "Correct"),
-                ("plan", "Plan"), ("execute", "Execute"), ("finish", "Finish")]
+STAGE_TITLES = [
+    ("connect", "Connect"),
+    ("capture", "Capture"),
+    ("correct", "Correct"),
+    ("plan", "Plan"),
+    ("execute", "Execute"),
+    ("finish", "Finish"),
+]
 
 
 class StageBar(Static):
@@ -27,8 +33,11 @@ class StageBar(Static):
         for i, (key, title) in enumerate(STAGE_TITLES):
             if i:
                 t.append(" › ", style="grey50")
-            style = "bold reverse" if key == current else ("" if order.index(key) <= order.index(reached)
-                                                           else "grey50")
+            style = (
+                "bold reverse"
+                if key == current
+                else ("" if order.index(key) <= order.index(reached) else "grey50")
+            )
             t.append(f"F{i + 2} {title}", style=style)
         self.update(t)
 
@@ -76,9 +85,13 @@ class StageScreen(Screen):
         msg = self.session.record_error(where, exc)
         self.app.call_from_thread(self.say, msg, True)
 
-    def guarded(self, where: str, call: Callable[[], Any],
-                expected: tuple[type[Exception], ...] = (SessionError,),
-                hint: str = "") -> Any:
+    def guarded(
+        self,
+        where: str,
+        call: Callable[[], Any],
+        expected: tuple[type[Exception], ...] = (SessionError,),
+        hint: str = "",
+    ) -> Any:
         """From a worker thread: run ``call``; an ``expected`` error is shown as it is
         (plus ``hint``), any other is recorded and shown by :meth:`worker_failed`. Either
         way the console stays up, and :data:`FAILED` comes back instead of a result."""

@@ -14,19 +14,29 @@ from dbrp_console.session import SessionError
 
 class CaptureScreen(StageScreen):
     stage = "capture"
-    BINDINGS = [("g", "grab", "grab stand-in"), ("l", "load_scene", "load scene"),
-                ("i", "load_images", "load images"), ("n", "next", "next")]
+    BINDINGS = [
+        ("g", "grab", "grab stand-in"),
+        ("l", "load_scene", "load scene"),
+        ("i", "load_images", "load images"),
+        ("n", "next", "next"),
+    ]
 
     def body(self) -> ComposeResult:
-        yield Static("No detector is installed yet: objects come from the stand-in's own ground "
-                     "truth or from a scene file; image files are stored and recorded.", classes="note")
+        yield Static(
+            "No detector is installed yet: objects come from the stand-in's own ground "
+            "truth or from a scene file; image files are stored and recorded.",
+            classes="note",
+        )
         with Horizontal(classes="buttons"):
             yield Button("Grab stand-in (g)", id="grab", variant="primary")
             yield Button("Load scene (l)", id="load_scene")
             yield Button("Load images (i)", id="load_images")
         yield Input(self.app.session.config.task or "", placeholder="scene file", id="scene-path")
-        yield Input(" ".join(self.app.session.config.images), id="image-paths",
-                    placeholder="initial.png target.png")
+        yield Input(
+            " ".join(self.app.session.config.images),
+            id="image-paths",
+            placeholder="initial.png target.png",
+        )
         yield Static("", id="capture-state")
 
     def refresh_view(self) -> None:
@@ -34,8 +44,10 @@ class CaptureScreen(StageScreen):
         lines = [f"images: {', '.join(f'{k} -> {v}' for k, v in s.images.items()) or 'none yet'}"]
         if s.draft is not None:
             src = {o.source for o in s.draft.initial} | {o.source for o in s.draft.target}
-            lines.append(f"objects: {len(s.draft.initial)} initial, {len(s.draft.target)} target "
-                         f"(from {', '.join(sorted(src))})")
+            lines.append(
+                f"objects: {len(s.draft.initial)} initial, {len(s.draft.target)} target "
+                f"(from {', '.join(sorted(src))})"
+            )
         else:
             lines.append("objects: none yet")
         self.query_one("#capture-state", Static).update("\n".join(lines))
@@ -55,8 +67,14 @@ class CaptureScreen(StageScreen):
 
     @work(thread=True, exclusive=True, group="robot")
     def grab_worker(self) -> None:
-        if self.guarded("grab from the stand-in", self.app.capture_standin,
-                        expected=(SessionError, CameraError)) is FAILED:
+        if (
+            self.guarded(
+                "grab from the stand-in",
+                self.app.capture_standin,
+                expected=(SessionError, CameraError),
+            )
+            is FAILED
+        ):
             return
         self.app.call_from_thread(self._captured, "captured both arrangements from the stand-in")
 

@@ -22,15 +22,23 @@ class ConnectScreen(StageScreen):
         cfg = self.app.session.config
         with Grid(id="connect-form"):
             yield Label("driver")
-            yield Select([(v, k) for k, v in DRIVER_LABELS.items()], value=cfg.driver,
-                         allow_blank=False, id="driver")
+            yield Select(
+                [(v, k) for k, v in DRIVER_LABELS.items()],
+                value=cfg.driver,
+                allow_blank=False,
+                id="driver",
+            )
             yield Label("port URL")
             yield Input(cfg.port or "", placeholder="/dev/ttyUSB0 or socket://host:port", id="port")
             yield Label("profile")
             yield Input(cfg.profile or "", placeholder="scenes/robots/delta.toml", id="profile")
             yield Label("camera")
-            yield Select([(CAMERA_LABELS[k], k) for k in CAMERA_KINDS], value=cfg.camera,
-                         allow_blank=False, id="camera")
+            yield Select(
+                [(CAMERA_LABELS[k], k) for k in CAMERA_KINDS],
+                value=cfg.camera,
+                allow_blank=False,
+                id="camera",
+            )
             yield Label("task scene")
             yield Input(cfg.task or "", placeholder="scene the stand-in lays out", id="task")
         with Horizontal(classes="buttons"):
@@ -44,7 +52,8 @@ class ConnectScreen(StageScreen):
         where = f"  at ({pos[0]:.3f}, {pos[1]:.3f}, {pos[2]:.3f})" if pos else ""
         self.query_one("#robot-state", Static).update(
             f"robot: {getattr(drv, 'name', '-') if drv else '-'}  state: {s.robot_state}{where}\n"
-            f"session folder: {s.store.root}")
+            f"session folder: {s.store.root}"
+        )
 
     def on_button_pressed(self, event: Button.Pressed) -> None:
         if event.button.id == "connect":
@@ -68,7 +77,10 @@ class ConnectScreen(StageScreen):
 
     @work(thread=True, exclusive=True, group="robot")
     def connect_worker(self) -> None:
-        if self.guarded("connect", self.app.connect_robot, hint="; fix it and connect again (c)") is FAILED:
+        if (
+            self.guarded("connect", self.app.connect_robot, hint="; fix it and connect again (c)")
+            is FAILED
+        ):
             self.app.call_from_thread(self.refresh_view)
             return
         self.app.call_from_thread(self._connected)

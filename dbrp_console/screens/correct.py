@@ -16,15 +16,27 @@ from dbrp_console.screens.dialogs import AskValue
 from dbrp_console.session import SessionError
 
 # the key letter is the object's letter on the map; "on" shows the base's letter
-COLUMNS = [("id", "id"), ("class", "cls"), ("x", "x"), ("y", "y"), ("size cm", "size"), ("on", "on"),
-           ("conf", "conf"), ("pair", "pair")]
+COLUMNS = [
+    ("id", "id"),
+    ("class", "cls"),
+    ("x", "x"),
+    ("y", "y"),
+    ("size cm", "size"),
+    ("on", "on"),
+    ("conf", "conf"),
+    ("pair", "pair"),
+]
 
 
 class CorrectScreen(StageScreen):
     stage = "correct"
-    BINDINGS = [("t", "toggle", "initial/target"), ("colon", "command", "command"),
-                ("x", "delete", "delete"), ("c", "confirm", "confirm scene"),
-                ("escape", "leave_command", "table")]
+    BINDINGS = [
+        ("t", "toggle", "initial/target"),
+        ("colon", "command", "command"),
+        ("x", "delete", "delete"),
+        ("c", "confirm", "confirm scene"),
+        ("escape", "leave_command", "table"),
+    ]
 
     def __init__(self) -> None:
         super().__init__()
@@ -37,8 +49,10 @@ class CorrectScreen(StageScreen):
                 yield DataTable(id="objects", cursor_type="cell", zebra_stripes=True)
             yield Static("", id="map")
         yield Static("", id="problems")
-        yield Input(placeholder="command, e.g. class bowl-1 mug | on spoon-1 bowl-1  (: to focus)",
-                    id="command")
+        yield Input(
+            placeholder="command, e.g. class bowl-1 mug | on spoon-1 bowl-1  (: to focus)",
+            id="command",
+        )
 
     def on_mount(self) -> None:
         table = self.query_one(DataTable)
@@ -60,14 +74,26 @@ class CorrectScreen(StageScreen):
         for o in objs:
             pair = d.pairs.get(o.id, "-") if self.which == "initial" else back.get(o.id, "-")
             conf = "-" if o.confidence is None else f"{o.confidence:.2f}"
-            table.add_row(f"{keys[o.id]} {o.id}", o.cls, f"{o.x:.2f}", f"{o.y:.2f}",
-                          f"{o.w * 100:.0f}x{o.h * 100:.0f}", keys.get(o.on, o.on or ""), conf, pair, key=o.id)
+            table.add_row(
+                f"{keys[o.id]} {o.id}",
+                o.cls,
+                f"{o.x:.2f}",
+                f"{o.y:.2f}",
+                f"{o.w * 100:.0f}x{o.h * 100:.0f}",
+                keys.get(o.on, o.on or ""),
+                conf,
+                pair,
+                key=o.id,
+            )
         if objs:
             table.move_cursor(row=min(row, len(objs) - 1), column=col)
         other = "target" if self.which == "initial" else "initial"
         self.query_one("#which", Static).update(
-            Text.assemble((f" {self.which.upper()} ", "bold reverse"), f"  {len(objs)} objects  "
-                          f"(t: show {other})"))
+            Text.assemble(
+                (f" {self.which.upper()} ", "bold reverse"),
+                f"  {len(objs)} objects  (t: show {other})",
+            )
+        )
         sel = objs[table.cursor_row].id if objs else None
         items = [MapItem(o.id, o.cls, o.x, o.y, o.w, o.h, o.on) for o in objs]
         m = render_map(items, d.table, 18, 12, keys, frozenset([sel]) if sel else frozenset())
@@ -77,7 +103,11 @@ class CorrectScreen(StageScreen):
         if problems:
             box.update(Text("✗ " + "\n✗ ".join(problems), style="bold red"))
         else:
-            box.update(Text("✓ valid: both arrangements check out; c confirms the scene", style="bold green"))
+            box.update(
+                Text(
+                    "✓ valid: both arrangements check out; c confirms the scene", style="bold green"
+                )
+            )
         box.set_class(bool(problems), "invalid")
 
     def on_data_table_cell_highlighted(self) -> None:
@@ -94,7 +124,9 @@ class CorrectScreen(StageScreen):
         keys = keys_for([o.id for o in objs])
         sel = objs[min(table.cursor_row, len(objs) - 1)].id
         items = [MapItem(o.id, o.cls, o.x, o.y, o.w, o.h, o.on) for o in objs]
-        self.query_one("#map", Static).update(render_map(items, d.table, 18, 12, keys, frozenset([sel])))
+        self.query_one("#map", Static).update(
+            render_map(items, d.table, 18, 12, keys, frozenset([sel]))
+        )
 
     # ------------------------------------------------------------------ actions
 
@@ -116,8 +148,10 @@ class CorrectScreen(StageScreen):
             self.say(str(exc), True)
             return
         self.refresh_view()
-        self.say(f"{change}" + (f"  ({len(problems)} problems)" if problems else "  (valid)"),
-                 bool(problems))
+        self.say(
+            f"{change}" + (f"  ({len(problems)} problems)" if problems else "  (valid)"),
+            bool(problems),
+        )
 
     def on_input_submitted(self, event: Input.Submitted) -> None:
         if event.input.id == "command" and event.value.strip():
@@ -141,10 +175,20 @@ class CorrectScreen(StageScreen):
             self.say(f"{field} cannot be edited; use the command line (:) for add and delete", True)
             return
         o = self.session.draft.find(self.which, oid)
-        current = {"cls": o.cls, "x": f"{o.x}", "y": f"{o.y}", "size": f"{o.w} {o.h}",
-                   "on": o.on or "", "pair": self.session.draft.pairs.get(oid, "")}[field]
-        label = {"on": "stands on (object id; empty: on the table)", "pair": "paired target id (empty: unpaired)",
-                 "cls": "class", "size": "footprint W H (metres)"}.get(field, f"{field} (metres)")
+        current = {
+            "cls": o.cls,
+            "x": f"{o.x}",
+            "y": f"{o.y}",
+            "size": f"{o.w} {o.h}",
+            "on": o.on or "",
+            "pair": self.session.draft.pairs.get(oid, ""),
+        }[field]
+        label = {
+            "on": "stands on (object id; empty: on the table)",
+            "pair": "paired target id (empty: unpaired)",
+            "cls": "class",
+            "size": "footprint W H (metres)",
+        }.get(field, f"{field} (metres)")
 
         def done(value: str | None) -> None:
             if value is None:

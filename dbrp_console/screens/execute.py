@@ -16,15 +16,29 @@ from dbrp_console.screens.base import FAILED, StageScreen
 from dbrp_console.session import SessionError
 from planning.scene import resolve_positions
 
-STATUS_STYLE = {"pending": "grey70", "running": "bold yellow reverse", "done": "green",
-                "interrupted": "bold magenta", "failed": "bold red", "skipped": "grey50 italic"}
+STATUS_STYLE = {
+    "pending": "grey70",
+    "running": "bold yellow reverse",
+    "done": "green",
+    "interrupted": "bold magenta",
+    "failed": "bold red",
+    "skipped": "grey50 italic",
+}
 
 
 class ExecuteScreen(StageScreen):
     stage = "execute"
-    BINDINGS = [("s", "step", "step"), ("r", "run", "run"), ("space", "pause", "pause"),
-                ("a", "abort", "ABORT"), ("escape", "abort", "abort"), ("t", "retry", "retry"),
-                ("k", "skip", "skip"), ("l", "replan", "replan"), ("o", "release", "release")]
+    BINDINGS = [
+        ("s", "step", "step"),
+        ("r", "run", "run"),
+        ("space", "pause", "pause"),
+        ("a", "abort", "ABORT"),
+        ("escape", "abort", "abort"),
+        ("t", "retry", "retry"),
+        ("k", "skip", "skip"),
+        ("l", "replan", "replan"),
+        ("o", "release", "release"),
+    ]
 
     def __init__(self) -> None:
         super().__init__()
@@ -51,10 +65,14 @@ class ExecuteScreen(StageScreen):
             self.query_one("#believed", Static).update("no plan chosen yet (F5, x)")
             return
         for st in seg.steps:
-            t.add_row(str(s.step_number(st)), st.describe(seg.scene), f"{st.cost:.3f}",
-                      Text(st.status, style=STATUS_STYLE.get(st.status, "")),
-                      "" if st.status == "done" else st.message[:24],
-                      key=str(st.index))
+            t.add_row(
+                str(s.step_number(st)),
+                st.describe(seg.scene),
+                f"{st.cost:.3f}",
+                Text(st.status, style=STATUS_STYLE.get(st.status, "")),
+                "" if st.status == "done" else st.message[:24],
+                key=str(st.index),
+            )
         cur = s.current_step()
         if cur is not None:
             t.move_cursor(row=cur.index)
@@ -73,10 +91,13 @@ class ExecuteScreen(StageScreen):
         done = sum(1 for x in seg.steps if x.status == "done")
         held = s.held_object()
         self.query_one("#robot-line", Static).update(
-            f"robot {s.robot_state}" + (f" at ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f})" if p else "")
-            + f"   {done}/{len(seg.steps)} done" + ("   RUNNING" if s.running else "")
+            f"robot {s.robot_state}"
+            + (f" at ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f})" if p else "")
+            + f"   {done}/{len(seg.steps)} done"
+            + ("   RUNNING" if s.running else "")
             + ("   REPLANNING" if self.replanning else "")
-            + (f"   HOLDING {held} (o releases)" if held else ""))
+            + (f"   HOLDING {held} (o releases)" if held else "")
+        )
 
     # ------------------------------------------------------------------ actions
 
@@ -104,8 +125,10 @@ class ExecuteScreen(StageScreen):
         self.app.robot_busy = True
         self.app.call_from_thread(self.say, "running…" if run_all else "one step…")
         try:
-            st = self.guarded("run" if run_all else "step",
-                              self.session.run_all if run_all else self.session.execute_next)
+            st = self.guarded(
+                "run" if run_all else "step",
+                self.session.run_all if run_all else self.session.execute_next,
+            )
         finally:
             self.app.robot_busy = False
             self.app.call_from_thread(self.refresh_view)
@@ -122,7 +145,9 @@ class ExecuteScreen(StageScreen):
             else:
                 self.say(f"step {st.index + 1} done")
         else:
-            self.say(f"step {st.index + 1} {st.status}: {st.message}  (t retry, k skip, l replan)", True)
+            self.say(
+                f"step {st.index + 1} {st.status}: {st.message}  (t retry, k skip, l replan)", True
+            )
 
     def on_session_step(self) -> None:
         self.refresh_view()
@@ -173,8 +198,11 @@ class ExecuteScreen(StageScreen):
             self.app.call_from_thread(self.refresh_view)
         if result is FAILED:
             return
-        msg = (f"replanned with {planner}: {len(result.plan.actions)} actions, cost {result.plan.cost:.3f}"
-               if result.plan else f"no plan from {planner}: {result.message}")
+        msg = (
+            f"replanned with {planner}: {len(result.plan.actions)} actions, cost {result.plan.cost:.3f}"
+            if result.plan
+            else f"no plan from {planner}: {result.message}"
+        )
         self.app.call_from_thread(self.say, msg, result.plan is None)
 
     def action_release(self) -> None:
@@ -193,5 +221,8 @@ class ExecuteScreen(StageScreen):
             self.app.call_from_thread(self.refresh_view)
         if held is FAILED:
             return
-        self.app.call_from_thread(self.say, f"gripper open (was holding {held}); put the object back "
-                                            "where the step picks it from, then t retries")
+        self.app.call_from_thread(
+            self.say,
+            f"gripper open (was holding {held}); put the object back "
+            "where the step picks it from, then t retries",
+        )

@@ -38,8 +38,13 @@ def compact(a, scene) -> str:
 
 class PlanScreen(StageScreen):
     stage = "plan"
-    BINDINGS = [("p", "plan", "plan"), ("o", "next_planner", "planner"), ("v", "compare", "compare"),
-                ("x", "execute", "execute plan"), ("n", "next", "next")]
+    BINDINGS = [
+        ("p", "plan", "plan"),
+        ("o", "next_planner", "planner"),
+        ("v", "compare", "compare"),
+        ("x", "execute", "execute plan"),
+        ("n", "next", "next"),
+    ]
 
     def __init__(self) -> None:
         super().__init__()
@@ -48,7 +53,9 @@ class PlanScreen(StageScreen):
 
     def body(self) -> ComposeResult:
         with Horizontal(id="plan-controls"):
-            yield Select([(p, p) for p in planner_names()], value="strap+ds", allow_blank=False, id="planner")
+            yield Select(
+                [(p, p) for p in planner_names()], value="strap+ds", allow_blank=False, id="planner"
+            )
             yield Input("5", id="time-limit", type="number")
             yield Button("Plan (p)", id="plan", variant="primary")
             yield Button("Execute (x)", id="execute")
@@ -100,8 +107,9 @@ class PlanScreen(StageScreen):
             act.add_column(c, key=c)
         scene = s.current_start_scene()
         if self.shown is None or scene is None or self.shown not in s.plans:
-            self.query_one("#before-after", Static).update("no plan yet: p plans" if scene else
-                                                           "confirm the scene first (F4)")
+            self.query_one("#before-after", Static).update(
+                "no plan yet: p plans" if scene else "confirm the scene first (F4)"
+            )
             return
         pl = s.plans[self.shown]
         try:
@@ -118,7 +126,8 @@ class PlanScreen(StageScreen):
         self.draw_before_after(0)
         keys = keys_for(scene.ids)
         self.query_one("#plan-legend", Static).update(
-            legend(items_from_scene(scene, resolve_positions(scene, "start"), {}), keys, 58))
+            legend(items_from_scene(scene, resolve_positions(scene, "start"), {}), keys, 58)
+        )
 
     def draw_before_after(self, k: int) -> None:
         s = self.session
@@ -132,12 +141,16 @@ class PlanScreen(StageScreen):
         rp = replay(scene, pl.actions, require_goal=False)
         start_pos = resolve_positions(scene, "start")
         start_bases = {o.id: o.start.on for o in scene.objects}
-        pos_b, bas_b = (start_pos, start_bases) if k == 0 else (rp.positions[k - 1], rp.bases[k - 1])
+        pos_b, bas_b = (
+            (start_pos, start_bases) if k == 0 else (rp.positions[k - 1], rp.bases[k - 1])
+        )
         keys = keys_for(scene.ids)
         table = (scene.grid[0] * scene.resolution, scene.grid[1] * scene.resolution)
         mover = frozenset([pl.actions[k].object])
         before = render_map(items_from_scene(scene, pos_b, bas_b), table, 16, 5, keys, mover)
-        after = render_map(items_from_scene(scene, rp.positions[k], rp.bases[k]), table, 16, 5, keys, mover)
+        after = render_map(
+            items_from_scene(scene, rp.positions[k], rp.bases[k]), table, 16, 5, keys, mover
+        )
         out = Text(f"before {k + 1}", style="bold")
         out.append("\n").append_text(before).append("\n")
         out.append(f"after {k + 1}", style="bold").append("\n").append_text(after)
@@ -202,7 +215,11 @@ class PlanScreen(StageScreen):
     def action_next_planner(self) -> None:
         names = planner_names()
         sel = self.query_one("#planner", Select)
-        sel.value = names[(names.index(str(sel.value)) + 1) % len(names)] if sel.value in names else names[0]
+        sel.value = (
+            names[(names.index(str(sel.value)) + 1) % len(names)]
+            if sel.value in names
+            else names[0]
+        )
         self.say(f"planner: {sel.value}")
 
     def settings(self) -> tuple[str, float] | None:
@@ -235,7 +252,9 @@ class PlanScreen(StageScreen):
         def progress(p) -> None:
             self.app.call_from_thread(self._progress, p, t)
 
-        result = self.guarded(f"planner {planner}", lambda: self.session.plan(planner, t, 0, progress))
+        result = self.guarded(
+            f"planner {planner}", lambda: self.session.plan(planner, t, 0, progress)
+        )
         if result is not FAILED:
             self.app.call_from_thread(self._planned, planner, result)
 
@@ -253,8 +272,10 @@ class PlanScreen(StageScreen):
         self.shown = planner
         self.query_one("#incumbent", Label).update(f"cost {result.plan.cost:.3f}")
         self.refresh_view()
-        self.say(f"{planner}: {len(result.plan.actions)} actions, cost {result.plan.cost:.3f} in "
-                 f"{result.seconds:.2f} s; x executes it")
+        self.say(
+            f"{planner}: {len(result.plan.actions)} actions, cost {result.plan.cost:.3f} in "
+            f"{result.seconds:.2f} s; x executes it"
+        )
 
     def action_execute(self) -> None:
         if self.shown is None:

@@ -74,7 +74,9 @@ def incumbent_at(history: Sequence[Sequence[float]], times: np.ndarray) -> np.nd
     return out
 
 
-def mean_curve(histories: Sequence[Sequence[Sequence[float]]], times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def mean_curve(
+    histories: Sequence[Sequence[Sequence[float]]], times: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Mean incumbent over the runs that hold a plan at each time, and how many do."""
     if not histories:
         return np.full(len(times), np.nan), np.zeros(len(times), dtype=int)

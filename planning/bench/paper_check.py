@@ -45,7 +45,9 @@ class ReplaySummary:
     worst_error: float = 0.0
     worst: ReplayCheck | None = None
     failures: list[ReplayCheck] = field(default_factory=list)
-    by_setting: dict = field(default_factory=dict)  # (phi, mode, grid) -> [checked, valid, matching]
+    by_setting: dict = field(
+        default_factory=dict
+    )  # (phi, mode, grid) -> [checked, valid, matching]
     metric_gaps: list[float] = field(default_factory=list)  # mobile: true cost - their-metric cost
 
     def add(self, check: ReplayCheck) -> None:
@@ -95,9 +97,13 @@ def check_run(run: PaperRun, scene: Scene) -> ReplayCheck:
     return ReplayCheck(run, True, cost, abs(cost - float(run.cost)), cost_true=true)
 
 
-def replay_results(results: str | os.PathLike, scenes_dir: str | os.PathLike, tol: float = 1e-6,
-                   runs: Iterable[PaperRun] | None = None,
-                   on_row: Callable[[int], None] | None = None) -> ReplaySummary:
+def replay_results(
+    results: str | os.PathLike,
+    scenes_dir: str | os.PathLike,
+    tol: float = 1e-6,
+    runs: Iterable[PaperRun] | None = None,
+    on_row: Callable[[int], None] | None = None,
+) -> ReplaySummary:
     """Check every solved row; a scene that cannot be loaded is a recorded failure."""
     cache = SceneCache(scenes_dir)
     summary = ReplaySummary(results=str(results), scenes=str(scenes_dir), tol=tol)
@@ -145,22 +151,34 @@ def summary_markdown(s: ReplaySummary, command: str = "") -> str:
     lines.append("")
     if s.worst is not None:
         w = s.worst.run
-        lines += [f"Worst error: {s.worst_error:.3g} on line {w.line} ({w.alg}, φ={w.phi:g}, {w.mode}, "
-                  f"grid {w.grid[0]}.{w.grid[1]}, n={w.n}, scene {w.scene_id}).", ""]
+        lines += [
+            f"Worst error: {s.worst_error:.3g} on line {w.line} ({w.alg}, φ={w.phi:g}, {w.mode}, "
+            f"grid {w.grid[0]}.{w.grid[1]}, n={w.n}, scene {w.scene_id}).",
+            "",
+        ]
     if s.metric_gaps:
         gaps = [abs(g) for g in s.metric_gaps]
         differ = sum(g > s.tol for g in gaps)
-        lines += [f"Mobile plans in our true perimeter metric: {differ} of {len(gaps)} cost differently "
-                  f"from the authors' ring numbering (largest difference {max(gaps):.3g}, mean "
-                  f"{sum(gaps) / len(gaps):.3g}); that is why mobile comparisons use `cost_paper`.", ""]
+        lines += [
+            f"Mobile plans in our true perimeter metric: {differ} of {len(gaps)} cost differently "
+            f"from the authors' ring numbering (largest difference {max(gaps):.3g}, mean "
+            f"{sum(gaps) / len(gaps):.3g}); that is why mobile comparisons use `cost_paper`.",
+            "",
+        ]
     if s.failures:
-        lines += [f"## Failures ({len(s.failures)})", "", "| line | alg | setting | n | scene | reason |",
-                  "|---:|---|---|---:|---:|---|"]
+        lines += [
+            f"## Failures ({len(s.failures)})",
+            "",
+            "| line | alg | setting | n | scene | reason |",
+            "|---:|---|---|---:|---:|---|",
+        ]
         for f in s.failures[:50]:
             r = f.run
             why = f.reason or f"cost {f.cost:.9g} vs stored {r.cost:.9g} (error {f.error:.3g})"
-            lines.append(f"| {r.line} | {r.alg} | φ={r.phi:g} {r.mode} {r.grid[0]}.{r.grid[1]} | {r.n} | "
-                         f"{r.scene_id} | {why} |")
+            lines.append(
+                f"| {r.line} | {r.alg} | φ={r.phi:g} {r.mode} {r.grid[0]}.{r.grid[1]} | {r.n} | "
+                f"{r.scene_id} | {why} |"
+            )
         if len(s.failures) > 50:
             lines.append(f"| … | {len(s.failures) - 50} more | | | | |")
         lines.append("")

@@ -83,18 +83,30 @@ def _i(v: str | None) -> int | None:
 
 def typed_run(row: dict, where: str) -> Run:
     try:
-        return Run(scene=row["scene"], scene_id=_i(row.get("scene_id")),
-                   setting=(float(row["phi"]), row["mode"], parse_grid(row["grid"])), n=int(row["n"]),
-                   planner=row["planner"], seed=int(row["seed"]), time_limit=float(row["time_limit"]),
-                   solved=row["solved"] == "1", status=row.get("status", ""), cost=_f(row.get("cost")),
-                   cost_paper=_f(row.get("cost_paper")), actions=_i(row.get("actions")),
-                   seconds=_f(row.get("seconds")), first_s=_f(row.get("first_solution_seconds")),
-                   final_s=_f(row.get("final_cost_seconds")))
+        return Run(
+            scene=row["scene"],
+            scene_id=_i(row.get("scene_id")),
+            setting=(float(row["phi"]), row["mode"], parse_grid(row["grid"])),
+            n=int(row["n"]),
+            planner=row["planner"],
+            seed=int(row["seed"]),
+            time_limit=float(row["time_limit"]),
+            solved=row["solved"] == "1",
+            status=row.get("status", ""),
+            cost=_f(row.get("cost")),
+            cost_paper=_f(row.get("cost_paper")),
+            actions=_i(row.get("actions")),
+            seconds=_f(row.get("seconds")),
+            first_s=_f(row.get("first_solution_seconds")),
+            final_s=_f(row.get("final_cost_seconds")),
+        )
     except (KeyError, ValueError) as exc:
         raise BenchError(f"{where}: bad or missing column ({exc})") from None
 
 
-def load_report(run_dirs: Sequence[str | os.PathLike], paper_results: str | os.PathLike | None = None) -> Report:
+def load_report(
+    run_dirs: Sequence[str | os.PathLike], paper_results: str | os.PathLike | None = None
+) -> Report:
     """Our runs from each folder's ``runs.csv`` (the last row of a repeated run wins) plus the
     authors' rows for the same scenes and planners."""
     by_key: dict[tuple, Run] = {}
@@ -115,8 +127,11 @@ def load_report(run_dirs: Sequence[str | os.PathLike], paper_results: str | os.P
     if paper_results is not None:
         keys = {r.paper_key for r in runs if r.scene_id is not None}
         algs = {OURS_TO_ALG[p] for p in {r.planner for r in runs} if p in OURS_TO_ALG}
-        paper = [pr for pr in load_paper_runs(paper_results)
-                 if pr.alg in algs and (pr.phi, pr.mode, pr.grid, pr.n, pr.scene_id) in keys]
+        paper = [
+            pr
+            for pr in load_paper_runs(paper_results)
+            if pr.alg in algs and (pr.phi, pr.mode, pr.grid, pr.n, pr.scene_id) in keys
+        ]
     return Report(runs, paper, histories)
 
 
@@ -127,7 +142,9 @@ def esc_table(costs: dict[int, list[float]], totals: dict[int, int]) -> dict[int
     return {n: esc(costs.get(n, []), totals[n]) for n in totals}
 
 
-def our_esc(rep: Report, setting: Setting, planner: str, paper_metric: bool) -> dict[int, float | None]:
+def our_esc(
+    rep: Report, setting: Setting, planner: str, paper_metric: bool
+) -> dict[int, float | None]:
     costs: dict[int, list[float]] = defaultdict(list)
     totals: dict[int, int] = defaultdict(int)
     for r in rep.runs:
@@ -173,8 +190,11 @@ def their_solved(rep: Report, setting: Setting, planner: str) -> dict[int, tuple
 def win_tie_loss(rep: Report, setting: Setting, planner: str) -> dict[str, int]:
     """Per scene (and seed): our cost_paper against the authors' matching planner."""
     alg = OURS_TO_ALG.get(planner)
-    theirs = {(pr.phi, pr.mode, pr.grid, pr.n, pr.scene_id): (pr.cost if pr.solved else None)
-              for pr in rep.paper if pr.alg == alg and pr.setting == setting}
+    theirs = {
+        (pr.phi, pr.mode, pr.grid, pr.n, pr.scene_id): (pr.cost if pr.solved else None)
+        for pr in rep.paper
+        if pr.alg == alg and pr.setting == setting
+    }
     out = {"win": 0, "tie": 0, "loss": 0, "both-unsolved": 0}
     for r in rep.runs:
         if r.setting == setting and r.planner == planner and r.paper_key in theirs:
@@ -203,29 +223,47 @@ def esc_markdown(rep: Report, s: Setting) -> list[str]:
     ns = rep.ns(s)
     rng = ops_range(s[0])
     mobile = s[1] == "mobile"
-    lines = [f"ESC(n) = mean cost over solved scenes ÷ success rate; OPS = mean ESC over "
-             f"n = {rng[0]}..{rng[-1]}. "
-             + ("Mobile: *true* is our perimeter metric, *authors'* is their ring numbering "
-                "(`PaperRingMetric`); the authors' published costs are in their metric, so compare "
-                "like with like." if mobile else
-                "Stationary: both metrics are Euclidean, so one column serves ours and theirs."),
-             "", "| planner | run by | metric | " + " | ".join(f"n={n}" for n in ns) + " | OPS |",
-             "|---|---|---|" + "---:|" * (len(ns) + 1)]
+    lines = [
+        f"ESC(n) = mean cost over solved scenes ÷ success rate; OPS = mean ESC over "
+        f"n = {rng[0]}..{rng[-1]}. "
+        + (
+            "Mobile: *true* is our perimeter metric, *authors'* is their ring numbering "
+            "(`PaperRingMetric`); the authors' published costs are in their metric, so compare "
+            "like with like."
+            if mobile
+            else "Stationary: both metrics are Euclidean, so one column serves ours and theirs."
+        ),
+        "",
+        "| planner | run by | metric | " + " | ".join(f"n={n}" for n in ns) + " | OPS |",
+        "|---|---|---|" + "---:|" * (len(ns) + 1),
+    ]
     partial = False
     for p in rep.planners(s):
         rows = [("ours", "true" if mobile else "Euclidean", our_esc(rep, s, p, False))]
         if mobile:
             rows.append(("ours", "authors'", our_esc(rep, s, p, True)))
         if rep.paper and p in OURS_TO_ALG:
-            rows.append((f"authors ({OURS_TO_ALG[p]})", "authors'" if mobile else "Euclidean",
-                         their_esc(rep, s, p)))
+            rows.append(
+                (
+                    f"authors ({OURS_TO_ALG[p]})",
+                    "authors'" if mobile else "Euclidean",
+                    their_esc(rep, s, p),
+                )
+            )
         for who, metric, e in rows:
             o, complete = ops({n: e.get(n) for n in rng}, rng)
             partial |= o is not None and not complete
             cell = _num(o) + ("" if complete or o is None else "*")
-            lines.append(f"| {p} | {who} | {metric} | " + " | ".join(_num(e.get(n)) for n in ns) + f" | {cell} |")
+            lines.append(
+                f"| {p} | {who} | {metric} | "
+                + " | ".join(_num(e.get(n)) for n in ns)
+                + f" | {cell} |"
+            )
     if partial:
-        lines += ["", f"\\* over the n of {rng[0]}..{rng[-1]} present and solved only: not the paper's OPS."]
+        lines += [
+            "",
+            f"\\* over the n of {rng[0]}..{rng[-1]} present and solved only: not the paper's OPS.",
+        ]
     return lines + [""]
 
 
@@ -234,9 +272,14 @@ def pir_markdown(rep: Report, s: Setting) -> list[str]:
     metric = s[1] == "mobile"  # compare on the authors' metric where it differs
     planners = rep.planners(s)
     ours = {p: ops({n: our_esc(rep, s, p, metric).get(n) for n in rng}, rng) for p in planners}
-    lines = ["PIR(B over A) = (OPS_A − OPS_B) / OPS_A, in %, on our runs"
-             + (" (authors' metric)" if metric else "") + "; rows B, columns A.", "",
-             "| B \\ A | " + " | ".join(planners) + " |", "|---|" + "---:|" * len(planners)]
+    lines = [
+        "PIR(B over A) = (OPS_A − OPS_B) / OPS_A, in %, on our runs"
+        + (" (authors' metric)" if metric else "")
+        + "; rows B, columns A.",
+        "",
+        "| B \\ A | " + " | ".join(planners) + " |",
+        "|---|" + "---:|" * len(planners),
+    ]
     partial = False
     for b in planners:
         cells = []
@@ -247,28 +290,46 @@ def pir_markdown(rep: Report, s: Setting) -> list[str]:
             cells.append("—" if v is None or a == b else f"{100 * v:+.1f}{mark}")
         lines.append(f"| {b} | " + " | ".join(cells) + " |")
     if rep.paper:
-        theirs = {p: ops({n: their_esc(rep, s, p).get(n) for n in rng}, rng) for p in planners if p in OURS_TO_ALG}
-        lines += ["", "Ours against the authors' same planner, on the same scenes: PIR(ours over theirs) in % "
-                  "(positive: our OPS is lower).", "",
-                  "| planner | OPS ours | OPS authors | PIR |", "|---|---:|---:|---:|"]
+        theirs = {
+            p: ops({n: their_esc(rep, s, p).get(n) for n in rng}, rng)
+            for p in planners
+            if p in OURS_TO_ALG
+        }
+        lines += [
+            "",
+            "Ours against the authors' same planner, on the same scenes: PIR(ours over theirs) in % "
+            "(positive: our OPS is lower).",
+            "",
+            "| planner | OPS ours | OPS authors | PIR |",
+            "|---|---:|---:|---:|",
+        ]
         for p, (ot, okt) in theirs.items():
             oo, oko = ours[p]
             v = pir(ot, oo)
             mark = "" if okt and oko else "*"
             partial |= bool(mark) and v is not None
-            lines.append(f"| {p} | {_num(oo)}{'' if oko or oo is None else '*'} | "
-                         f"{_num(ot)}{'' if okt or ot is None else '*'} | "
-                         f"{'—' if v is None else f'{100 * v:+.1f}{mark}'} |")
+            lines.append(
+                f"| {p} | {_num(oo)}{'' if oko or oo is None else '*'} | "
+                f"{_num(ot)}{'' if okt or ot is None else '*'} | "
+                f"{'—' if v is None else f'{100 * v:+.1f}{mark}'} |"
+            )
     if partial:
-        lines += ["", f"\\* from OPS over fewer n than {rng[0]}..{rng[-1]} (missing or unsolved n): "
-                  "not the paper's PIR."]
+        lines += [
+            "",
+            f"\\* from OPS over fewer n than {rng[0]}..{rng[-1]} (missing or unsolved n): "
+            "not the paper's PIR.",
+        ]
     return lines + [""]
 
 
 def solved_markdown(rep: Report, s: Setting) -> list[str]:
     ns = rep.ns(s)
-    lines = ["Solved / runs per n" + (" (authors' in brackets, same scenes)" if rep.paper else "") + ".", "",
-             "| planner | " + " | ".join(f"n={n}" for n in ns) + " |", "|---|" + "---:|" * len(ns)]
+    lines = [
+        "Solved / runs per n" + (" (authors' in brackets, same scenes)" if rep.paper else "") + ".",
+        "",
+        "| planner | " + " | ".join(f"n={n}" for n in ns) + " |",
+        "|---|" + "---:|" * len(ns),
+    ]
     for p in rep.planners(s):
         ours, theirs = solved_counts(rep, s, p), their_solved(rep, s, p)
         cells = []
@@ -285,14 +346,20 @@ def solved_markdown(rep: Report, s: Setting) -> list[str]:
 def wtl_markdown(rep: Report, s: Setting) -> list[str]:
     if not rep.paper:
         return []
-    lines = ["Per scene, our cost (authors' metric) against the authors' matching planner: win = ours "
-             "cheaper, tie = within 1e-6, a solved run beats an unsolved one.", "",
-             "| ours | authors' | wins | ties | losses | both unsolved |", "|---|---|---:|---:|---:|---:|"]
+    lines = [
+        "Per scene, our cost (authors' metric) against the authors' matching planner: win = ours "
+        "cheaper, tie = within 1e-6, a solved run beats an unsolved one.",
+        "",
+        "| ours | authors' | wins | ties | losses | both unsolved |",
+        "|---|---|---:|---:|---:|---:|",
+    ]
     for p in rep.planners(s):
         if p not in OURS_TO_ALG:
             continue
         w = win_tie_loss(rep, s, p)
-        lines.append(f"| {p} | {OURS_TO_ALG[p]} | {w['win']} | {w['tie']} | {w['loss']} | {w['both-unsolved']} |")
+        lines.append(
+            f"| {p} | {OURS_TO_ALG[p]} | {w['win']} | {w['tie']} | {w['loss']} | {w['both-unsolved']} |"
+        )
     return lines + [""]
 
 
@@ -302,9 +369,12 @@ def _mean(vals: Iterable[float | None]) -> float | None:
 
 
 def scaling_markdown(rep: Report, s: Setting) -> list[str]:
-    lines = ["Per n: mean cost (true metric), actions and times over solved runs; seconds over all runs.", "",
-             "| planner | n | solved | mean cost | mean actions | mean s | first plan s | final cost s | invalid / errors |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = [
+        "Per n: mean cost (true metric), actions and times over solved runs; seconds over all runs.",
+        "",
+        "| planner | n | solved | mean cost | mean actions | mean s | first plan s | final cost s | invalid / errors |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
     for p in rep.planners(s):
         for n in rep.ns(s):
             rs = [r for r in rep.runs if r.setting == s and r.planner == p and r.n == n]
@@ -315,20 +385,27 @@ def scaling_markdown(rep: Report, s: Setting) -> list[str]:
             lines.append(
                 f"| {p} | {n} | {len(ok)}/{len(rs)} | {_num(_mean(r.cost for r in ok))} | "
                 f"{_num(_mean(r.actions for r in ok), 1)} | {_num(_mean(r.seconds for r in rs))} | "
-                f"{_num(_mean(r.first_s for r in ok))} | {_num(_mean(r.final_s for r in ok))} | {bad} |")
+                f"{_num(_mean(r.first_s for r in ok))} | {_num(_mean(r.final_s for r in ok))} | {bad} |"
+            )
     return lines + [""]
 
 
 def report_markdown(rep: Report, title: str, figures: Sequence[str] = (), command: str = "") -> str:
     total = len(rep.runs)
-    lines = [f"# {title}", "",
-             f"{total} runs, {sum(r.solved for r in rep.runs)} solved, "
-             f"{sum(r.status == 'invalid' for r in rep.runs)} invalid plans, "
-             f"{sum(r.status == 'error' for r in rep.runs)} planner errors. Every plan was replayed by "
-             "`planning.validate` before it counted."]
+    lines = [
+        f"# {title}",
+        "",
+        f"{total} runs, {sum(r.solved for r in rep.runs)} solved, "
+        f"{sum(r.status == 'invalid' for r in rep.runs)} invalid plans, "
+        f"{sum(r.status == 'error' for r in rep.runs)} planner errors. Every plan was replayed by "
+        "`planning.validate` before it counted.",
+    ]
     if rep.paper:
-        lines += ["", f"Authors' numbers: {len(rep.paper)} rows of their `results.csv` for the same scenes "
-                  "(N_buf = 4; their runs had 360 s each on their CPU)."]
+        lines += [
+            "",
+            f"Authors' numbers: {len(rep.paper)} rows of their `results.csv` for the same scenes "
+            "(N_buf = 4; their runs had 360 s each on their CPU).",
+        ]
     if command:
         lines += ["", "```", command, "```"]
     lines.append("")
@@ -356,14 +433,20 @@ def _pyplot():
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
-        raise BenchError("figures need matplotlib: pip install 'dbrp[plot]' (or pass --no-figures)") from None
+        raise BenchError(
+            "figures need matplotlib: pip install 'dbrp[plot]' (or pass --no-figures)"
+        ) from None
     return plt
 
 
 def _by_n(rep: Report, s: Setting, p: str, value) -> tuple[list[int], list[float]]:
     xs, ys = [], []
     for n in rep.ns(s):
-        v = _mean(value(r) for r in rep.runs if r.setting == s and r.planner == p and r.n == n and r.solved)
+        v = _mean(
+            value(r)
+            for r in rep.runs
+            if r.setting == s and r.planner == p and r.n == n and r.solved
+        )
         if v is not None:
             xs.append(n)
             ys.append(v)
@@ -374,7 +457,11 @@ def _their_by_n(rep: Report, s: Setting, p: str, value) -> tuple[list[int], list
     alg = OURS_TO_ALG.get(p)
     xs, ys = [], []
     for n in rep.ns(s):
-        v = _mean(value(pr) for pr in rep.paper if pr.alg == alg and pr.setting == s and pr.n == n and pr.solved)
+        v = _mean(
+            value(pr)
+            for pr in rep.paper
+            if pr.alg == alg and pr.setting == s and pr.n == n and pr.solved
+        )
         if v is not None:
             xs.append(n)
             ys.append(v)
@@ -390,10 +477,16 @@ def plot_vs_n(rep: Report, path: Path, quantity: str) -> Path:
     settings = rep.settings
     fig, axes = plt.subplots(1, len(settings), figsize=(4.6 * len(settings), 3.8), squeeze=False)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    ours_val = {"cost": lambda r: r.cost_paper if r.setting[1] == "mobile" else r.cost,
-                "actions": lambda r: r.actions, "seconds": lambda r: r.seconds}[quantity]
-    theirs_val = {"cost": lambda pr: pr.cost, "actions": lambda pr: pr.actions,
-                  "seconds": lambda pr: pr.seconds}[quantity]
+    ours_val = {
+        "cost": lambda r: r.cost_paper if r.setting[1] == "mobile" else r.cost,
+        "actions": lambda r: r.actions,
+        "seconds": lambda r: r.seconds,
+    }[quantity]
+    theirs_val = {
+        "cost": lambda pr: pr.cost,
+        "actions": lambda pr: pr.actions,
+        "seconds": lambda pr: pr.seconds,
+    }[quantity]
     for ax, s in zip(axes[0], settings):
         for k, p in enumerate(rep.planners(s)):
             c = colours[k % len(colours)]
@@ -402,12 +495,17 @@ def plot_vs_n(rep: Report, path: Path, quantity: str) -> Path:
             if rep.paper:
                 xs, ys = _their_by_n(rep, s, p, theirs_val)
                 if xs:
-                    ax.plot(xs, ys, "--x", color=c, alpha=0.7, label=f"{OURS_TO_ALG[p]} (authors)", ms=4)
+                    ax.plot(
+                        xs, ys, "--x", color=c, alpha=0.7, label=f"{OURS_TO_ALG[p]} (authors)", ms=4
+                    )
         ax.set_title(setting_title(s), fontsize=10)
         ax.set_xlabel("n objects")
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-        ylabel = {"cost": "mean cost, solved" + (" (authors' metric)" if s[1] == "mobile" else ""),
-                  "actions": "mean actions, solved", "seconds": "mean run time [s], solved"}[quantity]
+        ylabel = {
+            "cost": "mean cost, solved" + (" (authors' metric)" if s[1] == "mobile" else ""),
+            "actions": "mean actions, solved",
+            "seconds": "mean run time [s], solved",
+        }[quantity]
         ax.set_ylabel(ylabel)
         ax.grid(alpha=0.3)
     handles, labels = axes[0][0].get_legend_handles_labels()
@@ -433,8 +531,9 @@ def plot_anytime(rep: Report, path: Path, points: int = 200) -> Path | None:
         groups[(s, int(h["n"]), h["planner"])].append((h["history"], float(h["time_limit"])))
     settings = sorted({k[0] for k in groups})
     ns = sorted({k[1] for k in groups})
-    fig, axes = plt.subplots(len(settings), len(ns), figsize=(2.9 * len(ns), 2.5 * len(settings)),
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        len(settings), len(ns), figsize=(2.9 * len(ns), 2.5 * len(settings)), squeeze=False
+    )
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     planners = rep.planners()
     for i, s in enumerate(settings):
@@ -470,16 +569,28 @@ def plot_anytime(rep: Report, path: Path, points: int = 200) -> Path | None:
                 if lab not in labels:
                     handles.append(hnd)
                     labels.append(lab)
-    fig.legend(handles, labels, loc="lower center", ncol=min(6, max(1, len(labels))), fontsize=8, frameon=False)
+    fig.legend(
+        handles,
+        labels,
+        loc="lower center",
+        ncol=min(6, max(1, len(labels))),
+        fontsize=8,
+        frameon=False,
+    )
     fig.tight_layout(rect=(0, 0.07, 1, 1))
     fig.savefig(path, dpi=110, bbox_inches="tight")  # never crop the legend
     plt.close(fig)
     return path
 
 
-def write_report(run_dirs: Sequence[str | os.PathLike], out_dir: str | os.PathLike,
-                 paper_results: str | os.PathLike | None = None, title: str | None = None,
-                 figures: bool = True, command: str = "") -> Path:
+def write_report(
+    run_dirs: Sequence[str | os.PathLike],
+    out_dir: str | os.PathLike,
+    paper_results: str | os.PathLike | None = None,
+    title: str | None = None,
+    figures: bool = True,
+    command: str = "",
+) -> Path:
     """Write ``report.md`` (and the PNGs) under ``out_dir``; return the Markdown path."""
     rep = load_report(run_dirs, paper_results)
     out = Path(out_dir)

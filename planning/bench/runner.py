@@ -31,12 +31,39 @@ from planning.validate import PlanError, validate
 KNOWN_PLANNERS = ("mcts", "mcts+ss", "mcts+ds", "strap", "strap+ss", "strap+ds")
 RUNS_FILE = "runs.csv"
 HISTORY_FILE = "history.jsonl"
-THREAD_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-               "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
-RUN_COLUMNS = ("scene", "scene_name", "scene_id", "phi", "mode", "grid", "n", "planner", "seed",
-               "time_limit", "budget", "buffers", "status", "solved", "cost", "cost_paper",
-               "cost_reported", "actions", "seconds", "first_solution_seconds",
-               "final_cost_seconds", "expansions", "reason", "plan")
+THREAD_VARS = (
+    "OMP_NUM_THREADS",
+    "MKL_NUM_THREADS",
+    "OPENBLAS_NUM_THREADS",
+    "NUMEXPR_NUM_THREADS",
+    "VECLIB_MAXIMUM_THREADS",
+)
+RUN_COLUMNS = (
+    "scene",
+    "scene_name",
+    "scene_id",
+    "phi",
+    "mode",
+    "grid",
+    "n",
+    "planner",
+    "seed",
+    "time_limit",
+    "budget",
+    "buffers",
+    "status",
+    "solved",
+    "cost",
+    "cost_paper",
+    "cost_reported",
+    "actions",
+    "seconds",
+    "first_solution_seconds",
+    "final_cost_seconds",
+    "expansions",
+    "reason",
+    "plan",
+)
 _PHI_RE = re.compile(r"phi_?([0-9]*\.?[0-9]+)")
 
 PlannerFn = Callable[..., object]
@@ -88,9 +115,15 @@ class SceneInfo:
 
 def scene_info(spec: str, scene: Scene) -> SceneInfo:
     sid = scene.metadata.get("scene_id")
-    return SceneInfo(spec=spec, name=scene.name, scene_id=int(sid) if sid is not None else None,
-                     phi=nominal_phi(spec, scene), mode=scene.mode, grid=tuple(scene.grid),
-                     n=len(scene.objects))
+    return SceneInfo(
+        spec=spec,
+        name=scene.name,
+        scene_id=int(sid) if sid is not None else None,
+        phi=nominal_phi(spec, scene),
+        mode=scene.mode,
+        grid=tuple(scene.grid),
+        n=len(scene.objects),
+    )
 
 
 @dataclass(frozen=True)
@@ -117,7 +150,9 @@ def run_key(scene: str, planner: str, seed, time_limit, budget, mode: str) -> tu
 
 
 def row_key(row: dict) -> tuple:
-    return run_key(row["scene"], row["planner"], row["seed"], row["time_limit"], row["budget"], row["mode"])
+    return run_key(
+        row["scene"], row["planner"], row["seed"], row["time_limit"], row["budget"], row["mode"]
+    )
 
 
 @dataclass
@@ -133,7 +168,9 @@ def _resolve_planner(fn: PlannerFn | None) -> PlannerFn:
 
     plan = getattr(planning, "plan", None)
     if plan is None:
-        raise BenchError("planning.plan is not available in this checkout (no planner to benchmark)")
+        raise BenchError(
+            "planning.plan is not available in this checkout (no planner to benchmark)"
+        )
     return plan
 
 
@@ -143,24 +180,50 @@ def execute(spec: RunSpec, planner_fn: PlannerFn | None = None) -> RunOutcome:
     scene = load_scene(spec.scene, mode=spec.mode)
     info = scene_info(spec.scene, scene)
     row = {
-        "scene": spec.scene, "scene_name": info.name,
+        "scene": spec.scene,
+        "scene_name": info.name,
         "scene_id": "" if info.scene_id is None else str(info.scene_id),
-        "phi": fmt_num(info.phi, 6), "mode": info.mode, "grid": f"{info.grid[0]}.{info.grid[1]}",
-        "n": str(info.n), "planner": spec.planner, "seed": str(spec.seed),
+        "phi": fmt_num(info.phi, 6),
+        "mode": info.mode,
+        "grid": f"{info.grid[0]}.{info.grid[1]}",
+        "n": str(info.n),
+        "planner": spec.planner,
+        "seed": str(spec.seed),
         "time_limit": fmt_num(float(spec.time_limit), 6),
-        "budget": "" if spec.budget is None else str(spec.budget), "buffers": str(spec.buffers),
-        "status": "", "solved": "0", "cost": "", "cost_paper": "", "cost_reported": "", "actions": "",
-        "seconds": "", "first_solution_seconds": "", "final_cost_seconds": "", "expansions": "",
-        "reason": "", "plan": "",
+        "budget": "" if spec.budget is None else str(spec.budget),
+        "buffers": str(spec.buffers),
+        "status": "",
+        "solved": "0",
+        "cost": "",
+        "cost_paper": "",
+        "cost_reported": "",
+        "actions": "",
+        "seconds": "",
+        "first_solution_seconds": "",
+        "final_cost_seconds": "",
+        "expansions": "",
+        "reason": "",
+        "plan": "",
     }
     t0 = time.perf_counter()
     try:
         fn = _resolve_planner(planner_fn)
-        res = fn(scene, planner=spec.planner, time_limit=spec.time_limit, seed=spec.seed,
-                 budget=spec.budget, buffers=spec.buffers, refine=spec.refine, on_progress=None)
+        res = fn(
+            scene,
+            planner=spec.planner,
+            time_limit=spec.time_limit,
+            seed=spec.seed,
+            budget=spec.budget,
+            buffers=spec.buffers,
+            refine=spec.refine,
+            on_progress=None,
+        )
     except Exception as exc:  # a planner crash is a recorded failure, not a dead campaign
-        row.update(status="error", seconds=fmt_num(time.perf_counter() - t0, 6),
-                   reason=f"{type(exc).__name__}: {exc}".replace("\n", " ")[:500])
+        row.update(
+            status="error",
+            seconds=fmt_num(time.perf_counter() - t0, 6),
+            reason=f"{type(exc).__name__}: {exc}".replace("\n", " ")[:500],
+        )
         last = traceback.extract_tb(exc.__traceback__)[-1:] if exc.__traceback__ else []
         if last:
             row["reason"] += f" (at {Path(last[0].filename).name}:{last[0].lineno})"
@@ -171,9 +234,12 @@ def execute(spec: RunSpec, planner_fn: PlannerFn | None = None) -> RunOutcome:
 def outcome_from_result(row: dict, scene: Scene, planner: str, res) -> RunOutcome:
     """Fill a row from a ``PlanResult``; the plan is replayed before it counts as solved."""
     history = [(float(t), float(c)) for t, c in (getattr(res, "history", None) or [])]
-    row.update(seconds=fmt_num(float(res.seconds), 6), expansions=str(int(res.expansions or 0)),
-               first_solution_seconds=fmt_num(res.first_solution_seconds, 6),
-               final_cost_seconds=fmt_num(res.final_cost_seconds, 6))
+    row.update(
+        seconds=fmt_num(float(res.seconds), 6),
+        expansions=str(int(res.expansions or 0)),
+        first_solution_seconds=fmt_num(res.first_solution_seconds, 6),
+        final_cost_seconds=fmt_num(res.final_cost_seconds, 6),
+    )
     plan = res.plan
     if not res.solved or plan is None:
         row.update(status="unsolved", reason=(res.message or "no plan within the limits")[:500])
@@ -182,8 +248,12 @@ def outcome_from_result(row: dict, scene: Scene, planner: str, res) -> RunOutcom
         cost = validate(scene, plan, stacking=stacking_of(planner))
         cost_paper = validate(scene, plan, stacking=stacking_of(planner), paper_metric=True)
     except PlanError as exc:
-        row.update(status="invalid", reason=f"invalid plan: {exc}"[:500], actions=str(len(plan.actions)),
-                   cost_reported=fmt_num(plan.cost))
+        row.update(
+            status="invalid",
+            reason=f"invalid plan: {exc}"[:500],
+            actions=str(len(plan.actions)),
+            cost_reported=fmt_num(plan.cost),
+        )
         return RunOutcome(row, history)
     try:
         codes = " ".join(str(encode_action(a, scene)) for a in plan.actions)
@@ -192,9 +262,16 @@ def outcome_from_result(row: dict, scene: Scene, planner: str, res) -> RunOutcom
     reason = ""
     if abs(float(plan.cost) - cost) > 1e-6:
         reason = f"planner reported cost {plan.cost:.9g}, replay gives {cost:.9g}"
-    row.update(status="ok", solved="1", cost=fmt_num(cost), cost_paper=fmt_num(cost_paper),
-               cost_reported=fmt_num(float(plan.cost)), actions=str(len(plan.actions)),
-               reason=reason, plan=codes)
+    row.update(
+        status="ok",
+        solved="1",
+        cost=fmt_num(cost),
+        cost_paper=fmt_num(cost_paper),
+        cost_reported=fmt_num(float(plan.cost)),
+        actions=str(len(plan.actions)),
+        reason=reason,
+        plan=codes,
+    )
     return RunOutcome(row, history)
 
 
@@ -209,8 +286,11 @@ def read_runs(path: str | os.PathLike) -> list[dict]:
     try:
         with p.open(newline="") as fh:
             reader = csv.DictReader(fh)
-            missing = [c for c in ("scene", "planner", "seed", "time_limit", "mode", "solved")
-                       if c not in (reader.fieldnames or [])]
+            missing = [
+                c
+                for c in ("scene", "planner", "seed", "time_limit", "mode", "solved")
+                if c not in (reader.fieldnames or [])
+            ]
             if missing:
                 raise BenchError(f"{p}: not a runs.csv (missing columns: {', '.join(missing)})")
             rows = []
@@ -245,10 +325,19 @@ class RunLog:
         self._writer.writerow(outcome.row)
         self._runs.flush()
         r = outcome.row
-        rec = {"scene": r["scene"], "planner": r["planner"], "seed": int(r["seed"]),
-               "time_limit": float(r["time_limit"]), "budget": r["budget"] or None, "mode": r["mode"],
-               "phi": float(r["phi"]), "grid": r["grid"], "n": int(r["n"]), "solved": r["solved"] == "1",
-               "history": [[round(t, 6), c] for t, c in outcome.history]}
+        rec = {
+            "scene": r["scene"],
+            "planner": r["planner"],
+            "seed": int(r["seed"]),
+            "time_limit": float(r["time_limit"]),
+            "budget": r["budget"] or None,
+            "mode": r["mode"],
+            "phi": float(r["phi"]),
+            "grid": r["grid"],
+            "n": int(r["n"]),
+            "solved": r["solved"] == "1",
+            "history": [[round(t, 6), c] for t, c in outcome.history],
+        }
         self._hist.write(json.dumps(rec) + "\n")
         self._hist.flush()
 
@@ -294,9 +383,17 @@ class Campaign:
     infos: dict[str, SceneInfo]
 
 
-def plan_campaign(scene_paths: Iterable[str], planners: list[str], seeds: list[int], time_limit: float,
-                  budget: int | None = None, buffers: int = 4, mode: str | None = None,
-                  refine: bool = True, existing: Iterable[dict] = ()) -> Campaign:
+def plan_campaign(
+    scene_paths: Iterable[str],
+    planners: list[str],
+    seeds: list[int],
+    time_limit: float,
+    budget: int | None = None,
+    buffers: int = 4,
+    mode: str | None = None,
+    refine: bool = True,
+    existing: Iterable[dict] = (),
+) -> Campaign:
     """Every (scene, planner, seed) run not already in ``existing``; scenes are loaded here
     so that a bad file stops the campaign before it starts, with its name."""
     specs_all = list(iter_scene_files(list(scene_paths)))
@@ -332,7 +429,9 @@ def parse_planners(text: str, known: Iterable[str] | None = None) -> list[str]:
         raise BenchError("--planners: give at least one planner")
     bad = [p for p in names if p not in known]
     if bad:
-        raise BenchError(f"--planners: unknown planner(s) {', '.join(bad)} (known: {', '.join(known)})")
+        raise BenchError(
+            f"--planners: unknown planner(s) {', '.join(bad)} (known: {', '.join(known)})"
+        )
     return list(dict.fromkeys(names))
 
 
@@ -355,8 +454,12 @@ def _execute_pinned(spec: RunSpec, planner_fn: PlannerFn | None) -> RunOutcome:
     return execute(spec, planner_fn)
 
 
-def run_local(specs: list[RunSpec], workers: int, planner_fn: PlannerFn | None = None,
-              max_tasks_per_child: int = 10) -> Iterator[RunOutcome]:
+def run_local(
+    specs: list[RunSpec],
+    workers: int,
+    planner_fn: PlannerFn | None = None,
+    max_tasks_per_child: int = 10,
+) -> Iterator[RunOutcome]:
     """Outcomes as they finish. ``workers=0`` runs inline (debugging); otherwise a pool of
     fresh single-threaded processes (``spawn``, thread variables set before numpy loads)."""
     if workers <= 0:
@@ -368,7 +471,9 @@ def run_local(specs: list[RunSpec], workers: int, planner_fn: PlannerFn | None =
         os.environ[v] = "1"  # inherited by the spawned workers before they import numpy
     try:
         ctx = multiprocessing.get_context("spawn")
-        with ctx.Pool(processes=workers, initializer=_init_worker, maxtasksperchild=max_tasks_per_child) as pool:
+        with ctx.Pool(
+            processes=workers, initializer=_init_worker, maxtasksperchild=max_tasks_per_child
+        ) as pool:
             job = functools.partial(execute, planner_fn=planner_fn)
             yield from pool.imap_unordered(job, specs, chunksize=1)
     finally:
@@ -379,14 +484,20 @@ def run_local(specs: list[RunSpec], workers: int, planner_fn: PlannerFn | None =
                 os.environ[v] = old
 
 
-def run_ray(specs: list[RunSpec], address: str | None, planner_fn: PlannerFn | None = None,
-            max_in_flight: int = 1000) -> Iterator[RunOutcome]:
+def run_ray(
+    specs: list[RunSpec],
+    address: str | None,
+    planner_fn: PlannerFn | None = None,
+    max_in_flight: int = 1000,
+) -> Iterator[RunOutcome]:
     """The same runs as Ray tasks (one CPU each) on the cluster at ``address`` (or the Ray
     instance this process already started)."""
     try:
         import ray
     except ImportError:
-        raise BenchError("--engine ray needs Ray: pip install 'dbrp[ray]' (or pip install ray)") from None
+        raise BenchError(
+            "--engine ray needs Ray: pip install 'dbrp[ray]' (or pip install ray)"
+        ) from None
     if not ray.is_initialized():
         ray.init(address=address, log_to_driver=False)
     env = {v: "1" for v in THREAD_VARS}
@@ -423,7 +534,9 @@ class ProgressBar:
         now = time.monotonic()
         if self.tty or now - self._last >= self.every_s or self.count == self.total:
             self._last = now
-            self.stream.write(("\r" if self.tty else "") + self.line(row) + ("" if self.tty else "\n"))
+            self.stream.write(
+                ("\r" if self.tty else "") + self.line(row) + ("" if self.tty else "\n")
+            )
             self.stream.flush()
 
     def line(self, row: dict | None = None) -> str:
@@ -432,8 +545,10 @@ class ProgressBar:
         el = time.monotonic() - self.t0
         eta = el / self.count * (self.total - self.count) if self.count else 0.0
         last = f" | {row['planner']} n={row['n']} {row['status']}" if row else ""
-        return (f"bench [{'#' * filled}{'.' * (self.width - filled)}] {self.count}/{self.total} "
-                f"solved {self.solved} failed {self.failed} | {_dur(el)} elapsed, eta {_dur(eta)}{last}")
+        return (
+            f"bench [{'#' * filled}{'.' * (self.width - filled)}] {self.count}/{self.total} "
+            f"solved {self.solved} failed {self.failed} | {_dur(el)} elapsed, eta {_dur(eta)}{last}"
+        )
 
     def close(self) -> None:
         if self.tty and self.count:
@@ -458,20 +573,32 @@ class BenchSummary:
     failed: int  # invalid plans and planner errors
 
 
-def run_bench(scene_paths: list[str], planners: list[str], out_dir: str | os.PathLike,
-              time_limit: float, seeds: Iterable[int] = (0,), budget: int | None = None,
-              buffers: int = 4, mode: str | None = None, refine: bool = True, workers: int = 1,
-              engine: str = "local", address: str | None = None,
-              planner_fn: PlannerFn | None = None, progress_stream=None,
-              max_tasks_per_child: int = 10) -> BenchSummary:
+def run_bench(
+    scene_paths: list[str],
+    planners: list[str],
+    out_dir: str | os.PathLike,
+    time_limit: float,
+    seeds: Iterable[int] = (0,),
+    budget: int | None = None,
+    buffers: int = 4,
+    mode: str | None = None,
+    refine: bool = True,
+    workers: int = 1,
+    engine: str = "local",
+    address: str | None = None,
+    planner_fn: PlannerFn | None = None,
+    progress_stream=None,
+    max_tasks_per_child: int = 10,
+) -> BenchSummary:
     """Run (or resume) a campaign into ``out_dir``."""
     if not math.isfinite(time_limit) or time_limit <= 0:
         raise BenchError(f"--time-limit must be a positive number of seconds, got {time_limit}")
     out = Path(out_dir)
     existing = read_runs(out / RUNS_FILE)
     try:
-        camp = plan_campaign(scene_paths, planners, list(seeds), time_limit, budget, buffers, mode,
-                             refine, existing)
+        camp = plan_campaign(
+            scene_paths, planners, list(seeds), time_limit, budget, buffers, mode, refine, existing
+        )
     except SceneError as exc:
         raise BenchError(str(exc)) from None
     bar = ProgressBar(len(camp.specs), stream=progress_stream)

@@ -24,8 +24,16 @@ def _free(scene: Scene, pos: dict, oid: str, cell: tuple[int, int]) -> bool:
     return True
 
 
-def direct(scene: Scene, planner: str = "strap", time_limit: float = 1.0, seed: int = 0,
-           budget=None, buffers: int = 4, refine: bool = True, on_progress=None) -> PlanResult:
+def direct(
+    scene: Scene,
+    planner: str = "strap",
+    time_limit: float = 1.0,
+    seed: int = 0,
+    budget=None,
+    buffers: int = 4,
+    refine: bool = True,
+    on_progress=None,
+) -> PlanResult:
     pos = {o.id: o.start.at for o in scene.objects}
     todo = [o for o in scene.objects if o.start.at != o.goal.at]
     actions: list[Action] = []
@@ -40,16 +48,46 @@ def direct(scene: Scene, planner: str = "strap", time_limit: float = 1.0, seed: 
     cost = validate(scene, actions)
     plan = Plan(scene.name, scene.mode, actions, cost, planner, seed, time_limit, 0.01)
     hist = [(0.005, cost + 1.0), (0.01, cost)]
-    return PlanResult(plan, True, 0.01, expansions=len(actions), first_solution_seconds=0.005,
-                      final_cost_seconds=0.01, history=hist)
+    return PlanResult(
+        plan,
+        True,
+        0.01,
+        expansions=len(actions),
+        first_solution_seconds=0.005,
+        final_cost_seconds=0.01,
+        history=hist,
+    )
 
 
-def invalid(scene: Scene, planner: str = "strap", time_limit: float = 1.0, seed: int = 0,
-            budget=None, buffers: int = 4, refine: bool = True, on_progress=None) -> PlanResult:
+def invalid(
+    scene: Scene,
+    planner: str = "strap",
+    time_limit: float = 1.0,
+    seed: int = 0,
+    budget=None,
+    buffers: int = 4,
+    refine: bool = True,
+    on_progress=None,
+) -> PlanResult:
     o = scene.objects[0]
-    plan = Plan(scene.name, scene.mode, [Action("move", o.id, to=(-50, -50))], 1.0, planner, seed, time_limit)
-    return PlanResult(plan, True, 0.01, expansions=1, first_solution_seconds=0.01,
-                      final_cost_seconds=0.01, history=[(0.01, 1.0)])
+    plan = Plan(
+        scene.name,
+        scene.mode,
+        [Action("move", o.id, to=(-50, -50))],
+        1.0,
+        planner,
+        seed,
+        time_limit,
+    )
+    return PlanResult(
+        plan,
+        True,
+        0.01,
+        expansions=1,
+        first_solution_seconds=0.01,
+        final_cost_seconds=0.01,
+        history=[(0.01, 1.0)],
+    )
 
 
 def crash(scene: Scene, **kwargs) -> PlanResult:

@@ -21,9 +21,16 @@ from planning.scene import check_scene
 from planning.scene_io import iter_scenes, load_scene
 
 
-@pytest.mark.parametrize(("n", "phi", "grid", "d"), [
-    (5, 0.5, (100, 100), 31), (8, 0.2, (100, 100), 15), (4, 0.2, (101, 201), 31),
-    (8, 0.5, (100, 200), 35), (3, 0.2, (101, 101), 27)])
+@pytest.mark.parametrize(
+    ("n", "phi", "grid", "d"),
+    [
+        (5, 0.5, (100, 100), 31),
+        (8, 0.2, (100, 100), 15),
+        (4, 0.2, (101, 201), 31),
+        (8, 0.5, (100, 200), 35),
+        (3, 0.2, (101, 101), 27),
+    ],
+)
 def test_side_matches_the_authors_scenes(n, phi, grid, d):
     assert paper_side(n, phi, grid) == d
 
@@ -36,8 +43,13 @@ def test_side_rejects_bad_parameters():
 
 
 @settings(max_examples=15, deadline=None)
-@given(n=st.integers(1, 12), phi=st.sampled_from([0.1, 0.2, 0.35]), seed=st.integers(0, 2**16),
-       stacks=st.booleans(), class_sizes=st.booleans())
+@given(
+    n=st.integers(1, 12),
+    phi=st.sampled_from([0.1, 0.2, 0.35]),
+    seed=st.integers(0, 2**16),
+    stacks=st.booleans(),
+    class_sizes=st.booleans(),
+)
 @example(n=3, phi=0.1, seed=1815, stacks=True, class_sizes=True)  # a spoon widening a mug's stack
 def test_generated_scenes_are_valid_and_goal_differs(n, phi, seed, stacks, class_sizes):
     cfg = GenerateConfig(phi=phi, n=n, stacks=stacks, class_sizes=class_sizes)
@@ -88,8 +100,25 @@ def test_no_room_is_a_clear_error():
 
 def test_cli_writes_paper_layout_that_loads_back(tmp_path, capsys):
     out = tmp_path / "phi_0.5" / "g100.100" / "n6"
-    assert main(["scenes", "generate", "--phi", "0.5", "--n", "6", "--count", "3", "--seed", "4",
-                 "-o", str(out)]) == 0
+    assert (
+        main(
+            [
+                "scenes",
+                "generate",
+                "--phi",
+                "0.5",
+                "--n",
+                "6",
+                "--count",
+                "3",
+                "--seed",
+                "4",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
     files = sorted(out.glob("scene_*.json"))
     assert [f.name for f in files] == ["scene_0000.json", "scene_0001.json", "scene_0002.json"]
     data = json.loads(files[1].read_text())
@@ -97,15 +126,53 @@ def test_cli_writes_paper_layout_that_loads_back(tmp_path, capsys):
     scenes = list(iter_scenes([out]))
     assert len(scenes) == 3
     again = tmp_path / "again"
-    assert main(["scenes", "generate", "--phi", "0.5", "--n", "6", "--count", "3", "--seed", "4",
-                 "-o", str(again)]) == 0
+    assert (
+        main(
+            [
+                "scenes",
+                "generate",
+                "--phi",
+                "0.5",
+                "--n",
+                "6",
+                "--count",
+                "3",
+                "--seed",
+                "4",
+                "-o",
+                str(again),
+            ]
+        )
+        == 0
+    )
     assert (again / "scene_0001.json").read_text() == files[1].read_text()
 
 
 def test_cli_dbrp_format_mobile(tmp_path, capsys):
     out = tmp_path / "m"
-    assert main(["scenes", "generate", "--phi", "0.2", "--n", "4", "--mode", "mobile", "--count", "2",
-                 "--format", "both", "--stacks", "--class-sizes", "-o", str(out)]) == 0
+    assert (
+        main(
+            [
+                "scenes",
+                "generate",
+                "--phi",
+                "0.2",
+                "--n",
+                "4",
+                "--mode",
+                "mobile",
+                "--count",
+                "2",
+                "--format",
+                "both",
+                "--stacks",
+                "--class-sizes",
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
     s = load_scene(out / "dbrp" / "scene_0000.scene.json")
     assert s.mode == "mobile" and s.grid == (101, 201)
     p = load_scene(out / "paper" / "scene_0000.json", mode="mobile")
@@ -113,6 +180,27 @@ def test_cli_dbrp_format_mobile(tmp_path, capsys):
 
 
 def test_cli_bad_input_exit_2(tmp_path, capsys):
-    assert main(["scenes", "generate", "--phi", "0.95", "--n", "12", "--count", "1", "-o", str(tmp_path)]) == 2
+    assert (
+        main(
+            [
+                "scenes",
+                "generate",
+                "--phi",
+                "0.95",
+                "--n",
+                "12",
+                "--count",
+                "1",
+                "-o",
+                str(tmp_path),
+            ]
+        )
+        == 2
+    )
     assert "no room" in capsys.readouterr().err
-    assert main(["scenes", "generate", "--phi", "0.2", "--n", "3", "--count", "0", "-o", str(tmp_path)]) == 2
+    assert (
+        main(
+            ["scenes", "generate", "--phi", "0.2", "--n", "3", "--count", "0", "-o", str(tmp_path)]
+        )
+        == 2
+    )

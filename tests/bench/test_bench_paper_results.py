@@ -30,8 +30,10 @@ SAMPLE = DATA / "paper_results_sample.csv"
 def scenes_dir(tmp_path_factory) -> Path:
     """The two test copies laid out like the authors' scenes folder."""
     root = tmp_path_factory.mktemp("paper_scenes")
-    for name, sub in (("paper_phi0.5_g100.100_n5.jsonl", "phi_0.5/g100.100/n5.jsonl"),
-                      ("paper_phi0.2_g101.201_n4.jsonl", "phi_0.2/g101.201/n4.jsonl")):
+    for name, sub in (
+        ("paper_phi0.5_g100.100_n5.jsonl", "phi_0.5/g100.100/n5.jsonl"),
+        ("paper_phi0.2_g101.201_n4.jsonl", "phi_0.2/g101.201/n4.jsonl"),
+    ):
         (root / sub).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy(DATA / name, root / sub)
     return root

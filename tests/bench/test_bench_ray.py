@@ -21,19 +21,39 @@ DATA = Path(__file__).resolve().parents[1] / "data"
 def test_ray_engine_matches_local(tmp_path, monkeypatch):
     here = str(Path(__file__).resolve().parent)
     root = str(Path(__file__).resolve().parents[2])
-    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([here, root, os.environ.get("PYTHONPATH", "")]))
+    monkeypatch.setenv(
+        "PYTHONPATH", os.pathsep.join([here, root, os.environ.get("PYTHONPATH", "")])
+    )
     ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
     try:
         specs = [f"{DATA / 'paper_phi0.5_g100.100_n5.jsonl'}#{k}" for k in range(3)]
         a, b = tmp_path / "ray", tmp_path / "local"
-        run_bench(specs, ["strap"], a, 1.0, engine="ray", planner_fn=toy.direct, progress_stream=io.StringIO())
-        run_bench(specs, ["strap"], b, 1.0, workers=0, planner_fn=toy.direct, progress_stream=io.StringIO())
+        run_bench(
+            specs,
+            ["strap"],
+            a,
+            1.0,
+            engine="ray",
+            planner_fn=toy.direct,
+            progress_stream=io.StringIO(),
+        )
+        run_bench(
+            specs,
+            ["strap"],
+            b,
+            1.0,
+            workers=0,
+            planner_fn=toy.direct,
+            progress_stream=io.StringIO(),
+        )
     finally:
         ray.shutdown()
     drop = ("seconds",)
 
     def rows(d):
-        return sorted(({k: v for k, v in r.items() if k not in drop} for r in read_runs(d / "runs.csv")),
-                      key=lambda r: r["scene"])
+        return sorted(
+            ({k: v for k, v in r.items() if k not in drop} for r in read_runs(d / "runs.csv")),
+            key=lambda r: r["scene"],
+        )
 
     assert rows(a) == rows(b) and len(rows(a)) == 3

@@ -56,8 +56,15 @@ def runs_dir(tmp_path) -> Path:
     shutil.copy(DATA / "paper_phi0.2_g101.201_n4.jsonl", scenes / "n4.jsonl")
     specs = [f"{scenes / 'n4.jsonl'}#{k}" for k in range(8)]
     out = tmp_path / "runs"
-    run_bench(specs, ["strap+ds", "mcts"], out, 1.0, workers=0, planner_fn=toy.direct,
-              progress_stream=io.StringIO())
+    run_bench(
+        specs,
+        ["strap+ds", "mcts"],
+        out,
+        1.0,
+        workers=0,
+        planner_fn=toy.direct,
+        progress_stream=io.StringIO(),
+    )
     return out
 
 
@@ -73,7 +80,11 @@ def test_report_tables_against_the_authors(runs_dir):
     theirs = {pr.scene_id: pr for pr in rep.paper if pr.alg == "StrapGA+S_4b"}
     expect = {"win": 0, "tie": 0, "loss": 0, "both-unsolved": 0}
     for k, r in ours.items():
-        expect[compare(r.cost_paper if r.solved else None, theirs[k].cost if theirs[k].solved else None)] += 1
+        expect[
+            compare(
+                r.cost_paper if r.solved else None, theirs[k].cost if theirs[k].solved else None
+            )
+        ] += 1
     assert w == expect
     md = report_markdown(rep, "t")
     assert "| strap+ds | authors (StrapGA+S_4b) | authors' |" in md
@@ -87,7 +98,21 @@ def test_report_tables_against_the_authors(runs_dir):
 def test_report_cli_writes_markdown_and_pngs(runs_dir, tmp_path, capsys):
     pytest.importorskip("matplotlib")
     out = tmp_path / "docs" / "bench"
-    assert main(["bench", "report", "--runs", str(runs_dir), "--out", str(out), "--paper-results", str(SAMPLE)]) == 0
+    assert (
+        main(
+            [
+                "bench",
+                "report",
+                "--runs",
+                str(runs_dir),
+                "--out",
+                str(out),
+                "--paper-results",
+                str(SAMPLE),
+            ]
+        )
+        == 0
+    )
     assert (out / "report.md").exists()
     for name in ("cost_vs_n.png", "actions_vs_n.png", "seconds_vs_n.png", "anytime.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -95,7 +120,10 @@ def test_report_cli_writes_markdown_and_pngs(runs_dir, tmp_path, capsys):
 
 
 def test_report_bad_input(tmp_path, capsys):
-    assert main(["bench", "report", "--runs", str(tmp_path / "nope"), "--out", str(tmp_path / "o")]) == 2
+    assert (
+        main(["bench", "report", "--runs", str(tmp_path / "nope"), "--out", str(tmp_path / "o")])
+        == 2
+    )
     assert "no such file" in capsys.readouterr().err
     (tmp_path / RUNS_FILE).write_text("a,b\n1,2\n")
     with pytest.raises(BenchError, match="not a runs.csv"):
@@ -111,12 +139,41 @@ def test_bench_cli_end_to_end_with_report(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(runner, "_resolve_planner", lambda fn: fn or toy.direct)
     scenes = DATA / "paper_phi0.5_g100.100_n5.jsonl"
     out, rep = tmp_path / "runs", tmp_path / "rep"
-    args = ["bench", "--scenes", f"{scenes}#0", f"{scenes}#1", "--planners", "strap", "--time-limit", "1",
-            "--workers", "0", "--out", str(out), "--report", str(rep), "--no-figures"]
+    args = [
+        "bench",
+        "--scenes",
+        f"{scenes}#0",
+        f"{scenes}#1",
+        "--planners",
+        "strap",
+        "--time-limit",
+        "1",
+        "--workers",
+        "0",
+        "--out",
+        str(out),
+        "--report",
+        str(rep),
+        "--no-figures",
+    ]
     assert main(args) == 0
     assert len(read_runs(out / RUNS_FILE)) == 2 and (rep / "report.md").exists()
     assert main(args) == 0
     assert "0 runs" in capsys.readouterr().out
-    assert main(["bench", "--scenes", str(scenes), "--planners", "astar", "--time-limit", "1",
-                 "--out", str(out)]) == 2
+    assert (
+        main(
+            [
+                "bench",
+                "--scenes",
+                str(scenes),
+                "--planners",
+                "astar",
+                "--time-limit",
+                "1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 2
+    )
     assert main(["bench", "--scenes", str(scenes), "--out", str(out)]) == 2

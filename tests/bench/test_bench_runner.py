@@ -45,8 +45,16 @@ def rows_of(out: Path) -> list[dict]:
 def test_rows_are_validated_and_complete(tmp_path):
     scenes = one_object_scenes(tmp_path / "phi_0.2" / "g100.100" / "n1")
     out = tmp_path / "runs"
-    s = run_bench([str(scenes)], ["strap", "strap+ds"], out, time_limit=1.0, seeds=[0, 1],
-                  workers=0, planner_fn=toy.direct, progress_stream=io.StringIO())
+    s = run_bench(
+        [str(scenes)],
+        ["strap", "strap+ds"],
+        out,
+        time_limit=1.0,
+        seeds=[0, 1],
+        workers=0,
+        planner_fn=toy.direct,
+        progress_stream=io.StringIO(),
+    )
     assert (s.ran, s.skipped, s.solved, s.failed) == (12, 0, 12, 0)
     rows = rows_of(out)
     assert len(rows) == 12 and list(rows[0].keys()) == list(RUN_COLUMNS)
@@ -72,7 +80,9 @@ def test_resume_skips_finished_runs(tmp_path):
     assert (out / RUNS_FILE).read_text() == before
     s = run_bench([str(scenes)], ["strap", "mcts"], out, 1.0, seeds=[0], **kw)  # only mcts is new
     assert (s.ran, s.skipped) == (2, 2)
-    s = run_bench([str(scenes)], ["strap"], out, 2.0, seeds=[0], **kw)  # another time limit is another run
+    s = run_bench(
+        [str(scenes)], ["strap"], out, 2.0, seeds=[0], **kw
+    )  # another time limit is another run
     assert s.ran == 2
     assert len(rows_of(out)) == 6
 
@@ -93,14 +103,28 @@ def test_torn_last_row_is_rerun(tmp_path):
 def test_invalid_plan_and_crash_are_recorded_failures(tmp_path):
     scenes = one_object_scenes(tmp_path / "s", count=1)
     out = tmp_path / "runs"
-    s = run_bench([str(scenes)], ["strap"], out, 1.0, workers=0, planner_fn=toy.invalid,
-                  progress_stream=io.StringIO())
+    s = run_bench(
+        [str(scenes)],
+        ["strap"],
+        out,
+        1.0,
+        workers=0,
+        planner_fn=toy.invalid,
+        progress_stream=io.StringIO(),
+    )
     assert (s.solved, s.failed) == (0, 1)
     r = rows_of(out)[0]
     assert r["status"] == "invalid" and r["solved"] == "0" and "off the table" in r["reason"]
     assert r["cost"] == ""
-    s = run_bench([str(scenes)], ["mcts"], out, 1.0, workers=0, planner_fn=toy.crash,
-                  progress_stream=io.StringIO())
+    s = run_bench(
+        [str(scenes)],
+        ["mcts"],
+        out,
+        1.0,
+        workers=0,
+        planner_fn=toy.crash,
+        progress_stream=io.StringIO(),
+    )
     r = rows_of(out)[-1]
     assert r["status"] == "error" and "planner exploded" in r["reason"]
 
@@ -108,11 +132,22 @@ def test_invalid_plan_and_crash_are_recorded_failures(tmp_path):
 def test_unsolved_is_not_a_failure(tmp_path):
     # two objects that must swap places: the direct planner is blocked
     scene = load_scene(DATA / "paper_phi0.5_g100.100_n5.jsonl#0")
-    blocked = [k for k in range(40) if not toy.direct(load_scene(DATA / f"paper_phi0.5_g100.100_n5.jsonl#{k}")).solved]
+    blocked = [
+        k
+        for k in range(40)
+        if not toy.direct(load_scene(DATA / f"paper_phi0.5_g100.100_n5.jsonl#{k}")).solved
+    ]
     assert scene and blocked
     out = tmp_path / "runs"
-    s = run_bench([f"{DATA / 'paper_phi0.5_g100.100_n5.jsonl'}#{blocked[0]}"], ["strap"], out, 1.0,
-                  workers=0, planner_fn=toy.direct, progress_stream=io.StringIO())
+    s = run_bench(
+        [f"{DATA / 'paper_phi0.5_g100.100_n5.jsonl'}#{blocked[0]}"],
+        ["strap"],
+        out,
+        1.0,
+        workers=0,
+        planner_fn=toy.direct,
+        progress_stream=io.StringIO(),
+    )
     r = rows_of(out)[0]
     assert (s.solved, s.failed) == (0, 0) and r["status"] == "unsolved" and r["reason"] == "blocked"
     assert (r["phi"], r["scene_id"], r["n"]) == ("0.5", str(blocked[0]), "5")
@@ -121,10 +156,26 @@ def test_unsolved_is_not_a_failure(tmp_path):
 def test_process_pool_gives_the_same_rows(tmp_path):
     scenes = one_object_scenes(tmp_path / "s", count=3)
     a, b = tmp_path / "inline", tmp_path / "pool"
-    run_bench([str(scenes)], ["strap"], a, 1.0, workers=0, planner_fn=toy.direct, progress_stream=io.StringIO())
+    run_bench(
+        [str(scenes)],
+        ["strap"],
+        a,
+        1.0,
+        workers=0,
+        planner_fn=toy.direct,
+        progress_stream=io.StringIO(),
+    )
     err = io.StringIO()
-    run_bench([str(scenes)], ["strap"], b, 1.0, workers=2, planner_fn=toy.direct, progress_stream=err,
-              max_tasks_per_child=1)
+    run_bench(
+        [str(scenes)],
+        ["strap"],
+        b,
+        1.0,
+        workers=2,
+        planner_fn=toy.direct,
+        progress_stream=err,
+        max_tasks_per_child=1,
+    )
     key = lambda r: r["scene"]  # noqa: E731
     strip = ("seconds",)
     ra = [{k: v for k, v in r.items() if k not in strip} for r in sorted(rows_of(a), key=key)]
@@ -135,10 +186,21 @@ def test_process_pool_gives_the_same_rows(tmp_path):
 
 def test_mode_override_and_dbrp_files(tmp_path):
     folder = tmp_path / "d"
-    save_scene(generate_scene(GenerateConfig(phi=0.05, n=1, grid=(100, 100)), 0, 0), folder / "a.scene.json")
+    save_scene(
+        generate_scene(GenerateConfig(phi=0.05, n=1, grid=(100, 100)), 0, 0),
+        folder / "a.scene.json",
+    )
     out = tmp_path / "runs"
-    run_bench([str(folder)], ["strap"], out, 1.0, mode="mobile", workers=0, planner_fn=toy.direct,
-              progress_stream=io.StringIO())
+    run_bench(
+        [str(folder)],
+        ["strap"],
+        out,
+        1.0,
+        mode="mobile",
+        workers=0,
+        planner_fn=toy.direct,
+        progress_stream=io.StringIO(),
+    )
     r = rows_of(out)[0]
     assert r["mode"] == "mobile" and r["phi"] == "0.05"  # no phi_ in the path: the scene's density
     assert r["cost_paper"] != "" and r["cost"] != ""
@@ -149,9 +211,18 @@ def test_bad_inputs_name_the_problem(tmp_path):
         parse_planners("strap,astar", known=("strap",))
     with pytest.raises(BenchError, match="no scene files"):
         run_bench([str(tmp_path)], ["strap"], tmp_path / "o", 1.0, workers=0, planner_fn=toy.direct)
-    (tmp_path / "bad.json").write_text('{"format": "dbrp-scene/1", "table": {"size": [1, 1]}, "objects": []}')
+    (tmp_path / "bad.json").write_text(
+        '{"format": "dbrp-scene/1", "table": {"size": [1, 1]}, "objects": []}'
+    )
     with pytest.raises(BenchError, match="bad.json"):
-        run_bench([str(tmp_path / "bad.json")], ["strap"], tmp_path / "o", 1.0, workers=0, planner_fn=toy.direct)
+        run_bench(
+            [str(tmp_path / "bad.json")],
+            ["strap"],
+            tmp_path / "o",
+            1.0,
+            workers=0,
+            planner_fn=toy.direct,
+        )
     with pytest.raises(BenchError, match="time-limit"):
         run_bench([str(tmp_path)], ["strap"], tmp_path / "o", 0.0)
 

@@ -24,7 +24,9 @@ def make_session(tmp_path):
     made = []
 
     def make(name: str = "session", driver=None, **cfg) -> Session:
-        s = Session.create(tmp_path / name, ConnectConfig(driver="serial", port="fake", task=str(DEMO), **cfg))
+        s = Session.create(
+            tmp_path / name, ConnectConfig(driver="serial", port="fake", task=str(DEMO), **cfg)
+        )
         s.attach_driver(driver or FakeDriver())
         made.append(s)
         return s

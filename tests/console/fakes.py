@@ -12,8 +12,9 @@ from drivers.base import DriverError, Step, StepReport, StepStatus
 class FakeDriver:
     name = "fake"
 
-    def __init__(self, step_seconds: float = 0.0, fail_at: set[int] | None = None,
-                 hold_on_stop: bool = False) -> None:
+    def __init__(
+        self, step_seconds: float = 0.0, fail_at: set[int] | None = None, hold_on_stop: bool = False
+    ) -> None:
         self.step_seconds = step_seconds
         self.fail_at = set(fail_at or ())
         self.hold_on_stop = hold_on_stop  # a stop mid-step leaves the object in the gripper
@@ -46,18 +47,36 @@ class FakeDriver:
                 self.started.clear()
                 if self.hold_on_stop:
                     self.holding = step.object
-                return StepReport(step.index, StepStatus.INTERRUPTED, "stopped by the operator",
-                                  time.monotonic() - t0, self._pos, [(sent, "ok"), ("M112", "stopped")])
+                return StepReport(
+                    step.index,
+                    StepStatus.INTERRUPTED,
+                    "stopped by the operator",
+                    time.monotonic() - t0,
+                    self._pos,
+                    [(sent, "ok"), ("M112", "stopped")],
+                )
             time.sleep(0.005)
         self.started.clear()
         if step.index in self.fail_at:
             self.fail_at.discard(step.index)
-            return StepReport(step.index, StepStatus.FAILED, "gripper lost the object",
-                              time.monotonic() - t0, self._pos, [(sent, "error: grip")])
+            return StepReport(
+                step.index,
+                StepStatus.FAILED,
+                "gripper lost the object",
+                time.monotonic() - t0,
+                self._pos,
+                [(sent, "error: grip")],
+            )
         self._pos = (step.place[0], step.place[1], step.travel_z)
         self.executed.append(step.index)
-        return StepReport(step.index, StepStatus.DONE, "", time.monotonic() - t0, self._pos,
-                          [(sent, "ok"), (f"G1 X{step.place[0]:.3f} Y{step.place[1]:.3f}", "ok")])
+        return StepReport(
+            step.index,
+            StepStatus.DONE,
+            "",
+            time.monotonic() - t0,
+            self._pos,
+            [(sent, "ok"), (f"G1 X{step.place[0]:.3f} Y{step.place[1]:.3f}", "ok")],
+        )
 
     def stop(self) -> None:
         self.stops += 1

@@ -34,8 +34,9 @@ async def running(pilot, session, timeout: float = 5.0) -> None:
         if session.running is not None:
             return
         await pilot.pause(0.005)
-    raise AssertionError(f"the step never started: {message(pilot.app)}; "
-                         f"{[s.status for s in session.segment.steps]}")
+    raise AssertionError(
+        f"the step never started: {message(pilot.app)}; {[s.status for s in session.segment.steps]}"
+    )
 
 
 async def command(pilot, line: str) -> None:
@@ -73,12 +74,16 @@ async def _test_workflow_abort_resume_finish(tmp_path):
         await pilot.pause()
         assert "captured both arrangements" in message(app), message(app)
         assert {o.source for o in session.draft.initial} == {"stand-in ground truth"}
-        assert (root / "images" / "initial.png").is_file() and (root / "images" / "target.png").is_file()
+        assert (root / "images" / "initial.png").is_file() and (
+            root / "images" / "target.png"
+        ).is_file()
         await pilot.press("f4")
         await pilot.pause()
         # change a class (the pair then disagrees, which the console says at once)
         await command(pilot, "class mug-1 paper-cup")
-        assert "class paper-cup but its target 'mug-1' is a mug" in str(app.screen.query_one("#problems").render())
+        assert "class paper-cup but its target 'mug-1' is a mug" in str(
+            app.screen.query_one("#problems").render()
+        )
         await pilot.press("t")
         await command(pilot, "class mug-1 paper-cup")
         # a stack relation in the target arrangement
@@ -87,7 +92,9 @@ async def _test_workflow_abort_resume_finish(tmp_path):
         # an overlap the console flags, then fixed
         await pilot.press("t")
         await command(pilot, "move fork-1 0.16 0.16")
-        assert "overlapping footprints in initial" in str(app.screen.query_one("#problems").render())
+        assert "overlapping footprints in initial" in str(
+            app.screen.query_one("#problems").render()
+        )
         await pilot.press("c")
         await pilot.pause()
         assert app.current_mode == "correct" and "not valid yet" in message(app)
@@ -131,8 +138,10 @@ async def _test_workflow_abort_resume_finish(tmp_path):
         await app2.workers.wait_for_complete()
         await pilot.pause()
         assert app2.current_mode == "execute"
-        assert robots[-1].scene.obj(resumed.segment.steps[0].action.object).start.at == \
-            resumed.segment.steps[0].action.to
+        assert (
+            robots[-1].scene.obj(resumed.segment.steps[0].action.object).start.at
+            == resumed.segment.steps[0].action.to
+        )
         await pilot.press("t")  # retry the interrupted step
         await app2.workers.wait_for_complete()
         await pilot.pause()
@@ -141,7 +150,9 @@ async def _test_workflow_abort_resume_finish(tmp_path):
         await pilot.pause()
         assert app2.current_mode == "finish"
         summary = str(app2.screen.query_one("#summary").render())
-        assert "goal: reached" in summary and "stand-in table: all 6 objects at their goals" in summary
+        assert (
+            "goal: reached" in summary and "stand-in table: all 6 objects at their goals" in summary
+        )
     assert [s.attempts for s in resumed.segment.steps][0] == 1
 
 
@@ -226,7 +237,9 @@ async def _test_failures_keep_the_console_up(tmp_path):
         raise RuntimeError("planner bug")
 
     root = tmp_path / "e"
-    session = Session.create(root, ConnectConfig(driver="sim", task=str(DEMO)), planner_fn=broken_planner)
+    session = Session.create(
+        root, ConnectConfig(driver="sim", task=str(DEMO)), planner_fn=broken_planner
+    )
     app = ConsoleApp(session, driver_factory=lambda cfg, scene: robots.pop(0))
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.press("c")
@@ -248,7 +261,9 @@ async def _test_failures_keep_the_console_up(tmp_path):
         app.screen.action_plan()
         await settle(pilot)
         assert app.is_running
-        assert "planner strap+ds: unexpected RuntimeError: planner bug" in message(app), message(app)
+        assert "planner strap+ds: unexpected RuntimeError: planner bug" in message(app), message(
+            app
+        )
     review = read_recording(session_recordings(root))
     assert any(e.kind == "error" and "planner bug" in e.text for e in review.events)
 
@@ -269,7 +284,9 @@ async def _test_release_after_an_abort_and_replan_blocks_steps(tmp_path):
         return real_plan(*a, **kw)
 
     robot = FakeDriver(step_seconds=10.0, hold_on_stop=True)
-    session = Session.create(tmp_path / "r", ConnectConfig(driver="sim", task=str(DEMO)), planner_fn=planner)
+    session = Session.create(
+        tmp_path / "r", ConnectConfig(driver="sim", task=str(DEMO)), planner_fn=planner
+    )
     app = ConsoleApp(session, driver_factory=lambda cfg, scene: robot)
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.press("c")
@@ -305,5 +322,9 @@ async def _test_release_after_an_abort_and_replan_blocks_steps(tmp_path):
         assert robot.executed == [0]
         gate.set()
         await settle(pilot)
-        assert len(session.segments) == 2 and "replanned with strap+ds" in message(app), message(app)
-    assert threading.get_ident() not in robot.position_threads  # the UI thread never asked the robot
+        assert len(session.segments) == 2 and "replanned with strap+ds" in message(app), message(
+            app
+        )
+    assert (
+        threading.get_ident() not in robot.position_threads
+    )  # the UI thread never asked the robot

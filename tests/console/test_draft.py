@@ -23,7 +23,9 @@ def test_unknown_class_is_refused_and_names_object_and_field(demo_scene):
 def test_class_mismatch_between_pair_is_a_problem(demo_scene):
     d = Draft.from_scene(demo_scene)
     d.set_field("initial", "mug-1", "cls", "paper-cup")
-    assert any("'mug-1': class paper-cup but its target 'mug-1' is a mug" in p for p in d.problems())
+    assert any(
+        "'mug-1': class paper-cup but its target 'mug-1' is a mug" in p for p in d.problems()
+    )
     d.set_field("target", "mug-1", "cls", "paper-cup")
     assert d.problems() == []
     assert d.to_scene().obj("mug-1").cls == "paper-cup"
@@ -51,7 +53,9 @@ def test_off_table_and_bad_numbers(demo_scene):
 def test_stack_relations_add_remove_and_stability(demo_scene):
     d = Draft.from_scene(demo_scene)
     d.set_on("target", "apple-1", "bowl-1")  # high-mass may not stand on a secondary base
-    assert any("unstable stack in target: a apple may not stand on a bowl" in p for p in d.problems())
+    assert any(
+        "unstable stack in target: a apple may not stand on a bowl" in p for p in d.problems()
+    )
     d.set_on("target", "apple-1", None)
     d.set_on("target", "apple-1", "box-1")
     assert d.problems() == []
@@ -91,8 +95,9 @@ def test_draft_file_round_trip(demo_scene):
         Draft.from_dict({"name": "x"}, "draft.json")
 
 
-@pytest.mark.parametrize("field, value", [("x", float("nan")), ("y", float("inf")), ("w", 0.0),
-                                          ("h", float("-inf"))])
+@pytest.mark.parametrize(
+    "field, value", [("x", float("nan")), ("y", float("inf")), ("w", 0.0), ("h", float("-inf"))]
+)
 def test_add_refuses_non_finite_numbers(demo_scene, field, value):
     d = Draft.from_scene(demo_scene)
     obj = DraftObject("cube-9", "box", 0.5, 0.5, 0.1, 0.1)
@@ -105,5 +110,7 @@ def test_add_refuses_non_finite_numbers(demo_scene, field, value):
 def test_draft_file_with_nan_names_the_file_object_and_field(demo_scene):
     data = Draft.from_scene(demo_scene).to_dict()
     data["initial"][1]["y"] = float("nan")
-    with pytest.raises(DraftError, match=r"draft.json: initial object 'spoon-1': y: must be a finite number"):
+    with pytest.raises(
+        DraftError, match=r"draft.json: initial object 'spoon-1': y: must be a finite number"
+    ):
         Draft.from_dict(data, "s/draft.json")

@@ -14,7 +14,9 @@ def test_map_draws_objects_stacks_and_real_overlaps_only():
     assert len(lines) == 12 and all(len(line) == 22 for line in lines)
     assert "A" in text and "C" in text and "B" in text and "!" not in text
     # y runs bottom to top: the box (y = 0.75) is drawn above the bowl (y = 0.15)
-    assert min(i for i, ln in enumerate(lines) if "C" in ln) < min(i for i, ln in enumerate(lines) if "A" in ln)
+    assert min(i for i, ln in enumerate(lines) if "C" in ln) < min(
+        i for i, ln in enumerate(lines) if "A" in ln
+    )
     # neighbours sharing a coarse terminal cell are not an overlap; a real one is
     near = MapItem("apple-1", "apple", 0.265, 0.15, 0.07, 0.07)
     assert "!" not in render_map([a, near], (1.0, 1.0), 5, 5).plain

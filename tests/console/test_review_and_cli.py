@@ -19,8 +19,11 @@ from tests.console.fakes import FakeDriver
 def test_headless_run_and_review(tmp_path):
     out = io.StringIO()
     root = tmp_path / "run"
-    code = run_headless(RunOptions(driver="serial", port="fake", scene=str(DEMO), session_dir=str(root)),
-                        out, driver=FakeDriver())
+    code = run_headless(
+        RunOptions(driver="serial", port="fake", scene=str(DEMO), session_dir=str(root)),
+        out,
+        driver=FakeDriver(),
+    )
     assert code == 0, out.getvalue()
     assert "goal: reached" in out.getvalue()
 
@@ -46,8 +49,11 @@ def test_headless_run_and_review(tmp_path):
 
 def test_failed_step_gives_exit_1(tmp_path):
     out = io.StringIO()
-    code = run_headless(RunOptions(driver="serial", port="fake", scene=str(DEMO),
-                                   session_dir=str(tmp_path / "s")), out, driver=FakeDriver(fail_at={2}))
+    code = run_headless(
+        RunOptions(driver="serial", port="fake", scene=str(DEMO), session_dir=str(tmp_path / "s")),
+        out,
+        driver=FakeDriver(fail_at={2}),
+    )
     assert code == 1
     assert "step 3/5 failed" in out.getvalue()
 
@@ -57,8 +63,21 @@ def test_cli_refuses_without_yes_and_names_bad_inputs(tmp_path, capsys):
     assert "add --yes" in capsys.readouterr().err
     assert dbrp(["run", "--driver", "sim", "--scene", str(tmp_path / "none.json"), "--yes"]) == 2
     assert "none.json: no such file" in capsys.readouterr().err
-    assert dbrp(["run", "--driver", "serial", "--scene", str(DEMO), "--yes",
-                 "--session-dir", str(tmp_path / "s")]) == 2
+    assert (
+        dbrp(
+            [
+                "run",
+                "--driver",
+                "serial",
+                "--scene",
+                str(DEMO),
+                "--yes",
+                "--session-dir",
+                str(tmp_path / "s"),
+            ]
+        )
+        == 2
+    )
     assert "give the port URL" in capsys.readouterr().err
     assert dbrp(["review", str(tmp_path / "missing.rrd")]) == 2
     assert "missing.rrd: no such file" in capsys.readouterr().err
@@ -70,8 +89,14 @@ def test_cli_refuses_without_yes_and_names_bad_inputs(tmp_path, capsys):
 
 def test_review_command_prints_steps(tmp_path, capsys):
     root = tmp_path / "r"
-    assert run_headless(RunOptions(driver="serial", port="fake", scene=str(DEMO), session_dir=str(root)),
-                        io.StringIO(), driver=FakeDriver()) == 0
+    assert (
+        run_headless(
+            RunOptions(driver="serial", port="fake", scene=str(DEMO), session_dir=str(root)),
+            io.StringIO(),
+            driver=FakeDriver(),
+        )
+        == 0
+    )
     assert dbrp(["review", str(root / "recording.rrd")]) == 0
     text = capsys.readouterr().out
     assert "== setup (before execution)" in text and "== finish" in text
@@ -80,25 +105,43 @@ def test_review_command_prints_steps(tmp_path, capsys):
 
 def test_dbrp_run_on_the_standin_reaches_the_goal_and_records_images(tmp_path, capsys):
     root = tmp_path / "sim"
-    assert dbrp(["run", "--driver", "sim", "--scene", str(DEMO), "--session-dir", str(root), "--yes"]) == 0
+    assert (
+        dbrp(["run", "--driver", "sim", "--scene", str(DEMO), "--session-dir", str(root), "--yes"])
+        == 0
+    )
     out = capsys.readouterr().out
     assert "stand-in table: all 6 objects at their goals" in out
     review = read_recording(session_recordings(root))
-    assert sorted(review.images[0]) == ["/camera/initial/image 640x640", "/camera/target/image 640x640"]
+    assert sorted(review.images[0]) == [
+        "/camera/initial/image 640x640",
+        "/camera/target/image 640x640",
+    ]
     assert "/camera/initial/detections" in review.entities and "/table/initial" in review.entities
     assert "/stacks/target" in review.entities and "/plan/path" in review.entities
     assert any(e.kind == "finish" and "goal reached" in e.text for e in review.events)
 
 
 def test_run_refuses_bad_planner_time_limit_and_viewer_url(tmp_path, capsys):
-    base = ["run", "--driver", "sim", "--scene", str(DEMO), "--yes", "--session-dir", str(tmp_path / "s")]
+    base = [
+        "run",
+        "--driver",
+        "sim",
+        "--scene",
+        str(DEMO),
+        "--yes",
+        "--session-dir",
+        str(tmp_path / "s"),
+    ]
     with pytest.raises(SystemExit) as exc:
         dbrp(base + ["--planner", "bogus"])
     assert exc.value.code == 2 and "--planner: invalid choice: 'bogus'" in capsys.readouterr().err
     assert dbrp(base + ["-t", "nan"]) == 2
     assert "--time-limit: must be a positive number of seconds, got nan" in capsys.readouterr().err
     assert dbrp(base + ["--connect", "localhost:9876"]) == 2
-    assert "dbrp run: --connect: 'localhost:9876': the scheme must be one of rerun://" in capsys.readouterr().err
+    assert (
+        "dbrp run: --connect: 'localhost:9876': the scheme must be one of rerun://"
+        in capsys.readouterr().err
+    )
     assert not (tmp_path / "s").exists()
 
 

@@ -17,10 +17,15 @@ from planning.validate import replay
 from tests.console.conftest import DEMO
 from tests.console.fakes import FailingConnectDriver, FakeDriver, ReachDriver
 
-FAR_SCENE = {"format": "dbrp-scene/1", "name": "far", "table": {"size": [2.0, 2.0], "resolution": 0.01},
-             "robot": {"mode": "stationary", "pick_place_cost": 0.2},
-             "objects": [{"id": "box-1", "class": "box", "start": {"at": [0.5, 0.5]},
-                          "goal": {"at": [1.8, 1.8]}}]}
+FAR_SCENE = {
+    "format": "dbrp-scene/1",
+    "name": "far",
+    "table": {"size": [2.0, 2.0], "resolution": 0.01},
+    "robot": {"mode": "stationary", "pick_place_cost": 0.2},
+    "objects": [
+        {"id": "box-1", "class": "box", "start": {"at": [0.5, 0.5]}, "goal": {"at": [1.8, 1.8]}}
+    ],
+}
 
 
 def planned(make_session, driver=None, name="session"):
@@ -43,8 +48,13 @@ def test_full_run_reaches_goal_and_saves_everything(make_session):
     assert summary.cost_executed == pytest.approx(summary.cost_planned)
     data = json.loads((s.store.root / "session.json").read_text())
     assert [st["status"] for st in data["segments"][0]["steps"]] == ["done"] * len(s.segment.steps)
-    for name in ("scene.scene.json", "draft.json", "segment-0.plan.json", "plans/strap+ds.1.plan.json",
-                 "recording.rrd"):
+    for name in (
+        "scene.scene.json",
+        "draft.json",
+        "segment-0.plan.json",
+        "plans/strap+ds.1.plan.json",
+        "recording.rrd",
+    ):
         assert (s.store.root / name).is_file(), name
 
 
@@ -129,7 +139,9 @@ def test_confirming_an_invalid_draft_names_the_problem(make_session):
     s.load_scene_file(s.config.task)
     s.edit("set_field", "initial", "apple-1", "x", "0.15")
     s.edit("set_field", "initial", "apple-1", "y", "0.15")
-    with pytest.raises(SessionError, match="'bowl-1' and 'apple-1': overlapping footprints in initial"):
+    with pytest.raises(
+        SessionError, match="'bowl-1' and 'apple-1': overlapping footprints in initial"
+    ):
         s.confirm_scene()
     assert json.loads((s.store.root / "corrections.json").read_text())[-1]["problems"] == 1
 
@@ -137,8 +149,10 @@ def test_confirming_an_invalid_draft_names_the_problem(make_session):
 def test_bad_scene_file_and_bad_folder_give_clear_messages(make_session, tmp_path):
     s = make_session()
     bad = tmp_path / "bad.scene.json"
-    bad.write_text('{"format": "dbrp-scene/1", "table": {"size": [1, 1]}, "objects": '
-                   '[{"id": "x", "class": "teapot", "start": {"at": [0.5, 0.5]}, "goal": {"at": [0.5, 0.5]}}]}')
+    bad.write_text(
+        '{"format": "dbrp-scene/1", "table": {"size": [1, 1]}, "objects": '
+        '[{"id": "x", "class": "teapot", "start": {"at": [0.5, 0.5]}, "goal": {"at": [0.5, 0.5]}}]}'
+    )
     with pytest.raises(SessionError, match=r"bad.scene.json: object 'x': unknown class 'teapot'"):
         s.load_scene_file(bad)
     with pytest.raises(SessionFileError, match="session.json: missing"):
@@ -183,8 +197,13 @@ def test_replan_choose_skip_retry_refused_while_a_step_runs(make_session):
     drv = FakeDriver(step_seconds=5.0)
     s = planned(make_session, driver=drv)
     worker = running_step(s, drv)
-    for op in (lambda: s.replan("strap+ds", 1.0), lambda: s.choose_plan("strap+ds"), s.skip, s.retry,
-               s.release):
+    for op in (
+        lambda: s.replan("strap+ds", 1.0),
+        lambda: s.choose_plan("strap+ds"),
+        s.skip,
+        s.retry,
+        s.release,
+    ):
         with pytest.raises(SessionError, match="a step is running"):
             op()
     s.abort()
@@ -221,16 +240,22 @@ def test_non_finite_coordinates_are_refused_with_object_and_field(make_session):
     s = make_session()
     s.load_scene_file(s.config.task)
     before = len(s.corrections)
-    with pytest.raises(DraftError, match=r"initial object 'box-2': x: must be a finite number, got nan"):
+    with pytest.raises(
+        DraftError, match=r"initial object 'box-2': x: must be a finite number, got nan"
+    ):
         apply_command(s, "initial", "add box nan 0.1")
-    with pytest.raises(DraftError, match=r"target object 'apple-2': y: must be a finite number, got inf"):
+    with pytest.raises(
+        DraftError, match=r"target object 'apple-2': y: must be a finite number, got inf"
+    ):
         apply_command(s, "target", "add apple 0.2 inf")
     assert len(s.corrections) == before and s.problems() == []
 
 
 def test_bad_viewer_url_is_refused_before_any_folder_is_made(tmp_path):
-    for url, why in (("bogus", "the scheme must be one of rerun://"),
-                     ("rerun+http://127.0.0.1:9876", "the path must be /proxy")):
+    for url, why in (
+        ("bogus", "the scheme must be one of rerun://"),
+        ("rerun+http://127.0.0.1:9876", "the path must be /proxy"),
+    ):
         with pytest.raises(SessionError, match=re.escape(f"--connect: '{url}': {why}")):
             Session.create(tmp_path / "v", ConnectConfig(), connect_viewer=url)
     assert not (tmp_path / "v").exists()
@@ -274,10 +299,15 @@ def test_unreachable_plan_is_refused_before_anything_is_sent(make_session, tmp_p
     s.load_scene_file(far)
     s.confirm_scene()
     assert s.plan("strap+ds", 2.0).plan is not None
-    with pytest.raises(SessionError, match=r"the strap\+ds plan leaves the robot's reach, nothing was sent: "
-                                           r"step 1: point 'over place' at table \(1.800, 1.800, 0.150\) m"):
+    with pytest.raises(
+        SessionError,
+        match=r"the strap\+ds plan leaves the robot's reach, nothing was sent: "
+        r"step 1: point 'over place' at table \(1.800, 1.800, 0.150\) m",
+    ):
         s.choose_plan("strap+ds")
-    assert drv.checked == [1] and s.segments == [] and drv.executed == [] and not drv.started.is_set()
+    assert (
+        drv.checked == [1] and s.segments == [] and drv.executed == [] and not drv.started.is_set()
+    )
 
 
 def test_the_demo_plan_passes_the_workspace_check(make_session):
@@ -302,7 +332,9 @@ def test_every_plan_file_is_kept_and_resume_loads_the_latest(make_session):
     first = s.plan("strap+ds", 1.0, seed=0).plan
     second = s.plan("strap+ds", 1.0, seed=1).plan
     root = s.store.root
-    assert (root / "plans/strap+ds.1.plan.json").is_file() and (root / "plans/strap+ds.2.plan.json").is_file()
+    assert (root / "plans/strap+ds.1.plan.json").is_file() and (
+        root / "plans/strap+ds.2.plan.json"
+    ).is_file()
     assert first is not None and second is not None
     s.close()
     r = Session.resume(root)
@@ -322,18 +354,40 @@ def broken_copy(make_session, edit):
     return root
 
 
-@pytest.mark.parametrize("edit, message", [
-    (lambda root, d: d.update(stage="bogus"), r"session.json: stage: 'bogus' is not one of connect, capture"),
-    (lambda root, d: d.update(config=None), r"session.json: config: bad or missing"),
-    (lambda root, d: d.update(started="soon"), r"session.json: started: bad or missing \(ValueError"),
-    (lambda root, d: d["segments"][0].update(steps=[]), r"segments\[0\] has 0 step states for 5 actions"),
-    (lambda root, d: d["segments"][0].update(steps=[{"status": "done"}] * 5),
-     r"session.json: segments\[0\]: bad or missing \(KeyError: 'index'\)"),
-    (lambda root, d: d["segments"].append("junk"), r"session.json: segments\[1\]: bad or missing"),
-    (lambda root, d: (root / "segment-0.plan.json").write_text('{"format": "nope"}'),
-     r"segment-0.plan.json: not a dbrp-plan/1 file"),
-    (lambda root, d: (root / "draft.json").write_text('{"name": 3}'), r"draft.json: not a valid draft"),
-])
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (
+            lambda root, d: d.update(stage="bogus"),
+            r"session.json: stage: 'bogus' is not one of connect, capture",
+        ),
+        (lambda root, d: d.update(config=None), r"session.json: config: bad or missing"),
+        (
+            lambda root, d: d.update(started="soon"),
+            r"session.json: started: bad or missing \(ValueError",
+        ),
+        (
+            lambda root, d: d["segments"][0].update(steps=[]),
+            r"segments\[0\] has 0 step states for 5 actions",
+        ),
+        (
+            lambda root, d: d["segments"][0].update(steps=[{"status": "done"}] * 5),
+            r"session.json: segments\[0\]: bad or missing \(KeyError: 'index'\)",
+        ),
+        (
+            lambda root, d: d["segments"].append("junk"),
+            r"session.json: segments\[1\]: bad or missing",
+        ),
+        (
+            lambda root, d: (root / "segment-0.plan.json").write_text('{"format": "nope"}'),
+            r"segment-0.plan.json: not a dbrp-plan/1 file",
+        ),
+        (
+            lambda root, d: (root / "draft.json").write_text('{"name": 3}'),
+            r"draft.json: not a valid draft",
+        ),
+    ],
+)
 def test_malformed_session_folder_names_the_file_and_field(make_session, edit, message):
     root = broken_copy(make_session, edit)
     with pytest.raises(SessionFileError, match=message):

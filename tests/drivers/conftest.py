@@ -15,8 +15,12 @@ FAST = 0.02  # emulator time scale: a 1 m move takes ~70 ms
 
 
 def fast_profile(ack_timeout: float = 0.4, retries: int = 3, error_grace: float = 0.2):
-    return replace(default_profile(), link=LinkSettings(ack_timeout=ack_timeout, retries=retries,
-                                                        error_grace=error_grace, home_timeout=1.0))
+    return replace(
+        default_profile(),
+        link=LinkSettings(
+            ack_timeout=ack_timeout, retries=retries, error_grace=error_grace, home_timeout=1.0
+        ),
+    )
 
 
 @pytest.fixture
@@ -25,11 +29,22 @@ def rig():
     everything started is stopped afterwards."""
     started = []
 
-    def make(faults: Faults | None = None, profile=None, busy_interval: float = 0.1, time_scale: float = FAST,
-             tcp: bool = False, home: bool = True):
+    def make(
+        faults: Faults | None = None,
+        profile=None,
+        busy_interval: float = 0.1,
+        time_scale: float = FAST,
+        tcp: bool = False,
+        home: bool = True,
+    ):
         profile = profile or fast_profile()
-        em = start_emulator(profile, faults, time_scale=time_scale, busy_interval=busy_interval,
-                            tcp_port=0 if tcp else None)
+        em = start_emulator(
+            profile,
+            faults,
+            time_scale=time_scale,
+            busy_interval=busy_interval,
+            tcp_port=0 if tcp else None,
+        )
         log: list[tuple[str, str]] = []
         drv = DeltaSerialDriver(em.url, profile, on_line=lambda d, t: log.append((d, t)))
         started.append((em, drv))

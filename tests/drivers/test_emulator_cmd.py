@@ -17,8 +17,14 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def _start(*args):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.Popen([sys.executable, "-m", "dbrp_console.cli", "emulator", *args], cwd=ROOT, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "dbrp_console.cli", "emulator", *args],
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _serve_one_step(proc):
@@ -43,14 +49,19 @@ def test_emulator_process_on_a_pty():
 
 
 def test_emulator_process_on_tcp_with_faults():
-    url, rep = _serve_one_step(_start("--tcp", "0", "--time-scale", "0.02", "--garble", "0.1", "--seed", "4"))
+    url, rep = _serve_one_step(
+        _start("--tcp", "0", "--time-scale", "0.02", "--garble", "0.1", "--seed", "4")
+    )
     assert url.startswith("socket://127.0.0.1:")
     assert rep.status is StepStatus.DONE, rep.message
 
 
 def test_bad_options_are_named():
-    for args, msg in ((["--drop-ack", "1.5"], "--drop-ack"), (["--profile", "/nope.toml"], "/nope.toml"),
-                      (["--time-scale", "0"], "--time-scale")):
+    for args, msg in (
+        (["--drop-ack", "1.5"], "--drop-ack"),
+        (["--profile", "/nope.toml"], "/nope.toml"),
+        (["--time-scale", "0"], "--time-scale"),
+    ):
         proc = _start(*args)
         out, err = proc.communicate(timeout=20)
         assert proc.returncode == 2 and msg in err and "Traceback" not in err

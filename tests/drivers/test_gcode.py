@@ -23,8 +23,13 @@ def test_unframe_detects_corruption_and_reads_numbers():
 
 
 def test_words_and_position_and_reply_kinds():
-    assert gcode.words("G1 X1.5 Y-2 Z-900 F3000 ; comment") == ("G1", {"X": 1.5, "Y": -2.0, "Z": -900.0, "F": 3000.0})
-    assert gcode.parse_position(["echo:x", "X:1.00 Y:-2.50 Z:-900.00 E:0.00 Count A:1 B:2 C:3"]) == (1.0, -2.5, -900.0)
+    assert gcode.words("G1 X1.5 Y-2 Z-900 F3000 ; comment") == (
+        "G1",
+        {"X": 1.5, "Y": -2.0, "Z": -900.0, "F": 3000.0},
+    )
+    assert gcode.parse_position(
+        ["echo:x", "X:1.00 Y:-2.50 Z:-900.00 E:0.00 Count A:1 B:2 C:3"]
+    ) == (1.0, -2.5, -900.0)
     assert gcode.resend_line("Resend: 12") == 12 and gcode.resend_line("rs N7") == 7
     assert gcode.is_ok("ok") and gcode.is_ok("ok T:20") and not gcode.is_ok("okay")
     assert gcode.is_busy("echo:busy: processing")

@@ -33,8 +33,10 @@ def test_symmetric_point_gives_equal_angles_and_known_height():
     # equal angles theta put the effector on the axis: check one value by hand.
     g = DeltaGeometry(400, 100, 500, 1100, tool_offset=0)
     th = np.radians(30.0)
-    r = (400 - 100) / (2 * np.sqrt(3)) + 500 * np.cos(th)  # horizontal elbow-to-effector-joint offset
-    z = -500 * np.sin(th) - np.sqrt(1100 ** 2 - r ** 2)
+    r = (400 - 100) / (2 * np.sqrt(3)) + 500 * np.cos(
+        th
+    )  # horizontal elbow-to-effector-joint offset
+    z = -500 * np.sin(th) - np.sqrt(1100**2 - r**2)
     np.testing.assert_allclose(forward(g, [30.0, 30.0, 30.0]), [0, 0, z], atol=1e-9)
 
 

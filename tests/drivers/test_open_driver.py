@@ -33,12 +33,19 @@ def test_sim_and_serial_by_name():
     assert isinstance(ser, Driver) and ser.port_url == "loop://"
 
 
-@pytest.mark.parametrize("name,kw,msg", [
-    ("robot", {}, "unknown driver 'robot'"),
-    ("sim", {}, "needs a scene"),
-    ("serial", {"baud": 9600}, "unknown option(s) baud"),
-    ("serial", {"profile": "/nonexistent/robot.toml"}, "cannot read robot profile /nonexistent/robot.toml"),
-])
+@pytest.mark.parametrize(
+    "name,kw,msg",
+    [
+        ("robot", {}, "unknown driver 'robot'"),
+        ("sim", {}, "needs a scene"),
+        ("serial", {"baud": 9600}, "unknown option(s) baud"),
+        (
+            "serial",
+            {"profile": "/nonexistent/robot.toml"},
+            "cannot read robot profile /nonexistent/robot.toml",
+        ),
+    ],
+)
 def test_bad_requests_are_clear(name, kw, msg):
     with pytest.raises(DriverError) as err:
         drivers.open_driver(name, **kw)

@@ -1,6 +1,5 @@
 """Robot profiles (clear errors naming file and field) and the workspace check."""
 
-
 import numpy as np
 import pytest
 
@@ -14,8 +13,12 @@ PROFILE = load_profile()
 def test_bundled_profile_reaches_the_whole_1m_table_up_to_450mm():
     xs = np.linspace(0.0, 1.0, 41)
     X, Y, Z = np.meshgrid(xs, xs, np.linspace(0.0, 0.45, 10), indexing="ij")
-    pts = np.array([PROFILE.calibration.to_robot(x, y, z) for x, y, z in
-                    zip(X.ravel(), Y.ravel(), Z.ravel(), strict=True)])
+    pts = np.array(
+        [
+            PROFILE.calibration.to_robot(x, y, z)
+            for x, y, z in zip(X.ravel(), Y.ravel(), Z.ravel(), strict=True)
+        ]
+    )
     assert reachable_mask(PROFILE, pts).all()
 
 
@@ -33,15 +36,18 @@ def test_calibration_round_trip_with_rotation(tmp_path):
     np.testing.assert_allclose(back, (0.3, 0.8, 0.1), atol=1e-12)
 
 
-@pytest.mark.parametrize("old,new,expect", [
-    ("forearm = 1100.0", "forearm = -3", "geometry.forearm"),
-    ("forearm = 1100.0", "", "geometry.forearm: missing"),
-    ("joint_max_deg = 95.0", "joint_max_deg = -70.0", "limits"),
-    ("origin = [-500.0, -500.0]", 'origin = "x"', "calibration.origin"),
-    ('wait = "M400"', 'wait = "M400 {bogus}"', "dialect.wait"),
-    ("baud = 250000", "baud = true", "port.baud"),
-    ("[motion]", "[motion]\nhome = 3", "motion.home"),
-])
+@pytest.mark.parametrize(
+    "old,new,expect",
+    [
+        ("forearm = 1100.0", "forearm = -3", "geometry.forearm"),
+        ("forearm = 1100.0", "", "geometry.forearm: missing"),
+        ("joint_max_deg = 95.0", "joint_max_deg = -70.0", "limits"),
+        ("origin = [-500.0, -500.0]", 'origin = "x"', "calibration.origin"),
+        ('wait = "M400"', 'wait = "M400 {bogus}"', "dialect.wait"),
+        ("baud = 250000", "baud = true", "port.baud"),
+        ("[motion]", "[motion]\nhome = 3", "motion.home"),
+    ],
+)
 def test_bad_profile_names_file_and_field(tmp_path, old, new, expect):
     text = DEFAULT_PROFILE_PATH.read_text()
     assert old in text
@@ -66,8 +72,17 @@ def test_unreadable_and_non_toml_profiles(tmp_path):
 
 
 def _step(i, pick, place, travel=0.2):
-    return Step(index=i, object=f"o{i}", kind="move", pick=pick, place=place, pick_z=0.02, place_z=0.0,
-                travel_z=travel, pick_base_z=0.0)
+    return Step(
+        index=i,
+        object=f"o{i}",
+        kind="move",
+        pick=pick,
+        place=place,
+        pick_z=0.02,
+        place_z=0.0,
+        travel_z=travel,
+        pick_base_z=0.0,
+    )
 
 
 def test_plan_check_names_step_and_point():
@@ -86,6 +101,7 @@ def test_segment_leaving_the_workspace_is_caught_even_when_ends_are_reachable():
     from dataclasses import replace
 
     from drivers.workspace import first_unreachable
+
     prof = replace(PROFILE, joint_min=10.0, joint_max=60.0)
     a, b = (-330.0, 378.0, -1275.0), (-342.0, 141.0, -1270.0)
     assert reach(prof, a).ok and reach(prof, b).ok

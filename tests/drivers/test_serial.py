@@ -29,7 +29,9 @@ def run_all(drv, steps=STEPS):
 
 def assert_gripped_at_rest(em):
     grips = [e for e in em.events if e.kind == "grip"]
-    assert grips and not any(e.moving for e in grips), "the gripper must only act while the arm stands still"
+    assert grips and not any(e.moving for e in grips), (
+        "the gripper must only act while the arm stands still"
+    )
 
 
 def test_plan_runs_over_a_pty_and_ends_where_the_last_step_does(rig):
@@ -56,20 +58,26 @@ def test_tcp_loopback_transport(rig):
     assert drv.execute(STEPS[0]).status is StepStatus.DONE
 
 
-@pytest.mark.parametrize("faults,stat", [
-    (Faults(garble=0.25, seed=1), "resends"),
-    (Faults(resend=0.25, seed=2), "resends"),
-    (Faults(drop_ack=0.15, seed=3), "acked_by_resend"),
-])
+@pytest.mark.parametrize(
+    "faults,stat",
+    [
+        (Faults(garble=0.25, seed=1), "resends"),
+        (Faults(resend=0.25, seed=2), "resends"),
+        (Faults(drop_ack=0.15, seed=3), "acked_by_resend"),
+    ],
+)
 def test_line_faults_are_recovered_and_every_step_completes_once(rig, faults, stat):
     em, drv, _ = rig(faults=faults)
     reports = run_all(drv)
-    assert [r.status for r in reports] == [StepStatus.DONE] * len(STEPS), [r.message for r in reports]
+    assert [r.status for r in reports] == [StepStatus.DONE] * len(STEPS), [
+        r.message for r in reports
+    ]
     assert getattr(drv.link.stats, stat) > 0
     # no command ran twice: the emulator saw exactly one move per move op
     moves = [e for e in em.events if e.kind == "move"]
     from drivers.program import moves as move_ops
     from drivers.program import step_program
+
     want = sum(len(move_ops(step_program(s, drv.profile.motion))) for s in STEPS)
     assert len(moves) == want
     assert_gripped_at_rest(em)
@@ -77,7 +85,9 @@ def test_line_faults_are_recovered_and_every_step_completes_once(rig, faults, st
 
 def test_busy_keepalives_extend_the_deadline(rig):
     # M400 blocks ~1 s while the ack timeout is 0.3 s: only the busy lines keep it alive
-    em, drv, _ = rig(profile=fast_profile(ack_timeout=0.3, retries=0), time_scale=0.1, busy_interval=0.1)
+    em, drv, _ = rig(
+        profile=fast_profile(ack_timeout=0.3, retries=0), time_scale=0.1, busy_interval=0.1
+    )
     drv.link.command("G1 X300 Y300 Z-1100 F3000")
     t0 = time.monotonic()
     drv.link.command("M400")
@@ -86,7 +96,9 @@ def test_busy_keepalives_extend_the_deadline(rig):
 
 
 def test_without_keepalives_the_same_wait_times_out(rig):
-    em, drv, _ = rig(profile=fast_profile(ack_timeout=0.3, retries=0), time_scale=0.1, busy_interval=30.0)
+    em, drv, _ = rig(
+        profile=fast_profile(ack_timeout=0.3, retries=0), time_scale=0.1, busy_interval=30.0
+    )
     drv.link.command("G1 X300 Y300 Z-1100 F3000")
     with pytest.raises(LinkTimeout, match="M400"):
         drv.link.command("M400")
@@ -137,7 +149,9 @@ def test_stop_from_another_thread_interrupts_at_once(rig):
     assert rep.status is StepStatus.INTERRUPTED, rep.message
     assert time.monotonic() - t0 < 2.0
     stop_t = next(e.t for e in em.events if e.kind == "quick_stop")
-    assert not any(e.kind == "move" and e.t > stop_t for e in em.events), "a move was sent after the stop"
+    assert not any(e.kind == "move" and e.t > stop_t for e in em.events), (
+        "a move was sent after the stop"
+    )
     assert not em.moving
     # the reported position is where the emulator really stopped
     want = drv.profile.calibration.to_table(*em.position)

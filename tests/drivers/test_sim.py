@@ -55,12 +55,18 @@ def test_goal_check_catches_a_wrong_stack_and_a_wrong_position(task):
         drv.layout("goal")
         assert drv.check_goal().ok
         # nudge one object 3 cm: the check must name it and the error
-        oid = next(o.id for o in scene.objects if o.goal.on is None and not any(
-            x.goal.on == o.id for x in scene.objects))
+        oid = next(
+            o.id
+            for o in scene.objects
+            if o.goal.on is None and not any(x.goal.on == o.id for x in scene.objects)
+        )
         import pybullet as p
+
         body = drv.bodies[oid]
         pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=drv.client)
-        p.resetBasePositionAndOrientation(body, (pos[0] + 0.03, pos[1], pos[2]), orn, physicsClientId=drv.client)
+        p.resetBasePositionAndOrientation(
+            body, (pos[0] + 0.03, pos[1], pos[2]), orn, physicsClientId=drv.client
+        )
         drv.settle(0.2)
         rep = drv.check_goal()
         bad = [c for c in rep.objects if not c.ok]
@@ -95,10 +101,17 @@ def test_grip_where_nothing_is_fails_clearly(task):
 
 
 def _camera_scene() -> Scene:
-    objs = [("box-1", "box", (23, 23), (30, 30)), ("apple-1", "apple", (7, 7), (70, 30)),
-            ("mug-1", "mug", (9, 9), (70, 70)), ("bowl-1", "bowl", (15, 15), (30, 70))]
-    return Scene("camera", (100, 100), tuple(SceneObject(i, c, s, Placement(at=a), Placement(at=a))
-                                             for i, c, s, a in objs))
+    objs = [
+        ("box-1", "box", (23, 23), (30, 30)),
+        ("apple-1", "apple", (7, 7), (70, 30)),
+        ("mug-1", "mug", (9, 9), (70, 70)),
+        ("bowl-1", "bowl", (15, 15), (30, 70)),
+    ]
+    return Scene(
+        "camera",
+        (100, 100),
+        tuple(SceneObject(i, c, s, Placement(at=a), Placement(at=a)) for i, c, s, a in objs),
+    )
 
 
 def test_camera_renders_objects_where_they_are_in_catalogue_colours():
@@ -116,10 +129,12 @@ def test_camera_renders_objects_where_they_are_in_catalogue_colours():
             u, v = drv.camera.project([(d.table_xy[0], d.table_xy[1], 0.0)])[0]
             assert x0 < u < x1 and y0 < v < y1
             assert d.cls == scene.obj(oid).cls
+
         def at(oid, dx=0.0):
             x, y = dets[oid].table_xy
             u, v = drv.camera.project([(x + dx, y, cat.get(dets[oid].cls).height)])[0]
-            return img[int(v) - 2:int(v) + 3, int(u) - 2:int(u) + 3].reshape(-1, 3).mean(axis=0)
+            return img[int(v) - 2 : int(v) + 3, int(u) - 2 : int(u) + 3].reshape(-1, 3).mean(axis=0)
+
         box = at("box-1")
         want = np.array(hex_rgba(cat.get("box").colour)[:3][::-1]) * 255  # BGR
         assert np.abs(box - want).max() < 60 and np.abs(box - table_px).max() > 20

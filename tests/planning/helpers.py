@@ -25,6 +25,7 @@ from planning.state import (
 def obj(oid: str, cls: str, start, goal, size=(1, 1)) -> SceneObject:
     def pl(v):
         return Placement(on=v) if isinstance(v, str) else Placement(at=tuple(v))
+
     return SceneObject(oid, cls, tuple(size), pl(start), pl(goal))
 
 

@@ -42,7 +42,11 @@ def test_no_ride_under_static_or_no_stacking():
 def test_candidates_keep_every_other_action_and_add_exactly_one_ride():
     scene = _pair_scene()
     p = compile_problem(scene, "ds")
-    acts = [Act("move", 1, to=(20, 20)), Act("move", 0, to=p.goal_pos[0]), Act("move", 1, to=p.goal_pos[1])]
+    acts = [
+        Act("move", 1, to=(20, 20)),
+        Act("move", 0, to=p.goal_pos[0]),
+        Act("move", 1, to=p.goal_pos[1]),
+    ]
     cands = carry_candidates(p, acts, 1, 1)
     assert cands
     for frm, cand in cands:

@@ -27,7 +27,10 @@ def test_plan_json_output(capsys):
 
 
 def test_invalid_plan_names_the_action(tmp_path, capsys):
-    plan = {"format": "dbrp-plan/1", "actions": [{"kind": "stack", "object": "spoon-0", "on": "apple-1"}]}
+    plan = {
+        "format": "dbrp-plan/1",
+        "actions": [{"kind": "stack", "object": "spoon-0", "on": "apple-1"}],
+    }
     f = tmp_path / "bad.plan.json"
     f.write_text(json.dumps(plan))
     assert main(["validate", f"{PAPER}#1", str(f)]) == 1
@@ -36,9 +39,22 @@ def test_invalid_plan_names_the_action(tmp_path, capsys):
 
 def test_bad_scene_is_exit_2_with_a_message(tmp_path, capsys):
     f = tmp_path / "s.scene.json"
-    f.write_text(json.dumps({"format": "dbrp-scene/1", "table": {"size": [1, 1]},
-                             "objects": [{"id": "a", "class": "teapot", "start": {"at": [0.5, 0.5]},
-                                          "goal": {"at": [0.5, 0.5]}}]}))
+    f.write_text(
+        json.dumps(
+            {
+                "format": "dbrp-scene/1",
+                "table": {"size": [1, 1]},
+                "objects": [
+                    {
+                        "id": "a",
+                        "class": "teapot",
+                        "start": {"at": [0.5, 0.5]},
+                        "goal": {"at": [0.5, 0.5]},
+                    }
+                ],
+            }
+        )
+    )
     assert main(["plan", str(f)]) == 2
     err = capsys.readouterr().err
     assert "unknown class 'teapot'" in err and "Traceback" not in err
@@ -46,11 +62,29 @@ def test_bad_scene_is_exit_2_with_a_message(tmp_path, capsys):
 
 def test_no_plan_is_exit_3(tmp_path, capsys):
     f = tmp_path / "swap.scene.json"
-    f.write_text(json.dumps({"format": "dbrp-scene/1", "table": {"size": [0.03, 0.06]},
-                             "objects": [
-                                 {"id": "a", "class": "box", "size": [0.03, 0.03], "start": {"at": [0.01, 0.01]},
-                                  "goal": {"at": [0.01, 0.04]}},
-                                 {"id": "b", "class": "box", "size": [0.03, 0.03], "start": {"at": [0.01, 0.04]},
-                                  "goal": {"at": [0.01, 0.01]}}]}))
+    f.write_text(
+        json.dumps(
+            {
+                "format": "dbrp-scene/1",
+                "table": {"size": [0.03, 0.06]},
+                "objects": [
+                    {
+                        "id": "a",
+                        "class": "box",
+                        "size": [0.03, 0.03],
+                        "start": {"at": [0.01, 0.01]},
+                        "goal": {"at": [0.01, 0.04]},
+                    },
+                    {
+                        "id": "b",
+                        "class": "box",
+                        "size": [0.03, 0.03],
+                        "start": {"at": [0.01, 0.04]},
+                        "goal": {"at": [0.01, 0.01]},
+                    },
+                ],
+            }
+        )
+    )
     assert main(["plan", str(f), "-t", "0.5"]) == 3
     assert "no plan" in capsys.readouterr().err

@@ -35,8 +35,11 @@ def test_authors_ring_is_one_cell_off_on_bottom_and_left():
 
 
 @settings(max_examples=100, deadline=None)
-@given(st.tuples(st.integers(0, 29), st.integers(0, 49)), st.tuples(st.integers(0, 29), st.integers(0, 49)),
-       st.tuples(st.integers(0, 29), st.integers(0, 49)))
+@given(
+    st.tuples(st.integers(0, 29), st.integers(0, 49)),
+    st.tuples(st.integers(0, 29), st.integers(0, 49)),
+    st.tuples(st.integers(0, 29), st.integers(0, 49)),
+)
 def test_ring_is_a_metric(a, b, c):
     r = RingMetric(30, 50)
     assert r.d(a, b) == r.d(b, a) and r.d(a, a) == 0

@@ -29,7 +29,9 @@ def reachable_goal(p) -> bool:
 def four_fruit(goals):
     starts = [(1, 1), (1, 6), (6, 1), (6, 6)]
     classes = ["apple", "pear", "banana", "apple"]
-    return tiny_scene([obj(f"o{k}", classes[k], starts[k], goals[k], size=(3, 3)) for k in range(4)], grid=(8, 8))
+    return tiny_scene(
+        [obj(f"o{k}", classes[k], starts[k], goals[k], size=(3, 3)) for k in range(4)], grid=(8, 8)
+    )
 
 
 def test_certificate_matches_exhaustive_search():

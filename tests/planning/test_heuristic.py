@@ -8,15 +8,27 @@ from tests.planning.helpers import obj, optimal_costs, tiny_scene
 
 SCENES = {
     # spoon and bowl far from their goals, which sit side by side: carrying pays
-    "carry": [obj("spoon", "spoon", (0, 0), (2, 3)), obj("bowl", "bowl", (0, 1), (2, 2)),
-              obj("box", "box", (1, 3), (0, 3))],
+    "carry": [
+        obj("spoon", "spoon", (0, 0), (2, 3)),
+        obj("bowl", "bowl", (0, 1), (2, 2)),
+        obj("box", "box", (1, 3), (0, 3)),
+    ],
     # a swap that needs a buffer, plus a stack goal
-    "swap": [obj("apple", "apple", (0, 0), (2, 0)), obj("pear", "pear", (2, 0), (0, 0)),
-             obj("box", "box", (1, 2), (1, 3))],
-    "stack-goal": [obj("spoon", "spoon", (0, 0), "mug"), obj("mug", "mug", (2, 3), (0, 3)),
-                   obj("pot", "pot", (1, 1), (2, 1))],
-    "start-stack": [obj("fork", "fork", "basket", (2, 3)), obj("basket", "basket", (0, 0), (0, 3)),
-                    obj("cup", "paper-cup", (2, 0), (1, 2))],
+    "swap": [
+        obj("apple", "apple", (0, 0), (2, 0)),
+        obj("pear", "pear", (2, 0), (0, 0)),
+        obj("box", "box", (1, 2), (1, 3)),
+    ],
+    "stack-goal": [
+        obj("spoon", "spoon", (0, 0), "mug"),
+        obj("mug", "mug", (2, 3), (0, 3)),
+        obj("pot", "pot", (1, 1), (2, 1)),
+    ],
+    "start-stack": [
+        obj("fork", "fork", "basket", (2, 3)),
+        obj("basket", "basket", (0, 0), (0, 3)),
+        obj("cup", "paper-cup", (2, 0), (1, 2)),
+    ],
 }
 
 
@@ -48,8 +60,11 @@ def test_exact_at_goal_and_informative():
     for s, hstar in table.values():
         if hstar == float("inf"):
             continue
-        if hstar == 0 or all(s.below[i] == p.goal_below[i] for i in range(p.n)) and s.pos == tuple(
-                p.goal_pos[i] for i in range(p.n)):
+        if (
+            hstar == 0
+            or all(s.below[i] == p.goal_below[i] for i in range(p.n))
+            and s.pos == tuple(p.goal_pos[i] for i in range(p.n))
+        ):
             assert abs(h(s) - hstar) < 1e-9
         elif hstar > 0:
             ratios.append(h(s) / hstar)
@@ -82,5 +97,9 @@ def test_the_exhaustive_check_catches_an_overestimating_heuristic():
     scene = tiny_scene(objs, grid=(5, 5), mode="mobile")
     p = compile_problem(scene, "ds")
     table = optimal_costs(p)
-    over = [s for s, hstar in table.values() if hstar < float("inf") and _authors_heuristic(p, s) > hstar + 1e-9]
+    over = [
+        s
+        for s, hstar in table.values()
+        if hstar < float("inf") and _authors_heuristic(p, s) > hstar + 1e-9
+    ]
     assert over

@@ -32,8 +32,15 @@ def test_best_order_equals_brute_force():
     checked = gains = 0
     for scene in generate_scenes(cfg, 12, seed=11):
         p = compile_problem(scene, "ds")
-        raw = plan(scene, "strap+ds", time_limit=5, seed=0, budget=10, refine=False,
-                   config=SearchConfig(refine_incumbents=False))
+        raw = plan(
+            scene,
+            "strap+ds",
+            time_limit=5,
+            seed=0,
+            budget=10,
+            refine=False,
+            config=SearchConfig(refine_incumbents=False),
+        )
         acts = from_actions(p, raw.plan.actions)
         if len(acts) > 7:
             continue
@@ -47,10 +54,16 @@ def test_best_order_equals_brute_force():
 
 def test_best_order_puts_the_stack_before_its_base_travels():
     # a spoon beside a bowl, both going to the far side: stacked first, the spoon rides
-    scene = tiny_scene([obj("spoon", "spoon", (2, 2), (37, 40)), obj("bowl", "bowl", (2, 4), (37, 38))],
-                       grid=(40, 44))
+    scene = tiny_scene(
+        [obj("spoon", "spoon", (2, 2), (37, 40)), obj("bowl", "bowl", (2, 4), (37, 38))],
+        grid=(40, 44),
+    )
     p = compile_problem(scene, "ds")
-    late = [Act("move", 1, to=p.goal_pos[1]), Act("stack", 0, on=1), Act("move", 0, to=p.goal_pos[0])]
+    late = [
+        Act("move", 1, to=p.goal_pos[1]),
+        Act("stack", 0, on=1),
+        Act("move", 0, to=p.goal_pos[0]),
+    ]
     ordered = best_order(p, late)
     assert ordered == [late[1], late[0], late[2]]
     assert simulate(p, ordered).total < simulate(p, late).total - 0.5
@@ -64,17 +77,19 @@ def test_best_order_keeps_a_plan_it_cannot_beat():
 
 
 def test_insertion_adds_one_buffer_before_a_later_action_of_the_same_object():
-    scene = tiny_scene([obj("apple", "apple", (2, 2), (30, 30)), obj("box", "box", (30, 2), (2, 30))],
-                       grid=(40, 44))
+    scene = tiny_scene(
+        [obj("apple", "apple", (2, 2), (30, 30)), obj("box", "box", (30, 2), (2, 30))],
+        grid=(40, 44),
+    )
     p = compile_problem(scene, "ds")
     acts = [Act("move", 1, to=(20, 20)), Act("move", 0, to=(30, 30)), Act("move", 1, to=(2, 30))]
     cands = list(insertion_candidates(p, acts, simulate(p, acts)))
     assert cands
     for k, cand in cands:
         assert len(cand) == len(acts) + 1
-        assert cand[:k] + cand[k + 1:] == acts  # exactly one action added, before action k
+        assert cand[:k] + cand[k + 1 :] == acts  # exactly one action added, before action k
         o = cand[k].obj
-        assert o != acts[k].obj and any(a.obj == o for a in cand[k + 1:])  # a buffer, left again
+        assert o != acts[k].obj and any(a.obj == o for a in cand[k + 1 :])  # a buffer, left again
         if cand[k].kind == "stack":
             assert p.can_stack[o, cand[k].on]
     assert any(cand[k].kind == "move" for k, cand in cands)
@@ -89,4 +104,3 @@ def test_insertion_is_never_worse_always_valid_and_finds_gains():
         assert abs(validate(scene, to_actions(p, better)) - after) < 1e-9
         gains += after < before - 1e-6
     assert gains
-

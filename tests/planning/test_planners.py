@@ -35,8 +35,11 @@ def test_seed_and_budget_make_runs_repeatable(planner):
 
 
 def test_strap_ds_comes_within_5_percent_of_the_optimum_of_a_tiny_scene():
-    objs = [obj("spoon", "spoon", (0, 0), (2, 3)), obj("bowl", "bowl", (0, 1), (2, 2)),
-            obj("box", "box", (1, 3), (0, 3))]
+    objs = [
+        obj("spoon", "spoon", (0, 0), (2, 3)),
+        obj("bowl", "bowl", (0, 1), (2, 2)),
+        obj("box", "box", (1, 3), (0, 3)),
+    ]
     scene = tiny_scene(objs)
     best = optimal_costs(compile_problem(scene, "ds"))
     p = compile_problem(scene, "ds")
@@ -60,7 +63,10 @@ def test_refinement_never_costlier_or_invalid():
 
 def test_unsolvable_scene_reports_no_plan():
     # two boxes must swap on a table with no room for a buffer, and nothing stacks on a box
-    objs = [obj("box-a", "box", (1, 1), (1, 4), size=(3, 3)), obj("box-b", "box", (1, 4), (1, 1), size=(3, 3))]
+    objs = [
+        obj("box-a", "box", (1, 1), (1, 4), size=(3, 3)),
+        obj("box-b", "box", (1, 4), (1, 1), size=(3, 3)),
+    ]
     scene = tiny_scene(objs, grid=(3, 6))
     r = plan(scene, "strap+ds", time_limit=1.0, seed=0)
     assert not r.solved and r.plan is None and "no plan" in r.message

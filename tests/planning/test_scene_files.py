@@ -9,11 +9,24 @@ from planning.catalogue import CatalogueError, default_catalogue, load_catalogue
 from planning.scene_io import scene_from_dict, scene_to_dict, scene_to_paper
 
 BASE = {
-    "format": "dbrp-scene/1", "name": "t",
+    "format": "dbrp-scene/1",
+    "name": "t",
     "table": {"size": [1.0, 1.0], "resolution": 0.01},
     "objects": [
-        {"id": "mug-1", "class": "mug", "size": [0.13, 0.13], "start": {"at": [0.20, 0.35]}, "goal": {"on": "box-1"}},
-        {"id": "box-1", "class": "box", "size": [0.23, 0.23], "start": {"at": [0.70, 0.40]}, "goal": {"at": [0.30, 0.70]}},
+        {
+            "id": "mug-1",
+            "class": "mug",
+            "size": [0.13, 0.13],
+            "start": {"at": [0.20, 0.35]},
+            "goal": {"on": "box-1"},
+        },
+        {
+            "id": "box-1",
+            "class": "box",
+            "size": [0.23, 0.23],
+            "start": {"at": [0.70, 0.40]},
+            "goal": {"at": [0.30, 0.70]},
+        },
     ],
 }
 
@@ -35,7 +48,9 @@ def test_design_example_loads_and_round_trips():
 
 
 def test_size_defaults_to_the_catalogue():
-    d = with_objects({"id": "a", "class": "apple", "start": {"at": [0.5, 0.5]}, "goal": {"at": [0.2, 0.2]}})
+    d = with_objects(
+        {"id": "a", "class": "apple", "start": {"at": [0.5, 0.5]}, "goal": {"at": [0.2, 0.2]}}
+    )
     assert scene_from_dict(d).objects[0].size == (7, 7)
 
 
@@ -44,7 +59,10 @@ def test_paper_files_and_selectors():
     assert s.grid == (100, 100) and len(s.objects) == 5 and s.mode == "stationary"
     m = load_scene("tests/data/paper_phi0.2_g101.201_n4.jsonl#0")
     assert m.mode == "mobile" and m.home == (0, 100)
-    assert load_scene("tests/data/paper_phi0.2_g101.201_n4.jsonl#0", mode="stationary").mode == "stationary"
+    assert (
+        load_scene("tests/data/paper_phi0.2_g101.201_n4.jsonl#0", mode="stationary").mode
+        == "stationary"
+    )
     with pytest.raises(SceneError, match="pick one"):
         load_scene("tests/data/paper_phi0.5_g100.100_n5.jsonl")
     with pytest.raises(SceneError, match="no scene 99"):
@@ -55,22 +73,60 @@ def obj(oid, cls, start, goal, size=(0.1, 0.1)):
     return {"id": oid, "class": cls, "size": list(size), "start": start, "goal": goal}
 
 
-@pytest.mark.parametrize("objects, message", [
-    ([obj("x", "teapot", {"at": [0.5, 0.5]}, {"at": [0.5, 0.5]})], "object 'x': unknown class 'teapot'"),
-    ([obj("x", "mug", {"at": [0.02, 0.5]}, {"at": [0.5, 0.5]})], "object 'x': footprint off the table in start"),
-    ([obj("x", "mug", {"at": [0.5, 0.5]}, {"at": [0.5, 0.5]}), obj("y", "mug", {"at": [0.55, 0.5]}, {"at": [0.2, 0.2]})],
-     "objects 'x' and 'y': overlapping footprints in start"),
-    ([obj("x", "box", {"on": "y"}, {"at": [0.5, 0.5]}), obj("y", "mug", {"at": [0.2, 0.2]}, {"at": [0.8, 0.8]})],
-     "object 'x': unstable stack in start: a box may not stand on a mug"),
-    ([obj("x", "spoon", {"on": "z"}, {"at": [0.5, 0.5]}), obj("y", "apple", {"on": "z"}, {"at": [0.8, 0.2]}),
-      obj("z", "box", {"at": [0.2, 0.2]}, {"at": [0.8, 0.8]})], "object 'z': two objects on one base in start"),
-    ([obj("x", "bowl", {"on": "y"}, {"at": [0.5, 0.5]}), obj("y", "bowl", {"on": "x"}, {"at": [0.2, 0.2]})],
-     "stacking cycle in start"),
-    ([obj("x", "mug", {"at": [0.5, 0.5]}, {"on": "ghost"})], "object 'x': goal is on unknown object 'ghost'"),
-    ([obj("x", "mug", {"at": [0.5, 0.5]}, {"at": [0.5, 0.5]}), obj("x", "mug", {"at": [0.2, 0.2]}, {"at": [0.2, 0.2]})],
-     "object 'x': duplicate id"),
-    ([obj("x", "mug", {"at": [0.5, 0.5]}, {})], "object 'x'.goal: expected \"at\" or \"on\""),
-])
+@pytest.mark.parametrize(
+    "objects, message",
+    [
+        (
+            [obj("x", "teapot", {"at": [0.5, 0.5]}, {"at": [0.5, 0.5]})],
+            "object 'x': unknown class 'teapot'",
+        ),
+        (
+            [obj("x", "mug", {"at": [0.02, 0.5]}, {"at": [0.5, 0.5]})],
+            "object 'x': footprint off the table in start",
+        ),
+        (
+            [
+                obj("x", "mug", {"at": [0.5, 0.5]}, {"at": [0.5, 0.5]}),
+                obj("y", "mug", {"at": [0.55, 0.5]}, {"at": [0.2, 0.2]}),
+            ],
+            "objects 'x' and 'y': overlapping footprints in start",
+        ),
+        (
+            [
+                obj("x", "box", {"on": "y"}, {"at": [0.5, 0.5]}),
+                obj("y", "mug", {"at": [0.2, 0.2]}, {"at": [0.8, 0.8]}),
+            ],
+            "object 'x': unstable stack in start: a box may not stand on a mug",
+        ),
+        (
+            [
+                obj("x", "spoon", {"on": "z"}, {"at": [0.5, 0.5]}),
+                obj("y", "apple", {"on": "z"}, {"at": [0.8, 0.2]}),
+                obj("z", "box", {"at": [0.2, 0.2]}, {"at": [0.8, 0.8]}),
+            ],
+            "object 'z': two objects on one base in start",
+        ),
+        (
+            [
+                obj("x", "bowl", {"on": "y"}, {"at": [0.5, 0.5]}),
+                obj("y", "bowl", {"on": "x"}, {"at": [0.2, 0.2]}),
+            ],
+            "stacking cycle in start",
+        ),
+        (
+            [obj("x", "mug", {"at": [0.5, 0.5]}, {"on": "ghost"})],
+            "object 'x': goal is on unknown object 'ghost'",
+        ),
+        (
+            [
+                obj("x", "mug", {"at": [0.5, 0.5]}, {"at": [0.5, 0.5]}),
+                obj("x", "mug", {"at": [0.2, 0.2]}, {"at": [0.2, 0.2]}),
+            ],
+            "object 'x': duplicate id",
+        ),
+        ([obj("x", "mug", {"at": [0.5, 0.5]}, {})], 'object \'x\'.goal: expected "at" or "on"'),
+    ],
+)
 def test_each_fault_has_a_clear_message(objects, message):
     with pytest.raises(SceneError) as exc:
         scene_from_dict(with_objects(*objects), source="bad.scene.json")
@@ -79,7 +135,10 @@ def test_each_fault_has_a_clear_message(objects, message):
 
 
 def test_every_fault_is_listed_not_only_the_first():
-    objs = [obj("x", "teapot", {"at": [0.5, 0.5]}, {"at": [0.5, 0.5]}), obj("y", "pan", {"at": [0.2, 0.2]}, {"at": [0.2, 0.2]})]
+    objs = [
+        obj("x", "teapot", {"at": [0.5, 0.5]}, {"at": [0.5, 0.5]}),
+        obj("y", "pan", {"at": [0.2, 0.2]}, {"at": [0.2, 0.2]}),
+    ]
     with pytest.raises(SceneError) as exc:
         scene_from_dict(with_objects(*objs))
     assert len(exc.value.problems) == 2
@@ -100,7 +159,19 @@ def test_catalogue_rules_and_override(tmp_path):
     assert cat.can_stack("apple", "pot") and not cat.can_stack("apple", "mug")
     assert cat.can_stack("mug", "basket") and not cat.can_stack("box", "pot")
     assert [cat.by_label(i).name for i in range(12)] == [
-        "fork", "spoon", "knife", "apple", "pear", "banana", "paper-cup", "mug", "bowl", "basket", "box", "pot"]
+        "fork",
+        "spoon",
+        "knife",
+        "apple",
+        "pear",
+        "banana",
+        "paper-cup",
+        "mug",
+        "bowl",
+        "basket",
+        "box",
+        "pot",
+    ]
     with open(cat.source) as fh:
         data = json.load(fh)
     data["groups"]["high-mass"]["may_stand_on"] = ["primary-base", "secondary-base"]

@@ -76,14 +76,20 @@ def check_invariants(p, s):
     assert occ.max() <= 1  # no overlap (a stack takes the room of its widest member)
     roots = [i for i in range(p.n) if s.below[i] == -1]
     members = {r: [k for k in range(p.n) if _root(s, k) == r] for r in roots}
-    table_area = sum(max(int(p.sizes[k][0]) for k in members[r]) * max(int(p.sizes[k][1]) for k in members[r])
-                     for r in roots)
+    table_area = sum(
+        max(int(p.sizes[k][0]) for k in members[r]) * max(int(p.sizes[k][1]) for k in members[r])
+        for r in roots
+    )
     assert occ.sum() == table_area  # nothing off the table
 
 
 @settings(max_examples=60, deadline=None)
-@given(seed=st.integers(0, 10_000), n=st.integers(2, 6), steps=st.integers(1, 25),
-       stacking=st.sampled_from(["ds", "ss", "ns"]))
+@given(
+    seed=st.integers(0, 10_000),
+    n=st.integers(2, 6),
+    steps=st.integers(1, 25),
+    stacking=st.sampled_from(["ds", "ss", "ns"]),
+)
 def test_random_sequences_keep_invariants(seed, n, steps, stacking):
     scene = random_scene(seed, n)
     p = compile_problem(scene, stacking)
@@ -111,8 +117,14 @@ def test_a_wide_child_needs_room_for_the_whole_stack():
     """A spoon across a mug sticks out: the mug's stack takes the spoon's length, so the
     stack may not be built next to a neighbour it would reach, nor moved into a gap
     that only the mug fits."""
-    scene = tiny_scene([obj("spoon", "spoon", (1, 3), (1, 3), size=(1, 5)), obj("mug", "mug", (4, 4), (4, 4)),
-                        obj("pot", "pot", (4, 6), (4, 6))], grid=(6, 8))
+    scene = tiny_scene(
+        [
+            obj("spoon", "spoon", (1, 3), (1, 3), size=(1, 5)),
+            obj("mug", "mug", (4, 4), (4, 4)),
+            obj("pot", "pot", (4, 6), (4, 6)),
+        ],
+        grid=(6, 8),
+    )
     p = compile_problem(scene, "ds")
     s = initial_state(p)
     assert not legal(p, s, Act("stack", 0, on=1))  # the spoon would reach over the pot
@@ -124,13 +136,20 @@ def test_a_wide_child_needs_room_for_the_whole_stack():
     import pytest
 
     from planning.validate import PlanError
+
     with pytest.raises(PlanError, match="overlap 'pot'"):
         replay(scene, to_actions(p, [Act("stack", 0, on=1)]), require_goal=False)
 
 
 def test_moving_a_base_carries_its_stack():
-    scene = tiny_scene([obj("spoon", "spoon", (0, 0), (0, 0)), obj("bowl", "bowl", (0, 2), (0, 2)),
-                        obj("box", "box", (2, 2), (2, 2))], grid=(4, 4))
+    scene = tiny_scene(
+        [
+            obj("spoon", "spoon", (0, 0), (0, 0)),
+            obj("bowl", "bowl", (0, 2), (0, 2)),
+            obj("box", "box", (2, 2), (2, 2)),
+        ],
+        grid=(4, 4),
+    )
     p = compile_problem(scene, "ds")
     s = initial_state(p)
     s, _ = apply(p, s, Act("stack", 0, on=1))  # spoon into bowl
