@@ -29,6 +29,8 @@ from dbrp_console.screens.help import HelpScreen
 from dbrp_console.screens.plan import PlanScreen
 from dbrp_console.session import ConnectConfig, Session, SessionError, new_session
 from dbrp_console.store import SessionFileError
+from drivers.base import Driver
+from drivers.registry import driver_names
 from planning.scene import Scene, SceneError
 from planning.scene_io import load_scene
 
@@ -130,7 +132,7 @@ class ConsoleApp(App):
     def __init__(
         self,
         session: Session,
-        driver_factory: Callable[[ConnectConfig, object], object] = open_robot,
+        driver_factory: Callable[[ConnectConfig, Scene | None], Driver] = open_robot,
         start: str | None = None,
     ) -> None:
         super().__init__()
@@ -238,7 +240,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--session-dir", metavar="DIR", help="folder for a new session (default sessions/DATE-TIME)"
     )
-    p.add_argument("--driver", choices=("sim", "serial", "emulator"), default="sim")
+    p.add_argument("--driver", choices=driver_names(), default="sim")
     p.add_argument("--port", metavar="URL")
     p.add_argument("--profile", metavar="FILE")
     p.add_argument(

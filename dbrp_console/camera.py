@@ -14,6 +14,8 @@ from typing import Protocol
 
 import numpy as np
 
+from drivers.base import Driver, DriverCamera
+
 CAMERA_KINDS = ("stand-in", "files", "opencv")
 
 
@@ -87,54 +89,39 @@ class OpenCVCamera:
 
 
 class StandInCamera:
-    """The PyBullet stand-in's camera: rendered image plus its ground-truth boxes."""
+    """A driver's own camera (the stand-in's): rendered image plus ground-truth boxes."""
 
-    def __init__(self, driver) -> None:
-        cam = getattr(driver, "camera", None)
-        if cam is None or not hasattr(cam, "grab"):
+    def __init__(self, driver: Driver) -> None:
+        cam = driver.camera
+        if cam is None:
             raise CameraError(
-                f"driver {getattr(driver, 'name', driver)!r} has no camera "
-                "(the stand-in camera needs the sim driver)"
+                f"driver {driver.name!r} has no camera (the stand-in camera needs the sim driver)"
             )
-        self.cam = cam
+        self.cam: DriverCamera = cam
         self.name = "stand-in camera"
 
     def grab(self) -> np.ndarray:
-        img = self.cam.grab()
-        if isinstance(img, tuple):  # (image, detections)
-            img = img[0]
-        return np.asarray(img)
+        return np.asarray(self.cam.grab())
 
-    def detections(self) -> list | None:
-        """The stand-in's ground-truth detections (ids, classes, table positions), or None."""
-        get = getattr(self.cam, "detections", None)
-        return list(get()) if get is not None else None
+    def detections(self) -> list:
+        """The camera's ground-truth detections (ids, classes, table positions, bases)."""
+        return list(self.cam.detections())
 
     def boxes(self) -> list[Box2D]:
         out = []
-        for d in self.detections() or []:
-            box = _field(d, "box_px", "box", "bbox")
-            if box is None:
-                continue
-            x0, y0, x1, y1 = (float(v) for v in box)
-            label = f"{_field(d, 'id') or ''} {_field(d, 'cls') or ''} (ground truth)".strip()
-            out.append(Box2D(label, x0, y0, x1 - x0, y1 - y0, _field(d, "confidence")))
+        for d in self.detections():
+            x0, y0, x1, y1 = (float(v) for v in d.box_px)
+            label = f"{d.id} {d.cls} (ground truth)"
+            out.append(Box2D(label, x0, y0, x1 - x0, y1 - y0, d.confidence))
         return out
 
 
-def _field(obj, *names):
-    for n in names:
-        if isinstance(obj, dict) and n in obj:
-            return obj[n]
-        if hasattr(obj, n):
-            return getattr(obj, n)
-    return None
-
-
 def open_camera(
-    kind: str, driver=None, files: list[str] | None = None, device: int | str = 0
+    kind: str, driver: Driver | None = None, files: list[str] | None = None, device: int | str = 0
 ) -> CameraSource:
     if kind == "stand-in":
+        if driver is None:
+            raise CameraError("the stand-in camera needs a connected driver")
         return StandInCamera(driver)
     if kind == "files":
         return ImageFilesCamera(files or [])

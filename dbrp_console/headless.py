@@ -58,7 +58,7 @@ def run_headless(opts: RunOptions, out: TextIO | None = None, driver=None) -> in
         except SessionError as exc:
             print(f"dbrp run: {exc}", file=sys.stderr)
             return EXIT_BAD_INPUT
-        print(f"robot: {getattr(drv, 'name', opts.driver)} {session.robot_state}", file=out)
+        print(f"robot: {drv.name} {session.robot_state}", file=out)
         if opts.driver == "sim":
             capture_standin(session, scene)
             print(
@@ -91,18 +91,16 @@ def run_headless(opts: RunOptions, out: TextIO | None = None, driver=None) -> in
         while session.current_step() is not None:
             st = session.execute_next()
             print(
-                f"  step {st.index + 1}/{len(seg.steps)} {st.status:<11} {st.describe(seg.scene)}"
-                + (
-                    f"  ({st.message})" if st.message and st.status != StepStatus.DONE.value else ""
-                ),
+                f"  step {st.index + 1}/{len(seg.steps)} {st.status.value:<11} {st.describe(seg.scene)}"
+                + (f"  ({st.message})" if st.message and st.status is not StepStatus.DONE else ""),
                 file=out,
             )
-            if st.status != StepStatus.DONE.value:
+            if st.status is not StepStatus.DONE:
                 break
         summary = session.finish()
         for line in summary.lines():
             print(line, file=out)
-        all_done = all(s.status == StepStatus.DONE.value for s in session.segment.steps)
+        all_done = all(s.status is StepStatus.DONE for s in session.segment.steps)
         goal_ok = summary.goal_reached is not False
         return EXIT_OK if all_done and goal_ok else EXIT_FAILED
     except SessionError as exc:

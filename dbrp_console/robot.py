@@ -1,7 +1,7 @@
 """Opening a robot driver by name, and capturing from the stand-in.
 
-The drivers package owns the drivers; this module only chooses one from a
-:class:`~dbrp_console.session.ConnectConfig` and says clearly what is missing.
+The drivers package owns the drivers and their registry; this module only opens one
+from a :class:`~dbrp_console.session.ConnectConfig` and says clearly what is missing.
 """
 
 from __future__ import annotations
@@ -9,59 +9,41 @@ from __future__ import annotations
 from dbrp_console.camera import CameraError, StandInCamera
 from dbrp_console.draft import Draft, DraftObject
 from dbrp_console.session import ConnectConfig, Session, SessionError
+from drivers.base import Driver, DriverError, NotSupportedError
+from drivers.registry import all_drivers, get_entry, open_driver
 from planning.scene import Scene
 
-DRIVERS = ("sim", "serial", "emulator")
-DRIVER_LABELS = {
-    "sim": "PyBullet stand-in",
-    "serial": "delta robot (serial URL)",
-    "emulator": "firmware emulator",
+# what the operator gives for each option a driver needs, by the option's name
+_ASK = {
+    "scene": "a task scene to lay out (--scene FILE)",
+    "port_url": "the port URL (--port, e.g. /dev/ttyUSB0 or socket://host:port)",
 }
 
 
-def open_robot(config: ConnectConfig, scene: Scene | None):
-    """Build (not connect) the driver the config names."""
-    if config.driver not in DRIVERS:
-        raise SessionError(
-            f"driver: unknown driver {config.driver!r} (expected {', '.join(DRIVERS)})"
-        )
-    if config.driver == "sim" and scene is None:
-        raise SessionError("driver sim: the stand-in needs a task scene to lay out (--scene FILE)")
-    if config.driver == "serial" and not config.port:
-        raise SessionError(
-            "driver serial: give the port URL (--port, e.g. /dev/ttyUSB0 or socket://host:port)"
-        )
-    import drivers
+def driver_labels() -> dict[str, str]:
+    """Every registered driver's name and one-line description (the Connect screen)."""
+    return {name: e.description for name, e in all_drivers().items()}
 
-    opener = getattr(drivers, "open_driver", None)
-    kw: dict = {}
-    if config.driver == "sim":
-        kw["scene"] = scene
-    else:
-        kw["port_url"] = config.port
-    if config.profile:
-        kw["profile"] = config.profile
+
+def open_robot(config: ConnectConfig, scene: Scene | None) -> Driver:
+    """Build (not connect) the driver the config names, with the options (task scene,
+    port, profile) it takes; a missing one the driver needs says what to give."""
     try:
-        if opener is not None:
-            return opener(config.driver, **kw)
-        if config.driver == "sim":
-            from drivers.sim import SimDriver
-
-            return SimDriver(scene, profile=config.profile)
-        if config.driver == "serial":
-            from drivers.delta import DeltaSerialDriver
-
-            return DeltaSerialDriver(config.port, config.profile)
-        raise SessionError(
-            "driver emulator: this build opens the emulator only through "
-            "drivers.open_driver; start it with `dbrp emulator` and connect as serial "
-            "to the URL it prints"
-        )
-    except ImportError as exc:
-        raise SessionError(f"driver {config.driver}: not available in this build ({exc})") from None
+        entry = get_entry(config.driver)
+        accepted = entry.options()
+    except DriverError as exc:
+        raise SessionError(f"driver: {exc}") from None
+    have = {"scene": scene, "port_url": config.port, "profile": config.profile}
+    for need in entry.needs:
+        if have.get(need) is None:
+            what = _ASK.get(need, f"the option {need}")
+            raise SessionError(f"driver {config.driver}: give {what}")
+    kw = {k: v for k, v in have.items() if v is not None and k in accepted}
+    try:
+        return open_driver(config.driver, **kw)
+    except DriverError as exc:
+        raise SessionError(str(exc)) from None
     except (ValueError, OSError, RuntimeError) as exc:
-        if isinstance(exc, SessionError):
-            raise
         raise SessionError(f"driver {config.driver}: {exc}") from None
 
 
@@ -103,19 +85,19 @@ def capture_standin(session: Session, scene: Scene) -> None:
     stand-in's own ground-truth detections (named as such: there is no detector yet)
     as the objects to correct. The table is left in the start arrangement."""
     drv = session.driver
+    if drv is None:
+        raise SessionError("no robot connected: connect the stand-in first")
     try:
         cam = StandInCamera(drv)
     except CameraError as exc:
         raise SessionError(str(exc)) from None
-    layout = getattr(drv, "layout", None)
     dets = {}
     for which, arrangement in (("target", "goal"), ("initial", "start")):
-        if layout is not None:
-            layout(arrangement)
+        try:
+            drv.layout(arrangement)
+        except NotSupportedError as exc:
+            raise SessionError(f"{exc}: capture from image files instead") from None
         session.capture_image(which, cam.grab(), cam.boxes())
         dets[which] = cam.detections()
-    if dets["initial"] is None or dets["target"] is None:
-        draft = Draft.from_scene(scene, source="stand-in ground truth", confidence=1.0)
-    else:
-        draft = draft_from_detections(scene, dets["initial"], dets["target"])
+    draft = draft_from_detections(scene, dets["initial"], dets["target"])
     session.load_draft(draft, "the stand-in's ground-truth detections (no detector yet)")

@@ -21,15 +21,21 @@ from pathlib import Path
 from dbrp_console.draft import Draft, DraftError, DraftObject
 from dbrp_console.recording import Recorder, ViewerURLError, check_viewer_url
 from dbrp_console.store import SESSION_FORMAT, SessionFileError, SessionStore
-from drivers.base import DriverError, StepReport, StepStatus
+from drivers.base import (
+    Driver,
+    DriverError,
+    GoalCheck,
+    GripperState,
+    NotSupportedError,
+    StepReport,
+    StepStatus,
+)
 from planning.plan import Action, Plan, PlanFileError, PlanResult, Progress, load_plan, save_plan
 from planning.scene import Placement, Scene, SceneError
 from planning.scene_io import load_scene, save_scene
 from planning.validate import PlanError, replay
 
 STAGES = ("connect", "capture", "correct", "plan", "execute", "finish")
-SKIPPED = "skipped"
-FINAL = (StepStatus.DONE.value, SKIPPED)
 
 
 class SessionError(RuntimeError):
@@ -64,7 +70,7 @@ class StepState:
     index: int
     action: Action
     cost: float
-    status: str = StepStatus.PENDING.value
+    status: StepStatus = StepStatus.PENDING
     message: str = ""
     attempts: int = 0
     seconds: float = 0.0
@@ -144,8 +150,7 @@ class Session:
         self.segments: list[Segment] = []
         self.corrections: list[dict] = []
         self.images: dict[str, str] = {}
-        self.driver = None
-        self.camera = None
+        self.driver: Driver | None = None
         self.robot_state = "not connected"
         self.robot_position: tuple[float, float, float] | None = (
             None  # last reported, never queried by the UI
@@ -253,7 +258,7 @@ class Session:
                 index=int(st["index"]),
                 action=a,
                 cost=float(st["cost"]),
-                status=str(st["status"]),
+                status=StepStatus(str(st["status"])),
                 message=str(st.get("message", "")),
                 attempts=int(st.get("attempts", 0)),
                 seconds=float(st.get("seconds", 0.0)),
@@ -267,8 +272,8 @@ class Session:
         interrupted = []
         for seg in self.segments:
             for st in seg.steps:
-                if st.status == StepStatus.RUNNING.value:
-                    st.status = StepStatus.INTERRUPTED.value
+                if st.status is StepStatus.RUNNING:
+                    st.status = StepStatus.INTERRUPTED
                     st.message = (
                         "the session ended while this step ran; check the robot, then retry or skip"
                     )
@@ -306,7 +311,7 @@ class Session:
                             {
                                 "index": s.index,
                                 "cost": s.cost,
-                                "status": s.status,
+                                "status": s.status.value,
                                 "message": s.message,
                                 "attempts": s.attempts,
                                 "seconds": round(s.seconds, 3),
@@ -352,10 +357,10 @@ class Session:
 
     # ================================================================== 1. connect
 
-    def attach_driver(self, driver) -> None:
+    def attach_driver(self, driver: Driver) -> None:
         """Connect and home the robot (the driver object is built by the caller). On
         failure the driver is closed and the session stays unconnected: connect again."""
-        name = getattr(driver, "name", "?")
+        name = driver.name
         self.driver = driver  # set now so that an abort can stop the homing
         try:
             driver.connect()
@@ -484,15 +489,12 @@ class Session:
 
     # ================================================================== 4. plan
 
-    def _planner(self):
+    def _planner(self) -> Callable[..., PlanResult]:
         if self._planner_fn is not None:
             return self._planner_fn
         import planning
 
-        fn = getattr(planning, "plan", None)
-        if not callable(fn):
-            raise SessionError("the planner (planning.plan) is not available in this build")
-        return fn
+        return planning.plan
 
     def plan(
         self,
@@ -570,14 +572,13 @@ class Session:
 
     def _check_reach(self, planner: str, scene: Scene, plan: Plan) -> None:
         """Every point and segment of the plan against the driver's workspace, before
-        anything is sent (drivers without ``check_steps`` are not checked)."""
-        check = getattr(self.driver, "check_steps", None)
-        if check is None or not plan.actions:
+        anything is sent (a driver that knows no workspace refuses nothing)."""
+        if self.driver is None or not plan.actions:
             return
         from drivers.steps import plan_to_steps
 
         try:
-            check(plan_to_steps(scene, plan.actions))
+            self.driver.check_steps(plan_to_steps(scene, plan.actions))
         except DriverError as exc:
             self.recorder.event(
                 "plan", f"{planner} plan refused by the workspace check: {exc}", level="WARN"
@@ -660,7 +661,7 @@ class Session:
 
     def done_actions(self, seg: Segment | None = None) -> list[Action]:
         seg = seg or self.segment
-        return [s.action for s in seg.steps if s.status == StepStatus.DONE.value] if seg else []
+        return [s.action for s in seg.steps if s.status is StepStatus.DONE] if seg else []
 
     def believed_scene(self) -> Scene:
         """The current segment's scene with its start moved to the believed arrangement
@@ -683,7 +684,7 @@ class Session:
         if seg is None:
             return None
         for s in seg.steps:
-            if s.status not in FINAL:
+            if not s.status.final:
                 return s
         return None
 
@@ -711,8 +712,10 @@ class Session:
             st = self.current_step()
             if st is None:
                 raise SessionError("every step is done")
-            if st.status in (StepStatus.FAILED.value, StepStatus.INTERRUPTED.value):
-                raise SessionError(f"step {st.index + 1} {st.status}: retry it, skip it or replan")
+            if st.status.stuck:
+                raise SessionError(
+                    f"step {st.index + 1} {st.status.value}: retry it, skip it or replan"
+                )
             if self.running is not None:
                 raise SessionError("a step is already running")
             if self._replanning:
@@ -721,7 +724,7 @@ class Session:
             if held is not None:
                 raise SessionError(_holding_message(held, st.index + 1))
             step = self._driver_step(st)
-            st.status = StepStatus.RUNNING.value
+            st.status = StepStatus.RUNNING
             st.attempts += 1
             self.running = st
             self.save()
@@ -754,13 +757,16 @@ class Session:
                 message=f"driver raised {type(exc).__name__}: {exc}",
             )
         with self._lock:
-            status = StepStatus(report.status).value
-            if status == StepStatus.DONE.value and self._cancel.is_set():
+            status = report.status
+            if status is StepStatus.DONE and self._cancel.is_set():
                 msg = "finished before the abort reached the robot"
             else:
                 msg = report.message
-            if status in (StepStatus.RUNNING.value, StepStatus.PENDING.value):
-                status, msg = StepStatus.FAILED.value, f"driver reported {status} at the end: {msg}"
+            if status not in (StepStatus.DONE, StepStatus.INTERRUPTED, StepStatus.FAILED):
+                status, msg = (
+                    StepStatus.FAILED,
+                    f"driver reported {status.value} at the end: {msg}",
+                )
             st.status, st.message = status, msg
             st.seconds = report.seconds or (time.monotonic() - t0)
             self.running = None
@@ -771,10 +777,10 @@ class Session:
         if report.position is not None:
             self.robot_position = tuple(report.position)
             self.recorder.position(report.position)
-        level = "INFO" if status == StepStatus.DONE.value else "WARN"
+        level = "INFO" if status is StepStatus.DONE else "WARN"
         self.recorder.event(
             "step",
-            f"step {st.index + 1} {status}" + (f": {msg}" if msg else ""),
+            f"step {st.index + 1} {status.value}" + (f": {msg}" if msg else ""),
             level=level,
             cost=round(st.cost, 4),
             seconds=round(st.seconds, 3),
@@ -796,10 +802,10 @@ class Session:
         last = None
         while not self._pause.is_set():
             st = self.current_step()
-            if st is None or st.status in (StepStatus.FAILED.value, StepStatus.INTERRUPTED.value):
+            if st is None or st.status.stuck:
                 break
             last = self.execute_next()
-            if last.status != StepStatus.DONE.value:
+            if last.status is not StepStatus.DONE:
                 break
         return last
 
@@ -823,20 +829,12 @@ class Session:
     def held_object(self) -> str | None:
         """What the driver says its gripper holds: an object id, ``"?"`` when the
         gripper's state is unknown, None when empty (or the driver cannot say)."""
-        drv = self.driver
-        if drv is None:
+        if self.driver is None:
             return None
-        held = getattr(drv, "holding", None)  # the stand-in
-        state = getattr(drv, "state", None)  # the delta's known state
-        if held is None and state is not None:
-            held = getattr(state, "holding", None)
-            if (
-                held is None
-                and getattr(state, "homed", False)
-                and getattr(state, "gripper", "") == "unknown"
-            ):
-                held = "?"
-        return held if isinstance(held, str) else None
+        g = self.driver.gripper()
+        if g.state in (GripperState.CLOSED, GripperState.UNKNOWN):
+            return g.holding or "?"
+        return None
 
     def release(self) -> str:
         """Open the gripper where the arm stands (after an abort with something held);
@@ -846,16 +844,14 @@ class Session:
             drv = self.driver
             if drv is None:
                 raise SessionError("no robot connected")
-            release = getattr(drv, "release", None)
-            if release is None:
-                raise SessionError(
-                    f"driver {getattr(drv, 'name', '?')} cannot open its gripper on request"
-                )
             held = self.held_object() or "nothing"
             self.decide(f"release the gripper where the arm stands (holding {held})")
             try:
-                release()
+                drv.release()
                 self.robot_position = drv.position()
+            except NotSupportedError as exc:
+                self.recorder.event("reply", f"release refused: {exc}", level="WARN")
+                raise SessionError(str(exc)) from None
             except Exception as exc:  # noqa: BLE001 - report, keep the session
                 why = str(exc) if isinstance(exc, DriverError) else f"{type(exc).__name__}: {exc}"
                 self.recorder.event("reply", f"release failed: {why}", level="ERROR")
@@ -869,15 +865,12 @@ class Session:
         with self._lock:
             self._refuse_busy()
             st = self.current_step()
-            if st is None or st.status not in (
-                StepStatus.FAILED.value,
-                StepStatus.INTERRUPTED.value,
-            ):
+            if st is None or not st.status.stuck:
                 raise SessionError("nothing to retry: no failed or interrupted step")
             held = self.held_object()
             if held is not None:
                 raise SessionError(_holding_message(held, st.index + 1))
-            st.status, st.message = StepStatus.PENDING.value, ""
+            st.status, st.message = StepStatus.PENDING, ""
             self._cancel.clear()
             self.save()
             self.decide(f"retry step {st.index + 1}")
@@ -890,9 +883,10 @@ class Session:
             if st is None:
                 raise SessionError("nothing to skip")
             prev = st.status
-            st.status, st.message = SKIPPED, f"skipped by the operator (was {prev})"
+            st.status = StepStatus.SKIPPED
+            st.message = f"skipped by the operator (was {prev.value})"
             self.save()
-            self.decide(f"skip step {st.index + 1} (was {prev})")
+            self.decide(f"skip step {st.index + 1} (was {prev.value})")
             if self.current_step() is None:
                 self.stage = "finish"
                 self.save()
@@ -939,12 +933,12 @@ class Session:
             ok, msg = True, "believed arrangement matches the target"
         except PlanError as exc:
             ok, msg = False, f"believed arrangement: {exc.reason}"
-        check = getattr(self.driver, "check_goal", None)
-        if check is not None and self.scene is not None:
-            got = check(self.scene)
-            sim_ok, sim_msg = _goal_result(got)
-            ok = ok and sim_ok
-            msg = f"{msg}; stand-in table: {sim_msg}"
+        got: GoalCheck | None = None
+        if self.driver is not None and self.scene is not None:
+            got = self.driver.check_goal(self.scene)
+        if got is not None:
+            ok = ok and got.ok
+            msg = f"{msg}; {self.driver.name} table: {got.message}"
         self.goal_result = (ok, msg)
         self.recorder.event(
             "finish",
@@ -954,8 +948,9 @@ class Session:
         return ok, msg
 
     def summary(self) -> Summary:
-        done = [s for seg in self.segments for s in seg.steps if s.status == StepStatus.DONE.value]
-        skipped = [s for seg in self.segments for s in seg.steps if s.status == SKIPPED]
+        steps = [s for seg in self.segments for s in seg.steps]
+        done = [s for s in steps if s.status is StepStatus.DONE]
+        skipped = [s for s in steps if s.status is StepStatus.SKIPPED]
         first = self.segments[0] if self.segments else None
         planned = replay(first.scene, first.plan.actions).cost if first else 0.0
         # each segment's executed actions plus its return home, by the same replay as planning
@@ -988,18 +983,6 @@ class Session:
         self.stage = "finish"
         self.save()
         return s
-
-
-def _goal_result(got) -> tuple[bool, str]:
-    """Accept the stand-in's goal check as a bool, a list of problems or an object with ok/message."""
-    if isinstance(got, bool):
-        return got, "matches the target" if got else "does not match the target"
-    if isinstance(got, list | tuple):
-        return (not got), "matches the target" if not got else "; ".join(map(str, got))
-    ok = bool(getattr(got, "ok", getattr(got, "passed", False)))
-    return ok, str(
-        getattr(got, "message", "matches the target" if ok else "does not match the target")
-    )
 
 
 def _holding_message(held: str, step: int) -> str:

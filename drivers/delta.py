@@ -15,7 +15,7 @@ import time
 from dataclasses import dataclass, replace
 
 from drivers import gcode
-from drivers.base import DriverError, Step, StepReport, StepStatus
+from drivers.base import Driver, DriverError, Gripper, GripperState, Step, StepReport, StepStatus
 from drivers.link import FirmwareError, GcodeLink, LineCallback, LinkError, PortLost
 from drivers.profile import RobotProfile, load_profile
 from drivers.program import Op, step_program
@@ -58,7 +58,9 @@ class DriverState:
         return ", ".join(bits)
 
 
-class DeltaSerialDriver:
+class DeltaSerialDriver(Driver):
+    """The delta robot over a serial link (G-code)."""
+
     name = "serial"
 
     def __init__(
@@ -182,6 +184,15 @@ class DeltaSerialDriver:
             except LinkError as exc:
                 self._note_failure(exc)
             link.abort("emergency stop: the firmware is halted and answers nothing")
+
+    def gripper(self) -> Gripper:
+        """From the driver's known state: unknown after a grip or release cut short."""
+        st = self.state
+        if st.gripper == "closed":
+            return Gripper(GripperState.CLOSED, st.holding)
+        if st.gripper == "open":
+            return Gripper(GripperState.OPEN)
+        return Gripper(GripperState.UNKNOWN, st.holding)
 
     def release(self) -> None:
         """Open the gripper where the arm stands (after a stop with something held)."""
@@ -325,7 +336,9 @@ class EmulatedDeltaDriver(DeltaSerialDriver):
         faults=None,
         time_scale: float = 0.2,
         busy_interval: float = 0.5,
+        port_url: str | None = None,
     ) -> None:
+        """``port_url`` is accepted and ignored: the emulator makes its own port."""
         from drivers.emulator_io import start_emulator
 
         prof = profile if isinstance(profile, RobotProfile) else load_profile(profile)

@@ -17,7 +17,16 @@ from dataclasses import dataclass, field
 
 import pybullet as p
 
-from drivers.base import DriverError, Step, StepReport, StepStatus
+from drivers.base import (
+    Driver,
+    DriverError,
+    GoalCheck,
+    Gripper,
+    GripperState,
+    Step,
+    StepReport,
+    StepStatus,
+)
 from drivers.heights import bottoms
 from drivers.profile import RobotProfile, load_profile
 from drivers.program import Op, step_program
@@ -51,8 +60,9 @@ class ObjectCheck:
 
 
 @dataclass
-class GoalReport:
-    ok: bool
+class GoalReport(GoalCheck):
+    """The stand-in's goal check, object by object."""
+
     objects: list[ObjectCheck] = field(default_factory=list)
 
     @property
@@ -67,7 +77,9 @@ class GoalReport:
         return "; ".join(bad)
 
 
-class SimDriver:
+class SimDriver(Driver):
+    """The PyBullet stand-in: a simulated table, objects and delta-like gripper."""
+
     name = "sim"
 
     def __init__(
@@ -242,6 +254,12 @@ class SimDriver:
     def check_steps(self, steps: list[Step]) -> None:
         """Same reachability check as the delta (the stand-in moves like it)."""
         check_steps(steps, self.profile)
+
+    def gripper(self) -> Gripper:
+        """Closed on the object it holds, else open (the stand-in always knows)."""
+        if self.holding is not None:
+            return Gripper(GripperState.CLOSED, self.holding)
+        return Gripper(GripperState.OPEN)
 
     def release(self) -> None:
         self._release()

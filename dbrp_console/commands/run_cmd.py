@@ -6,6 +6,7 @@ import math
 import sys
 
 from dbrp_console.headless import EXIT_BAD_INPUT, RunOptions, run_headless
+from drivers.registry import driver_names
 from planning import DEFAULT_PLANNER, PLANNERS
 
 
@@ -18,7 +19,7 @@ def register(sub) -> None:
         "serial the table is taken to be in the start arrangement. Exit 0 only "
         "when every step was acknowledged (and on the stand-in the goal was reached).",
     )
-    p.add_argument("--driver", choices=("sim", "serial", "emulator"), required=True)
+    p.add_argument("--driver", choices=driver_names(), required=True)
     p.add_argument("--port", metavar="URL", help="serial port URL (serial driver)")
     p.add_argument(
         "--profile", metavar="FILE", help="robot profile TOML (default scenes/robots/delta.toml)"

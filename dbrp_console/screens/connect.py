@@ -8,7 +8,7 @@ from textual.containers import Grid, Horizontal
 from textual.widgets import Button, Input, Label, Select, Static
 
 from dbrp_console.camera import CAMERA_KINDS
-from dbrp_console.robot import DRIVER_LABELS
+from dbrp_console.robot import driver_labels
 from dbrp_console.screens.base import FAILED, StageScreen
 
 CAMERA_LABELS = {"stand-in": "stand-in camera", "files": "image files", "opencv": "OpenCV device"}
@@ -20,10 +20,11 @@ class ConnectScreen(StageScreen):
 
     def body(self) -> ComposeResult:
         cfg = self.app.session.config
+        self.labels = driver_labels()
         with Grid(id="connect-form"):
             yield Label("driver")
             yield Select(
-                [(v, k) for k, v in DRIVER_LABELS.items()],
+                [(v, k) for k, v in self.labels.items()],
                 value=cfg.driver,
                 allow_blank=False,
                 id="driver",
@@ -51,7 +52,7 @@ class ConnectScreen(StageScreen):
         pos = s.robot_position  # as last reported; the UI thread never queries the robot
         where = f"  at ({pos[0]:.3f}, {pos[1]:.3f}, {pos[2]:.3f})" if pos else ""
         self.query_one("#robot-state", Static).update(
-            f"robot: {getattr(drv, 'name', '-') if drv else '-'}  state: {s.robot_state}{where}\n"
+            f"robot: {drv.name if drv else '-'}  state: {s.robot_state}{where}\n"
             f"session folder: {s.store.root}"
         )
 
@@ -72,7 +73,7 @@ class ConnectScreen(StageScreen):
         if self.session.driver is not None:
             self.say("already connected")
             return
-        self.say(f"connecting to the {DRIVER_LABELS[cfg.driver]}…")
+        self.say(f"connecting to the {self.labels.get(cfg.driver, cfg.driver)}…")
         self.connect_worker()
 
     @work(thread=True, exclusive=True, group="robot")

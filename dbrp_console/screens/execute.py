@@ -14,15 +14,16 @@ from textual.widgets import DataTable, Static
 from dbrp_console.mapview import items_from_scene, keys_for, legend, render_map
 from dbrp_console.screens.base import FAILED, StageScreen
 from dbrp_console.session import SessionError
+from drivers.base import StepStatus
 from planning.scene import resolve_positions
 
 STATUS_STYLE = {
-    "pending": "grey70",
-    "running": "bold yellow reverse",
-    "done": "green",
-    "interrupted": "bold magenta",
-    "failed": "bold red",
-    "skipped": "grey50 italic",
+    StepStatus.PENDING: "grey70",
+    StepStatus.RUNNING: "bold yellow reverse",
+    StepStatus.DONE: "green",
+    StepStatus.INTERRUPTED: "bold magenta",
+    StepStatus.FAILED: "bold red",
+    StepStatus.SKIPPED: "grey50 italic",
 }
 
 
@@ -69,8 +70,8 @@ class ExecuteScreen(StageScreen):
                 str(s.step_number(st)),
                 st.describe(seg.scene),
                 f"{st.cost:.3f}",
-                Text(st.status, style=STATUS_STYLE.get(st.status, "")),
-                "" if st.status == "done" else st.message[:24],
+                Text(st.status.value, style=STATUS_STYLE[st.status]),
+                "" if st.status is StepStatus.DONE else st.message[:24],
                 key=str(st.index),
             )
         cur = s.current_step()
@@ -88,7 +89,7 @@ class ExecuteScreen(StageScreen):
         m.append("\n").append_text(legend(items, keys, 23))
         self.query_one("#believed", Static).update(m)
         p = s.robot_position
-        done = sum(1 for x in seg.steps if x.status == "done")
+        done = sum(1 for x in seg.steps if x.status is StepStatus.DONE)
         held = s.held_object()
         self.query_one("#robot-line", Static).update(
             f"robot {s.robot_state}"
@@ -138,7 +139,7 @@ class ExecuteScreen(StageScreen):
     def _after(self, st) -> None:
         if st is None:
             self.say("nothing was executed")
-        elif st.status == "done":
+        elif st.status is StepStatus.DONE:
             if self.session.current_step() is None:
                 self.say("every step done: F7 for the summary")
                 self.app.goto("finish")
@@ -146,11 +147,9 @@ class ExecuteScreen(StageScreen):
                 self.say(f"step {st.index + 1} done")
         else:
             self.say(
-                f"step {st.index + 1} {st.status}: {st.message}  (t retry, k skip, l replan)", True
+                f"step {st.index + 1} {st.status.value}: {st.message}  (t retry, k skip, l replan)",
+                True,
             )
-
-    def on_session_step(self) -> None:
-        self.refresh_view()
 
     def action_pause(self) -> None:
         self.session.pause()

@@ -1,4 +1,4 @@
-"""Test doubles for the robot: implement the ``drivers.base.Driver`` protocol, move
+"""Test doubles for the robot: subclasses of ``drivers.base.Driver`` that move
 nothing, answer each step after ``step_seconds`` unless cancelled. Not product code."""
 
 from __future__ import annotations
@@ -6,10 +6,10 @@ from __future__ import annotations
 import threading
 import time
 
-from drivers.base import DriverError, Step, StepReport, StepStatus
+from drivers.base import Driver, DriverError, Gripper, GripperState, Step, StepReport, StepStatus
 
 
-class FakeDriver:
+class FakeDriver(Driver):
     name = "fake"
 
     def __init__(
@@ -85,6 +85,11 @@ class FakeDriver:
     def close(self) -> None:
         self.closes += 1
         self.connected = False
+
+    def gripper(self) -> Gripper:
+        if self.holding is not None:
+            return Gripper(GripperState.CLOSED, self.holding)
+        return Gripper(GripperState.OPEN)
 
     def release(self) -> None:
         self.releases += 1

@@ -11,6 +11,7 @@ import threading
 from dbrp_console.app import ConsoleApp
 from dbrp_console.review import read_recording, session_recordings
 from dbrp_console.session import ConnectConfig, Session
+from drivers.base import StepStatus
 from tests.console.conftest import DEMO
 from tests.console.fakes import FailingConnectDriver, FakeDriver
 
@@ -115,7 +116,7 @@ async def _test_workflow_abort_resume_finish(tmp_path):
         await pilot.press("s")
         await app.workers.wait_for_complete()
         await pilot.pause()
-        assert session.segment.steps[0].status == "done", session.segment.steps[0].message
+        assert session.segment.steps[0].status is StepStatus.DONE, session.segment.steps[0].message
         # abort in the middle of the second step (run it in real time so that it lasts)
         robots[-1].real_time = True
         await pilot.press("s")
@@ -123,7 +124,7 @@ async def _test_workflow_abort_resume_finish(tmp_path):
         await pilot.press("a")
         await app.workers.wait_for_complete()
         await pilot.pause()
-        assert session.segment.steps[1].status == "interrupted", session.segment.steps[1]
+        assert session.segment.steps[1].status is StepStatus.INTERRUPTED, session.segment.steps[1]
         assert "interrupted" in message(app)
         await pilot.press("ctrl+q")
         await pilot.pause()
@@ -131,7 +132,10 @@ async def _test_workflow_abort_resume_finish(tmp_path):
     # a new console resumes from the folder; the stand-in lays out the believed
     # arrangement and the step reported done is not run again
     resumed = Session.resume(root)
-    assert [s.status for s in resumed.segment.steps][:2] == ["done", "interrupted"]
+    assert [s.status for s in resumed.segment.steps][:2] == [
+        StepStatus.DONE,
+        StepStatus.INTERRUPTED,
+    ]
     app2 = ConsoleApp(resumed, driver_factory=standin)
     async with app2.run_test(size=(80, 24)) as pilot:
         await pilot.press("c")
@@ -150,9 +154,7 @@ async def _test_workflow_abort_resume_finish(tmp_path):
         await pilot.pause()
         assert app2.current_mode == "finish"
         summary = str(app2.screen.query_one("#summary").render())
-        assert (
-            "goal: reached" in summary and "stand-in table: all 6 objects at their goals" in summary
-        )
+        assert "goal: reached" in summary and "sim table: all 6 objects at their goals" in summary
     assert [s.attempts for s in resumed.segment.steps][0] == 1
 
 
@@ -186,7 +188,7 @@ async def _test_quit_while_moving_asks_first(tmp_path):
         await pilot.press("y")
         await app.workers.wait_for_complete()
     assert robot.stops >= 1
-    assert session.segment.steps[0].status == "interrupted"
+    assert session.segment.steps[0].status is StepStatus.INTERRUPTED
 
 
 def test_palette_and_help(tmp_path):
@@ -313,7 +315,7 @@ async def _test_release_after_an_abort_and_replan_blocks_steps(tmp_path):
         robot.step_seconds = 0.0
         await pilot.press("t")
         await settle(pilot)
-        assert session.segment.steps[0].status == "done", message(app)
+        assert session.segment.steps[0].status is StepStatus.DONE, message(app)
         await pilot.press("l")
         await until(pilot, inside.is_set, "the replan")
         await pilot.press("s")

@@ -110,7 +110,7 @@ def test_dbrp_run_on_the_standin_reaches_the_goal_and_records_images(tmp_path, c
         == 0
     )
     out = capsys.readouterr().out
-    assert "stand-in table: all 6 objects at their goals" in out
+    assert "sim table: all 6 objects at their goals" in out
     review = read_recording(session_recordings(root))
     assert sorted(review.images[0]) == [
         "/camera/initial/image 640x640",

@@ -13,6 +13,7 @@ from dbrp_console.draft import DraftError
 from dbrp_console.editcmd import apply_command
 from dbrp_console.session import ConnectConfig, Session, SessionError
 from dbrp_console.store import SessionFileError
+from drivers.base import StepStatus
 from planning.validate import replay
 from tests.console.conftest import DEMO
 from tests.console.fakes import FailingConnectDriver, FakeDriver, ReachDriver
@@ -41,7 +42,7 @@ def planned(make_session, driver=None, name="session"):
 def test_full_run_reaches_goal_and_saves_everything(make_session):
     s = planned(make_session)
     while s.current_step() is not None:
-        assert s.execute_next().status == "done"
+        assert s.execute_next().status is StepStatus.DONE
     summary = s.finish()
     assert summary.goal_reached is True
     assert summary.actions_done == len(s.segment.steps) == summary.actions_planned
@@ -73,7 +74,7 @@ def test_abort_mid_step_then_resume_never_reruns_done_steps(make_session, tmp_pa
     slow = FakeDriver(step_seconds=5.0)
     s = planned(make_session, driver=slow)
     slow.step_seconds = 0.0
-    assert s.execute_next().status == "done"
+    assert s.execute_next().status is StepStatus.DONE
     slow.step_seconds = 5.0
     out = {}
     worker = threading.Thread(target=lambda: out.setdefault("st", s.execute_next()))
@@ -82,7 +83,7 @@ def test_abort_mid_step_then_resume_never_reruns_done_steps(make_session, tmp_pa
     s.abort()  # from this (the "UI") thread while execute runs in the worker
     worker.join(5.0)
     assert not worker.is_alive()
-    assert out["st"].status == "interrupted" and slow.stops == 1
+    assert out["st"].status is StepStatus.INTERRUPTED and slow.stops == 1
     with pytest.raises(SessionError, match="step 2 interrupted: retry it, skip it or replan"):
         s.execute_next()
     root = s.store.root
@@ -91,10 +92,10 @@ def test_abort_mid_step_then_resume_never_reruns_done_steps(make_session, tmp_pa
     r = Session.resume(root)
     fresh = FakeDriver()
     r.attach_driver(fresh)
-    assert [st.status for st in r.segment.steps][:2] == ["done", "interrupted"]
+    assert [st.status for st in r.segment.steps][:2] == [StepStatus.DONE, StepStatus.INTERRUPTED]
     r.retry()
     while r.current_step() is not None:
-        assert r.execute_next().status == "done"
+        assert r.execute_next().status is StepStatus.DONE
     assert 0 not in fresh.executed  # the step reported done before the abort never ran again
     assert fresh.executed == list(range(1, len(r.segment.steps)))
     assert r.finish().goal_reached is True
@@ -106,12 +107,12 @@ def test_crash_while_running_resumes_as_interrupted(make_session):
     s = planned(make_session)
     s.execute_next()
     st = s.current_step()
-    st.status = "running"  # what the folder holds if the process died mid-step
+    st.status = StepStatus.RUNNING  # what the folder holds if the process died mid-step
     s.save()
     root = s.store.root
     s.close()
     r = Session.resume(root)
-    assert r.current_step().status == "interrupted"
+    assert r.current_step().status is StepStatus.INTERRUPTED
     assert "session ended while this step ran" in r.current_step().message
     r.close()
 
@@ -119,9 +120,9 @@ def test_crash_while_running_resumes_as_interrupted(make_session):
 def test_failure_then_skip_and_replan_from_believed_arrangement(make_session):
     drv = FakeDriver(fail_at={1})
     s = planned(make_session, driver=drv)
-    assert s.execute_next().status == "done"
+    assert s.execute_next().status is StepStatus.DONE
     failed = s.execute_next()
-    assert failed.status == "failed" and "gripper" in failed.message
+    assert failed.status is StepStatus.FAILED and "gripper" in failed.message
     s.skip()
     believed = s.believed_scene()
     first = s.segment.steps[0].action
@@ -129,7 +130,7 @@ def test_failure_then_skip_and_replan_from_believed_arrangement(make_session):
     result = s.replan("strap+ds", 5.0)
     assert result.plan is not None and len(s.segments) == 2
     while s.current_step() is not None:
-        assert s.execute_next().status == "done"
+        assert s.execute_next().status is StepStatus.DONE
     summary = s.finish()
     assert summary.goal_reached is True and summary.replans == 1 and summary.actions_skipped == 1
 
@@ -169,9 +170,9 @@ def test_abort_before_the_step_is_sent_is_not_lost(make_session):
     s.arm()
     s.abort()  # pressed after the UI armed the step but before the worker sent it
     st = s.execute_next()
-    assert st.status == "interrupted" and drv.executed == [] and not drv.started.is_set()
+    assert st.status is StepStatus.INTERRUPTED and drv.executed == [] and not drv.started.is_set()
     s.retry()
-    assert s.execute_next().status == "done" and drv.executed == [0]
+    assert s.execute_next().status is StepStatus.DONE and drv.executed == [0]
 
 
 def running_step(s, drv):
@@ -208,7 +209,7 @@ def test_replan_choose_skip_retry_refused_while_a_step_runs(make_session):
             op()
     s.abort()
     worker.join(5.0)
-    assert len(s.segments) == 1 and s.segment.steps[0].status == "interrupted"
+    assert len(s.segments) == 1 and s.segment.steps[0].status is StepStatus.INTERRUPTED
 
 
 def test_no_step_starts_while_a_replan_runs(make_session):
@@ -222,7 +223,7 @@ def test_no_step_starts_while_a_replan_runs(make_session):
         return real_plan(*a, **kw)
 
     s = planned(make_session)
-    assert s.execute_next().status == "done"
+    assert s.execute_next().status is StepStatus.DONE
     s._planner_fn = slow_planner
     worker = threading.Thread(target=s.replan, args=("strap+ds", 1.0))
     worker.start()
@@ -233,7 +234,7 @@ def test_no_step_starts_while_a_replan_runs(make_session):
         s.choose_plan("strap+ds")
     gate.set()
     worker.join(10.0)
-    assert len(s.segments) == 2 and s.execute_next().status == "done"
+    assert len(s.segments) == 2 and s.execute_next().status is StepStatus.DONE
 
 
 def test_non_finite_coordinates_are_refused_with_object_and_field(make_session):
@@ -271,23 +272,30 @@ def test_abort_while_holding_needs_release_before_retry(make_session):
     assert drv.holding == first
     with pytest.raises(SessionError, match=f"step 1: the gripper still holds '{first}': .*press o"):
         s.retry()
-    assert s.current_step().status == "interrupted"
+    assert s.current_step().status is StepStatus.INTERRUPTED
     assert s.release() == first and drv.releases == 1 and drv.holding is None
     drv.step_seconds = 0.0
     s.retry()
-    assert s.execute_next().status == "done" and drv.executed == [0]
+    assert s.execute_next().status is StepStatus.DONE and drv.executed == [0]
 
 
-def test_release_on_the_delta_state_and_unknown_gripper(make_session):
-    from drivers.delta import DriverState
+def test_held_object_follows_the_drivers_gripper_state(make_session):
+    from drivers.base import Gripper, GripperState
 
-    drv = FakeDriver()
+    class Reported(FakeDriver):
+        grip = Gripper(GripperState.UNTRACKED)
+
+        def gripper(self) -> Gripper:
+            return self.grip
+
+    drv = Reported()
     s = make_session(driver=drv)
-    drv.state = DriverState(connected=True, homed=True, gripper="closed", holding="mug-1")
+    assert s.held_object() is None  # a driver that cannot say blocks nothing
+    drv.grip = Gripper(GripperState.CLOSED, "mug-1")
     assert s.held_object() == "mug-1"
-    drv.state = DriverState(connected=True, homed=True, gripper="unknown")
+    drv.grip = Gripper(GripperState.UNKNOWN)
     assert s.held_object() == "?"
-    drv.state = DriverState(connected=True, homed=True, gripper="open")
+    drv.grip = Gripper(GripperState.OPEN)
     assert s.held_object() is None
 
 

@@ -37,7 +37,7 @@ def test_sim_and_serial_by_name():
     "name,kw,msg",
     [
         ("robot", {}, "unknown driver 'robot'"),
-        ("sim", {}, "needs a scene"),
+        ("sim", {}, "driver sim: needs scene=..."),
         ("serial", {"baud": 9600}, "unknown option(s) baud"),
         (
             "serial",
