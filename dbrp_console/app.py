@@ -11,7 +11,6 @@ import sys
 import threading
 from collections.abc import Callable
 from functools import partial
-from pathlib import Path
 
 from textual.app import App
 from textual.binding import Binding
@@ -29,10 +28,9 @@ from dbrp_console.screens.help import HelpScreen
 from dbrp_console.screens.plan import PlanScreen
 from dbrp_console.session import ConnectConfig, Session, SessionError, new_session
 from dbrp_console.store import SessionFileError
+from planning.resources import bundled_file
 from planning.scene import Scene, SceneError
 from planning.scene_io import load_scene
-
-DEMO_SCENE = Path(__file__).resolve().parents[1] / "scenes" / "demo.scene.json"
 
 # Plain, high-contrast colours that survive a basic 256-colour terminal over SSH.
 CONSOLE_THEME = Theme(
@@ -241,9 +239,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--driver", choices=("sim", "serial", "emulator"), default="sim")
     p.add_argument("--port", metavar="URL")
     p.add_argument("--profile", metavar="FILE")
-    p.add_argument(
-        "--scene", metavar="FILE", default=str(DEMO_SCENE), help="task scene (default: the demo)"
-    )
+    p.add_argument("--scene", metavar="FILE", help="task scene (default: the bundled demo scene)")
     p.add_argument(
         "--connect", metavar="URL", help="also stream the recording to a running Rerun viewer"
     )
@@ -253,9 +249,8 @@ def build_parser() -> argparse.ArgumentParser:
 def make_session(args) -> Session:
     if args.resume:
         return Session.resume(args.resume, connect_viewer=args.connect)
-    return new_session(
-        args.driver, args.scene, args.port, args.profile, args.session_dir, args.connect
-    )
+    scene = args.scene or str(bundled_file("demo.scene.json"))
+    return new_session(args.driver, scene, args.port, args.profile, args.session_dir, args.connect)
 
 
 def main(argv: list[str] | None = None) -> int:

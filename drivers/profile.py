@@ -15,9 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from drivers.kinematics import DeltaGeometry
-
-PROFILES_DIR = Path(__file__).resolve().parents[1] / "scenes" / "robots"
-DEFAULT_PROFILE_PATH = PROFILES_DIR / "delta.toml"
+from planning.resources import bundled_file
 
 
 class ProfileError(ValueError):
@@ -265,9 +263,17 @@ def profile_from_dict(data: dict, src: str = "<profile>") -> RobotProfile:
     )
 
 
+def default_profile_path() -> Path:
+    """The bundled ``robots/delta.toml`` (see :mod:`planning.resources`)."""
+    try:
+        return bundled_file("robots", "delta.toml")
+    except FileNotFoundError as exc:
+        raise ProfileError(str(exc)) from None
+
+
 def load_profile(path: str | os.PathLike | None = None) -> RobotProfile:
     """Read a profile file (default: the bundled ``scenes/robots/delta.toml``)."""
-    p = Path(path) if path is not None else DEFAULT_PROFILE_PATH
+    p = Path(path) if path is not None else default_profile_path()
     try:
         text = p.read_text()
     except OSError as exc:

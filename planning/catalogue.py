@@ -1,6 +1,7 @@
 """Object catalogue: the 12 classes, their stacking groups and geometry.
 
-The catalogue is data (``scenes/catalogue.json``) so that a lab can override
+The catalogue is data (``scenes/catalogue.json``, bundled as package data, see
+:mod:`planning.resources`) so that a lab can override
 footprints, heights or even the stacking table without touching code. Every
 other module asks the catalogue, never a hard-coded class list.
 """
@@ -13,7 +14,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-DEFAULT_CATALOGUE_PATH = Path(__file__).resolve().parents[1] / "scenes" / "catalogue.json"
+from planning.resources import bundled_file
 
 
 class CatalogueError(ValueError):
@@ -109,7 +110,7 @@ def _parse(data: dict, source: str) -> Catalogue:
 def load_catalogue(path: str | os.PathLike | None = None) -> Catalogue:
     """Load a catalogue file; default: ``$DBRP_CATALOGUE`` or the bundled one."""
     if path is None:
-        path = os.environ.get("DBRP_CATALOGUE") or DEFAULT_CATALOGUE_PATH
+        path = os.environ.get("DBRP_CATALOGUE") or default_catalogue_path()
     p = Path(path).resolve()
     try:
         st = p.stat()
@@ -117,6 +118,14 @@ def load_catalogue(path: str | os.PathLike | None = None) -> Catalogue:
     except OSError:
         stamp = (0, 0)
     return _load_cached(str(p), stamp)
+
+
+def default_catalogue_path() -> Path:
+    """The bundled ``catalogue.json`` (see :mod:`planning.resources`)."""
+    try:
+        return bundled_file("catalogue.json")
+    except FileNotFoundError as exc:
+        raise CatalogueError(str(exc)) from None
 
 
 @lru_cache(maxsize=8)

@@ -21,7 +21,9 @@ def fail(message: str, code: int = 2) -> int:
 
 def add_catalogue_arg(parser) -> None:
     parser.add_argument(
-        "--catalogue", metavar="FILE", help="object catalogue (default: scenes/catalogue.json)"
+        "--catalogue",
+        metavar="FILE",
+        help="object catalogue (default: $DBRP_CATALOGUE, else the bundled catalogue.json)",
     )
 
 

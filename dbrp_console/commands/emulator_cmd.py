@@ -25,7 +25,7 @@ def register(sub) -> None:
         "--tcp", type=int, metavar="PORT", help="serve on 127.0.0.1:PORT (0: any free port)"
     )
     p.add_argument(
-        "--profile", metavar="FILE", help="robot profile (default scenes/robots/delta.toml)"
+        "--profile", metavar="FILE", help="robot profile (default: the bundled delta.toml)"
     )
     p.add_argument(
         "--drop-ack",

@@ -21,7 +21,7 @@ def register(sub) -> None:
     p.add_argument("--driver", choices=("sim", "serial", "emulator"), required=True)
     p.add_argument("--port", metavar="URL", help="serial port URL (serial driver)")
     p.add_argument(
-        "--profile", metavar="FILE", help="robot profile TOML (default scenes/robots/delta.toml)"
+        "--profile", metavar="FILE", help="robot profile TOML (default: the bundled delta.toml)"
     )
     p.add_argument("--scene", required=True, metavar="FILE", help="task scene file")
     p.add_argument("--planner", default=DEFAULT_PLANNER, choices=PLANNERS)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from drivers.base import Step
-from drivers.profile import DEFAULT_PROFILE_PATH, ProfileError, load_profile
+from drivers.profile import ProfileError, default_profile_path, load_profile
 from drivers.workspace import WorkspaceError, check_steps, reach, reachable_mask
 
 PROFILE = load_profile()
@@ -28,7 +28,7 @@ def test_far_above_the_table_corner_is_out_of_reach_with_reason():
 
 
 def test_calibration_round_trip_with_rotation(tmp_path):
-    text = DEFAULT_PROFILE_PATH.read_text().replace("rotation_deg = 0.0", "rotation_deg = 30.0")
+    text = default_profile_path().read_text().replace("rotation_deg = 0.0", "rotation_deg = 30.0")
     p = tmp_path / "r.toml"
     p.write_text(text)
     cal = load_profile(p).calibration
@@ -49,7 +49,7 @@ def test_calibration_round_trip_with_rotation(tmp_path):
     ],
 )
 def test_bad_profile_names_file_and_field(tmp_path, old, new, expect):
-    text = DEFAULT_PROFILE_PATH.read_text()
+    text = default_profile_path().read_text()
     assert old in text
     if new.startswith("[motion]"):
         text = text.replace("home = [0.0, 0.0, -850.0]", "").replace(old, new)
