@@ -40,21 +40,18 @@ def test_pyproject_lists_every_package():
     assert listed - _source_packages() == {"dbrp_scenes"}
 
 
-def test_planning_imports_none_of_the_heavy_dependencies():
-    """Every module of ``planning`` imports with numpy and scipy alone (checked in a fresh
-    interpreter, so nothing this test process loaded counts)."""
+def _import_all(package: str) -> dict:
+    """Import every module of ``package`` in a fresh interpreter (so nothing this test process
+    loaded counts) and report how many there were and which top-level packages got loaded."""
     code = textwrap.dedent(
         f"""
         import importlib, json, pkgutil, sys
-        import planning
-        mods = [m.name for m in pkgutil.walk_packages(planning.__path__, "planning.")]
+        pkg = importlib.import_module({package!r})
+        mods = [m.name for m in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + ".")]
         for name in mods:
             importlib.import_module(name)
-        heavy = {HEAVY!r}
-        loaded = sorted(m for m in sys.modules if m.split(".")[0] in heavy)
-        upward = sorted(m for m in sys.modules
-                        if m.split(".")[0] in ("drivers", "vision", "dbrp_console"))
-        print(json.dumps({{"modules": len(mods), "heavy": loaded, "upward": upward}}))
+        tops = sorted({{m.split(".")[0] for m in sys.modules}})
+        print(json.dumps({{"modules": len(mods), "loaded": tops}}))
         """
     )
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
@@ -62,10 +59,27 @@ def test_planning_imports_none_of_the_heavy_dependencies():
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=ROOT
     )
     assert out.returncode == 0, out.stderr
-    got = json.loads(out.stdout)
+    return json.loads(out.stdout)
+
+
+def test_planning_imports_none_of_the_heavy_dependencies():
+    """Every module of ``planning`` imports with numpy and scipy alone."""
+    got = _import_all("planning")
     assert got["modules"] > 20, got  # the walk really found the submodules
-    assert got["heavy"] == [], f"importing planning pulled in {got['heavy']}"
-    assert got["upward"] == [], f"planning imports upwards: {got['upward']}"
+    heavy = sorted(set(got["loaded"]) & set(HEAVY))
+    assert heavy == [], f"importing planning pulled in {heavy}"
+    upward = sorted(set(got["loaded"]) & {"drivers", "vision", "dbrp_console", "tools"})
+    assert upward == [], f"planning imports upwards: {upward}"
+
+
+@pytest.mark.parametrize("package", ["drivers", "vision"])
+def test_drivers_and_vision_import_only_downwards(package):
+    """docs/architecture.md "Layout": drivers and vision import planning, never each other,
+    the console or the repository tools."""
+    got = _import_all(package)
+    other = {"drivers": "vision", "vision": "drivers"}[package]
+    upward = sorted(set(got["loaded"]) & {other, "dbrp_console", "tools", "textual"})
+    assert upward == [], f"{package} imports upwards or sideways: {upward}"
 
 
 def _copy_source(dest: Path) -> Path:

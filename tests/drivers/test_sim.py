@@ -14,10 +14,10 @@ from drivers.base import StepStatus
 from drivers.scenegen import buffer_task, buffer_tasks
 from drivers.sim import SimDriver
 from drivers.sim_bodies import hex_rgba
-from drivers.sim_check import run_on_sim
 from drivers.steps import plan_to_steps
 from planning.catalogue import default_catalogue
 from planning.scene import Placement, Scene, SceneObject
+from tools.sim_check import run_on_sim
 
 
 @pytest.fixture(scope="module")

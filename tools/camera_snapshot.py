@@ -2,7 +2,7 @@
 every catalogue class, two of them carrying a stack, plus the ground-truth boxes as
 text beside it (``sim_camera.md``).
 
-    python -m drivers.camera_snapshot
+    python -m tools.camera_snapshot
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def snapshot_scene() -> Scene:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog="python -m drivers.camera_snapshot", description=__doc__.split("\n\n")[0]
+        prog="python -m tools.camera_snapshot", description=__doc__.split("\n\n")[0]
     )
     ap.add_argument("--out", type=Path, default=DOCS / "sim_camera.png")
     args = ap.parse_args(argv)
@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = [
         "# Stand-in camera: ground truth of `sim_camera.png`",
         "",
-        "Command: `python -m drivers.camera_snapshot`. Camera 1.6 m above the table centre, looking down; "
+        "Command: `python -m tools.camera_snapshot`. Camera 1.6 m above the table centre, looking down; "
         f"{img.shape[1]}x{img.shape[0]} px; image x along table x, image y against table y. "
         "Colours are the catalogue's.",
         "",

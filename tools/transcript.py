@@ -1,7 +1,7 @@
 """Transcript: the serial driver executing a whole plan against ``dbrp emulator`` on a
 pseudo-terminal, every line on the wire recorded.
 
-    python -m drivers.transcript          # writes docs/drivers/serial_transcript.md
+    python -m tools.transcript          # writes docs/drivers/serial_transcript.md
 
 The emulator runs as its own process (``dbrp emulator --pty``), exactly as an operator
 would start it; the driver connects to the device path it prints.
@@ -27,7 +27,7 @@ DOC = ROOT / "docs" / "drivers" / "serial_transcript.md"
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog="python -m drivers.transcript", description=__doc__.split("\n\n")[0]
+        prog="python -m tools.transcript", description=__doc__.split("\n\n")[0]
     )
     ap.add_argument("--seed", type=int, default=0, help="generated scene (drivers.scenegen) to run")
     ap.add_argument("--time-scale", type=float, default=0.05)
@@ -85,7 +85,7 @@ def main(argv: list[str] | None = None) -> int:
     lines = [
         "# Serial driver transcript: a plan with dynamic buffers over a pseudo-terminal",
         "",
-        f"Command: `python -m drivers.transcript --seed {args.seed}` (writes this file). It started "
+        f"Command: `python -m tools.transcript --seed {args.seed}` (writes this file). It started "
         f"`{' '.join(['dbrp'] + cmd[3:])}` as a separate process, which printed `{port}`; "
         f"`DeltaSerialDriver('{port}', scenes/robots/delta.toml)` connected to it, checked the whole "
         f"plan against the workspace, homed and executed the {len(steps)} steps of generated scene "

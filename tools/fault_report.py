@@ -1,7 +1,7 @@
 """Fault table: run a plan on the serial driver against the emulator on a pseudo-terminal
 once per injected fault and record what the driver did and the state it ended in.
 
-    python -m drivers.fault_report            # writes docs/drivers/faults.md
+    python -m tools.fault_report            # writes docs/drivers/faults.md
 
 Every row is checked, not just described: a "recovered" row needs every step DONE, each
 move executed exactly once by the emulator and the gripper acting only at rest; a
@@ -269,7 +269,7 @@ def report(rows: list[Row], steps) -> str:
     lines = [
         "# Serial driver fault table",
         "",
-        "Command: `python -m drivers.fault_report` (writes this file).",
+        "Command: `python -m tools.fault_report` (writes this file).",
         "",
         f"Each row: the emulator (`drivers.emulator`, same as `dbrp emulator`) on a pseudo-terminal, "
         f"the bundled profile with a short ack timeout, homing without faults, then the faults switched on "
@@ -316,7 +316,7 @@ def report(rows: list[Row], steps) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog="python -m drivers.fault_report", description=__doc__.split("\n\n")[0]
+        prog="python -m tools.fault_report", description=__doc__.split("\n\n")[0]
     )
     ap.add_argument("--out", type=Path, default=DOC)
     args = ap.parse_args(argv)

@@ -2,11 +2,11 @@
 need dynamic buffers and check every object against its goal (1 cm, stack relations)
 from the physics read-back.
 
-    python -m drivers.sim_check --count 20 --seed 0            # writes docs/drivers/sim_check.md
+    python -m tools.sim_check --count 20 --seed 0            # writes docs/drivers/sim_check.md
 
 Each scene comes with a hand-built plan (``drivers.scenegen``: stacks built, carried
-and taken apart). When ``planning.plan`` is importable, the scene is also planned with
-``strap+ds`` and that plan executed as a second row.
+and taken apart). Unless ``--no-planner``, the scene is also planned with ``strap+ds`` and
+that plan executed as a second row.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from drivers.base import StepStatus
 from drivers.scenegen import buffer_tasks
 from drivers.sim import GoalReport, SimDriver
 from drivers.steps import plan_to_steps
+from planning import plan
 from planning.plan import Action
 from planning.scene import Scene
 from planning.validate import replay, validate
@@ -83,20 +84,11 @@ def run_on_sim(scene: Scene, actions: list[Action], source: str = "hand") -> Sim
     return run
 
 
-def _planner():
-    try:
-        import planning
-
-        return getattr(planning, "plan", None)
-    except ImportError:
-        return None
-
-
 def check(
     count: int, seed: int, use_planner: bool = True, time_limit: float = 3.0, progress=None
 ) -> list[SimRun]:
     runs: list[SimRun] = []
-    plan_fn = _planner() if use_planner else None
+    plan_fn = plan if use_planner else None
     for task in buffer_tasks(count, seed):
         runs.append(run_on_sim(task.scene, task.actions, "hand"))
         if progress:
@@ -123,7 +115,7 @@ def table(runs: list[SimRun], count: int, seed: int) -> str:
     lines = [
         "# Stand-in check: plans with dynamic buffers executed in PyBullet",
         "",
-        f"Command: `python -m drivers.sim_check --count {count} --seed {seed}`",
+        f"Command: `python -m tools.sim_check --count {count} --seed {seed}`",
         "",
         "Every object must end within 10 mm of its goal (stacked objects: of their stack's goal "
         "position) and stand on the goal's base, read back from the physics (contacts), after "
@@ -154,7 +146,7 @@ def table(runs: list[SimRun], count: int, seed: int) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog="python -m drivers.sim_check", description=__doc__.split("\n\n")[0]
+        prog="python -m tools.sim_check", description=__doc__.split("\n\n")[0]
     )
     ap.add_argument("--count", type=int, default=20, help="number of scenes (default 20)")
     ap.add_argument("--seed", type=int, default=0)
