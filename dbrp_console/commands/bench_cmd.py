@@ -96,6 +96,7 @@ def handler(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from dbrp_console.commands.bench_progress import BenchProgress
     from planning.bench.report import write_report
     from planning.bench.runner import parse_planners, run_bench
 
@@ -109,21 +110,23 @@ def _run(args: argparse.Namespace) -> int:
         return _err("--workers must not be negative")
     planners = parse_planners(args.planners)
     t0 = time.monotonic()
-    s = run_bench(
-        args.scenes,
-        planners,
-        args.out,
-        args.time_limit,
-        seeds=args.seed,
-        budget=args.budget,
-        buffers=args.buffers,
-        mode=args.mode,
-        refine=not args.no_refine,
-        workers=args.workers,
-        engine=args.engine,
-        address=args.address,
-        max_tasks_per_child=args.max_tasks_per_child,
-    )
+    with BenchProgress() as progress:
+        s = run_bench(
+            args.scenes,
+            planners,
+            args.out,
+            args.time_limit,
+            seeds=args.seed,
+            budget=args.budget,
+            buffers=args.buffers,
+            mode=args.mode,
+            refine=not args.no_refine,
+            workers=args.workers,
+            engine=args.engine,
+            address=args.address,
+            max_tasks_per_child=args.max_tasks_per_child,
+            on_row=progress,
+        )
     print(
         f"{s.ran} runs in {time.monotonic() - t0:.1f} s ({s.skipped} already done), {s.solved} solved, "
         f"{s.failed} invalid or failed; rows in {Path(args.out) / 'runs.csv'}"

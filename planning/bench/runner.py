@@ -16,19 +16,18 @@ import math
 import multiprocessing
 import os
 import re
-import sys
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from planning.api import PLANNERS, plan, stacking_of
 from planning.paper_results import encode_action
 from planning.scene import Scene, SceneError
 from planning.scene_io import iter_scene_files, load_scene
 from planning.validate import PlanError, validate
 
-KNOWN_PLANNERS = ("mcts", "mcts+ss", "mcts+ds", "strap", "strap+ss", "strap+ds")
 RUNS_FILE = "runs.csv"
 HISTORY_FILE = "history.jsonl"
 THREAD_VARS = (
@@ -67,19 +66,11 @@ RUN_COLUMNS = (
 _PHI_RE = re.compile(r"phi_?([0-9]*\.?[0-9]+)")
 
 PlannerFn = Callable[..., object]
+RowCallback = Callable[[dict, int, int], None]  # (row, runs finished, runs in the campaign)
 
 
 class BenchError(ValueError):
     """Bad benchmark input; the message names the file, column or option."""
-
-
-def stacking_of(planner: str) -> str:
-    """The stacking rules a planner plans under: ``ds``, ``ss`` or ``ns``."""
-    if planner.endswith("+ds"):
-        return "ds"
-    if planner.endswith("+ss"):
-        return "ss"
-    return "ns"
 
 
 def nominal_phi(spec: str, scene: Scene) -> float:
@@ -161,19 +152,6 @@ class RunOutcome:
     history: list[tuple[float, float]] = field(default_factory=list)
 
 
-def _resolve_planner(fn: PlannerFn | None) -> PlannerFn:
-    if fn is not None:
-        return fn
-    import planning
-
-    plan = getattr(planning, "plan", None)
-    if plan is None:
-        raise BenchError(
-            "planning.plan is not available in this checkout (no planner to benchmark)"
-        )
-    return plan
-
-
 def execute(spec: RunSpec, planner_fn: PlannerFn | None = None) -> RunOutcome:
     """Run one planner on one scene, validate the plan and build its row. Never raises for
     a planner fault: that becomes ``status=error`` with the reason."""
@@ -207,7 +185,7 @@ def execute(spec: RunSpec, planner_fn: PlannerFn | None = None) -> RunOutcome:
     }
     t0 = time.perf_counter()
     try:
-        fn = _resolve_planner(planner_fn)
+        fn = planner_fn if planner_fn is not None else plan
         res = fn(
             scene,
             planner=spec.planner,
@@ -418,12 +396,7 @@ def plan_campaign(
 def parse_planners(text: str, known: Iterable[str] | None = None) -> list[str]:
     """``"strap+ds,strap"`` -> list; unknown names are an error naming them."""
     if known is None:
-        try:
-            import planning
-
-            known = getattr(planning, "PLANNERS", KNOWN_PLANNERS)
-        except ImportError:
-            known = KNOWN_PLANNERS
+        known = PLANNERS
     names = [p.strip().lower() for p in text.split(",") if p.strip()]
     if not names:
         raise BenchError("--planners: give at least one planner")
@@ -511,56 +484,6 @@ def run_ray(
         yield ray.get(done[0])
 
 
-# ----------------------------------------------------------------------------- progress
-
-
-class ProgressBar:
-    """A one-line progress bar on a stream (stderr); plain lines when it is not a terminal."""
-
-    def __init__(self, total: int, stream=None, width: int = 28, every_s: float = 30.0) -> None:
-        self.total, self.width, self.every_s = total, width, every_s
-        self.stream = stream if stream is not None else sys.stderr
-        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
-        self.count = self.solved = self.failed = 0
-        self.t0 = time.monotonic()
-        self._last = 0.0
-
-    def update(self, row: dict) -> None:
-        self.count += 1
-        if row.get("solved") == "1":
-            self.solved += 1
-        elif row.get("status") in ("invalid", "error"):
-            self.failed += 1
-        now = time.monotonic()
-        if self.tty or now - self._last >= self.every_s or self.count == self.total:
-            self._last = now
-            self.stream.write(
-                ("\r" if self.tty else "") + self.line(row) + ("" if self.tty else "\n")
-            )
-            self.stream.flush()
-
-    def line(self, row: dict | None = None) -> str:
-        frac = self.count / self.total if self.total else 1.0
-        filled = int(round(frac * self.width))
-        el = time.monotonic() - self.t0
-        eta = el / self.count * (self.total - self.count) if self.count else 0.0
-        last = f" | {row['planner']} n={row['n']} {row['status']}" if row else ""
-        return (
-            f"bench [{'#' * filled}{'.' * (self.width - filled)}] {self.count}/{self.total} "
-            f"solved {self.solved} failed {self.failed} | {_dur(el)} elapsed, eta {_dur(eta)}{last}"
-        )
-
-    def close(self) -> None:
-        if self.tty and self.count:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
-def _dur(s: float) -> str:
-    s = int(round(s))
-    return f"{s // 3600}h{s % 3600 // 60:02d}m" if s >= 3600 else f"{s // 60}m{s % 60:02d}s"
-
-
 # ----------------------------------------------------------------------------- the whole thing
 
 
@@ -587,10 +510,11 @@ def run_bench(
     engine: str = "local",
     address: str | None = None,
     planner_fn: PlannerFn | None = None,
-    progress_stream=None,
+    on_row: RowCallback | None = None,
     max_tasks_per_child: int = 10,
 ) -> BenchSummary:
-    """Run (or resume) a campaign into ``out_dir``."""
+    """Run (or resume) a campaign into ``out_dir``. ``on_row(row, done, total)`` hears of each
+    finished run (the console draws its progress bar from it; the library draws nothing)."""
     if not math.isfinite(time_limit) or time_limit <= 0:
         raise BenchError(f"--time-limit must be a positive number of seconds, got {time_limit}")
     out = Path(out_dir)
@@ -601,7 +525,6 @@ def run_bench(
         )
     except SceneError as exc:
         raise BenchError(str(exc)) from None
-    bar = ProgressBar(len(camp.specs), stream=progress_stream)
     solved = failed = 0
     with RunLog(out) as log:
         if engine == "ray":
@@ -610,12 +533,12 @@ def run_bench(
             outcomes = run_local(camp.specs, workers, planner_fn, max_tasks_per_child)
         else:
             raise BenchError(f"--engine: expected local or ray, got {engine!r}")
-        for oc in outcomes:
+        for finished, oc in enumerate(outcomes, start=1):
             log.write(oc)
             solved += oc.row["solved"] == "1"
             failed += oc.row["status"] in ("invalid", "error")
-            bar.update(oc.row)
-    bar.close()
+            if on_row is not None:
+                on_row(oc.row, finished, len(camp.specs))
     return BenchSummary(str(out), len(camp.specs), camp.done, solved, failed)
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import os
 from pathlib import Path
 
@@ -35,7 +34,6 @@ def test_ray_engine_matches_local(tmp_path, monkeypatch):
             1.0,
             engine="ray",
             planner_fn=toy.direct,
-            progress_stream=io.StringIO(),
         )
         run_bench(
             specs,
@@ -44,7 +42,6 @@ def test_ray_engine_matches_local(tmp_path, monkeypatch):
             1.0,
             workers=0,
             planner_fn=toy.direct,
-            progress_stream=io.StringIO(),
         )
     finally:
         ray.shutdown()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import math
 import shutil
 from pathlib import Path
@@ -63,7 +62,6 @@ def runs_dir(tmp_path) -> Path:
         1.0,
         workers=0,
         planner_fn=toy.direct,
-        progress_stream=io.StringIO(),
     )
     return out
 
@@ -136,7 +134,7 @@ def test_bench_cli_end_to_end_with_report(tmp_path, monkeypatch, capsys):
     """`dbrp bench` through the CLI with the toy planner standing in for planning.plan."""
     import planning.bench.runner as runner
 
-    monkeypatch.setattr(runner, "_resolve_planner", lambda fn: fn or toy.direct)
+    monkeypatch.setattr(runner, "plan", toy.direct)
     scenes = DATA / "paper_phi0.5_g100.100_n5.jsonl"
     out, rep = tmp_path / "runs", tmp_path / "rep"
     args = [
@@ -158,6 +156,7 @@ def test_bench_cli_end_to_end_with_report(tmp_path, monkeypatch, capsys):
     ]
     assert main(args) == 0
     assert len(read_runs(out / RUNS_FILE)) == 2 and (rep / "report.md").exists()
+    assert "bench " in (err := capsys.readouterr().err) and "2/2 solved" in err  # the rich bar
     assert main(args) == 0
     assert "0 runs" in capsys.readouterr().out
     assert (

@@ -10,12 +10,12 @@ from pathlib import Path
 import bench_toy_planner as toy
 import pytest
 
+from dbrp_console.commands.bench_progress import BenchProgress
 from planning.bench.runner import (
     HISTORY_FILE,
     RUN_COLUMNS,
     RUNS_FILE,
     BenchError,
-    ProgressBar,
     nominal_phi,
     parse_planners,
     read_runs,
@@ -53,7 +53,6 @@ def test_rows_are_validated_and_complete(tmp_path):
         seeds=[0, 1],
         workers=0,
         planner_fn=toy.direct,
-        progress_stream=io.StringIO(),
     )
     assert (s.ran, s.skipped, s.solved, s.failed) == (12, 0, 12, 0)
     rows = rows_of(out)
@@ -72,7 +71,7 @@ def test_rows_are_validated_and_complete(tmp_path):
 def test_resume_skips_finished_runs(tmp_path):
     scenes = one_object_scenes(tmp_path / "s", count=2)
     out = tmp_path / "runs"
-    kw = dict(workers=0, planner_fn=toy.direct, progress_stream=io.StringIO())
+    kw = dict(workers=0, planner_fn=toy.direct)
     run_bench([str(scenes)], ["strap"], out, 1.0, seeds=[0], **kw)
     before = (out / RUNS_FILE).read_text()
     s = run_bench([str(scenes)], ["strap"], out, 1.0, seeds=[0], **kw)
@@ -90,7 +89,7 @@ def test_resume_skips_finished_runs(tmp_path):
 def test_torn_last_row_is_rerun(tmp_path):
     scenes = one_object_scenes(tmp_path / "s", count=2)
     out = tmp_path / "runs"
-    kw = dict(workers=0, planner_fn=toy.direct, progress_stream=io.StringIO())
+    kw = dict(workers=0, planner_fn=toy.direct)
     run_bench([str(scenes)], ["strap"], out, 1.0, **kw)
     text = (out / RUNS_FILE).read_text()
     (out / RUNS_FILE).write_text(text[: len(text) - 40])  # crash in the middle of the last row
@@ -110,7 +109,6 @@ def test_invalid_plan_and_crash_are_recorded_failures(tmp_path):
         1.0,
         workers=0,
         planner_fn=toy.invalid,
-        progress_stream=io.StringIO(),
     )
     assert (s.solved, s.failed) == (0, 1)
     r = rows_of(out)[0]
@@ -123,7 +121,6 @@ def test_invalid_plan_and_crash_are_recorded_failures(tmp_path):
         1.0,
         workers=0,
         planner_fn=toy.crash,
-        progress_stream=io.StringIO(),
     )
     r = rows_of(out)[-1]
     assert r["status"] == "error" and "planner exploded" in r["reason"]
@@ -146,7 +143,6 @@ def test_unsolved_is_not_a_failure(tmp_path):
         1.0,
         workers=0,
         planner_fn=toy.direct,
-        progress_stream=io.StringIO(),
     )
     r = rows_of(out)[0]
     assert (s.solved, s.failed) == (0, 0) and r["status"] == "unsolved" and r["reason"] == "blocked"
@@ -163,9 +159,8 @@ def test_process_pool_gives_the_same_rows(tmp_path):
         1.0,
         workers=0,
         planner_fn=toy.direct,
-        progress_stream=io.StringIO(),
     )
-    err = io.StringIO()
+    calls: list[tuple[int, int]] = []
     run_bench(
         [str(scenes)],
         ["strap"],
@@ -173,7 +168,7 @@ def test_process_pool_gives_the_same_rows(tmp_path):
         1.0,
         workers=2,
         planner_fn=toy.direct,
-        progress_stream=err,
+        on_row=lambda row, done, total: calls.append((done, total)),
         max_tasks_per_child=1,
     )
     key = lambda r: r["scene"]  # noqa: E731
@@ -181,7 +176,7 @@ def test_process_pool_gives_the_same_rows(tmp_path):
     ra = [{k: v for k, v in r.items() if k not in strip} for r in sorted(rows_of(a), key=key)]
     rb = [{k: v for k, v in r.items() if k not in strip} for r in sorted(rows_of(b), key=key)]
     assert ra == rb
-    assert "3/3" in err.getvalue()
+    assert calls == [(1, 3), (2, 3), (3, 3)]
 
 
 def test_mode_override_and_dbrp_files(tmp_path):
@@ -199,7 +194,6 @@ def test_mode_override_and_dbrp_files(tmp_path):
         mode="mobile",
         workers=0,
         planner_fn=toy.direct,
-        progress_stream=io.StringIO(),
     )
     r = rows_of(out)[0]
     assert r["mode"] == "mobile" and r["phi"] == "0.05"  # no phi_ in the path: the scene's density
@@ -234,10 +228,12 @@ def test_nominal_phi_from_path():
     assert nominal_phi("elsewhere.jsonl#0", s) == 0.48
 
 
-def test_progress_bar_plain_lines():
+def test_bench_progress_plain_lines_on_a_file():
     buf = io.StringIO()
-    bar = ProgressBar(2, stream=buf, every_s=0.0)
-    bar.update({"planner": "strap", "n": "4", "status": "ok", "solved": "1"})
-    bar.update({"planner": "strap", "n": "4", "status": "invalid", "solved": "0"})
+    with BenchProgress(buf, every_s=0.0) as bar:
+        bar({"planner": "strap", "n": "4", "status": "ok", "solved": "1"}, 1, 2)
+        bar({"planner": "strap", "n": "4", "status": "invalid", "solved": "0"}, 2, 2)
     out = buf.getvalue().splitlines()
-    assert out[-1].startswith("bench [") and "2/2 solved 1 failed 1" in out[-1]
+    assert len(out) == 2 and "1/2 solved 1 failed 0" in out[0]
+    assert out[-1].startswith("bench ") and "2/2 solved 1 failed 1" in out[-1]
+    assert "strap n=4 invalid" in out[-1]
