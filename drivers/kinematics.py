@@ -1,7 +1,8 @@
 """Closed-form kinematics of the classic rotary delta robot (three arms at 120 degrees).
 
 Robot frame: millimetres, origin at the centre of the base triangle, ``z`` negative
-downwards (DESIGN.md). Arm 1 lies along ``-y``; arms 2 and 3 follow at +/-120 degrees.
+downwards (docs/architecture.md "Units and frames"). Arm 1 lies along ``-y``; arms 2 and 3
+follow at +/-120 degrees.
 A joint angle of 0 means the upper arm is horizontal, positive angles point it down.
 The equations are the well-known ones for this geometry (base and effector given as
 equilateral triangle sides), written out here so that forward and inverse are exact

@@ -1,4 +1,4 @@
-"""The planning library: dynamic-buffer rearrangement planning (see DESIGN.md).
+"""The planning library: dynamic-buffer rearrangement planning (see docs/architecture.md).
 
 Public entry points: :func:`plan`, :func:`validate`, :func:`load_scene`.
 """

@@ -1,4 +1,4 @@
-"""Travel metrics and the plan cost of DESIGN.md, in grid cells.
+"""Travel metrics and the plan cost of docs/architecture.md "Cost", in grid cells.
 
 ``c(a) = nu * (d(arm, pick) + d(pick, place)) + c_pp`` and
 ``J = sum c(a) + nu * d(arm_last, home)`` with ``nu = 1 / min(H, W)``.

@@ -1,7 +1,7 @@
 """Scene model: the table, the robot's cost settings, and every object's start and goal.
 
 Positions live on the planner grid (cells of ``resolution`` metres, see
-DESIGN.md "Units and frames"). A placement is either on the table at a cell or
+docs/architecture.md "Units and frames"). A placement is either on the table at a cell or
 on top of another object; a stacked object's position is its base's.
 """
 
@@ -97,7 +97,8 @@ class Scene:
 
 
 def default_home(grid: tuple[int, int], mode: str) -> tuple[int, int]:
-    """DESIGN.md: stationary home is the table centre, mobile home the middle of edge x = 0."""
+    """Stationary home is the table centre, mobile home the middle of edge x = 0
+    (docs/architecture.md "Cost")."""
     h, w = grid
     if mode == "mobile":
         return (0, (w - 1) // 2)

@@ -1,10 +1,10 @@
 """Benchmark report: Markdown tables (ESC per n, OPS, PIR, solved counts, win / tie / loss
 against the authors, per-n scaling) and PNG figures from ``runs.csv`` files.
 
-Metrics: ``cost`` is our true metric (DESIGN.md); ``cost_paper`` is the same plan costed
-with the authors' compatibility metric (their ring numbering in mobile mode; identical to
-``cost`` when stationary). The authors' own costs (``results.csv``) are in their metric, so
-they are compared against ``cost_paper``.
+Metrics: ``cost`` is our true metric (docs/architecture.md "Cost"); ``cost_paper`` is the same
+plan costed with the authors' compatibility metric (their ring numbering in mobile mode;
+identical to ``cost`` when stationary). The authors' own costs (``results.csv``) are in their
+metric, so they are compared against ``cost_paper``.
 """
 
 from __future__ import annotations
