@@ -138,6 +138,7 @@ class GcodeLink:
     def _read_loop(self) -> None:
         buf = b""
         port = self._port
+        assert port is not None  # the reader thread starts after the port opened
         while not self._closing.is_set():
             try:
                 chunk = port.read(max(1, port.in_waiting))

@@ -133,8 +133,8 @@ def buffer_task(seed: int, catalogue: Catalogue | None = None, size: float = 1.0
     feats = {"stacks built": 0, "carried moves": 0, "unstacks": 0, "start stacks": len(start_on)}
 
     def root_of(oid: str) -> str:
-        while on[oid] is not None:
-            oid = on[oid]
+        while (b := on[oid]) is not None:
+            oid = b
         return oid
 
     def top_of(oid: str) -> str | None:
@@ -148,9 +148,9 @@ def buffer_task(seed: int, catalogue: Catalogue | None = None, size: float = 1.0
         spot = table.free(hx, hy, far_from=pos.get(old_root) if far else None)
         if spot is None:
             raise RuntimeError(f"seed {seed}: no free spot for {oid}")
-        if on[oid] is not None:
+        base = on[oid]
+        if base is not None:
             feats["unstacks"] += 1
-            base = on[oid]
             on[oid] = None
             r = root_of(base)
             table.spots[r] = (*pos[r], *stack_half(r))
@@ -196,12 +196,13 @@ def buffer_task(seed: int, catalogue: Catalogue | None = None, size: float = 1.0
     # 3. carry the whole stack across the table by moving its base
     move(P)
     # 4. take it apart again (partly: some stacks stay in the goal)
-    top = top_of(P)
-    if top is not None and rng.random() < 0.75:
-        if top_of(top) is not None and rng.random() < 0.5:
-            move(top_of(top))
+    upper = top_of(P)
+    if upper is not None and rng.random() < 0.75:
+        uppermost = top_of(upper)
+        if uppermost is not None and rng.random() < 0.5:
+            move(uppermost)
         else:
-            move(top)
+            move(upper)
     # 5. a second primary base (if any) takes something, and one plain move
     if len(prim) > 1:
         Q = ids[prim[1]]

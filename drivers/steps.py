@@ -51,11 +51,13 @@ def plan_to_steps(
         pick_base_z = bottom[a.object]
         pick_z = pick_base_z + GRASP_FRACTION * cls.height
         if a.kind == "stack":
+            assert a.on is not None  # a stack always has its base
             place_cell = positions[a.on]
             place_z = bottom[a.on] + support_height(
                 cat, size_m(scene, a.object), scene.obj(a.on).cls, size_m(scene, a.on)
             )
         else:
+            assert a.to is not None  # a move always has its cell
             place_cell = a.to
             place_z = 0.0
         others = [t for o, t in top.items() if o not in moving]

@@ -64,7 +64,8 @@ def explain(profile: RobotProfile, angles: np.ndarray, z: float) -> str:
 def reach(profile: RobotProfile, robot_xyz) -> Reach:
     ang = inverse(profile.geometry, *robot_xyz)
     why = explain(profile, ang, robot_xyz[2])
-    return Reach(ok=not why, reason=why, angles=None if why else tuple(float(a) for a in ang))
+    angles = None if why else (float(ang[0]), float(ang[1]), float(ang[2]))
+    return Reach(ok=not why, reason=why, angles=angles)
 
 
 def reachable_mask(profile: RobotProfile, pts: np.ndarray) -> np.ndarray:
@@ -95,12 +96,13 @@ def check_steps(
     """Raise :class:`WorkspaceError` at the first unreachable point or segment of the
     whole plan (from ``start``, robot mm, default the profile's home)."""
     cal = profile.calibration
-    prev = tuple(start) if start is not None else profile.motion.home
+    prev = (start[0], start[1], start[2]) if start is not None else profile.motion.home
     r = reach(profile, prev)
     if not r.ok:
         raise WorkspaceError(None, "start position", cal.to_table(*prev), prev, r.reason)
     for s in steps:
         for op in moves(step_program(s, profile.motion)):
+            assert op.xyz is not None  # moves() yields only the ops that move
             p = cal.to_robot(*op.xyz)
             r = reach(profile, p)
             if not r.ok:

@@ -16,7 +16,7 @@ from planning.plan import Action, Plan, PlanResult, Progress
 from planning.problem import Problem, compile_problem
 from planning.refine import refine as refine_plan
 from planning.scene import Scene, validate_scene
-from planning.simulate import simulate
+from planning.simulate import simulate_valid
 from planning.state import Act, initial_state, is_goal
 from planning.validate import replay
 
@@ -37,22 +37,28 @@ def stacking_of(planner: str) -> str:
 
 def to_actions(p: Problem, acts: list[Act]) -> list[Action]:
     ids = p.scene.ids
-    return [
-        Action("move", ids[a.obj], to=a.to)
-        if a.kind == "move"
-        else Action("stack", ids[a.obj], on=ids[a.on])
-        for a in acts
-    ]
+    out = []
+    for a in acts:
+        if a.kind == "move":
+            assert a.to is not None  # a move always has its cell
+            out.append(Action("move", ids[a.obj], to=a.to))
+        else:
+            assert a.on is not None  # a stack always has its base
+            out.append(Action("stack", ids[a.obj], on=ids[a.on]))
+    return out
 
 
 def from_actions(p: Problem, actions: list[Action]) -> list[Act]:
     idx = {oid: i for i, oid in enumerate(p.scene.ids)}
-    return [
-        Act("move", idx[a.object], to=tuple(a.to))
-        if a.kind == "move"
-        else Act("stack", idx[a.object], on=idx[a.on])
-        for a in actions
-    ]
+    out = []
+    for a in actions:
+        if a.kind == "move":
+            assert a.to is not None
+            out.append(Act("move", idx[a.object], to=(a.to[0], a.to[1])))
+        else:
+            assert a.on is not None
+            out.append(Act("stack", idx[a.object], on=idx[a.on]))
+    return out
 
 
 def plan(
@@ -106,7 +112,7 @@ def plan(
         expansions = res.iterations
         if acts is not None:
             first_t = final_t = time.perf_counter() - t0
-            history.append((first_t, simulate(p, acts).total))
+            history.append((first_t, simulate_valid(p, acts).total))
     else:
         cfg.n_buf, cfg.budget = buffers, budget
         sr = astar(p, rng, time_limit * search_share, cfg, on_progress, should_stop)
@@ -127,10 +133,10 @@ def plan(
             + (f" / {budget} expansions" if budget else ""),
         )
     if refine:
-        before = simulate(p, acts).total
+        before = simulate_valid(p, acts).total
         deadline = None if budget is not None else t0 + time_limit
         acts = refine_plan(p, acts, deadline=deadline)
-        after = simulate(p, acts).total
+        after = simulate_valid(p, acts).total
         if after < before - 1e-12:
             final_t = time.perf_counter() - t0
             history.append((final_t, after))

@@ -33,7 +33,7 @@ from planning.order import best_order
 from planning.plan import Progress
 from planning.problem import Problem
 from planning.refine import buffer_optimality, prune, reorder
-from planning.simulate import simulate
+from planning.simulate import simulate, simulate_valid
 from planning.state import Act, State, apply, initial_state, is_goal
 
 
@@ -46,10 +46,12 @@ class _Node:
     depth: int = 0
 
     def path(self) -> list[Act]:
-        out, n = [], self
-        while n.parent is not None:
+        out: list[Act] = []
+        n, parent = self, self.parent
+        while parent is not None:
+            assert n.act is not None  # only the root has no action
             out.append(n.act)
-            n = n.parent
+            n, parent = parent, parent.parent
         return out[::-1]
 
 
@@ -154,7 +156,7 @@ def astar(
                 )
             if cfg.order_nodes:
                 acts = best_order(p, acts, start, node_limit=cfg.order_nodes, deadline=budget_end)
-            trace = simulate(p, acts, start)
+            trace = simulate_valid(p, acts, start)
             cost = trace.total
         if inc_cost is None or cost < inc_cost - 1e-9:
             inc_cost, inc_acts, inc_trace = cost, list(acts), trace
@@ -214,7 +216,8 @@ def astar(
                 p, node, rng, cfg, deadline, offer, open_heap, best_g, h, counter, inc_cost
             )
             attempt_time += time.perf_counter() - ta
-        if cfg.lns_share > 0 and inc_acts and (not timed or lns_time <= cfg.lns_share * (now - t0)):
+        lns_due = not timed or lns_time <= cfg.lns_share * (now - t0)
+        if cfg.lns_share > 0 and inc_acts and inc_trace is not None and lns_due:
             ta = time.perf_counter()
             cand = lns_candidate(p, inc_acts, inc_trace.states, rng, cfg.n_buf)
             if cand is not None:

@@ -16,7 +16,7 @@ from __future__ import annotations
 import time
 
 from planning.problem import Problem
-from planning.simulate import Trace, simulate, suffix_cost
+from planning.simulate import Trace, simulate, simulate_valid, suffix_cost
 from planning.state import Act, State, initial_state
 
 EPS = 1e-9
@@ -111,10 +111,10 @@ def improve_by_carrying(
     if p.stacking != "ds":
         return acts  # a stack that carries may not move: nothing can ride
     start = start or initial_state(p)
-    trace = simulate(p, acts, start)
-    if trace is None:
+    first = simulate(p, acts, start)
+    if first is None:
         return acts
-    best = trace.total
+    trace, best = first, first.total
     try:
         for _ in range(max_rounds):
             found = _scan(
@@ -127,11 +127,11 @@ def improve_by_carrying(
             )
             if found and found[0][0] < best - EPS:
                 best, acts = found[0][0], found[0][1]
-                trace = simulate(p, acts, start)
+                trace = simulate_valid(p, acts, start)
                 continue
             step = None
             for _c, stone in found[:lookahead]:
-                t2 = simulate(p, stone, start)
+                t2 = simulate_valid(p, stone, start)
                 nxt = _scan(p, stone, t2, deadline, bound=best - EPS)
                 if nxt and nxt[0][0] < best - EPS:
                     step = nxt[0]
@@ -139,7 +139,7 @@ def improve_by_carrying(
             if step is None:
                 break
             best, acts = step
-            trace = simulate(p, acts, start)
+            trace = simulate_valid(p, acts, start)
     except _OutOfTime:
         pass
     return acts

@@ -72,9 +72,9 @@ class RingMetric(Metric):
         H, W = self.H, self.W
         e = self.edge(x, y)
         v = (y, (W - 1) + x, (W - 1) + (H - 1) + (W - 1 - y), self.P - x)[e] + self.offsets[e]
-        v = float(v % self.P)
-        self._cache[p] = v
-        return v
+        pos = float(v % self.P)
+        self._cache[p] = pos
+        return pos
 
     def d(self, a, b) -> float:
         diff = abs(self.index(a) - self.index(b)) % self.P

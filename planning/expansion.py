@@ -90,7 +90,9 @@ class FreeSpace:
                 for j in range(p.n):
                     if p.goal_below[j] != -1 or (s.below[j] == -1 and s.pos[j] == p.goal_pos[j]):
                         continue
-                    (gx, gy), (sx, sy) = p.goal_pos[j], p.sizes[j]
+                    goal = p.goal_pos[j]
+                    assert goal is not None  # goal_below == -1: the goal is a table cell
+                    (gx, gy), (sx, sy) = goal, p.sizes[j]
                     x0, y0 = gx - sx // 2, gy - sy // 2
                     cover[max(x0, 0) : x0 + sx, max(y0, 0) : y0 + sy] += 1
                 self._goal_cover = cover
@@ -252,8 +254,9 @@ def expand(
                 stacks.extend(bases)
         acts.extend(Act("stack", k, on=j) for j in stacks)
         n_move = n_buf - len(stacks)
-        if gb == -1 and fs.free(k, p.goal_pos[k]):
-            acts.append(Act("move", k, to=p.goal_pos[k]))
+        goal = p.goal_pos[k]
+        if gb == -1 and goal is not None and fs.free(k, goal):
+            acts.append(Act("move", k, to=goal))
         elif n_move > 0:
             for q in sample_buffers(
                 p, fs.mask(k), s.pos[k], p.final_pos[k], n_move, rng, greedy_share

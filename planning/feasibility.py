@@ -50,7 +50,8 @@ def _quadrant_certificate(p: Problem) -> str | None:
     lo = s // 2
     mx, my = lo + (H - s) // 2, lo + (W - s) // 2
 
-    def quadrant(c: tuple[int, int]) -> tuple[bool, bool]:
+    def quadrant(c: tuple[int, int] | None) -> tuple[bool, bool]:
+        assert c is not None  # no stacking here: every goal is on the table
         return (c[0] > mx, c[1] > my)
 
     names = ("top", "bottom"), ("left", "right")

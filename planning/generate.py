@@ -130,7 +130,9 @@ def _arrangement(
 ) -> tuple[dict[int, tuple[int, int]], list[int | None]] | None:
     """Table cells of the table-level objects and who stands on whom; None if no room."""
     n = len(classes)
-    below = sample_stacks(classes, catalogue, rng, cfg.stack_prob) if cfg.stacks else [None] * n
+    below: list[int | None] = (
+        sample_stacks(classes, catalogue, rng, cfg.stack_prob) if cfg.stacks else [None] * n
+    )
     on_table = [i for i, b in enumerate(below) if b is None]
     centres = sample_centres([sizes[i] for i in on_table], cfg.grid, rng, cfg.max_tries)
     if centres is None:
@@ -141,7 +143,8 @@ def _arrangement(
 def _placement(
     cells: dict[int, tuple[int, int]], below: list[int | None], ids: list[str], i: int
 ) -> Placement:
-    return Placement(at=cells[i]) if below[i] is None else Placement(on=ids[below[i]])
+    b = below[i]
+    return Placement(at=cells[i]) if b is None else Placement(on=ids[b])
 
 
 def generate_scene(
@@ -189,7 +192,7 @@ def generate_scene(
         area = sum(s[0] * s[1] for s in sizes)
         scene = Scene(
             name=name or f"scene_{index:04d}",
-            grid=tuple(cfg.grid),
+            grid=(cfg.grid[0], cfg.grid[1]),
             objects=objects,
             resolution=cfg.resolution,
             mode=cfg.mode,

@@ -24,7 +24,9 @@ from planning.state import Act, State, apply, at_goal
 def _off_goal(p: Problem, b: int, k: int) -> np.ndarray:
     """Centres for ``b`` whose footprint stays off object ``k``'s goal footprint."""
     H, W = p.grid
-    (gx, gy), (kx, ky) = p.goal_pos[k], p.sizes[k]
+    goal = p.goal_pos[k]
+    assert goal is not None  # asked only for objects whose goal is on the table
+    (gx, gy), (kx, ky) = goal, p.sizes[k]
     bx, by = int(p.sizes[b][0]), int(p.sizes[b][1])
     g0x, g0y = gx - kx // 2, gy - ky // 2
     cx, cy = np.arange(H) - bx // 2, np.arange(W) - by // 2
@@ -91,8 +93,10 @@ def goal_actions(p: Problem, s: State, fs: FreeSpace, above: list[int]) -> list[
         gb = p.goal_below[k]
         pk = s.pos[k]
         if gb == -1:
-            if fs.free(k, p.goal_pos[k]):
-                out.append((d(s.arm, pk) + d(pk, p.goal_pos[k]), Act("move", k, to=p.goal_pos[k])))
+            goal = p.goal_pos[k]
+            assert goal is not None  # goal_below == -1: the goal is a table cell
+            if fs.free(k, goal):
+                out.append((d(s.arm, pk) + d(pk, goal), Act("move", k, to=goal)))
         elif gb in valid_bases(p, s, k, above):
             out.append((d(s.arm, pk) + d(pk, s.pos[gb]), Act("stack", k, on=gb)))
     return out
@@ -105,6 +109,7 @@ def blockers(p: Problem, s: State, k: int, above: list[int]) -> list[int]:
     gb = p.goal_below[k]
     if gb == -1:
         goal = p.goal_pos[k]
+        assert goal is not None
         out = [
             j
             for j in range(p.n)

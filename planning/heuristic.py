@@ -82,7 +82,9 @@ class Heuristic:
         self.p = p
         self.ring = isinstance(p.metric, RingMetric)
         self.ds = p.stacking == "ds"
-        self.stackable = p.can_stack.any(axis=1) if self.ds else np.zeros(p.n, dtype=bool)
+        self.stackable = np.asarray(
+            p.can_stack.any(axis=1) if self.ds else np.zeros(p.n, dtype=bool)
+        )
         sep = np.zeros(p.n) if self.ring else p.separation.astype(float)
         self.sep = [float(v) for v in sep]
         self.final = p.final_pos

@@ -25,7 +25,7 @@ import numpy as np
 from planning.expansion import FreeSpace, _cells
 from planning.order import best_order
 from planning.problem import Problem
-from planning.simulate import Trace, place_of, simulate, suffix_cost
+from planning.simulate import Trace, place_of, simulate, simulate_valid, suffix_cost
 from planning.state import Act, State, initial_state
 
 EPS = 1e-9
@@ -112,7 +112,7 @@ def improve_by_inserting(
             if deadline is not None and time.perf_counter() > deadline:
                 return acts
             ordered = best_order(p, cand, start, node_limit=order_nodes, deadline=deadline)
-            t = simulate(p, ordered, start)
+            t = simulate_valid(p, ordered, start)
             if t.total < best - EPS:
                 acts, trace, best, found = ordered, t, t.total, True
                 break

@@ -48,6 +48,7 @@ def labbe_action(
         return _clear(p, s, topmost(s, k, above), rng, fs, above)
     if gb == -1:
         goal = p.goal_pos[k]
+        assert goal is not None  # goal_below == -1: the goal is a table cell
         if fs.free(k, goal):
             return Act("move", k, to=goal)
         blockers = [
@@ -77,9 +78,9 @@ def _clear(
     """Move blocker ``b`` out of the way."""
     if p.stacking != "ds" and above[b] != -1:
         b = topmost(s, b, above)
-    gb = p.goal_below[b]
-    if gb == -1 and fs.free(b, p.goal_pos[b]):
-        return Act("move", b, to=p.goal_pos[b])
+    gb, goal = p.goal_below[b], p.goal_pos[b]
+    if gb == -1 and goal is not None and fs.free(b, goal):
+        return Act("move", b, to=goal)
     if gb != -1 and gb in valid_bases(p, s, b, above):
         return Act("stack", b, on=gb)
     if p.stacking != "ns" and rng.random() < 0.5:
@@ -190,16 +191,19 @@ def mcts_solve(
         if reward >= 1.0:
             return MCTSResult(_path(node) + tail, it)
         # backpropagation
-        while node is not None:
-            node.visits += 1
-            node.value += reward
-            node = node.parent
+        up: _Node | None = node
+        while up is not None:
+            up.visits += 1
+            up.value += reward
+            up = up.parent
     return MCTSResult(None, it)
 
 
 def _path(node: _Node) -> list[Act]:
-    out = []
-    while node.parent is not None:
+    out: list[Act] = []
+    parent = node.parent
+    while parent is not None:
+        assert node.act is not None  # only the root has no action
         out.append(node.act)
-        node = node.parent
+        node, parent = parent, parent.parent
     return out[::-1]

@@ -238,9 +238,11 @@ def encode_action(action: Action, scene: Scene) -> int:
     H, W = scene.grid
     i = scene.index(action.object)
     if action.kind == "stack":
+        assert action.on is not None  # a stack always has its base
         j = scene.index(action.on)
         jj = j if j < i else j - 1
         return i * (n - 1) + jj
+    assert action.to is not None  # a move always has its cell
     x, y = action.to
     return n * (n - 1) + i * H * W + x * W + y
 

@@ -7,6 +7,7 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from planning.scene import Scene
 from planning.scene_io import write_json_atomic
@@ -30,7 +31,7 @@ class Action:
     def describe(self, scene: Scene | None = None) -> str:
         if self.kind == "stack":
             return f"stack {self.object} on {self.on}"
-        if scene is not None:
+        if scene is not None and self.to is not None:
             x, y = scene.cell_to_m(self.to)
             return f"move {self.object} to ({x:.2f}, {y:.2f}) m"
         return f"move {self.object} to cell {self.to}"
@@ -64,14 +65,15 @@ class PlanResult:
 
 
 def plan_to_dict(plan: Plan, scene: Scene) -> dict:
-    acts = []
+    acts: list[dict[str, object]] = []
     for a in plan.actions:
         if a.kind == "stack":
             acts.append({"kind": "stack", "object": a.object, "on": a.on})
         else:
+            assert a.to is not None  # a move always has its cell
             x, y = scene.cell_to_m(a.to)
             acts.append({"kind": "move", "object": a.object, "to": [x, y]})
-    out = {
+    out: dict[str, object] = {
         "format": PLAN_FORMAT,
         "scene": plan.scene,
         "mode": plan.mode,
@@ -111,7 +113,7 @@ def plan_from_dict(data: dict, scene: Scene, source: str = "<plan>") -> Plan:
                 raise PlanFileError(f'{where}: a stack action needs "on": BASE_ID')
             actions.append(Action("stack", obj, on=a["on"]))
         else:
-            to = a.get("to")
+            to: Any = a.get("to")
             try:
                 xy = (float(to[0]), float(to[1]))
             except (TypeError, ValueError, IndexError):

@@ -45,6 +45,11 @@ class Problem:
         return self.metric.d(a, b)
 
 
+def _pair(cell: tuple[int, int] | list[int]) -> tuple[int, int]:
+    """A cell as a plain pair (scene files may hold lists)."""
+    return (cell[0], cell[1])
+
+
 def _min_separation(sizes: np.ndarray) -> np.ndarray:
     """Smallest Euclidean centre distance between object i and any other object whose
     footprint does not overlap it (see :func:`planning.heuristic` proof)."""
@@ -84,11 +89,14 @@ def compile_problem(
                 can[i, j] = True
     sp = resolve_positions(scene, "start")
     gp = resolve_positions(scene, "goal")
-    start_pos = tuple(tuple(sp[o]) for o in ids)
+    start_pos = tuple(_pair(sp[o]) for o in ids)
     start_below = tuple(idx[o.start.on] if o.start.on else -1 for o in scene.objects)
     goal_below = tuple(idx[o.goal.on] if o.goal.on else -1 for o in scene.objects)
-    goal_pos = tuple(tuple(o.goal.at) if o.goal.on is None else None for o in scene.objects)
-    final_pos = tuple(tuple(gp[o]) for o in ids)
+    goal_pos = tuple(
+        _pair(o.goal.at) if o.goal.on is None and o.goal.at is not None else None
+        for o in scene.objects
+    )
+    final_pos = tuple(_pair(gp[o]) for o in ids)
     return Problem(
         scene=scene,
         n=n,
@@ -100,7 +108,7 @@ def compile_problem(
         goal_below=goal_below,
         goal_pos=goal_pos,
         final_pos=final_pos,
-        home=tuple(scene.home),
+        home=scene.home_cell,
         c_pp=scene.pick_place_cost,
         nu=normaliser(scene.grid),
         metric=make_metric(scene.mode, scene.grid, paper=paper_metric),

@@ -201,6 +201,7 @@ def refine(
     start = start or initial_state(p)
     acts = prune(p, acts, start, deadline)
     best = _cost(p, acts, start)
+    assert best is not None, "refine needs a plan that replays"
     steps = (
         lambda a: buffer_optimality(p, a, start, max_passes=max_passes, deadline=deadline),
         lambda a: reorder(p, a, start, deadline=deadline, max_passes=max_passes),

@@ -68,6 +68,12 @@ class Scene:
             object.__setattr__(self, "home", default_home(self.grid, self.mode))
 
     @property
+    def home_cell(self) -> tuple[int, int]:
+        """The robot's home cell (``__post_init__`` always sets ``home``)."""
+        assert self.home is not None
+        return (self.home[0], self.home[1])
+
+    @property
     def ids(self) -> list[str]:
         return [o.id for o in self.objects]
 
@@ -197,7 +203,7 @@ def check_arrangement(scene: Scene, which: str, catalogue: Catalogue) -> list[st
     # overlaps between table-level stacks (a stack is as wide as its widest member)
     if problems:
         return problems
-    roots = {}
+    roots: dict[str, list[SceneObject]] = {}
     for o in scene.objects:
         r = o
         while getattr(r, which).on is not None:

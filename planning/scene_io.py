@@ -303,7 +303,10 @@ def load_scene(
         if 0 <= k < len(entries):
             return scene_from_dict(entries[k][1], catalogue, f"{spec}#{k}", mode)
         raise SceneError(f"no scene {k} (file has {len(entries)})", source=spec)
-    return scene_from_dict(_read_json(p), catalogue, spec, mode)
+    data = _read_json(p)
+    if not isinstance(data, dict):
+        raise SceneError("expected a JSON object (a scene)", source=spec)
+    return scene_from_dict(data, catalogue, spec, mode)
 
 
 def iter_scene_files(paths: list[str | os.PathLike]) -> Iterator[str]:
@@ -346,7 +349,10 @@ def scene_to_dict(scene: Scene) -> dict:
         return round(v * res, 6)
 
     def place(p: Placement) -> dict:
-        return {"on": p.on} if p.on is not None else {"at": [m(p.at[0]), m(p.at[1])]}
+        if p.on is not None:
+            return {"on": p.on}
+        assert p.at is not None  # a placement is on an object or at a cell
+        return {"at": [m(p.at[0]), m(p.at[1])]}
 
     return {
         "format": SCENE_FORMAT,
@@ -354,7 +360,7 @@ def scene_to_dict(scene: Scene) -> dict:
         "table": {"size": [m(scene.grid[0]), m(scene.grid[1])], "resolution": res},
         "robot": {
             "mode": scene.mode,
-            "home": [m(scene.home[0]), m(scene.home[1])],
+            "home": [m(scene.home_cell[0]), m(scene.home_cell[1])],
             "pick_place_cost": scene.pick_place_cost,
         },
         "objects": [

@@ -33,7 +33,11 @@ class Trace:
 def place_of(states: list[State], acts: list[Act], k: int) -> tuple[int, int]:
     """Where action ``k`` puts its object, ``states[k]`` being the state before it."""
     a = acts[k]
-    return a.to if a.kind == "move" else states[k].pos[a.on]
+    if a.kind == "move":
+        assert a.to is not None
+        return a.to
+    assert a.on is not None
+    return states[k].pos[a.on]
 
 
 def legal(p: Problem, s: State, a: Act) -> bool:
@@ -60,6 +64,17 @@ def simulate(
     if require_goal and not is_goal(p, s):
         return None
     return Trace(states=states, costs=costs, total=sum(costs) + return_cost(p, s))
+
+
+def simulate_valid(p: Problem, acts: list[Act], start: State | None = None) -> Trace:
+    """:func:`simulate` for a plan the planner built itself, which must replay: a ``None``
+    there is a planner bug, raised as such instead of surfacing as an attribute error."""
+    t = simulate(p, acts, start)
+    if t is None:
+        raise RuntimeError(
+            f"internal error: a planner's own plan of {len(acts)} actions does not replay"
+        )
+    return t
 
 
 def plan_cost(p: Problem, acts: list[Act], start: State | None = None) -> float | None:

@@ -150,10 +150,12 @@ def apply(p: Problem, s: State, a: Act) -> tuple[State, float]:
     """Successor state and the action's cost (no legality check: see ``may_*``)."""
     pick = s.pos[a.obj]
     if a.kind == "move":
+        assert a.to is not None
         place = a.to
         below = list(s.below)
         below[a.obj] = -1
     else:
+        assert a.on is not None
         place = s.pos[a.on]
         below = list(s.below)
         below[a.obj] = a.on

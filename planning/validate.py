@@ -59,8 +59,8 @@ def replay(
         return None
 
     def root(oid: str) -> str:
-        while base[oid] is not None:
-            oid = base[oid]
+        while (b := base[oid]) is not None:
+            oid = b
         return oid
 
     def chain(oid: str | None) -> list[str]:
@@ -91,7 +91,7 @@ def replay(
     def where(oid: str) -> tuple[int, int]:
         return table_pos[root(oid)]
 
-    arm = tuple(scene.home)
+    arm = scene.home_cell
     total = 0.0
     costs: list[float] = []
     positions, bases = [], []
@@ -148,20 +148,23 @@ def replay(
         arm = place
         positions.append({oid: where(oid) for oid in objs})
         bases.append(dict(base))
-    total += nu * metric.d(arm, tuple(scene.home))
+    total += nu * metric.d(arm, scene.home_cell)
     if require_goal:
-        for o in scene.objects:
-            g = o.goal
+        for ob in scene.objects:
+            g = ob.goal
             if g.on is not None:
-                if base[o.id] != g.on:
+                if base[ob.id] != g.on:
                     raise PlanError(
                         None,
-                        f"{o.id!r} should stand on {g.on!r} but "
-                        f"{'stands on ' + repr(base[o.id]) if base[o.id] else 'is on the table'}",
+                        f"{ob.id!r} should stand on {g.on!r} but "
+                        f"{'stands on ' + repr(base[ob.id]) if base[ob.id] else 'is on the table'}",
                     )
-            elif base[o.id] is not None or table_pos[o.id] != tuple(g.at):
-                now = f"on {base[o.id]!r}" if base[o.id] else f"at {table_pos[o.id]}"
-                raise PlanError(None, f"{o.id!r} should be at {tuple(g.at)} but is {now}")
+                continue
+            assert g.at is not None  # a placement is on an object or at a cell
+            goal_at = (g.at[0], g.at[1])
+            if base[ob.id] is not None or table_pos[ob.id] != goal_at:
+                now = f"on {base[ob.id]!r}" if base[ob.id] else f"at {table_pos[ob.id]}"
+                raise PlanError(None, f"{ob.id!r} should be at {goal_at} but is {now}")
     return Replay(cost=total, action_costs=costs, positions=positions, bases=bases)
 
 

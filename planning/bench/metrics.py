@@ -32,7 +32,7 @@ def ops(esc_by_n: Mapping[int, float | None], ns: Iterable[int]) -> tuple[float 
     """``(OPS, complete)``: the mean ESC over ``ns`` that have one; ``complete`` is False when
     some ``n`` of the range is missing or unsolved (the value then covers fewer ``n``)."""
     ns = list(ns)
-    vals = [esc_by_n[n] for n in ns if esc_by_n.get(n) is not None]
+    vals = [v for n in ns if (v := esc_by_n.get(n)) is not None]
     if not vals:
         return None, False
     return float(np.mean(vals)), len(vals) == len(ns)

@@ -57,7 +57,11 @@ class ReplaySummary:
         if check.valid:
             self.valid += 1
             row[1] += 1
-            if check.run.mode == "mobile" and check.cost_true is not None:
+            if (
+                check.run.mode == "mobile"
+                and check.cost_true is not None
+                and check.cost is not None
+            ):
                 self.metric_gaps.append(check.cost_true - check.cost)
             if check.error is not None and check.error > self.worst_error:
                 self.worst_error, self.worst = check.error, check
@@ -94,7 +98,8 @@ def check_run(run: PaperRun, scene: Scene) -> ReplayCheck:
         true = validate(scene, actions, stacking=run.stacking) if scene.mode == "mobile" else cost
     except PlanError as exc:
         return ReplayCheck(run, False, None, None, str(exc))
-    return ReplayCheck(run, True, cost, abs(cost - float(run.cost)), cost_true=true)
+    error = None if run.cost is None else abs(cost - float(run.cost))
+    return ReplayCheck(run, True, cost, error, cost_true=true)
 
 
 def replay_results(

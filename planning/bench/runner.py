@@ -112,7 +112,7 @@ def scene_info(spec: str, scene: Scene) -> SceneInfo:
         scene_id=int(sid) if sid is not None else None,
         phi=nominal_phi(spec, scene),
         mode=scene.mode,
-        grid=tuple(scene.grid),
+        grid=(scene.grid[0], scene.grid[1]),
         n=len(scene.objects),
     )
 
@@ -476,7 +476,7 @@ def run_ray(
     env = {v: "1" for v in THREAD_VARS}
     task = ray.remote(num_cpus=1, max_calls=10, runtime_env={"env_vars": env})(_execute_pinned)
     queue = list(specs)
-    pending = []
+    pending: list = []  # Ray object references
     while queue or pending:
         while queue and len(pending) < max_in_flight:
             pending.append(task.remote(queue.pop(0), planner_fn))
