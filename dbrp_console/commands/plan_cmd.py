@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
+
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from dbrp_console.commands.common import InputError, add_catalogue_arg, fail, load_inputs
 from planning import DEFAULT_PLANNER, PLANNERS, PlannerError, plan, save_plan
@@ -51,32 +55,31 @@ def run(args) -> int:
     except InputError as exc:
         return fail(str(exc))
 
+    show = not args.quiet and not args.json and sys.stderr.isatty()
+    bar = _planning_bar() if show else None
+    task = bar.add_task("plan", total=args.time_limit, exp=0, best="-") if bar else None
+
     def progress(pr) -> None:
-        if args.quiet or args.json or not sys.stderr.isatty():
+        if bar is None or task is None:
             return
         inc = f"{pr.incumbent_cost:.4f}" if pr.incumbent_cost is not None else "-"
-        print(
-            f"\r  {pr.elapsed:5.1f} s  expansions {pr.expansions:7d}  best {inc}   ",
-            end="",
-            file=sys.stderr,
-        )
+        bar.update(task, completed=min(pr.elapsed, args.time_limit), exp=pr.expansions, best=inc)
 
     try:
-        result = plan(
-            scene,
-            args.planner,
-            time_limit=args.time_limit,
-            seed=args.seed,
-            budget=args.budget,
-            buffers=args.buffers,
-            refine=not args.no_refine,
-            catalogue=cat,
-            on_progress=progress,
-        )
+        with bar or contextlib.nullcontext():
+            result = plan(
+                scene,
+                args.planner,
+                time_limit=args.time_limit,
+                seed=args.seed,
+                budget=args.budget,
+                buffers=args.buffers,
+                refine=not args.no_refine,
+                catalogue=cat,
+                on_progress=progress,
+            )
     except PlannerError as exc:
         return fail(str(exc))
-    if not args.quiet and not args.json and sys.stderr.isatty():
-        print(file=sys.stderr)
     if not result.solved:
         print(f"dbrp: no plan with {args.planner}: {scene.name}: {result.message}", file=sys.stderr)
         return EXIT_NO_PLAN
@@ -102,3 +105,15 @@ def run(args) -> int:
     if args.output:
         print(f"plan written to {args.output}")
     return 0
+
+
+def _planning_bar() -> Progress:
+    """Time used against the limit, expansions and the incumbent's cost, on stderr
+    (``rich.progress``; shown only on a terminal)."""
+    return Progress(
+        TextColumn("  planning"),
+        BarColumn(bar_width=24),
+        TimeElapsedColumn(),
+        TextColumn("expansions {task.fields[exp]:>7}  best {task.fields[best]}"),
+        console=Console(stderr=True),
+    )
