@@ -11,7 +11,6 @@ import sys
 import threading
 from collections.abc import Callable
 from functools import partial
-from pathlib import Path
 
 from textual.app import App
 from textual.binding import Binding
@@ -31,10 +30,9 @@ from dbrp_console.session import ConnectConfig, Session, SessionError, new_sessi
 from dbrp_console.store import SessionFileError
 from drivers.base import Driver
 from drivers.registry import driver_names
+from planning.resources import bundled_file
 from planning.scene import Scene, SceneError
 from planning.scene_io import load_scene
-
-DEMO_SCENE = Path(__file__).resolve().parents[1] / "scenes" / "demo.scene.json"
 
 # Plain, high-contrast colours that survive a basic 256-colour terminal over SSH.
 CONSOLE_THEME = Theme(
@@ -243,9 +241,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--driver", choices=driver_names(), default="sim")
     p.add_argument("--port", metavar="URL")
     p.add_argument("--profile", metavar="FILE")
-    p.add_argument(
-        "--scene", metavar="FILE", default=str(DEMO_SCENE), help="task scene (default: the demo)"
-    )
+    p.add_argument("--scene", metavar="FILE", help="task scene (default: the bundled demo scene)")
     p.add_argument(
         "--connect", metavar="URL", help="also stream the recording to a running Rerun viewer"
     )
@@ -255,9 +251,8 @@ def build_parser() -> argparse.ArgumentParser:
 def make_session(args) -> Session:
     if args.resume:
         return Session.resume(args.resume, connect_viewer=args.connect)
-    return new_session(
-        args.driver, args.scene, args.port, args.profile, args.session_dir, args.connect
-    )
+    scene = args.scene or str(bundled_file("demo.scene.json"))
+    return new_session(args.driver, scene, args.port, args.profile, args.session_dir, args.connect)
 
 
 def main(argv: list[str] | None = None) -> int:
