@@ -19,6 +19,7 @@ COMMAND_MODULES = [
     "bench_cmd",
     "scenes_cmd",
     "emulator_cmd",
+    "vision_cmd",
 ]
 
 EXIT_OK = 0

@@ -10,6 +10,8 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
+from planning.camera import PinholeCamera, from_gl_matrices
+
 
 @dataclass(frozen=True)
 class SimDetection:
@@ -48,6 +50,11 @@ class SimCamera:
         self.proj = p.computeProjectionMatrixFOV(self.fov, width / height, self.near, self.far)
         self._v = np.array(self.view).reshape(4, 4).T
         self._p = np.array(self.proj).reshape(4, 4).T
+
+    def pinhole(self) -> PinholeCamera:
+        """This camera as the shared pinhole model (``dbrp-camera/1``, planning/camera.py),
+        so every saved image can carry its intrinsics and pose."""
+        return from_gl_matrices(self.view, self.proj, (self.width, self.height), "stand-in")
 
     def __call__(self) -> SimCamera:
         """``driver.camera()`` and ``driver.camera`` both give the camera."""
@@ -123,26 +130,11 @@ class SimCamera:
 
 
 def save_png(path, bgr: np.ndarray) -> None:
-    """Write a BGR uint8 image as PNG (zlib only, no imaging library needed)."""
-    import struct
-    import zlib
+    """Write a BGR uint8 image as PNG (OpenCV); a failed write raises OSError."""
+    import cv2
 
-    rgb = np.ascontiguousarray(bgr[:, :, ::-1])
-    h, w, _ = rgb.shape
-    raw = b"".join(b"\x00" + rgb[i].tobytes() for i in range(h))
-
-    def chunk(tag: bytes, data: bytes) -> bytes:
-        return (
-            struct.pack(">I", len(data))
-            + tag
-            + data
-            + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF)
-        )
-
+    ok, buf = cv2.imencode(".png", np.ascontiguousarray(bgr))
+    if not ok:
+        raise OSError(f"{path}: OpenCV could not encode the image as PNG")
     with open(path, "wb") as f:
-        f.write(
-            b"\x89PNG\r\n\x1a\n"
-            + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
-            + chunk(b"IDAT", zlib.compress(raw, 9))
-            + chunk(b"IEND", b"")
-        )
+        f.write(buf.tobytes())

@@ -212,3 +212,40 @@ def look_at(
     f = (h / 2) / math.tan(math.radians(fov_y_deg) / 2)
     K = np.array([[f, 0, (w - 1) / 2], [0, f, (h - 1) / 2], [0, 0, 1.0]])
     return PinholeCamera(K, R, t, (int(w), int(h)), np.zeros(5), source)
+
+
+def from_gl_matrices(
+    view: list[float] | np.ndarray,
+    projection: list[float] | np.ndarray,
+    size: tuple[int, int],
+    source: str = "stand-in",
+    pixel_shift: tuple[float, float] | None = None,
+) -> PinholeCamera:
+    """The pinhole camera of an OpenGL-style view and projection matrix pair (16 numbers
+    each, column-major, as PyBullet's ``computeViewMatrix`` and
+    ``computeProjectionMatrixFOV`` return them) for an image of ``size`` pixels.
+
+    OpenGL's eye frame looks down ``-z`` with ``y`` up; OpenCV's looks down ``+z`` with
+    ``y`` down, hence the flip of the second and third rows. ``pixel_shift`` is where
+    the renderer puts OpenGL's window point ``(0, 0)`` (bottom-left corner, ``y``
+    up) in our pixels (``(0, 0)`` = centre of the top-left pixel, ``v`` down): PyBullet's
+    software renderer (``ER_TINY_RENDERER``, the stand-in's) samples window point
+    ``(u, H - 1 - v)``, hence the default ``(0, H - 1)``, measured against rendered
+    markers (tests/drivers/test_vision_data.py); an exact OpenGL rasteriser would be
+    ``(-0.5, H - 0.5)``."""
+    V = np.asarray(view, dtype=float).reshape(4, 4).T
+    P = np.asarray(projection, dtype=float).reshape(4, 4).T
+    flip = np.diag([1.0, -1.0, -1.0])
+    R = flip @ V[:3, :3]
+    t = flip @ V[:3, 3]
+    w, h = size
+    du, dv = (0.0, h - 1.0) if pixel_shift is None else pixel_shift
+    # window x = (x_ndc + 1) w / 2 with x_ndc = P00 x_e / (-z_e) + P01 y_e / (-z_e) - P02,
+    # and x_c = x_e, y_c = -y_e, z_c = -z_e; u = du + window x, v = dv - window y
+    fx, skew = P[0, 0] * w / 2, -P[0, 1] * w / 2
+    fy = P[1, 1] * h / 2
+    cx = du + (1 - P[0, 2]) * w / 2
+    cy = dv - (1 - P[1, 2]) * h / 2
+    K = np.array([[fx, skew, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]])
+    # a proper rotation: an OpenGL view matrix is one, and so is the flip of two rows
+    return PinholeCamera(K, R, t, (int(w), int(h)), np.zeros(5), source)
