@@ -27,7 +27,7 @@ from drivers.base import (
     StepReport,
     StepStatus,
 )
-from drivers.heights import bottoms
+from drivers.heights import bottoms, size_m
 from drivers.profile import RobotProfile, load_profile
 from drivers.program import Op, step_program
 from drivers.sim_bodies import create_body
@@ -37,6 +37,8 @@ from planning.catalogue import Catalogue, default_catalogue
 from planning.scene import Scene, resolve_positions
 
 GRASP_FORCE = 300.0  # N, the constraint's strength
+GRIP_MARGIN = 0.02  # m the fingers open beyond the step's grip width
+GRIP_Z_TOLERANCE = 0.005  # m above an object's top / below its bottom that still grips it
 PLACE_TOLERANCE = 0.015  # m: a placed object further than this from its place point fails the step
 
 
@@ -109,6 +111,7 @@ class SimDriver(Driver):
         self._height: dict[str, float] = {}
         self._grasp: int | None = None
         self.holding: str | None = None
+        self._picked: str | None = None  # what the last step's grip took hold of
         self._stop = threading.Event()
         self._camera: SimCamera | None = None
         home = self.profile.calibration.to_table(*self.profile.motion.home)
@@ -268,13 +271,6 @@ class SimDriver(Driver):
     def execute(self, step: Step, cancel: threading.Event | None = None) -> StepReport:
         t0 = time.monotonic()
         self._stop.clear()
-        if step.object not in self.bodies:
-            return StepReport(
-                step.index,
-                StepStatus.FAILED,
-                f"unknown object {step.object!r} on the stand-in",
-                position=self.position(),
-            )
         if self.holding is not None:
             return StepReport(
                 step.index,
@@ -283,6 +279,7 @@ class SimDriver(Driver):
                 position=self.position(),
             )
         log: list[tuple[str, str]] = []  # (operation sent, what the simulation answered)
+        self._picked = None
         try:
             self._run(step_program(step, self.profile.motion), step, cancel, log)
         except _Interrupted as exc:
@@ -300,13 +297,24 @@ class SimDriver(Driver):
             return StepReport(
                 step.index, StepStatus.FAILED, str(exc), time.monotonic() - t0, self.position(), log
             )
-        x, y, _ = self._pose(step.object)
+        picked = self._picked
+        if picked is None:
+            return StepReport(
+                step.index,
+                StepStatus.FAILED,
+                f"{step.object}: the step ended without a grip",
+                time.monotonic() - t0,
+                self.position(),
+                log,
+            )
+        what = picked if picked == step.object else f"{picked} (the step names {step.object})"
+        x, y, _ = self._pose(picked)
         err = math.dist((x, y), step.place)
         if err > PLACE_TOLERANCE:
             return StepReport(
                 step.index,
                 StepStatus.FAILED,
-                f"{step.object} came to rest {err * 1000:.0f} mm from its place point",
+                f"picked {what}; it came to rest {err * 1000:.0f} mm from its place point",
                 time.monotonic() - t0,
                 self.position(),
                 log,
@@ -314,7 +322,8 @@ class SimDriver(Driver):
         return StepReport(
             step.index,
             StepStatus.DONE,
-            f"{step.description or step.object}: done ({err * 1000:.1f} mm from the place point)",
+            f"{step.description or step.object}: picked {what}, done "
+            f"({err * 1000:.1f} mm from the place point)",
             time.monotonic() - t0,
             self.position(),
             log,
@@ -404,21 +413,46 @@ class SimDriver(Driver):
         pos, _ = p.getBasePositionAndOrientation(self.bodies[oid], physicsClientId=self.client)
         return (pos[0], pos[1], pos[2] - self._height[oid] / 2)
 
-    def _grip(self, step: Step) -> None:
-        body = self.bodies[step.object]
-        x, y, z = self._pose(step.object)
-        o = self.scene.obj(step.object)
-        hx, hy = o.size[0] * self.scene.resolution / 2, o.size[1] * self.scene.resolution / 2
+    def _at_grip_point(self, opening: float | None) -> list[str]:
+        """Objects the closing fingers would meet at the effector: footprint around the
+        point, side at its height, narrow enough for the opening; widest first (the
+        fingers close on the outermost one: a pot, not the apple in it)."""
         ex, ey, ez = self.effector
-        if (
-            abs(ex - x) > hx
-            or abs(ey - y) > hy
-            or not (z - 0.005 <= ez <= z + self._height[step.object] + 0.005)
-        ):
-            raise DriverError(
-                f"grip {step.object}: nothing to grasp at ({ex:.3f}, {ey:.3f}, {ez:.3f}) m; "
-                f"{step.object} is at ({x:.3f}, {y:.3f}), bottom {z:.3f} m"
+        found = []
+        for oid in self.bodies:
+            x, y, z = self._pose(oid)
+            sx, sy = size_m(self.scene, oid)
+            if abs(ex - x) > sx / 2 or abs(ey - y) > sy / 2:
+                continue
+            if not (z - GRIP_Z_TOLERANCE <= ez <= z + self._height[oid] + GRIP_Z_TOLERANCE):
+                continue
+            if opening is not None and min(sx, sy) > opening:
+                continue  # wider than the open fingers: they are inside it
+            found.append((sx * sy, z, oid))
+        return [oid for _, _, oid in sorted(found, key=lambda t: (-t[0], -t[1], t[2]))]
+
+    def _grip(self, step: Step) -> None:
+        """Grip whatever is at the pick point (not the object the step names): a
+        perception error has its physical consequence."""
+        opening = step.grip_width + GRIP_MARGIN if step.grip_width > 0 else None
+        found = self._at_grip_point(opening)
+        ex, ey, ez = self.effector
+        if not found:
+            near = min(
+                self.bodies,
+                key=lambda o: math.dist(self._pose(o)[:2], (ex, ey)),
+                default=None,
             )
+            hint = ""
+            if near is not None:
+                nx, ny, nz = self._pose(near)
+                hint = f"; nearest is {near} at ({nx:.3f}, {ny:.3f}), bottom {nz:.3f} m"
+            raise DriverError(
+                f"grip for {step.object}: nothing to grasp at ({ex:.3f}, {ey:.3f}, {ez:.3f}) m"
+                + hint
+            )
+        picked = found[0]
+        body = self.bodies[picked]
         pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
         inv_pos, inv_orn = p.invertTransform(pos, orn)
         local, _ = p.multiplyTransforms(inv_pos, inv_orn, self.effector, (0, 0, 0, 1))
@@ -435,7 +469,8 @@ class SimDriver(Driver):
             physicsClientId=self.client,
         )
         p.changeConstraint(self._grasp, maxForce=GRASP_FORCE, physicsClientId=self.client)
-        self.holding = step.object
+        self.holding = picked
+        self._picked = picked
         self._finger_gap = step.grip_width or 0.05
         self._move_gripper(self.effector)
 
@@ -469,31 +504,56 @@ class SimDriver(Driver):
         return Arrangement(positions, on)
 
     def check_goal(self, scene: Scene | None = None, tolerance: float = 0.01) -> GoalReport:
-        """Every object against the scene's goal: horizontal error (stacked objects
-        against their stack's goal position) and the base it stands on."""
+        """The table against ``scene``'s goal (default: the stand-in's own task, the true
+        goal) by class, position and stacking, not by id: each goal object is matched
+        to a body of its class (nearest pairs first), then needs that body within
+        ``tolerance`` of its goal position (stacked objects: their stack's) standing on
+        the body matched to its goal base. Two identical forks swapped still count as
+        reached; a missing or extra object does not."""
         scene = scene or self.scene
         arr = self.read_arrangement()
         goal = resolve_positions(scene, "goal")
+        goal_xy = {o.id: scene.cell_to_m(goal[o.id]) for o in scene.objects}
+        body_cls = {oid: self.scene.obj(oid).cls for oid in self.bodies}
+        match: dict[str, str] = {}  # goal id -> stand-in object id
+        for cls in sorted({o.cls for o in scene.objects}):
+            pairs = sorted(
+                (math.dist(goal_xy[o.id], arr.positions[b][:2]), o.id, b)
+                for o in scene.objects
+                if o.cls == cls
+                for b in body_cls
+                if body_cls[b] == cls
+            )
+            for _, gid, b in pairs:
+                if gid not in match and b not in match.values():
+                    match[gid] = b
+        named = {b: gid for gid, b in match.items()}
         checks = []
         for o in scene.objects:
-            if o.id not in arr.positions:
-                checks.append(
-                    ObjectCheck(
-                        o.id, False, math.inf, o.goal.on, None, f"{o.id}: not on the stand-in"
-                    )
-                )
+            b = match.get(o.id)
+            if b is None:
+                msg = f"{o.id}: no {o.cls} on the stand-in is left for it"
+                checks.append(ObjectCheck(o.id, False, math.inf, o.goal.on, None, msg))
                 continue
-            gx, gy = scene.cell_to_m(goal[o.id])
-            x, y, _ = arr.positions[o.id]
-            err = math.dist((x, y), (gx, gy))
-            got = arr.on[o.id]
-            ok = err <= tolerance and got == o.goal.on
+            x, y, _ = arr.positions[b]
+            err = math.dist((x, y), goal_xy[o.id])
+            below = arr.on[b]
+            got = named.get(below, below) if below is not None else None
+            want_below = match.get(o.goal.on) if o.goal.on is not None else None
+            ok = err <= tolerance and below == want_below and below != "?"
+            if o.goal.on is not None and want_below is None:
+                ok = False
             where = f"on {got}" if got else "on the table"
             want = f"on {o.goal.on}" if o.goal.on else "on the table"
-            msg = f"{o.id}: {err * 1000:.1f} mm from its goal, {where}"
+            alias = "" if b == o.id else f" (the stand-in's {b})"
+            msg = f"{o.id}{alias}: {err * 1000:.1f} mm from its goal, {where}"
             if not ok:
                 msg += f" (wanted within {tolerance * 1000:.0f} mm, {want})"
             checks.append(ObjectCheck(o.id, ok, err, o.goal.on, got, msg))
+        for b in sorted(set(self.bodies) - set(match.values())):
+            x, y, _ = arr.positions[b]
+            msg = f"{b}: a {body_cls[b]} at ({x:.3f}, {y:.3f}) that the goal does not have"
+            checks.append(ObjectCheck(b, False, math.inf, None, arr.on[b], msg))
         return GoalReport(ok=all(c.ok for c in checks), objects=checks)
 
     # ------------------------------------------------------------------ camera
