@@ -219,10 +219,13 @@ def generate(
     catalogue: Catalogue | None = None,
     on_pair: Callable[[int, int], None] | None = None,
 ) -> GenerateStats:
-    """Write pairs ``0..count-1`` to ``out`` (skipping complete ones) with ``workers``
-    processes; ``on_pair(done, total)`` after each pair."""
+    """Write pairs ``0..count-1`` to ``out`` (skipping complete ones, removing the
+    half-written ones an interrupted run left) with ``workers`` processes;
+    ``on_pair(done, total)`` after each pair. One run per folder at a time."""
     cat = catalogue or default_catalogue()
     open_dataset(out, spec, count, cat)
+    for stale in (out / "pairs").glob("*.tmp*"):  # left by an interrupted run
+        shutil.rmtree(stale, ignore_errors=True)
     todo = [k for k in range(count) if not pair_complete(pair_dir(out, k))]
     skipped = count - len(todo)
     t0 = time.perf_counter()
