@@ -30,6 +30,7 @@ from drivers.base import (
     StepReport,
     StepStatus,
 )
+from planning.atomic import write_bytes_atomic
 from planning.plan import Action, Plan, PlanFileError, PlanResult, Progress, load_plan, save_plan
 from planning.scene import Placement, Scene, SceneError
 from planning.scene_io import load_scene, save_scene
@@ -391,18 +392,15 @@ class Session:
         import cv2
 
         path = self.store.path(f"images/{which}.png")
-        path.parent.mkdir(exist_ok=True)
-        tmp = path.with_name(path.stem + ".tmp.png")
         try:
-            ok = cv2.imwrite(str(tmp), image)
+            ok, png = cv2.imencode(".png", image)
         except cv2.error as exc:
             ok, why = False, str(exc).strip().splitlines()[-1]
         else:
-            why = "cv2.imwrite wrote nothing"
+            why = "cv2.imencode gave nothing"
         if not ok:
-            tmp.unlink(missing_ok=True)
             raise SessionError(f"{path}: cannot write the {which} image ({why})")
-        tmp.replace(path)
+        write_bytes_atomic(path, png.tobytes())
         self.images[which] = f"images/{which}.png"
         self.recorder.image(which, image)
         if boxes:

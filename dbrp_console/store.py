@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from planning.scene_io import write_json_atomic
+from planning.atomic import write_json_atomic
 
 SESSION_FORMAT = "dbrp-session/1"
 

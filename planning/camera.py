@@ -183,7 +183,7 @@ def load_camera(path: str | Path) -> PinholeCamera:
 
 def save_camera(camera: PinholeCamera, path: str | Path) -> Path:
     """Write the camera file atomically (a partial file is never left behind)."""
-    from planning.scene_io import write_json_atomic
+    from planning.atomic import write_json_atomic
 
     write_json_atomic(Path(path), camera.to_json())
     return Path(path)

@@ -8,8 +8,8 @@ import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from planning.atomic import write_json_atomic
 from planning.scene import Scene
-from planning.scene_io import write_json_atomic
 
 PLAN_FORMAT = "dbrp-plan/1"
 

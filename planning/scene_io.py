@@ -17,6 +17,7 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
+from planning.atomic import write_json_atomic  # re-exported: older callers import it here
 from planning.catalogue import Catalogue, CatalogueError, default_catalogue
 from planning.scene import MODES, Placement, Scene, SceneError, SceneObject, validate_scene
 
@@ -398,15 +399,6 @@ def scene_to_paper(scene: Scene, catalogue: Catalogue | None = None, scene_id: i
         "grid_size": list(scene.grid),
         "objects": objs,
     }
-
-
-def write_json_atomic(path: str | os.PathLike, data: object) -> None:
-    """Write JSON through a temporary file and a rename, so a crash never leaves half a file."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = p.with_name(p.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1) + "\n")
-    os.replace(tmp, p)
 
 
 def save_scene(scene: Scene, path: str | os.PathLike) -> None:

@@ -13,6 +13,8 @@ import sys
 import time
 from pathlib import Path
 
+from planning.atomic import write_text_atomic
+
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
@@ -169,10 +171,7 @@ def _paper_check(args: argparse.Namespace) -> int:
     s = replay_results(args.results, args.scenes[0], tol=args.tol)
     secs = time.monotonic() - t0
     md = summary_markdown(s, _command_line())
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(md)
-    tmp.replace(out)
+    write_text_atomic(out, md)
     print(
         f"checked {s.checked} solved plans in {secs:.1f} s: {s.valid} valid, {s.matching} match their "
         f"stored cost within {args.tol:g} (worst error {s.worst_error:.3g}); summary in {out}"

@@ -66,10 +66,11 @@ def _targets(out: Path, fmt: str) -> list[tuple[str, Path]]:
 
 
 def generate_handler(args: argparse.Namespace) -> int:
+    from planning.atomic import write_json_atomic
     from planning.catalogue import CatalogueError, load_catalogue
     from planning.generate import GenerateConfig, GenerateError, generate_scene
     from planning.scene import SceneError
-    from planning.scene_io import paper_default_mode, save_scene, scene_to_paper, write_json_atomic
+    from planning.scene_io import paper_default_mode, save_scene, scene_to_paper
 
     grid = tuple(args.grid) if args.grid else DEFAULT_GRIDS[args.mode]
     if args.count < 1:

@@ -604,7 +604,7 @@ def write_report(
             figs.append(str(a))
     md = report_markdown(rep, title or f"Benchmark: {out.name}", figs, command)
     path = out / "report.md"
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(md)
-    os.replace(tmp, path)
+    from planning.atomic import write_text_atomic
+
+    write_text_atomic(path, md)
     return path
