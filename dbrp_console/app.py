@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import threading
 from collections.abc import Callable
 from functools import partial
 from pathlib import Path
@@ -19,6 +18,7 @@ from textual.command import DiscoveryHit, Hit, Hits, Provider
 from textual.theme import Theme
 
 from dbrp_console.robot import capture_standin, open_robot
+from dbrp_console.screens.base import StageScreen
 from dbrp_console.screens.capture import CaptureScreen
 from dbrp_console.screens.connect import ConnectScreen
 from dbrp_console.screens.correct import CorrectScreen
@@ -26,6 +26,7 @@ from dbrp_console.screens.dialogs import Confirm
 from dbrp_console.screens.execute import ExecuteScreen
 from dbrp_console.screens.finish import FinishScreen
 from dbrp_console.screens.help import HelpScreen
+from dbrp_console.screens.messages import SessionChanged
 from dbrp_console.screens.plan import PlanScreen
 from dbrp_console.session import ConnectConfig, Session, SessionError, new_session
 from dbrp_console.store import SessionFileError
@@ -139,6 +140,7 @@ class ConsoleApp(App):
         self.session = session
         self.driver_factory = driver_factory
         self.robot_busy = False
+        self.plan_choice: tuple[str, float] | None = None  # set by the Plan screen
         self._start = start
         session.listeners.append(self._on_session)
 
@@ -183,15 +185,15 @@ class ConsoleApp(App):
     # ------------------------------------------------------------------ session glue
 
     def _on_session(self, kind: str, data: dict) -> None:
-        if kind not in ("step", "draft") or not self.is_running:
-            return
-        refresh = getattr(self.screen, "refresh_view", None)
-        if refresh is None:
-            return
-        if threading.get_ident() == self._thread_id:
-            refresh()
-        else:
-            self.call_from_thread(refresh)
+        """From any thread: a step or draft change becomes a message (never a blocking call)."""
+        if kind in ("step", "draft") and self.is_running:
+            self.post_message(SessionChanged(kind, data))
+
+    def on_session_changed(self, message: SessionChanged) -> None:
+        """Redraw the shown stage screen (one still mounting draws itself when mounted)."""
+        screen = self.screen
+        if isinstance(screen, StageScreen) and screen.is_mounted:
+            screen.refresh_view()
 
     def task_scene(self) -> Scene:
         """The scene file the Connect screen names, read afresh."""
@@ -216,11 +218,11 @@ class ConsoleApp(App):
         capture_standin(self.session, self.task_scene())
 
     def planner_settings(self) -> tuple[str, float]:
-        try:
-            plan = self.get_screen("plan")
-            return plan.settings() or ("strap+ds", 5.0)
-        except Exception:  # noqa: BLE001 - the plan screen may not be built yet
-            return "strap+ds", 5.0
+        """The planner and time limit the Plan screen last used, else the session's."""
+        if self.plan_choice is not None:
+            return self.plan_choice
+        cfg = self.session.planner.settings
+        return cfg.planner, cfg.time_limit
 
     def on_unmount(self) -> None:
         self.session.close()

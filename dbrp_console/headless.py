@@ -8,9 +8,9 @@ from dataclasses import dataclass
 from typing import TextIO
 
 from dbrp_console.robot import capture_standin, open_robot
-from dbrp_console.session import SessionError, new_session
+from dbrp_console.session import PlanSettings, SessionError, new_session
 from dbrp_console.store import SessionFileError
-from drivers.base import StepStatus
+from drivers.base import Driver, StepStatus
 from planning.scene import SceneError
 from planning.scene_io import load_scene
 
@@ -28,9 +28,13 @@ class RunOptions:
     seed: int = 0
     session_dir: str | None = None
     connect: str | None = None
+    budget: int | None = None  # A* expansions / MCTS iterations: a repeatable plan
+
+    def plan_settings(self) -> PlanSettings:
+        return PlanSettings(self.planner, self.time_limit, self.seed, self.budget)
 
 
-def run_headless(opts: RunOptions, out: TextIO | None = None, driver=None) -> int:
+def run_headless(opts: RunOptions, out: TextIO | None = None, driver: Driver | None = None) -> int:
     """Exit 0 only when every step was acknowledged (and on the stand-in the goal check passed).
     ``driver`` overrides the one the options name (tests pass a test double)."""
     out = out or sys.stdout
@@ -41,7 +45,13 @@ def run_headless(opts: RunOptions, out: TextIO | None = None, driver=None) -> in
         return EXIT_BAD_INPUT
     try:
         session = new_session(
-            opts.driver, opts.scene, opts.port, opts.profile, opts.session_dir, opts.connect
+            opts.driver,
+            opts.scene,
+            opts.port,
+            opts.profile,
+            opts.session_dir,
+            opts.connect,
+            planning=opts.plan_settings(),
         )
     except (SessionError, SessionFileError) as exc:
         print(f"dbrp run: {exc}", file=sys.stderr)
@@ -78,7 +88,7 @@ def run_headless(opts: RunOptions, out: TextIO | None = None, driver=None) -> in
             return EXIT_BAD_INPUT
         session.decide("scene confirmed without review (--yes)")
         session.confirm_scene()
-        result = session.plan(opts.planner, opts.time_limit, opts.seed)
+        result = session.plan()
         if result.plan is None:
             print(f"dbrp run: no plan from {opts.planner}: {result.message}", file=sys.stderr)
             return EXIT_NO_PLAN

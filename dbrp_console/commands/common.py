@@ -26,10 +26,11 @@ def add_catalogue_arg(parser) -> None:
 
 
 def load_inputs(args, need_plan: bool = False):
-    """(catalogue, scene, plan-or-None); raises InputError with a one-line message."""
+    """(catalogue, scene, plan-or-None) from a command with --catalogue and --mode; raises
+    InputError with a one-line message."""
     try:
-        cat = load_catalogue(getattr(args, "catalogue", None))
-        scene = load_scene(args.scene, cat, mode=getattr(args, "mode", None))
+        cat = load_catalogue(args.catalogue)
+        scene = load_scene(args.scene, cat, mode=args.mode)
         plan = load_plan(args.plan, scene) if need_plan else None
     except (SceneError, CatalogueError, PlanFileError) as exc:
         raise InputError(_describe(exc)) from None

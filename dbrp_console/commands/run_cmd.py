@@ -29,6 +29,13 @@ def register(sub) -> None:
     p.add_argument("-t", "--time-limit", type=float, default=5.0, metavar="SECONDS")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
+        "--budget",
+        type=int,
+        metavar="N",
+        help="stop the planner after N A* expansions or MCTS iterations (with --seed, the "
+        "same plan every run, whatever the machine's speed); the time limit still applies",
+    )
+    p.add_argument(
         "--session-dir", metavar="DIR", help="session folder (default sessions/DATE-TIME)"
     )
     p.add_argument("--connect", metavar="URL", help="also stream to a running Rerun viewer")
@@ -48,6 +55,9 @@ def run(args) -> int:
             file=sys.stderr,
         )
         return EXIT_BAD_INPUT
+    if args.budget is not None and args.budget <= 0:
+        print(f"dbrp run: --budget: must be a positive count, got {args.budget}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     return run_headless(
         RunOptions(
             driver=args.driver,
@@ -59,5 +69,6 @@ def run(args) -> int:
             seed=args.seed,
             session_dir=args.session_dir,
             connect=args.connect,
+            budget=args.budget,
         )
     )

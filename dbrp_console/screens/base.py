@@ -10,6 +10,7 @@ from textual.app import ComposeResult
 from textual.screen import Screen
 from textual.widgets import Footer, Header, Static
 
+from dbrp_console.screens.messages import Notice, SessionChanged, WorkerDone
 from dbrp_console.session import SessionError
 
 FAILED = object()  # what :meth:`StageScreen.guarded` returns when its call did not succeed
@@ -80,10 +81,20 @@ class StageScreen(Screen):
         msg.update(Text(text, style="bold red" if error else "green"))
         msg.set_class(error, "error")
 
+    def on_notice(self, message: Notice) -> None:
+        self.say(message.text, message.error)
+
+    def on_worker_done(self, message: WorkerDone) -> None:
+        message.then(*message.args)
+
+    def changed(self) -> None:
+        """From a worker: ask for a redraw of the shown screen (a message, not a call)."""
+        self.app.post_message(SessionChanged("step", {}))
+
     def worker_failed(self, where: str, exc: Exception) -> None:
         """From a worker thread: an unexpected exception is recorded and shown, never fatal."""
         msg = self.session.record_error(where, exc)
-        self.app.call_from_thread(self.say, msg, True)
+        self.post_message(Notice(msg, True))
 
     def guarded(
         self,
@@ -98,7 +109,7 @@ class StageScreen(Screen):
         try:
             return call()
         except expected as exc:
-            self.app.call_from_thread(self.say, f"{exc}{hint}", True)
+            self.post_message(Notice(f"{exc}{hint}", True))
         except Exception as exc:  # noqa: BLE001 - recorded and shown; the console stays up
             self.worker_failed(where, exc)
         return FAILED

@@ -9,6 +9,7 @@ from textual.widgets import Button, Input, Static
 
 from dbrp_console.camera import CameraError, ImageFilesCamera
 from dbrp_console.screens.base import FAILED, StageScreen
+from dbrp_console.screens.messages import WorkerDone
 from dbrp_console.session import SessionError
 
 
@@ -76,7 +77,9 @@ class CaptureScreen(StageScreen):
             is FAILED
         ):
             return
-        self.app.call_from_thread(self._captured, "captured both arrangements from the stand-in")
+        self.post_message(
+            WorkerDone(self._captured, "captured both arrangements from the stand-in")
+        )
 
     def _captured(self, text: str) -> None:
         self.sync()

@@ -10,6 +10,7 @@ from textual.widgets import Button, Input, Label, Select, Static
 from dbrp_console.camera import CAMERA_KINDS
 from dbrp_console.robot import driver_labels
 from dbrp_console.screens.base import FAILED, StageScreen
+from dbrp_console.screens.messages import WorkerDone
 
 CAMERA_LABELS = {"stand-in": "stand-in camera", "files": "image files", "opencv": "OpenCV device"}
 
@@ -82,9 +83,9 @@ class ConnectScreen(StageScreen):
             self.guarded("connect", self.app.connect_robot, hint="; fix it and connect again (c)")
             is FAILED
         ):
-            self.app.call_from_thread(self.refresh_view)
+            self.changed()
             return
-        self.app.call_from_thread(self._connected)
+        self.post_message(WorkerDone(self._connected))
 
     def _connected(self) -> None:
         self.sync()

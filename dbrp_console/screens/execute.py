@@ -13,6 +13,7 @@ from textual.widgets import DataTable, Static
 
 from dbrp_console.mapview import items_from_scene, keys_for, legend, render_map
 from dbrp_console.screens.base import FAILED, StageScreen
+from dbrp_console.screens.messages import Notice, WorkerDone
 from dbrp_console.session import SessionError
 from drivers.base import StepStatus
 from planning.scene import resolve_positions
@@ -124,7 +125,7 @@ class ExecuteScreen(StageScreen):
     @work(thread=True, exclusive=True, group="robot")
     def execute_worker(self, run_all: bool) -> None:
         self.app.robot_busy = True
-        self.app.call_from_thread(self.say, "running…" if run_all else "one step…")
+        self.post_message(Notice("running…" if run_all else "one step…"))
         try:
             st = self.guarded(
                 "run" if run_all else "step",
@@ -132,9 +133,9 @@ class ExecuteScreen(StageScreen):
             )
         finally:
             self.app.robot_busy = False
-            self.app.call_from_thread(self.refresh_view)
+            self.changed()
         if st is not FAILED:
-            self.app.call_from_thread(self._after, st)
+            self.post_message(WorkerDone(self._after, st))
 
     def _after(self, st) -> None:
         if st is None:
@@ -194,7 +195,7 @@ class ExecuteScreen(StageScreen):
             result = self.guarded("replan", lambda: self.session.replan(planner, t))
         finally:
             self.replanning = False
-            self.app.call_from_thread(self.refresh_view)
+            self.changed()
         if result is FAILED:
             return
         msg = (
@@ -202,7 +203,7 @@ class ExecuteScreen(StageScreen):
             if result.plan
             else f"no plan from {planner}: {result.message}"
         )
-        self.app.call_from_thread(self.say, msg, result.plan is None)
+        self.post_message(Notice(msg, result.plan is None))
 
     def action_release(self) -> None:
         if self._busy():
@@ -217,11 +218,12 @@ class ExecuteScreen(StageScreen):
             held = self.guarded("release", self.session.release)
         finally:
             self.app.robot_busy = False
-            self.app.call_from_thread(self.refresh_view)
+            self.changed()
         if held is FAILED:
             return
-        self.app.call_from_thread(
-            self.say,
-            f"gripper open (was holding {held}); put the object back "
-            "where the step picks it from, then t retries",
+        self.post_message(
+            Notice(
+                f"gripper open (was holding {held}); put the object back "
+                "where the step picks it from, then t retries"
+            )
         )

@@ -17,7 +17,7 @@ HELP_TEXT = f"""[b]DBRP operator console[/b]  (Esc closes this help)
 [b]Correct[/b]     t initial/target · enter edit the cell · : command line
             x delete object · c confirm the scene
             {EDIT_HELP}
-[b]Plan[/b]        p plan · o next planner · x execute the shown plan
+[b]Plan[/b]        p plan · s stop (keeps the best) · o next planner · x execute
             up/down: an action, and the maps before and after it
 [b]Execute[/b]     s step · r run · space pause · a or esc ABORT (stops now)
             t retry · k skip · o release · l replan (believed arrangement)

@@ -1,10 +1,12 @@
-"""4. Plan: planner and time limit, progress while it runs (worker thread), the plan's
-actions with costs, the arrangement before and after the selected action, and every
-planner's result side by side."""
+"""4. Plan: planner and time limit, progress while it runs (a worker posts it as
+messages), ``s`` to stop planning and keep the best plan so far, the plan's actions with
+costs, the arrangement before and after the selected action, and every planner's result
+side by side."""
 
 from __future__ import annotations
 
 import math
+import threading
 
 from rich.text import Text
 from textual import work
@@ -14,18 +16,16 @@ from textual.widgets import Button, DataTable, Input, Label, ProgressBar, Select
 
 from dbrp_console.mapview import items_from_scene, keys_for, legend, render_map
 from dbrp_console.screens.base import FAILED, StageScreen
+from dbrp_console.screens.messages import PlanFinished, PlanProgress
 from dbrp_console.session import SessionError
+from planning import PLANNERS
+from planning.plan import Progress
 from planning.scene import resolve_positions
 from planning.validate import PlanError, replay
 
 
 def planner_names() -> list[str]:
-    try:
-        from planning import PLANNERS
-
-        return list(PLANNERS)
-    except ImportError:
-        return ["strap+ds"]
+    return list(PLANNERS)
 
 
 def compact(a, scene) -> str:
@@ -40,6 +40,7 @@ class PlanScreen(StageScreen):
     stage = "plan"
     BINDINGS = [
         ("p", "plan", "plan"),
+        ("s", "stop_planning", "stop"),
         ("o", "next_planner", "planner"),
         ("v", "compare", "compare"),
         ("x", "execute", "execute plan"),
@@ -50,6 +51,8 @@ class PlanScreen(StageScreen):
         super().__init__()
         self.shown: str | None = None
         self.comparing = False
+        self.planning = False
+        self._stop = threading.Event()  # set by s: the planner returns its incumbent
 
     def body(self) -> ComposeResult:
         with Horizontal(id="plan-controls"):
@@ -241,29 +244,48 @@ class PlanScreen(StageScreen):
         if self.session.current_start_scene() is None:
             self.say("confirm the scene first (F4)", True)
             return
+        if self.planning:
+            self.say("already planning: s stops it and keeps the best plan so far", True)
+            return
         planner, t = got
+        self.app.plan_choice = got
         bar = self.query_one("#bar", ProgressBar)
         bar.update(total=t, progress=0)
-        self.say(f"planning with {planner} for up to {t:g} s…")
+        self.say(f"planning with {planner} for up to {t:g} s… (s stops)")
+        self._stop.clear()
+        self.planning = True
         self.plan_worker(planner, t)
+
+    def action_stop_planning(self) -> None:
+        if not self.planning:
+            self.say("not planning")
+            return
+        self._stop.set()
+        self.say("stopping the planner: keeping the best plan so far…")
 
     @work(thread=True, exclusive=True, group="planner")
     def plan_worker(self, planner: str, t: float) -> None:
-        def progress(p) -> None:
-            self.app.call_from_thread(self._progress, p, t)
+        def progress(p: Progress) -> None:
+            self.post_message(PlanProgress(p, t))
 
-        result = self.guarded(
-            f"planner {planner}", lambda: self.session.plan(planner, t, 0, progress)
-        )
+        try:
+            result = self.guarded(
+                f"planner {planner}",
+                lambda: self.session.plan(planner, t, 0, progress, should_stop=self._stop.is_set),
+            )
+        finally:
+            self.planning = False
         if result is not FAILED:
-            self.app.call_from_thread(self._planned, planner, result)
+            self.post_message(PlanFinished(planner, result))
 
-    def _progress(self, p, t: float) -> None:
+    def on_plan_progress(self, message: PlanProgress) -> None:
+        p, t = message.progress, message.time_limit
         self.query_one("#bar", ProgressBar).update(progress=min(t, p.elapsed))
         inc = "-" if p.incumbent_cost is None else f"{p.incumbent_cost:.3f}"
         self.query_one("#incumbent", Label).update(f"best {inc}  exp {p.expansions}")
 
-    def _planned(self, planner: str, result) -> None:
+    def on_plan_finished(self, message: PlanFinished) -> None:
+        planner, result = message.planner, message.result
         bar = self.query_one("#bar", ProgressBar)
         bar.update(progress=bar.total)
         if result.plan is None:
@@ -272,9 +294,10 @@ class PlanScreen(StageScreen):
         self.shown = planner
         self.query_one("#incumbent", Label).update(f"cost {result.plan.cost:.3f}")
         self.refresh_view()
+        stopped = " (stopped: best so far)" if self._stop.is_set() else ""
         self.say(
             f"{planner}: {len(result.plan.actions)} actions, cost {result.plan.cost:.3f} in "
-            f"{result.seconds:.2f} s; x executes it"
+            f"{result.seconds:.2f} s{stopped}; x executes it"
         )
 
     def action_execute(self) -> None:

@@ -48,15 +48,17 @@ async def command(pilot, line: str) -> None:
     await pilot.pause()
 
 
-def test_workflow_abort_resume_finish(tmp_path):
-    asyncio.run(_test_workflow_abort_resume_finish(tmp_path))
+def test_workflow_abort_resume_finish(tmp_path, budget_planner):
+    asyncio.run(_test_workflow_abort_resume_finish(tmp_path, budget_planner))
 
 
-async def _test_workflow_abort_resume_finish(tmp_path):
+async def _test_workflow_abort_resume_finish(tmp_path, budget_planner):
     from drivers.sim import SimDriver
 
     root = tmp_path / "s"
-    session = Session.create(root, ConnectConfig(driver="sim", task=str(DEMO)))
+    session = Session.create(
+        root, ConnectConfig(driver="sim", task=str(DEMO)), planner_fn=budget_planner
+    )
     robots: list[SimDriver] = []
 
     def standin(cfg, scene):
@@ -158,12 +160,14 @@ async def _test_workflow_abort_resume_finish(tmp_path):
     assert [s.attempts for s in resumed.segment.steps][0] == 1
 
 
-def test_quit_while_moving_asks_first(tmp_path):
-    asyncio.run(_test_quit_while_moving_asks_first(tmp_path))
+def test_quit_while_moving_asks_first(tmp_path, budget_planner):
+    asyncio.run(_test_quit_while_moving_asks_first(tmp_path, budget_planner))
 
 
-async def _test_quit_while_moving_asks_first(tmp_path):
-    session = Session.create(tmp_path / "q", ConnectConfig(driver="sim", task=str(DEMO)))
+async def _test_quit_while_moving_asks_first(tmp_path, budget_planner):
+    session = Session.create(
+        tmp_path / "q", ConnectConfig(driver="sim", task=str(DEMO)), planner_fn=budget_planner
+    )
     robot = FakeDriver(step_seconds=10.0)
     app = ConsoleApp(session, driver_factory=lambda cfg, scene: robot)
     async with app.run_test(size=(80, 24)) as pilot:
@@ -270,20 +274,18 @@ async def _test_failures_keep_the_console_up(tmp_path):
     assert any(e.kind == "error" and "planner bug" in e.text for e in review.events)
 
 
-def test_release_after_an_abort_and_replan_blocks_steps(tmp_path):
-    asyncio.run(_test_release_after_an_abort_and_replan_blocks_steps(tmp_path))
+def test_release_after_an_abort_and_replan_blocks_steps(tmp_path, budget_planner):
+    asyncio.run(_test_release_after_an_abort_and_replan_blocks_steps(tmp_path, budget_planner))
 
 
-async def _test_release_after_an_abort_and_replan_blocks_steps(tmp_path):
-    from planning import plan as real_plan
-
+async def _test_release_after_an_abort_and_replan_blocks_steps(tmp_path, budget_planner):
     gate, inside = threading.Event(), threading.Event()
 
     def planner(*a, **kw):
         if kw.get("time_limit") == 5.0 and len(session.segments) == 1:  # the replan
             inside.set()
             assert gate.wait(10.0)
-        return real_plan(*a, **kw)
+        return budget_planner(*a, **kw)
 
     robot = FakeDriver(step_seconds=10.0, hold_on_stop=True)
     session = Session.create(
@@ -330,3 +332,44 @@ async def _test_release_after_an_abort_and_replan_blocks_steps(tmp_path):
     assert (
         threading.get_ident() not in robot.position_threads
     )  # the UI thread never asked the robot
+
+
+def test_stop_planning_key_returns_the_incumbent(tmp_path, budget_planner):
+    asyncio.run(_test_stop_planning_key_returns_the_incumbent(tmp_path, budget_planner))
+
+
+async def _test_stop_planning_key_returns_the_incumbent(tmp_path, budget_planner):
+    """s on the Plan screen reaches the planner's should_stop; the plan it returns is kept."""
+    asked, stopped = threading.Event(), threading.Event()
+
+    def planner(scene, **kw):
+        asked.set()
+        for _ in range(1000):  # until the operator presses s (10 s at most)
+            if kw["should_stop"]():
+                stopped.set()
+                break
+            threading.Event().wait(0.01)
+        return budget_planner(scene, **kw)
+
+    session = Session.create(
+        tmp_path / "p", ConnectConfig(driver="sim", task=str(DEMO)), planner_fn=planner
+    )
+    app = ConsoleApp(session, driver_factory=lambda cfg, scene: FakeDriver())
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.press("c")
+        await settle(pilot)
+        session.load_scene_file(DEMO)
+        session.confirm_scene()
+        app.goto("plan")
+        await pilot.pause()
+        await pilot.press("s")
+        assert "not planning" in message(app)
+        await pilot.press("p")
+        for _ in range(500):
+            if asked.is_set():
+                break
+            await pilot.pause(0.01)
+        await pilot.press("s")  # the planner now returns at once: no message to catch between
+        await settle(pilot)
+        assert stopped.is_set() and "strap+ds" in session.plans
+        assert "(stopped: best so far); x executes it" in message(app), message(app)

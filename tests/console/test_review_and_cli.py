@@ -12,7 +12,7 @@ from dbrp_console.review import format_review, read_recording, session_recording
 from planning.plan import load_plan
 from planning.scene_io import load_scene
 from planning.validate import replay
-from tests.console.conftest import DEMO
+from tests.console.conftest import BUDGET, DEMO
 from tests.console.fakes import FakeDriver
 
 
@@ -20,7 +20,9 @@ def test_headless_run_and_review(tmp_path):
     out = io.StringIO()
     root = tmp_path / "run"
     code = run_headless(
-        RunOptions(driver="serial", port="fake", scene=str(DEMO), session_dir=str(root)),
+        RunOptions(
+            driver="serial", port="fake", scene=str(DEMO), session_dir=str(root), budget=BUDGET
+        ),
         out,
         driver=FakeDriver(),
     )
@@ -50,7 +52,13 @@ def test_headless_run_and_review(tmp_path):
 def test_failed_step_gives_exit_1(tmp_path):
     out = io.StringIO()
     code = run_headless(
-        RunOptions(driver="serial", port="fake", scene=str(DEMO), session_dir=str(tmp_path / "s")),
+        RunOptions(
+            driver="serial",
+            port="fake",
+            scene=str(DEMO),
+            session_dir=str(tmp_path / "s"),
+            budget=BUDGET,
+        ),
         out,
         driver=FakeDriver(fail_at={2}),
     )
@@ -91,7 +99,9 @@ def test_review_command_prints_steps(tmp_path, capsys):
     root = tmp_path / "r"
     assert (
         run_headless(
-            RunOptions(driver="serial", port="fake", scene=str(DEMO), session_dir=str(root)),
+            RunOptions(
+                driver="serial", port="fake", scene=str(DEMO), session_dir=str(root), budget=BUDGET
+            ),
             io.StringIO(),
             driver=FakeDriver(),
         )
@@ -106,7 +116,10 @@ def test_review_command_prints_steps(tmp_path, capsys):
 def test_dbrp_run_on_the_standin_reaches_the_goal_and_records_images(tmp_path, capsys):
     root = tmp_path / "sim"
     assert (
-        dbrp(["run", "--driver", "sim", "--scene", str(DEMO), "--session-dir", str(root), "--yes"])
+        dbrp(
+            ["run", "--driver", "sim", "--scene", str(DEMO), "--session-dir", str(root)]
+            + ["--budget", str(BUDGET), "--yes"]
+        )
         == 0
     )
     out = capsys.readouterr().out
@@ -137,6 +150,8 @@ def test_run_refuses_bad_planner_time_limit_and_viewer_url(tmp_path, capsys):
     assert exc.value.code == 2 and "--planner: invalid choice: 'bogus'" in capsys.readouterr().err
     assert dbrp(base + ["-t", "nan"]) == 2
     assert "--time-limit: must be a positive number of seconds, got nan" in capsys.readouterr().err
+    assert dbrp(base + ["--budget", "0"]) == 2
+    assert "--budget: must be a positive count, got 0" in capsys.readouterr().err
     assert dbrp(base + ["--connect", "localhost:9876"]) == 2
     assert (
         "dbrp run: --connect: 'localhost:9876': the scheme must be one of rerun://"

@@ -224,7 +224,7 @@ def test_no_step_starts_while_a_replan_runs(make_session):
 
     s = planned(make_session)
     assert s.execute_next().status is StepStatus.DONE
-    s._planner_fn = slow_planner
+    s.planner.planner_fn = slow_planner
     worker = threading.Thread(target=s.replan, args=("strap+ds", 1.0))
     worker.start()
     assert inside.wait(10.0)

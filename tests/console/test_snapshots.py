@@ -9,17 +9,23 @@ import pytest
 
 from dbrp_console.app import ConsoleApp
 from dbrp_console.session import ConnectConfig, Session
-from tests.console.conftest import DEMO
+from tests.console.conftest import DEMO, SETTINGS
 from tests.console.fakes import FakeDriver
 
 SIZE = (80, 24)
 
 
 @pytest.fixture
-def app(tmp_path, monkeypatch):
-    """A console on the test-double robot in a folder named ``snap`` (stable text)."""
+def app(tmp_path, monkeypatch, budget_planner):
+    """A console on the test-double robot in a folder named ``snap`` (stable text), planning
+    under an expansion budget (the same plans on any machine)."""
     monkeypatch.chdir(tmp_path)
-    session = Session.create("snap", ConnectConfig(driver="sim", task="scenes/demo.scene.json"))
+    session = Session.create(
+        "snap",
+        ConnectConfig(driver="sim", task="scenes/demo.scene.json"),
+        planner_fn=budget_planner,
+        planning=SETTINGS,
+    )
     yield ConsoleApp(session, driver_factory=lambda cfg, scene: FakeDriver())
     session.close()
 

@@ -1,0 +1,315 @@
+"""The robot side of a session: connect and home, the step state machine (pending ->
+running -> done / interrupted / failed, then retry or skip), abort and pause, and the
+gripper's release. Thread-safe where the UI needs it: ``abort`` from the UI thread
+while ``execute_next`` runs in a worker; one lock guards every change of step state.
+
+It calls only what :class:`drivers.base.Driver` declares (``docs/architecture.md``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+import time
+from dataclasses import replace
+from typing import TYPE_CHECKING, Protocol
+
+from dbrp_console.model import SessionError, SessionState, StepState, holding_message
+from drivers.base import (
+    Driver,
+    DriverError,
+    GripperState,
+    NotSupportedError,
+    Step,
+    StepReport,
+    StepStatus,
+)
+from planning.validate import PlanError, replay
+
+if TYPE_CHECKING:
+    from dbrp_console.recording import Recorder
+
+
+class Host(Protocol):
+    """What the executor needs from the session that owns it."""
+
+    state: SessionState
+    recorder: Recorder
+
+    def save(self) -> None: ...
+
+    def decide(self, text: str, **data: object) -> None: ...
+
+    def emit(self, kind: str, **data: object) -> None: ...
+
+
+_ENDS = (StepStatus.DONE, StepStatus.INTERRUPTED, StepStatus.FAILED)
+
+
+class Executor:
+    def __init__(self, host: Host) -> None:
+        self.host = host
+        self.driver: Driver | None = None
+        self.robot_state = "not connected"
+        self.robot_position: tuple[float, float, float] | None = None  # last reported
+        self.running: StepState | None = None
+        self.replanning = False
+        self.lock = threading.RLock()
+        self._cancel = threading.Event()
+        self._pause = threading.Event()
+
+    @property
+    def state(self) -> SessionState:
+        return self.host.state
+
+    # ------------------------------------------------------------ connect
+
+    def attach(self, driver: Driver) -> None:
+        """Connect and home the robot (the driver is built by the caller). On failure the
+        driver is closed and the session stays unconnected: connect again."""
+        rec = self.host.recorder
+        self.driver = driver  # set now so that an abort can stop the homing
+        try:
+            driver.connect()
+            self.robot_state = "connected"
+            rec.event("sent", "connect", driver=driver.name)
+            driver.home()
+            self.robot_state = "homed"
+            pos = driver.position()
+        except Exception as exc:  # noqa: BLE001 - any failure must leave a retryable session
+            self.driver = None
+            why = str(exc) if isinstance(exc, DriverError) else f"{type(exc).__name__}: {exc}"
+            self.robot_state = f"error: {why}"
+            rec.event("reply", f"driver error: {why}", level="ERROR")
+            with contextlib.suppress(Exception):  # the connect error is what the operator needs
+                driver.close()
+            raise SessionError(f"driver {driver.name}: {why}") from None
+        self.robot_position = pos
+        rec.event("reply", "homed", position=pos)
+        if pos is not None:
+            rec.position(pos)
+
+    def detach(self) -> None:
+        """Close the driver; a failure is reported, never raised (the session is kept)."""
+        if self.driver is None:
+            return
+        try:
+            self.driver.close()
+        except Exception as exc:  # noqa: BLE001 - a closing driver must not lose the session
+            self.host.emit("error", message=f"closing the driver: {exc}")
+        self.driver = None
+
+    # ------------------------------------------------------------ guards
+
+    def refuse_busy(self) -> None:
+        if self.running is not None:
+            raise SessionError(
+                f"a step is running (step {self.running.index + 1}): wait for it or abort it"
+            )
+        if self.replanning:
+            raise SessionError("a replan is running: wait for it to finish")
+
+    def held_object(self) -> str | None:
+        """What the driver says its gripper holds: an object id, ``"?"`` when the
+        gripper's state is unknown, None when empty (or the driver cannot say)."""
+        if self.driver is None:
+            return None
+        g = self.driver.gripper()
+        if g.state in (GripperState.CLOSED, GripperState.UNKNOWN):
+            return g.holding or "?"
+        return None
+
+    # ------------------------------------------------------------ the state machine
+
+    def _driver_step(self, st: StepState) -> Step:
+        from drivers.steps import plan_to_steps
+
+        seg = self.state.segment
+        assert seg is not None  # the caller found a current step
+        done = self.state.done_actions(seg)
+        try:
+            replay(seg.scene, done + [st.action], require_goal=False)
+        except PlanError as exc:
+            raise SessionError(
+                f"step {st.index + 1} ({st.describe(seg.scene)}) is not possible from the "
+                f"believed arrangement: {exc.reason}; replan"
+            ) from None
+        steps = plan_to_steps(seg.scene, done + [st.action])
+        return replace(steps[-1], index=st.index)
+
+    def _start(self) -> tuple[StepState, Step, Driver]:
+        with self.lock:
+            drv = self.driver
+            if drv is None:
+                raise SessionError("no robot connected")
+            st = self.state.current_step()
+            if st is None:
+                raise SessionError("every step is done")
+            if st.status.stuck:
+                raise SessionError(
+                    f"step {st.index + 1} {st.status.value}: retry it, skip it or replan"
+                )
+            self.refuse_busy()
+            held = self.held_object()
+            if held is not None:
+                raise SessionError(holding_message(held, st.index + 1))
+            step = self._driver_step(st)
+            st.status = StepStatus.RUNNING
+            st.attempts += 1
+            self.running = st
+            self.host.save()
+        return st, step, drv
+
+    def execute_next(self) -> StepState:
+        """Execute the current step (blocking; call from a worker). A failed or
+        interrupted step must be retried, skipped or replanned first."""
+        st, step, drv = self._start()
+        rec, seg = self.host.recorder, self.state.segment
+        assert seg is not None
+        rec.set_step(self.state.step_number(st))
+        rec.event(
+            "sent",
+            f"step {st.index + 1}: {step.description or st.describe(seg.scene)}",
+            pick=step.pick,
+            place=step.place,
+            object=step.object,
+            action=step.kind,
+        )
+        self.host.emit("step", index=st.index)
+        t0 = time.monotonic()
+        report = self._send(st, step, drv)
+        with self.lock:
+            status, msg = report.status, report.message
+            if status is StepStatus.DONE and self._cancel.is_set():
+                msg = "finished before the abort reached the robot"
+            if status not in _ENDS:
+                status, msg = StepStatus.FAILED, f"driver reported {status.value} at the end: {msg}"
+            st.status, st.message = status, msg
+            st.seconds = report.seconds or (time.monotonic() - t0)
+            self.running = None
+            self.host.save()
+        for sent, reply in report.exchanges:
+            rec.event("sent", sent)
+            rec.event("reply", reply)
+        if report.position is not None:
+            self.robot_position = report.position
+            rec.position(report.position)
+        rec.event(
+            "step",
+            f"step {st.index + 1} {status.value}" + (f": {msg}" if msg else ""),
+            level="INFO" if status is StepStatus.DONE else "WARN",
+            cost=round(st.cost, 4),
+            seconds=round(st.seconds, 3),
+        )
+        self.host.emit("step", index=st.index)
+        self._maybe_finished()
+        return st
+
+    def _send(self, st: StepState, step: Step, drv: Driver) -> StepReport:
+        if self._cancel.is_set():  # abort pressed before the robot was told anything
+            return StepReport(st.index, StepStatus.INTERRUPTED, "aborted before the step was sent")
+        try:
+            return drv.execute(step, self._cancel)
+        except DriverError as exc:
+            return StepReport(st.index, StepStatus.FAILED, str(exc))
+        except Exception as exc:  # noqa: BLE001 - a driver bug must not lose the session
+            why = f"driver raised {type(exc).__name__}: {exc}"
+            return StepReport(st.index, StepStatus.FAILED, why)
+
+    def _maybe_finished(self) -> None:
+        seg = self.state.segment
+        if seg is not None and seg.steps and self.state.current_step() is None:
+            self.state.stage = "finish"
+            self.host.save()
+
+    def arm(self) -> None:
+        """Clear an earlier abort or pause; the UI calls this (in its own thread) just
+        before it starts a step or a run, so an abort pressed after it is never lost."""
+        self._cancel.clear()
+        self._pause.clear()
+
+    def run_all(self) -> StepState | None:
+        """Execute steps until all are done, one does not finish, or a pause is asked."""
+        last = None
+        while not self._pause.is_set():
+            st = self.state.current_step()
+            if st is None or st.status.stuck:
+                break
+            last = self.execute_next()
+            if last.status is not StepStatus.DONE:
+                break
+        return last
+
+    def pause(self) -> None:
+        """Stop after the running step finishes."""
+        self._pause.set()
+        self.host.decide("pause after the current step")
+
+    def abort(self) -> None:
+        """Stop the robot at once (safe from any thread)."""
+        self._pause.set()
+        self._cancel.set()
+        if self.driver is not None:
+            try:
+                self.driver.stop()
+            except Exception as exc:  # noqa: BLE001 - report, never lose the abort decision
+                self.host.emit("error", message=f"driver stop: {exc}")
+        st = self.running
+        self.host.decide("ABORT" + (f" during step {st.index + 1}" if st else ""))
+
+    # ------------------------------------------------------------ after a failure
+
+    def release(self) -> str:
+        """Open the gripper where the arm stands (after an abort with something held);
+        blocking, call from a worker. Returns what was held."""
+        with self.lock:
+            self.refuse_busy()
+            drv = self.driver
+            if drv is None:
+                raise SessionError("no robot connected")
+            held = self.held_object() or "nothing"
+            rec = self.host.recorder
+            self.host.decide(f"release the gripper where the arm stands (holding {held})")
+            try:
+                drv.release()
+                self.robot_position = drv.position()
+            except NotSupportedError as exc:
+                rec.event("reply", f"release refused: {exc}", level="WARN")
+                raise SessionError(str(exc)) from None
+            except Exception as exc:  # noqa: BLE001 - report, keep the session
+                why = str(exc) if isinstance(exc, DriverError) else f"{type(exc).__name__}: {exc}"
+                rec.event("reply", f"release failed: {why}", level="ERROR")
+                raise SessionError(f"release: {why}") from None
+            rec.event("reply", "gripper open", position=self.robot_position)
+            return held
+
+    def retry(self) -> StepState:
+        """Make the failed or interrupted step pending again (refused while the gripper
+        still holds something: release it and put the object back first)."""
+        with self.lock:
+            self.refuse_busy()
+            st = self.state.current_step()
+            if st is None or not st.status.stuck:
+                raise SessionError("nothing to retry: no failed or interrupted step")
+            held = self.held_object()
+            if held is not None:
+                raise SessionError(holding_message(held, st.index + 1))
+            st.status, st.message = StepStatus.PENDING, ""
+            self._cancel.clear()
+            self.host.save()
+            self.host.decide(f"retry step {st.index + 1}")
+            return st
+
+    def skip(self) -> StepState:
+        with self.lock:
+            self.refuse_busy()
+            st = self.state.current_step()
+            if st is None:
+                raise SessionError("nothing to skip")
+            prev = st.status
+            st.status = StepStatus.SKIPPED
+            st.message = f"skipped by the operator (was {prev.value})"
+            self.host.save()
+            self.host.decide(f"skip step {st.index + 1} (was {prev.value})")
+            self._maybe_finished()
+            return st
