@@ -170,6 +170,7 @@ def arm_paths(scene: Scene, actions: list[Action]) -> list[list[tuple[float, flo
     res = scene.resolution
     before = resolve_positions(scene, "start")
     arm = scene.home
+    assert arm is not None  # Scene fills in the default home
     out = []
     for k, a in enumerate(actions):
         pick = before[a.object]

@@ -191,7 +191,10 @@ class SessionStore:
         state.images = dict(data.get("images") or {})
         if self.exists("draft.json"):
             reading.append("draft.json")
-            state.draft = Draft.from_dict(self.read("draft.json"), str(self.path("draft.json")))
+            draft, where_d = self.read("draft.json"), self.path("draft.json")
+            if not isinstance(draft, dict):
+                raise SessionFileError(f"{where_d}: not a valid draft (expected a JSON object)")
+            state.draft = Draft.from_dict(draft, str(where_d))
         if self.exists("corrections.json"):
             reading.append("corrections.json")
             state.corrections = list(self.read("corrections.json"))

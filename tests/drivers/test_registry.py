@@ -52,11 +52,17 @@ def test_entry_point_driver_is_listed_opened_and_checked(toy_installed):
         reg.open_driver("broken")
 
 
-def test_entry_point_driver_is_a_choice_of_dbrp_run(toy_installed):
+def test_entry_point_driver_reaches_dbrp_run_and_the_connect_screen(toy_installed):
     from dbrp_console.cli import build_parser
+    from dbrp_console.robot import driver_labels, open_robot
+    from dbrp_console.session import ConnectConfig
 
     args = build_parser().parse_args(["run", "--driver", "toy", "--scene", "x.json"])
     assert args.driver == "toy"
+    assert driver_labels()["toy"] == "A toy robot that reports every step done."
+    # the console passes only the options the driver takes (no port, no profile, no scene)
+    drv = open_robot(ConnectConfig(driver="toy", port="loop://", profile="x.toml"), TASK.scene)
+    assert isinstance(drv, ToyDriver)
 
 
 def test_unregistered_name_lists_the_known_ones():
