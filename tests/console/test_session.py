@@ -212,15 +212,13 @@ def test_replan_choose_skip_retry_refused_while_a_step_runs(make_session):
     assert len(s.segments) == 1 and s.segment.steps[0].status is StepStatus.INTERRUPTED
 
 
-def test_no_step_starts_while_a_replan_runs(make_session):
-    from planning import plan as real_plan
-
+def test_no_step_starts_while_a_replan_runs(make_session, budget_planner):
     gate, inside = threading.Event(), threading.Event()
 
     def slow_planner(*a, **kw):
         inside.set()
         assert gate.wait(10.0)
-        return real_plan(*a, **kw)
+        return budget_planner(*a, **kw)
 
     s = planned(make_session)
     assert s.execute_next().status is StepStatus.DONE
