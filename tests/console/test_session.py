@@ -212,19 +212,17 @@ def test_replan_choose_skip_retry_refused_while_a_step_runs(make_session):
     assert len(s.segments) == 1 and s.segment.steps[0].status is StepStatus.INTERRUPTED
 
 
-def test_no_step_starts_while_a_replan_runs(make_session):
-    from planning import plan as real_plan
-
+def test_no_step_starts_while_a_replan_runs(make_session, budget_planner):
     gate, inside = threading.Event(), threading.Event()
 
     def slow_planner(*a, **kw):
         inside.set()
         assert gate.wait(10.0)
-        return real_plan(*a, **kw)
+        return budget_planner(*a, **kw)
 
     s = planned(make_session)
     assert s.execute_next().status is StepStatus.DONE
-    s._planner_fn = slow_planner
+    s.planner.planner_fn = slow_planner
     worker = threading.Thread(target=s.replan, args=("strap+ds", 1.0))
     worker.start()
     assert inside.wait(10.0)
