@@ -9,27 +9,43 @@ written; an invalid plan is a recorded failure with the reason.
 
 from __future__ import annotations
 
-import csv
 import functools
-import json
 import math
 import multiprocessing
 import os
-import re
 import time
 import traceback
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from planning.api import PLANNERS, plan, stacking_of
+from planning.api import plan, stacking_of
+from planning.bench.campaign import (  # re-exported: the runner's public names
+    Campaign,
+    RunSpec,
+    SceneInfo,
+    fmt_num,
+    nominal_phi,
+    parse_planners,
+    plan_campaign,
+    row_key,
+    run_key,
+    scene_info,
+)
+from planning.bench.runs_io import (  # re-exported: the runner's public names
+    HISTORY_FILE,
+    RUN_COLUMNS,
+    RUNS_FILE,
+    BenchError,
+    RunLog,
+    read_histories,
+    read_runs,
+)
 from planning.paper_results import encode_action
 from planning.scene import Scene, SceneError
-from planning.scene_io import iter_scene_files, load_scene
+from planning.scene_io import load_scene
 from planning.validate import PlanError, validate
 
-RUNS_FILE = "runs.csv"
-HISTORY_FILE = "history.jsonl"
 THREAD_VARS = (
     "OMP_NUM_THREADS",
     "MKL_NUM_THREADS",
@@ -37,113 +53,38 @@ THREAD_VARS = (
     "NUMEXPR_NUM_THREADS",
     "VECLIB_MAXIMUM_THREADS",
 )
-RUN_COLUMNS = (
-    "scene",
-    "scene_name",
-    "scene_id",
-    "phi",
-    "mode",
-    "grid",
-    "n",
-    "planner",
-    "seed",
-    "time_limit",
-    "budget",
-    "buffers",
-    "status",
-    "solved",
-    "cost",
-    "cost_paper",
-    "cost_reported",
-    "actions",
-    "seconds",
-    "first_solution_seconds",
-    "final_cost_seconds",
-    "expansions",
-    "reason",
-    "plan",
-)
-_PHI_RE = re.compile(r"phi_?([0-9]*\.?[0-9]+)")
+
+__all__ = [
+    "BenchError",
+    "BenchSummary",
+    "Campaign",
+    "HISTORY_FILE",
+    "RUNS_FILE",
+    "RUN_COLUMNS",
+    "RunLog",
+    "RunOutcome",
+    "RunSpec",
+    "SceneInfo",
+    "THREAD_VARS",
+    "execute",
+    "fmt_num",
+    "nominal_phi",
+    "outcome_from_result",
+    "parse_planners",
+    "plan_campaign",
+    "read_histories",
+    "read_runs",
+    "row_key",
+    "run_bench",
+    "run_key",
+    "run_local",
+    "run_ray",
+    "scene_info",
+    "spec_dict",
+]
 
 PlannerFn = Callable[..., object]
 RowCallback = Callable[[dict, int, int], None]  # (row, runs finished, runs in the campaign)
-
-
-class BenchError(ValueError):
-    """Bad benchmark input; the message names the file, column or option."""
-
-
-def nominal_phi(spec: str, scene: Scene) -> float:
-    """The setting's density: ``phi_X`` in the scene's path when present (the authors'
-    folders, or generated sets named so), else the scene's own density to 2 decimals."""
-    m = _PHI_RE.search(spec.replace("\\", "/"))
-    if m:
-        return float(m.group(1))
-    phi = scene.metadata.get("phi")
-    if phi is None:
-        phi = sum(o.size[0] * o.size[1] for o in scene.objects) / (scene.grid[0] * scene.grid[1])
-    return round(float(phi), 2)
-
-
-def fmt_num(v: float | None, digits: int = 9) -> str:
-    if v is None or (isinstance(v, float) and not math.isfinite(v)):
-        return ""
-    return f"{v:.{digits}g}"
-
-
-@dataclass(frozen=True)
-class SceneInfo:
-    """Where a scene belongs in the tables."""
-
-    spec: str
-    name: str
-    scene_id: int | None
-    phi: float
-    mode: str
-    grid: tuple[int, int]
-    n: int
-
-
-def scene_info(spec: str, scene: Scene) -> SceneInfo:
-    sid = scene.metadata.get("scene_id")
-    return SceneInfo(
-        spec=spec,
-        name=scene.name,
-        scene_id=int(sid) if sid is not None else None,
-        phi=nominal_phi(spec, scene),
-        mode=scene.mode,
-        grid=(scene.grid[0], scene.grid[1]),
-        n=len(scene.objects),
-    )
-
-
-@dataclass(frozen=True)
-class RunSpec:
-    """One run: a planner on a scene with a seed and a time limit."""
-
-    scene: str
-    planner: str
-    seed: int
-    time_limit: float
-    budget: int | None = None
-    buffers: int = 4
-    mode: str | None = None  # override of the scene file's robot mode
-    refine: bool = True
-
-    def key(self, mode: str) -> tuple:
-        return run_key(self.scene, self.planner, self.seed, self.time_limit, self.budget, mode)
-
-
-def run_key(scene: str, planner: str, seed, time_limit, budget, mode: str) -> tuple:
-    """What makes two runs the same run (for resuming)."""
-    b = "" if budget in (None, "") else str(int(budget))
-    return (str(scene), str(planner), int(seed), fmt_num(float(time_limit), 6), b, str(mode))
-
-
-def row_key(row: dict) -> tuple:
-    return run_key(
-        row["scene"], row["planner"], row["seed"], row["time_limit"], row["budget"], row["mode"]
-    )
 
 
 @dataclass
@@ -251,161 +192,6 @@ def outcome_from_result(row: dict, scene: Scene, planner: str, res) -> RunOutcom
         plan=codes,
     )
     return RunOutcome(row, history)
-
-
-# ----------------------------------------------------------------------------- files
-
-
-def read_runs(path: str | os.PathLike) -> list[dict]:
-    """Rows of a ``runs.csv``; a torn last line (crash mid-write) is skipped."""
-    p = Path(path)
-    if not p.exists():
-        return []
-    try:
-        with p.open(newline="") as fh:
-            reader = csv.DictReader(fh)
-            missing = [
-                c
-                for c in ("scene", "planner", "seed", "time_limit", "mode", "solved")
-                if c not in (reader.fieldnames or [])
-            ]
-            if missing:
-                raise BenchError(f"{p}: not a runs.csv (missing columns: {', '.join(missing)})")
-            rows = []
-            for row in reader:
-                if None in row.values() or row.get("plan") is None:
-                    continue  # torn row
-                rows.append(row)
-            return rows
-    except OSError as exc:
-        raise BenchError(f"{p}: cannot read file: {exc.strerror}") from None
-
-
-class RunLog:
-    """Appends rows to ``runs.csv`` and histories to ``history.jsonl``, flushed per run."""
-
-    def __init__(self, out_dir: str | os.PathLike) -> None:
-        self.dir = Path(out_dir)
-        self.dir.mkdir(parents=True, exist_ok=True)
-        self.runs_path = self.dir / RUNS_FILE
-        self.history_path = self.dir / HISTORY_FILE
-        fresh = not self.runs_path.exists() or self.runs_path.stat().st_size == 0
-        _end_with_newline(self.runs_path)
-        _end_with_newline(self.history_path)
-        self._runs = self.runs_path.open("a", newline="")
-        self._writer = csv.DictWriter(self._runs, fieldnames=RUN_COLUMNS, extrasaction="ignore")
-        if fresh:
-            self._writer.writeheader()
-            self._runs.flush()
-        self._hist = self.history_path.open("a")
-
-    def write(self, outcome: RunOutcome) -> None:
-        self._writer.writerow(outcome.row)
-        self._runs.flush()
-        r = outcome.row
-        rec = {
-            "scene": r["scene"],
-            "planner": r["planner"],
-            "seed": int(r["seed"]),
-            "time_limit": float(r["time_limit"]),
-            "budget": r["budget"] or None,
-            "mode": r["mode"],
-            "phi": float(r["phi"]),
-            "grid": r["grid"],
-            "n": int(r["n"]),
-            "solved": r["solved"] == "1",
-            "history": [[round(t, 6), c] for t, c in outcome.history],
-        }
-        self._hist.write(json.dumps(rec) + "\n")
-        self._hist.flush()
-
-    def close(self) -> None:
-        self._runs.close()
-        self._hist.close()
-
-    def __enter__(self) -> RunLog:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-
-def _end_with_newline(p: Path) -> None:
-    if p.exists() and p.stat().st_size > 0:
-        with p.open("rb+") as fh:
-            fh.seek(-1, os.SEEK_END)
-            if fh.read(1) != b"\n":
-                fh.write(b"\n")
-
-
-def read_histories(path: str | os.PathLike) -> list[dict]:
-    p = Path(path)
-    if not p.exists():
-        return []
-    out = []
-    for line in p.read_text().splitlines():
-        try:
-            out.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue  # torn line
-    return out
-
-
-# ----------------------------------------------------------------------------- planning the campaign
-
-
-@dataclass
-class Campaign:
-    specs: list[RunSpec]  # still to run
-    done: int  # already in runs.csv
-    infos: dict[str, SceneInfo]
-
-
-def plan_campaign(
-    scene_paths: Iterable[str],
-    planners: list[str],
-    seeds: list[int],
-    time_limit: float,
-    budget: int | None = None,
-    buffers: int = 4,
-    mode: str | None = None,
-    refine: bool = True,
-    existing: Iterable[dict] = (),
-) -> Campaign:
-    """Every (scene, planner, seed) run not already in ``existing``; scenes are loaded here
-    so that a bad file stops the campaign before it starts, with its name."""
-    specs_all = list(iter_scene_files(list(scene_paths)))
-    if not specs_all:
-        raise BenchError(f"no scene files under {', '.join(map(str, scene_paths))}")
-    infos: dict[str, SceneInfo] = {}
-    for spec in specs_all:
-        infos[spec] = scene_info(spec, load_scene(spec, mode=mode))
-    done_keys = {row_key(r) for r in existing}
-    todo, done = [], 0
-    for spec in specs_all:
-        for planner in planners:
-            for seed in seeds:
-                rs = RunSpec(spec, planner, seed, time_limit, budget, buffers, mode, refine)
-                if rs.key(infos[spec].mode) in done_keys:
-                    done += 1
-                else:
-                    todo.append(rs)
-    return Campaign(todo, done, infos)
-
-
-def parse_planners(text: str, known: Iterable[str] | None = None) -> list[str]:
-    """``"strap+ds,strap"`` -> list; unknown names are an error naming them."""
-    if known is None:
-        known = PLANNERS
-    names = [p.strip().lower() for p in text.split(",") if p.strip()]
-    if not names:
-        raise BenchError("--planners: give at least one planner")
-    bad = [p for p in names if p not in known]
-    if bad:
-        raise BenchError(
-            f"--planners: unknown planner(s) {', '.join(bad)} (known: {', '.join(known)})"
-        )
-    return list(dict.fromkeys(names))
 
 
 # ----------------------------------------------------------------------------- engines
