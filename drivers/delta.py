@@ -144,9 +144,8 @@ class DeltaSerialDriver(Driver):
             return self.state.position
         xyz = gcode.parse_position(reply.lines)
         if xyz is not None:
-            self.state.position = tuple(
-                round(v, 5) for v in self.profile.calibration.to_table(*xyz)
-            )
+            tx, ty, tz = self.profile.calibration.to_table(*xyz)
+            self.state.position = (round(tx, 5), round(ty, 5), round(tz, 5))
             self.state.position_ok = True
         return self.state.position
 
@@ -210,7 +209,7 @@ class DeltaSerialDriver(Driver):
         for the known state (``"moved"``, ``"closed"``, ``"open"`` or None)."""
         d, g, cal = self.profile.dialect, self.profile.gripper, self.profile.calibration
         if op.kind == "move":
-            x, y, z = cal.to_robot(*op.xyz)
+            x, y, z = cal.to_robot(*op.target)
             return [(d.render("move", x=x, y=y, z=z, feed=op.speed * 60000.0), "moved")]
         if op.kind == "wait":
             return [(d.wait, None)]

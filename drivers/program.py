@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from drivers.base import Step
+from drivers.base import DriverError, Step
 from drivers.profile import Motion
 
 RELEASE_GAP = 0.003  # m: let go this far above the surface so the object settles onto it
@@ -20,6 +20,13 @@ class Op:
     label: str
     xyz: tuple[float, float, float] | None = None
     speed: float = 0.0
+
+    @property
+    def target(self) -> tuple[float, float, float]:
+        """A move's target; a move built without one is named in a DriverError."""
+        if self.xyz is None:
+            raise DriverError(f"motion op {self.kind} {self.label!r} has no target point")
+        return self.xyz
 
 
 def step_program(step: Step, motion: Motion) -> list[Op]:
