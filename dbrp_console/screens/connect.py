@@ -33,7 +33,7 @@ class ConnectScreen(StageScreen):
             yield Label("port URL")
             yield Input(cfg.port or "", placeholder="/dev/ttyUSB0 or socket://host:port", id="port")
             yield Label("profile")
-            yield Input(cfg.profile or "", placeholder="scenes/robots/delta.toml", id="profile")
+            yield Input(cfg.profile or "", placeholder="default: bundled delta.toml", id="profile")
             yield Label("camera")
             yield Select(
                 [(CAMERA_LABELS[k], k) for k in CAMERA_KINDS],
