@@ -135,14 +135,17 @@ def session_recordings(target: str | Path) -> list[Path]:
 
 
 def format_review(review: Review) -> str:
+    kinds = ", ".join(f"{k} {v}" for k, v in sorted(review.kinds().items()))
     lines = [
         f"recording: {', '.join(review.files)}",
-        f"events: {len(review.events)} ({', '.join(f'{k} {v}' for k, v in sorted(review.kinds().items()))}); "
-        f"images: {sum(len(v) for v in review.images.values())}; robot positions: {review.positions}",
+        f"events: {len(review.events)} ({kinds}); "
+        f"images: {sum(len(v) for v in review.images.values())}; "
+        f"robot positions: {review.positions}",
     ]
     for planner, inc in sorted(review.incumbents.items()):
         lines.append(
-            f"planner {planner}: {len(inc)} progress reports, incumbent {inc[0]:.3f} -> {inc[-1]:.3f}"
+            f"planner {planner}: {len(inc)} progress reports, "
+            f"incumbent {inc[0]:.3f} -> {inc[-1]:.3f}"
         )
     for step, events in review.by_step().items():
         if step == 0:

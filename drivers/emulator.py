@@ -295,7 +295,8 @@ class FirmwareEmulator:
             x, y, z = self.position
             ang = inverse(self.profile.geometry, x, y, z)
             self._reply(
-                f"X:{x:.2f} Y:{y:.2f} Z:{z:.2f} E:0.00 Count A:{ang[0]:.2f} B:{ang[1]:.2f} C:{ang[2]:.2f}"
+                f"X:{x:.2f} Y:{y:.2f} Z:{z:.2f} E:0.00 "
+                f"Count A:{ang[0]:.2f} B:{ang[1]:.2f} C:{ang[2]:.2f}"
             )
             return True
         if code == c["quick_stop"]:
@@ -336,7 +337,8 @@ class FirmwareEmulator:
         r = reach(self.profile, target)
         if not r.ok:
             self._reply(
-                f"Error:Move out of reach: X{target[0]:.2f} Y{target[1]:.2f} Z{target[2]:.2f}: {r.reason}"
+                "Error:Move out of reach: "
+                f"X{target[0]:.2f} Y{target[1]:.2f} Z{target[2]:.2f}: {r.reason}"
             )
             return True
         bad = first_unreachable(self.profile, here, target)

@@ -52,7 +52,8 @@ def unframe(line: str) -> Framed:
 
 
 def words(command: str) -> tuple[str, dict[str, float]]:
-    """``("G1", {"X": 1.0, ...})``; the command word is upper-cased. Comments (``;``) are dropped."""
+    """``("G1", {"X": 1.0, ...})``; the command word is upper-cased. Comments (``;``) are
+    dropped."""
     command = command.split(";", 1)[0].strip()
     parts = command.split()
     if not parts:

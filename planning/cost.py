@@ -57,7 +57,8 @@ class RingMetric(Metric):
         self._cache: dict[tuple[int, int], float] = {}
 
     def edge(self, x: int, y: int) -> int:
-        """Nearest edge: 0 is ``x = 0``, 1 ``y = W-1``, 2 ``x = H-1``, 3 ``y = 0`` (ties in that order)."""
+        """Nearest edge: 0 is ``x = 0``, 1 ``y = W-1``, 2 ``x = H-1``, 3 ``y = 0`` (ties in
+        that order)."""
         dists = (x, self.W - 1 - y, self.H - 1 - x, y)
         return min(range(4), key=lambda k: (dists[k], k))
 

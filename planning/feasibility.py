@@ -60,7 +60,8 @@ def _quadrant_certificate(p: Problem) -> str | None:
         if a != b:
             where = lambda q: f"{names[0][q[0]]}-{names[1][q[1]]}"  # noqa: E731
             return (
-                f"provably infeasible: {p.scene.ids[i]!r} must go from the {where(a)} quadrant to the "
+                f"provably infeasible: {p.scene.ids[i]!r} must go "
+                f"from the {where(a)} quadrant to the "
                 f"{where(b)} one, but four {s}-cell squares that cannot stack on a {H}x{W} table "
                 f"never leave their quadrants (see planning/feasibility.py)"
             )

@@ -47,7 +47,8 @@ class GenerateConfig:
 
 
 def paper_side(n: int, phi: float, grid: tuple[int, int]) -> int:
-    """The odd square side ``d`` (cells) with ``n*d^2/(H*W)`` nearest ``phi`` (ties: smaller ``d``)."""
+    """The odd square side ``d`` (cells) with ``n*d^2/(H*W)`` nearest ``phi`` (ties: smaller
+    ``d``)."""
     if n < 1:
         raise GenerateError(f"n: need at least one object, got {n}")
     if not 0 < phi < 1:
@@ -211,9 +212,11 @@ def generate_scene(
             # a child wider than its base widens the stack (the wide-stack rule), which the
             # placement sampler does not foresee: reject the draw, as for any other misfit
             continue
+    what = "catalogue sizes" if cfg.class_sizes else f"{d}x{d} cells"
     raise GenerateError(
-        f"no room: could not place {cfg.n} objects of {'catalogue sizes' if cfg.class_sizes else f'{d}x{d} cells'} "
-        f"on a {cfg.grid[0]}x{cfg.grid[1]} table after {cfg.max_restarts} restarts (phi={cfg.phi}); "
+        f"no room: could not place {cfg.n} objects of {what} "
+        f"on a {cfg.grid[0]}x{cfg.grid[1]} table after {cfg.max_restarts} restarts "
+        f"(phi={cfg.phi}); "
         "lower --phi or --n, or enlarge --grid"
     )
 

@@ -254,4 +254,5 @@ def scene_key(phi: float, grid: tuple[int, int], n: int, scene_id: int) -> str:
 
 def scene_spec(scenes_dir: str | os.PathLike, run: PaperRun) -> str:
     """``load_scene`` spec of the scene a row was run on, under the authors' scenes folder."""
-    return f"{Path(scenes_dir) / f'phi_{run.phi:g}' / f'g{run.grid[0]}.{run.grid[1]}' / f'n{run.n}.jsonl'}#{run.scene_id}"
+    folder = Path(scenes_dir) / f"phi_{run.phi:g}" / f"g{run.grid[0]}.{run.grid[1]}"
+    return f"{folder / f'n{run.n}.jsonl'}#{run.scene_id}"

@@ -224,7 +224,8 @@ def check_arrangement(scene: Scene, which: str, catalogue: Catalogue) -> list[st
         for j in range(i + 1, len(table)):
             if _overlap(table[i][1], table[j][1]):
                 problems.append(
-                    f"objects {table[i][0]!r} and {table[j][0]!r}: overlapping footprints in {which}"
+                    f"objects {table[i][0]!r} and {table[j][0]!r}: "
+                    f"overlapping footprints in {which}"
                 )
     return problems
 

@@ -60,7 +60,8 @@ def main(argv: list[str] | None = None) -> int:
     rows = [
         "# Stand-in camera: ground truth of `sim_camera.png`",
         "",
-        "Command: `python -m tools.camera_snapshot`. Camera 1.6 m above the table centre, looking down; "
+        "Command: `python -m tools.camera_snapshot`. "
+        "Camera 1.6 m above the table centre, looking down; "
         f"{img.shape[1]}x{img.shape[0]} px; image x along table x, image y against table y. "
         "Colours are the catalogue's.",
         "",

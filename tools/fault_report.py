@@ -159,7 +159,8 @@ def run_scenario(s: Scenario, steps) -> Row:
         em.url,
         prof,
         on_line=lambda d, t: wire.append(
-            f"{time.monotonic() - t0:7.3f} {'>>' if d == 'send' else '<<' if d == 'recv' else '--'} {t}"
+            f"{time.monotonic() - t0:7.3f} "
+            f"{'>>' if d == 'send' else '<<' if d == 'recv' else '--'} {t}"
         ),
     )
     drv._refusal = ""
@@ -194,7 +195,8 @@ def run_scenario(s: Scenario, steps) -> Row:
         bad = [r for r in reports if r.status is not StepStatus.DONE]
         if bad:
             did.append(
-                f"step {bad[0].step + 1} {bad[0].status.value}: {bad[0].message.split('; state:')[0]}"
+                f"step {bad[0].step + 1} {bad[0].status.value}: "
+                f"{bad[0].message.split('; state:')[0]}"
             )
         if drv._refusal:
             did.append(f"plan refused before sending: {drv._refusal}")
@@ -271,13 +273,17 @@ def report(rows: list[Row], steps) -> str:
         "",
         "Command: `python -m tools.fault_report` (writes this file).",
         "",
-        f"Each row: the emulator (`drivers.emulator`, same as `dbrp emulator`) on a pseudo-terminal, "
-        f"the bundled profile with a short ack timeout, homing without faults, then the faults switched on "
-        f"and the {len(steps)}-step plan of generated scene `buffers-1` (a stack built, carried and "
+        "Each row: the emulator (`drivers.emulator`, same as `dbrp emulator`) "
+        "on a pseudo-terminal, "
+        "the bundled profile with a short ack timeout, homing without faults, "
+        "then the faults switched on "
+        f"and the {len(steps)}-step plan of generated scene `buffers-1` "
+        "(a stack built, carried and "
         f"taken apart) executed step by step; a failed step ends the run. Emulator time scale "
         f"{TIME_SCALE} unless stated.",
         "",
-        "A row is *recovered* only if every step is DONE, the emulator executed each planned move exactly "
+        "A row is *recovered* only if every step is DONE, "
+        "the emulator executed each planned move exactly "
         "once and the gripper acted only at rest; *stopped cleanly* only if the step is reported "
         "FAILED/INTERRUPTED (never DONE), nothing moved the arm after the stop/failure, the arm is "
         "still, and the driver's reported position equals the emulator's (or the driver is marked "
@@ -285,7 +291,8 @@ def report(rows: list[Row], steps) -> str:
         "",
         f"Summary: {sum(r.ok for r in rows)} / {len(rows)} rows as expected "
         f"({sum(r.ok for r in rows if r.scenario.expect == 'recovered')} / {n_rec} recovered, "
-        f"{sum(r.ok for r in rows if r.scenario.expect != 'recovered')} / {len(rows) - n_rec} stopped cleanly).",
+        f"{sum(r.ok for r in rows if r.scenario.expect != 'recovered')} / {len(rows) - n_rec} "
+        "stopped cleanly).",
         "",
         "| fault | option | steps | what the driver did | final state | verdict |",
         "|---|---|---|---|---|---|",

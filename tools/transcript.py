@@ -16,6 +16,7 @@ import sys
 import time
 from pathlib import Path
 
+from drivers.base import StepStatus
 from drivers.delta import DeltaSerialDriver
 from drivers.profile import default_profile
 from drivers.scenegen import buffer_task
@@ -76,7 +77,8 @@ def main(argv: list[str] | None = None) -> int:
             rep = drv.execute(st)
             results.append((st, rep))
             wire.append(
-                f"{time.monotonic() - t0:8.3f} -- step {st.index + 1} {rep.status.value}: {rep.message}"
+                f"{time.monotonic() - t0:8.3f} -- "
+                f"step {st.index + 1} {rep.status.value}: {rep.message}"
             )
         drv.close()
     finally:
@@ -87,7 +89,8 @@ def main(argv: list[str] | None = None) -> int:
         "",
         f"Command: `python -m tools.transcript --seed {args.seed}` (writes this file). It started "
         f"`{' '.join(['dbrp'] + cmd[3:])}` as a separate process, which printed `{port}`; "
-        f"`DeltaSerialDriver('{port}', scenes/robots/delta.toml)` connected to it, checked the whole "
+        f"`DeltaSerialDriver('{port}', scenes/robots/delta.toml)` connected to it, "
+        "checked the whole "
         f"plan against the workspace, homed and executed the {len(steps)} steps of generated scene "
         f"`{task.scene.name}`.",
         "",
@@ -101,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         )
     lines += [
         "",
-        f"{sum(r.status.value == 'done' for _, r in results)} / {len(results)} steps done; "
+        f"{sum(r.status is StepStatus.DONE for _, r in results)} / {len(results)} steps done; "
         f"the arm ended at {drv.state.position} m (table frame).",
         "",
         "`>>` host to firmware (line number, command, XOR checksum), `<<` firmware to host, "
@@ -115,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines))
     print(f"{len(results)} steps, {len(wire)} lines; written to {args.out}")
-    return 0 if all(r.status.value == "done" for _, r in results) else 1
+    return 0 if all(r.status is StepStatus.DONE for _, r in results) else 1
 
 
 if __name__ == "__main__":

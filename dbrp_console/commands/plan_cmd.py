@@ -94,7 +94,8 @@ def run(args) -> int:
         return 0
     rep = replay(scene, pl.actions, catalogue=cat)
     print(
-        f"{scene.name}: {len(pl.actions)} actions, cost {pl.cost:.4f} ({scene.mode}, {args.planner}, "
+        f"{scene.name}: {len(pl.actions)} actions, cost {pl.cost:.4f} "
+        f"({scene.mode}, {args.planner}, "
         f"{result.seconds:.2f} s, {result.expansions} expansions)"
     )
     running = 0.0

@@ -112,7 +112,8 @@ def generate_handler(args: argparse.Namespace) -> int:
         )
         return EXIT_BAD_INPUT
     print(
-        f"wrote {written} files for {args.count} scenes (phi={args.phi}, n={args.n}, grid {grid[0]}x{grid[1]}, "
+        f"wrote {written} files for {args.count} scenes "
+        f"(phi={args.phi}, n={args.n}, grid {grid[0]}x{grid[1]}, "
         f"{args.mode}, seed {args.seed}) under {out}"
     )
     if args.format != "dbrp" and paper_default_mode(grid) != args.mode:

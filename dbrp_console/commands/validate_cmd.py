@@ -46,7 +46,8 @@ def run(args) -> int:
         "authors' ring metric" if args.paper_metric and scene.mode == "mobile" else "true metric"
     )
     print(
-        f"valid: {len(pl.actions)} actions, cost {rep.cost:.6f} ({scene.mode}, {metric}, rules {stacking})"
+        f"valid: {len(pl.actions)} actions, cost {rep.cost:.6f} "
+        f"({scene.mode}, {metric}, rules {stacking})"
     )
     if pl.cost and abs(pl.cost - rep.cost) > 1e-6 and not args.paper_metric:
         print(f"note: the plan file says cost {pl.cost:.6f}")

@@ -199,7 +199,8 @@ class ExecuteScreen(StageScreen):
         if result is FAILED:
             return
         msg = (
-            f"replanned with {planner}: {len(result.plan.actions)} actions, cost {result.plan.cost:.3f}"
+            f"replanned with {planner}: {len(result.plan.actions)} actions, "
+            f"cost {result.plan.cost:.3f}"
             if result.plan
             else f"no plan from {planner}: {result.message}"
         )

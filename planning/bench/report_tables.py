@@ -110,8 +110,8 @@ def pir_markdown(rep: Report, s: Setting) -> list[str]:
         }
         lines += [
             "",
-            "Ours against the authors' same planner, on the same scenes: PIR(ours over theirs) in % "
-            "(positive: our OPS is lower).",
+            "Ours against the authors' same planner, on the same scenes: "
+            "PIR(ours over theirs) in % (positive: our OPS is lower).",
             "",
             "| planner | OPS ours | OPS authors | PIR |",
             "|---|---:|---:|---:|",
@@ -171,16 +171,19 @@ def wtl_markdown(rep: Report, s: Setting) -> list[str]:
             continue
         w = win_tie_loss(rep, s, p)
         lines.append(
-            f"| {p} | {OURS_TO_ALG[p]} | {w['win']} | {w['tie']} | {w['loss']} | {w['both-unsolved']} |"
+            f"| {p} | {OURS_TO_ALG[p]} | {w['win']} | {w['tie']} | {w['loss']} "
+            f"| {w['both-unsolved']} |"
         )
     return lines + [""]
 
 
 def scaling_markdown(rep: Report, s: Setting) -> list[str]:
     lines = [
-        "Per n: mean cost (true metric), actions and times over solved runs; seconds over all runs.",
+        "Per n: mean cost (true metric), actions and times over solved runs; "
+        "seconds over all runs.",
         "",
-        "| planner | n | solved | mean cost | mean actions | mean s | first plan s | final cost s | invalid / errors |",
+        "| planner | n | solved | mean cost | mean actions | mean s | first plan s "
+        "| final cost s | invalid / errors |",
         "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for p in rep.planners(s):
@@ -192,7 +195,9 @@ def scaling_markdown(rep: Report, s: Setting) -> list[str]:
             bad = sum(r.status in ("invalid", "error") for r in rs)
             lines.append(
                 f"| {p} | {n} | {len(ok)}/{len(rs)} | {_num(mean_of(r.cost for r in ok))} | "
-                f"{_num(mean_of(r.actions for r in ok), 1)} | {_num(mean_of(r.seconds for r in rs))} | "
-                f"{_num(mean_of(r.first_s for r in ok))} | {_num(mean_of(r.final_s for r in ok))} | {bad} |"
+                f"{_num(mean_of(r.actions for r in ok), 1)} | "
+                f"{_num(mean_of(r.seconds for r in rs))} | "
+                f"{_num(mean_of(r.first_s for r in ok))} | "
+                f"{_num(mean_of(r.final_s for r in ok))} | {bad} |"
             )
     return lines + [""]

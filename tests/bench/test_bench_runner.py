@@ -1,4 +1,5 @@
-"""The benchmark runner's bookkeeping, with test-double planners (tests/bench/bench_toy_planner.py)."""
+"""The benchmark runner's bookkeeping, with test-double planners
+(tests/bench/bench_toy_planner.py)."""
 
 from __future__ import annotations
 
