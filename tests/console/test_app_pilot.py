@@ -62,7 +62,10 @@ async def _test_workflow_abort_resume_finish(tmp_path, budget_planner):
     robots: list[SimDriver] = []
 
     def standin(cfg, scene):
-        robots.append(SimDriver(scene))
+        # 120 Hz physics, half the ticks of the default 240 Hz: this test is about the console
+        # (capture, correct, plan, step, abort, resume, finish, goal check); the stand-in's
+        # physics at its default rate is tested in tests/drivers
+        robots.append(SimDriver(scene, time_step=1.0 / 120.0))
         return robots[-1]
 
     app = ConsoleApp(session, driver_factory=standin)

@@ -24,6 +24,13 @@ def _scene(fork_goals=((20, 70), (70, 20))) -> Scene:
     return Scene("by-position", (100, 100), tuple(objs))
 
 
+def _steps(scene: Scene, actions: list[Action]):
+    """Steps at the profile's travel speed (0.3 m/s, not the 0.2 default): what is gripped
+    does not depend on how fast the arm travels between pick and place, and the physics
+    then runs a sixth fewer ticks."""
+    return plan_to_steps(scene, actions, speed=0.3)
+
+
 @pytest.fixture(scope="module")
 def drv():
     with SimDriver(_scene()) as d:
@@ -57,7 +64,7 @@ def test_goal_check_ignores_a_swap_of_identical_objects(drv):
 def test_grips_what_is_at_the_pick_point(drv):
     drv.layout("start")
     scene = _scene()
-    step = plan_to_steps(scene, [Action("move", "fork-2", to=(40, 60))])[0]
+    step = _steps(scene, [Action("move", "fork-2", to=(40, 60))])[0]
     # the step names fork-2 but points at fork-1 (a perception swap): fork-1 moves
     wrong = replace(step, pick=scene.cell_to_m((20, 20)))
     rep = drv.execute(wrong)
@@ -71,12 +78,12 @@ def test_grips_what_is_at_the_pick_point(drv):
 def test_grips_the_pot_not_the_apple_in_it_and_the_apple_when_asked(drv):
     drv.layout("start")
     scene = _scene()
-    pot = plan_to_steps(scene, [Action("move", "pot-1", to=(30, 60))])[0]
+    pot = _steps(scene, [Action("move", "pot-1", to=(30, 60))])[0]
     rep = drv.execute(pot)
     assert rep.status is StepStatus.DONE and "picked pot-1," in rep.message, rep.message
     assert drv.read_arrangement().on["apple-1"] == "pot-1"
     drv.layout("start")
-    apple = plan_to_steps(scene, [Action("move", "apple-1", to=(30, 60))])[0]
+    apple = _steps(scene, [Action("move", "apple-1", to=(30, 60))])[0]
     rep = drv.execute(apple)
     assert rep.status is StepStatus.DONE and "picked apple-1," in rep.message, rep.message
     assert drv.read_arrangement().on["apple-1"] is None
@@ -84,7 +91,7 @@ def test_grips_the_pot_not_the_apple_in_it_and_the_apple_when_asked(drv):
 
 def test_a_grasp_of_nothing_fails_the_step_clearly(drv):
     drv.layout("start")
-    step = plan_to_steps(_scene(), [Action("move", "fork-1", to=(40, 60))])[0]
+    step = _steps(_scene(), [Action("move", "fork-1", to=(40, 60))])[0]
     rep = drv.execute(replace(step, object="ghost-1", pick=(0.5, 0.4)))
     assert rep.status is StepStatus.FAILED
     assert "grip for ghost-1: nothing to grasp at (0.500, 0.400" in rep.message
