@@ -6,7 +6,7 @@ import heapq
 import itertools
 
 from planning.api import from_actions, plan
-from planning.freespace import is_free, occupancy
+from planning.freespace import occupancy, summed_area, valid_centres
 from planning.generate import GenerateConfig, generate_scenes
 from planning.problem import Problem, compile_problem
 from planning.scene import Placement, Scene, SceneObject
@@ -41,10 +41,11 @@ def successors(p: Problem, s: State):
         if not may_pick(p, s, i, above):
             continue
         occ = occupancy(p.grid, s.pos, s.below, p.sizes, exclude=i)
+        free = valid_centres(summed_area(occ), p.sizes[i])  # is_free at every cell at once
         for x, y in itertools.product(range(H), range(W)):
             if s.below[i] == -1 and s.pos[i] == (x, y):
                 continue
-            if is_free(occ, (x, y), p.sizes[i]):
+            if free[x, y]:
                 yield Act("move", i, to=(x, y))
         for j in range(p.n):
             if may_stack(p, s, i, j, above):
@@ -52,28 +53,27 @@ def successors(p: Problem, s: State):
 
 
 def optimal_costs(p: Problem) -> dict[tuple, float]:
-    """h*(s) for every state reachable from the start: reverse Dijkstra over the full graph."""
+    """h*(s) for every state reachable from the start: reverse Dijkstra over the full graph.
+    States are numbered as they are found, so the search hashes each state key once."""
     start = initial_state(p)
-    states = {start.key: start}
-    edges: dict[tuple, list[tuple[tuple, float]]] = {}
-    frontier = [start]
-    while frontier:
-        s = frontier.pop()
-        out = []
+    ids: dict[tuple, int] = {start.key: 0}
+    states = [start]
+    rev: list[list[tuple[int, float]]] = [[]]  # rev[k2]: (k, cost) for every edge k -> k2
+    k = 0
+    while k < len(states):  # breadth first over the numbered states
+        s = states[k]
         for a in successors(p, s):
             s2, c = apply(p, s, a)
-            if s2.key not in states:
-                states[s2.key] = s2
-                frontier.append(s2)
-            out.append((s2.key, c))
-        edges[s.key] = out
-    rev: dict[tuple, list[tuple[tuple, float]]] = {k: [] for k in states}
-    for k, out in edges.items():
-        for k2, c in out:
+            k2 = ids.get(s2.key)
+            if k2 is None:
+                k2 = ids[s2.key] = len(states)
+                states.append(s2)
+                rev.append([])
             rev[k2].append((k, c))
-    dist = {k: float("inf") for k in states}
+        k += 1
+    dist = [float("inf")] * len(states)
     heap = []
-    for k, s in states.items():
+    for k, s in enumerate(states):
         if is_goal(p, s):
             dist[k] = return_cost(p, s)
             heap.append((dist[k], k))
@@ -86,7 +86,7 @@ def optimal_costs(p: Problem) -> dict[tuple, float]:
             if dk + c < dist[k0]:
                 dist[k0] = dk + c
                 heapq.heappush(heap, (dk + c, k0))
-    return {k: (states[k], v) for k, v in dist.items()}
+    return {s.key: (s, d) for s, d in zip(states, dist, strict=True)}
 
 
 def unrefined_mobile_plans(n: int, count: int, seed: int, planner: str = "strap+ds"):
