@@ -14,6 +14,7 @@ import sys
 COMMAND_MODULES = [
     "plan_cmd",
     "validate_cmd",
+    "bound_cmd",
     "run_cmd",
     "review_cmd",
     "bench_cmd",

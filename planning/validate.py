@@ -7,7 +7,7 @@ same bug in its checker.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from planning.catalogue import Catalogue, default_catalogue
 from planning.cost import make_metric, normaliser
@@ -26,12 +26,25 @@ class PlanError(ValueError):
         super().__init__(f"{where}: {message}")
 
 
+@dataclass(frozen=True)
+class PlanWarning:
+    """A wasted action in a valid plan: ``step`` is its 0-based index."""
+
+    step: int
+    message: str
+
+    def __str__(self) -> str:
+        return f"action {self.step + 1}: {self.message}"
+
+
 @dataclass
 class Replay:
     cost: float
     action_costs: list[float]
     positions: list[dict[str, tuple[int, int]]]  # after each action
     bases: list[dict[str, str | None]]
+    noops: list[int] = field(default_factory=list)  # actions that leave their object as it was
+    warnings: list[PlanWarning] = field(default_factory=list)  # filled by check_waste
 
 
 def replay(
@@ -41,8 +54,10 @@ def replay(
     paper_metric: bool = False,
     catalogue: Catalogue | None = None,
     require_goal: bool = True,
+    check_waste: bool = False,
 ) -> Replay:
-    """Replay ``actions`` from the scene's start; raise :class:`PlanError` at the first fault."""
+    """Replay ``actions`` from the scene's start; raise :class:`PlanError` at the first fault.
+    With ``check_waste``, ``warnings`` lists the wasted actions (:func:`wasted_actions`)."""
     catalogue = catalogue or default_catalogue()
     metric = make_metric(scene.mode, scene.grid, paper=paper_metric)
     nu = normaliser(scene.grid)
@@ -95,6 +110,7 @@ def replay(
     total = 0.0
     costs: list[float] = []
     positions, bases = [], []
+    noops: list[int] = []
     for k, a in enumerate(actions):
         if a.object not in objs:
             raise PlanError(k, f"unknown object {a.object!r}")
@@ -102,6 +118,7 @@ def replay(
         if stacking in ("ss", "ns") and top(o) is not None:
             raise PlanError(k, f"{o!r} carries {top(o)!r} and static stacking forbids moving it")
         pick = where(o)
+        before = (base[o], pick)
         if a.kind == "stack":
             if stacking == "ns":
                 raise PlanError(k, "stack actions are not allowed without stacking")
@@ -146,6 +163,8 @@ def replay(
         costs.append(c)
         total += c
         arm = place
+        if (base[o], where(o)) == before:
+            noops.append(k)
         positions.append({oid: where(oid) for oid in objs})
         bases.append(dict(base))
     total += nu * metric.d(arm, tuple(scene.home))
@@ -162,7 +181,81 @@ def replay(
             elif base[o.id] is not None or table_pos[o.id] != tuple(g.at):
                 now = f"on {base[o.id]!r}" if base[o.id] else f"at {table_pos[o.id]}"
                 raise PlanError(None, f"{o.id!r} should be at {tuple(g.at)} but is {now}")
-    return Replay(cost=total, action_costs=costs, positions=positions, bases=bases)
+    rep = Replay(cost=total, action_costs=costs, positions=positions, bases=bases, noops=noops)
+    if check_waste:
+        rep.warnings = wasted_actions(scene, actions, rep, stacking, paper_metric, catalogue)
+    return rep
+
+
+def wasted_actions(
+    scene: Scene,
+    actions: list[Action],
+    rep: Replay,
+    stacking: str = "ds",
+    paper_metric: bool = False,
+    catalogue: Catalogue | None = None,
+) -> list[PlanWarning]:
+    """Actions a valid plan does not need (warnings, not errors):
+
+    - a *no-op*: the object ends on the base and cell where it already stood;
+    - a *mergeable move*: the object's next action comes with no action in between
+      touching its stack (picking it or anything under or over it, or stacking onto
+      it), and the plan without the earlier action is still valid and costs no more,
+      so nothing in between depended on the intermediate place.
+
+    ``rep`` is the plan's own replay; each merge candidate is checked by a replay of the
+    plan without it, so a warning is never wrong."""
+    out = [
+        PlanWarning(k, f"no-op: {actions[k].object!r} is put back where it already stands")
+        for k in rep.noops
+    ]
+    bases_at = [{o.id: o.start.on for o in scene.objects}] + rep.bases  # before action t
+
+    def root_at(t: int, oid: str) -> str:
+        b = bases_at[t]
+        while b[oid] is not None:
+            oid = b[oid]
+        return oid
+
+    noops = set(rep.noops)
+    for k, a in enumerate(actions):
+        if k in noops:
+            continue
+        # the object's next real action (a no-op in between is reported on its own)
+        nxt = next(
+            (
+                t
+                for t in range(k + 1, len(actions))
+                if actions[t].object == a.object and t not in noops
+            ),
+            None,
+        )
+        if nxt is None:
+            continue
+        touched = False
+        for t in range(k + 1, nxt):  # same root before action t: the same stack
+            mine = root_at(t, a.object)
+            b = actions[t]
+            if root_at(t, b.object) == mine or (b.on is not None and root_at(t, b.on) == mine):
+                touched = True
+                break
+        if touched:
+            continue
+        rest = actions[:k] + actions[k + 1 :]
+        try:
+            without = replay(scene, rest, stacking, paper_metric, catalogue).cost
+        except PlanError:
+            continue
+        if without <= rep.cost + 1e-9:
+            out.append(
+                PlanWarning(
+                    k,
+                    f"wasted: {a.object!r} moves again at action {nxt + 1} with nothing in "
+                    f"between depending on this place; without it the plan costs "
+                    f"{rep.cost - without:.6f} less",
+                )
+            )
+    return sorted(out, key=lambda w: w.step)
 
 
 def validate(

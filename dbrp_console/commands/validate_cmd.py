@@ -37,7 +37,12 @@ def run(args) -> int:
     stacking = args.stacking or (stacking_of(pl.planner) if pl.planner in PLANNERS else "ds")
     try:
         rep = replay(
-            scene, pl.actions, stacking=stacking, paper_metric=args.paper_metric, catalogue=cat
+            scene,
+            pl.actions,
+            stacking=stacking,
+            paper_metric=args.paper_metric,
+            catalogue=cat,
+            check_waste=True,
         )
     except PlanError as exc:
         print(f"INVALID: {exc}")
@@ -50,4 +55,6 @@ def run(args) -> int:
     )
     if pl.cost and abs(pl.cost - rep.cost) > 1e-6 and not args.paper_metric:
         print(f"note: the plan file says cost {pl.cost:.6f}")
+    for w in rep.warnings:  # valid, but not good: the exit status stays 0
+        print(f"warning: {w}")
     return 0

@@ -1,0 +1,289 @@
+r"""A lower bound on the optimal cost of a scene, valid with dynamic stacking.
+
+The bound is the optimum of a *pickup-and-delivery relaxation* solved exactly by
+dynamic programming (``method = "dp"``) for up to :data:`MAX_EXACT` objects that
+must move, and an assignment relaxation of the same problem through
+``scipy.optimize.milp`` (``"assignment"``) beyond that. Either way the value
+returned is ``max(relaxation, h(s0))`` with ``h`` the admissible heuristic of
+:mod:`planning.heuristic`, so it is never looser than that; if the solver fails,
+``h(s0)`` alone is returned (``"heuristic"``).
+
+Notation as in :mod:`planning.heuristic`: ``R`` the objects not at their goal at
+the start, ``p_i`` the start cell of ``i`` (its root's cell when stacked),
+``F_i`` its final cell (goal cell, or the goal base's final root cell), ``a``
+the arm's start cell, ``H`` home, ``d`` the travel metric (Euclidean or either
+perimeter ring: each satisfies the triangle inequality), ``nu = 1/min(H, W)``.
+
+**The relaxation.** Every object ``i`` in ``R`` takes one of two branches:
+
+- *direct* (D): one *job*, entered at ``p_i``, left at ``F_i``, with the inner
+  travel ``d(p_i, F_i)``;
+- *other* (O): a point event at ``p_i``, then (table goals only) a later point
+  event at ``F_i``; it costs ``c_pp`` more when ``i`` starts on the table and
+  has a table goal.
+
+A relaxed tour starts at ``a``, performs every object's events in some order
+(O's ``p_i`` before its ``F_i``), pays ``d`` between the exit point of an event
+and the entry point of the next, plus the jobs' inner travel, and returns to
+``H``. Its value is ``c_pp |R| + extras + nu * travel``; the bound is the
+smallest value over all branch choices and orders.
+
+**Proof of validity (dynamic stacking, hence also SS and NS).** Take any valid
+plan. Its cost is ``c_pp m + nu * L`` with ``m`` its number of actions and ``L``
+the length of the arm's walk ``a -> pick_1 -> place_1 -> ... -> place_m -> H``,
+a sum of ``d`` between consecutive points. Say an action is *own* for the object
+it picks. Facts, for every ``i`` in ``R``:
+
+1. ``i`` has at least one own action (``heuristic`` proof, step 1: only an own
+   action changes ``i``'s base, and a table-goal object can change its cell
+   otherwise only while it stands on a base, which an own action put it on).
+2. The *first touch* of ``i``, the first action that changes its cell or base,
+   picks ``i`` or an object under it: its pick point is ``p_i``, since nothing
+   moved ``i`` before.
+3. If ``i`` has a table goal, its last own action ``r_i`` puts it on the table
+   (afterwards only own actions could change its base) and nothing moves it
+   afterwards (a table object is carried only once it is stacked, by an own
+   action): ``r_i`` places at ``F_i``. First touch comes no later than ``r_i``.
+4. Classify the plan's ``i``: D if ``i`` has exactly one own action and no other
+   action moves it; O otherwise. In D that action picks at ``p_i`` (nothing moved
+   ``i`` before) and places at ``F_i`` (nothing moves it after, so where it puts
+   ``i`` is where ``i`` ends): its leg is ``d(p_i, F_i)``. In O with a table goal
+   and a table start, ``i`` has at least two own actions: with one only, another
+   action moved ``i``, so ``i`` stood on a base, which only that one action could
+   have done, and ``i`` would end on a base.
+
+So the plan induces one relaxed solution: each object's branch as classified,
+D's job at its one action, O's events at the first touch's pick and at ``r_i``'s
+place. Order the events by time (an instant that opens a D job goes first; a
+job's instants are the pick and place of one action, so jobs never overlap, and
+jobs of different objects are different actions since an action picks one
+object). The walk between one event's exit and the next event's entry is a
+stretch of ``L`` disjoint from the others and from every job's leg, and by the
+triangle inequality at least ``d`` between its ends; the same holds for ``a`` to
+the first entry and the last exit to ``H``. So ``L >= travel`` of that relaxed
+solution. The actions: each ``i`` in ``R`` owns at least one and every O object
+with a table start and a table goal at least two, and an action is own for one
+object only, so ``m >= |R| + extras``. Hence the plan costs at least that
+solution's value, and so at least the relaxation's optimum. ``h(s0)`` is a
+lower bound too, hence the max. The assignment relaxation drops the order
+constraints and lets the tour break into cycles through ``a``/``H`` and the
+events (every tour is such a cover), so its optimum (and the MILP solver's dual
+bound, with a time limit) is below the DP's.
+
+The test suite checks ``bound <= optimum`` against exhaustive search on tiny
+scenes in both metrics (stacking that beats every flat plan, start and goal
+stacks) and ``bound >= h(s0)``.
+
+Where it is loose: an O object's own legs are not counted (only the visits to
+``p_i`` and ``F_i``, and the extra action), a stack goal in O is only a visit to
+``p_i``, and buffers' detours are invisible.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from planning.heuristic import Heuristic
+from planning.problem import Problem
+from planning.scene import footprint_bounds
+from planning.state import State, initial_state, remaining
+
+MAX_EXACT = 10  # objects that must move: 3^n states, about 1 s at n = 10
+MILP_TIME_LIMIT = 10.0  # seconds for the assignment relaxation beyond MAX_EXACT
+
+
+@dataclass(frozen=True)
+class Bound:
+    """A lower bound on the optimal cost, and how it was found."""
+
+    value: float
+    method: str  # "dp" | "assignment" | "heuristic" | "goal"
+    heuristic: float  # h(s0), never above ``value``
+
+
+@dataclass(frozen=True)
+class _Events:
+    """The relaxation's data for the objects in ``R``, in travel units."""
+
+    pts: list[tuple[int, int]]  # 0: arm start, 1..k: p_i, k+1..2k: F_i
+    dist: np.ndarray  # (2k+1, 2k+1)
+    home: np.ndarray  # (2k+1,) distance to home
+    table_goal: list[bool]
+    extra: list[float]  # extra c_pp of the O branch, already divided by nu
+    pred: list[list[int]]  # pred[j]: objects whose first touch must come before j ends at F_j
+
+
+def _overlap(a: tuple[int, int], sa, b: tuple[int, int], sb) -> bool:
+    """Whether footprints of sizes ``sa`` at ``a`` and ``sb`` at ``b`` share a cell."""
+    ax0, ax1, ay0, ay1 = footprint_bounds(a, (int(sa[0]), int(sa[1])))
+    bx0, bx1, by0, by1 = footprint_bounds(b, (int(sb[0]), int(sb[1])))
+    return not (ax1 < bx0 or bx1 < ax0 or ay1 < by0 or by1 < ay0)
+
+
+def _events(p: Problem, s: State, rem: list[int]) -> _Events:
+    pts = [s.arm] + [s.pos[i] for i in rem] + [p.final_pos[i] for i in rem]
+    m = len(pts)
+    dist = np.array([[p.d(pts[u], pts[v]) for v in range(m)] for u in range(m)], dtype=float)
+    home = np.array([p.d(q, p.home) for q in pts], dtype=float)
+    table_goal = [p.goal_below[i] == -1 for i in rem]
+    extra = [(p.c_pp / p.nu if tg and s.below[i] == -1 else 0.0) for i, tg in zip(rem, table_goal)]
+    pred = [
+        [
+            a
+            for a, i in enumerate(rem)
+            if i != j
+            and (s.pos[i] != p.final_pos[j] or s.below[i] == -1)
+            and _overlap(s.pos[i], p.sizes[i], p.final_pos[j], p.sizes[j])
+        ]
+        for j in rem
+    ]
+    return _Events(pts, dist, home, table_goal, extra, pred)
+
+
+def _dp(ev: _Events) -> float:
+    """Exact optimum of the relaxation (travel units, extras included): DP over the
+    per-object phases (0: untouched, 1: O's ``p_i`` visited, 2: done) and the last
+    point, layer by layer of the phase sum."""
+    k = len(ev.table_goal)
+    m = 2 * k + 1
+    n_states = 3**k
+    dp = np.full((n_states, m), np.inf)
+    dp[0, 0] = 0.0
+    codes = np.arange(n_states)
+    digits = np.stack([(codes // 3**i) % 3 for i in range(k)])  # (k, n_states)
+    layer = digits.sum(axis=0)
+    for lay in range(2 * k):
+        states = codes[layer == lay]
+        if not len(states):
+            continue
+        cur = dp[states]  # (S, m)
+        for i in range(k):
+            d_i = digits[i, states]
+            pi, fi = 1 + i, 1 + k + i
+            inner = ev.dist[pi, fi]
+            # the transitions that end at F_i need every pred[i] touched already
+            ready = (digits[ev.pred[i]][:, states] >= 1).all(axis=0)
+            zero = d_i == 0
+            if zero.any():
+                src = states[zero]
+                reach_p = (cur[zero] + ev.dist[:, pi]).min(axis=1)
+                # D: the job p_i -> F_i, phase 0 -> 2
+                tgt = src + 2 * 3**i
+                ok = ready[zero]
+                dp[tgt[ok], fi] = np.minimum(dp[tgt[ok], fi], reach_p[ok] + inner)
+                # O: visit p_i (and pay the extra action); a table goal goes to phase 1
+                # and visits F_i later, a stack goal is done (phase 2)
+                tgt = src + (3**i if ev.table_goal[i] else 2 * 3**i)
+                dp[tgt, pi] = np.minimum(dp[tgt, pi], reach_p + ev.extra[i])
+            one = (d_i == 1) & ready
+            if one.any():  # O: the later visit to F_i, phase 1 -> 2
+                src = states[one]
+                reach_f = (cur[one] + ev.dist[:, fi]).min(axis=1)
+                tgt = src + 3**i
+                dp[tgt, fi] = np.minimum(dp[tgt, fi], reach_f)
+    return float((dp[n_states - 1] + ev.home).min())
+
+
+def _assignment(ev: _Events, time_limit: float) -> float | None:
+    """Cycle-cover relaxation as a MILP (binary arcs, the branch as a binary per object);
+    returns the solver's dual bound (a valid lower bound even when it stops on time), or
+    None when the solver gives none."""
+    from scipy.optimize import Bounds, LinearConstraint, milp
+    from scipy.sparse import lil_matrix
+
+    k = len(ev.table_goal)
+    # nodes: 0 depot (out at arm start, in at home); per object D job, O p-visit, O F-visit
+    nodes: list[tuple[int, int, int, int]] = [(0, 0, -1, -1)]  # (in pt, out pt, obj, kind)
+    for i in range(k):
+        nodes.append((1 + i, 1 + k + i, i, 0))
+        nodes.append((1 + i, 1 + i, i, 1))
+        if ev.table_goal[i]:
+            nodes.append((1 + k + i, 1 + k + i, i, 2))
+    nn = len(nodes)
+    arcs = [
+        (u, v)
+        for u in range(nn)
+        for v in range(nn)
+        # D and O nodes of one object are never both in a cover
+        if u != v
+        and not (u and v and nodes[u][2] == nodes[v][2] and 0 in (nodes[u][3], nodes[v][3]))
+    ]
+    na = len(arcs)
+    nvar = na + k  # arcs, then y_i = 1 when object i takes branch D
+    c = np.zeros(nvar)
+    for t, (u, v) in enumerate(arcs):
+        out_pt = nodes[u][1]
+        c[t] = ev.home[out_pt] if v == 0 else ev.dist[out_pt, nodes[v][0]]
+    const = 0.0
+    for i in range(k):  # D's inner travel * y + extra * (1 - y)
+        c[na + i] = ev.dist[1 + i, 1 + k + i] - ev.extra[i]
+        const += ev.extra[i]
+    rows = lil_matrix((2 * nn, nvar))
+    lo = np.zeros(2 * nn)
+    for t, (u, v) in enumerate(arcs):
+        rows[u, t] = 1.0  # out-degree of u
+        rows[nn + v, t] = 1.0  # in-degree of v
+    for u, (_, _, obj, kind) in enumerate(nodes):
+        if u == 0:
+            lo[u] = lo[nn + u] = 1.0
+            continue
+        # degree = y for D, 1 - y for the O nodes: degree - sel*y = rhs
+        sel = -1.0 if kind == 0 else 1.0
+        rhs = 0.0 if kind == 0 else 1.0
+        rows[u, na + obj] = sel
+        rows[nn + u, na + obj] = sel
+        lo[u] = lo[nn + u] = rhs
+    cons = [LinearConstraint(rows.tocsr(), lo, lo)]
+    pairs = [(i, j) for j in range(k) for i in ev.pred[j] if i < j and j in ev.pred[i]]
+    if pairs:  # a swap: the two cannot both go direct
+        cut = lil_matrix((len(pairs), nvar))
+        for r, (i, j) in enumerate(pairs):
+            cut[r, na + i] = cut[r, na + j] = 1.0
+        cons.append(LinearConstraint(cut.tocsr(), -np.inf, 1.0))
+    res = milp(
+        c,
+        constraints=cons,
+        integrality=np.ones(nvar),
+        bounds=Bounds(0, 1),
+        options={"time_limit": time_limit, "disp": False},
+    )
+    dual = getattr(res, "mip_dual_bound", None)
+    if dual is None or not np.isfinite(dual):
+        if res.status == 0 and res.fun is not None:
+            dual = res.fun
+        else:
+            return None
+    return float(dual) + const
+
+
+def lower_bound(
+    p: Problem,
+    max_exact: int = MAX_EXACT,
+    time_limit: float = MILP_TIME_LIMIT,
+    start: State | None = None,
+) -> Bound:
+    """A lower bound on the cost of every valid plan from ``start`` (default: the
+    scene's start state, arm at home) under ``p``'s stacking mode and metric."""
+    s = start or initial_state(p)
+    h = Heuristic(p)(s)
+    rem = remaining(p, s)
+    if not rem:
+        return Bound(h, "goal", h)  # h is exact at a goal state: the return home
+    ev = _events(p, s, rem)
+    if len(rem) <= max_exact:
+        travel, method = _dp(ev), "dp"
+    else:
+        try:
+            got = _assignment(ev, time_limit)
+        except (ValueError, MemoryError):
+            got = None
+        if got is None:
+            return Bound(h, "heuristic", h)
+        travel, method = got, "assignment"
+    # the extras were carried in travel units: value = c_pp |R| + nu * (travel + extras)
+    value = p.c_pp * len(rem) + p.nu * travel
+    if value < h:
+        return Bound(h, "heuristic", h)
+    return Bound(value, method, h)
