@@ -22,11 +22,17 @@ perimeter ring: each satisfies the triangle inequality), ``nu = 1/min(H, W)``.
   event at ``F_i``; it costs ``c_pp`` more when ``i`` starts on the table and
   has a table goal.
 
+*Precedence*: ``pred(j)`` holds every other ``i`` in ``R`` whose footprint at
+``p_i`` overlaps ``j``'s at ``F_j`` (unless ``p_i = F_j`` and ``i`` starts
+stacked); the event that ends at ``F_j`` (D's job, or O's second event) may come
+only after every ``i`` in ``pred(j)`` has had its first event.
+
 A relaxed tour starts at ``a``, performs every object's events in some order
-(O's ``p_i`` before its ``F_i``), pays ``d`` between the exit point of an event
-and the entry point of the next, plus the jobs' inner travel, and returns to
-``H``. Its value is ``c_pp |R| + extras + nu * travel``; the bound is the
-smallest value over all branch choices and orders.
+(O's ``p_i`` before its ``F_i``, precedence kept), pays ``d`` between the exit
+point of an event and the entry point of the next, plus the jobs' inner travel,
+and returns to ``H``. Its value is ``c_pp |R| + extras + nu * travel``; the
+bound is the smallest value over all branch choices and orders. (A swap makes
+two objects each other's ``pred``: one of them must take O, i.e. a buffer.)
 
 **Proof of validity (dynamic stacking, hence also SS and NS).** Take any valid
 plan. Its cost is ``c_pp m + nu * L`` with ``m`` its number of actions and ``L``
@@ -51,13 +57,25 @@ it picks. Facts, for every ``i`` in ``R``:
    and a table start, ``i`` has at least two own actions: with one only, another
    action moved ``i``, so ``i`` stood on a base, which only that one action could
    have done, and ``i`` would end on a base.
+5. *Precedence.* Let ``i`` be in ``pred(j)`` and ``E_j`` the instant ``j`` comes to
+   rest at ``F_j`` for good (the place of D's one action, or of ``r_j``): no later
+   action moves ``j``. If ``i`` were still untouched at ``E_j``, it would stand at
+   ``p_i`` on its start base. Stacks on the table have pairwise disjoint
+   footprints at every moment (the start is a valid scene, and every move and every
+   stack that grows is checked), and a stack's footprint, centred on its root,
+   contains each member's own footprint; so ``i`` and ``j`` would be in one stack,
+   at ``p_i = F_j``, so (by the exception) ``i`` starts on the table and is that
+   stack's root. Nothing may move ``i`` from then on (``j`` would move with it), so
+   ``i`` ends on the table at ``p_i``, where it started: ``i`` was at its goal, not
+   in ``R``. Hence ``i``'s first touch comes before ``E_j``.
 
 So the plan induces one relaxed solution: each object's branch as classified,
 D's job at its one action, O's events at the first touch's pick and at ``r_i``'s
-place. Order the events by time (an instant that opens a D job goes first; a
-job's instants are the pick and place of one action, so jobs never overlap, and
-jobs of different objects are different actions since an action picks one
-object). The walk between one event's exit and the next event's entry is a
+place (for a stack goal, the first touch's pick only), which keeps the precedence
+by fact 5 (a D job's first touch is its own pick). Order the events by time (an
+instant that opens a D job goes first; a job's instants are the pick and place
+of one action, so jobs never overlap, and jobs of different objects are
+different actions since an action picks one object). The walk between one event's exit and the next event's entry is a
 stretch of ``L`` disjoint from the others and from every job's leg, and by the
 triangle inequality at least ``d`` between its ends; the same holds for ``a`` to
 the first entry and the last exit to ``H``. So ``L >= travel`` of that relaxed
@@ -67,16 +85,18 @@ object only, so ``m >= |R| + extras``. Hence the plan costs at least that
 solution's value, and so at least the relaxation's optimum. ``h(s0)`` is a
 lower bound too, hence the max. The assignment relaxation drops the order
 constraints and lets the tour break into cycles through ``a``/``H`` and the
-events (every tour is such a cover), so its optimum (and the MILP solver's dual
-bound, with a time limit) is below the DP's.
+events (every tour is such a cover); of the precedence it keeps only that two
+objects in each other's ``pred`` cannot both be D. So its optimum (and the MILP
+solver's dual bound, with a time limit) is below the DP's.
 
 The test suite checks ``bound <= optimum`` against exhaustive search on tiny
 scenes in both metrics (stacking that beats every flat plan, start and goal
 stacks) and ``bound >= h(s0)``.
 
 Where it is loose: an O object's own legs are not counted (only the visits to
-``p_i`` and ``F_i``, and the extra action), a stack goal in O is only a visit to
-``p_i``, and buffers' detours are invisible.
+``p_i`` and ``F_i``, and the extra action), so a buffer's detour is invisible; a
+stack goal in O is only a visit to ``p_i``; objects at their goal that must make
+room are free; and a stack rides with unlimited capacity.
 """
 
 from __future__ import annotations
