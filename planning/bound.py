@@ -76,8 +76,9 @@ by fact 5 (a D job's first touch is its own pick). Order the events by time (an
 instant that opens a D job goes first; a job's instants are the pick and place
 of one action, so jobs never overlap, and jobs of different objects are
 different actions since an action picks one object). The walk between one
-event's exit and the next event's entry is a stretch of ``L`` disjoint from the others and from every job's leg, and by the
-triangle inequality at least ``d`` between its ends; the same holds for ``a`` to
+event's exit and the next event's entry is a stretch of ``L`` disjoint from the
+others and from every job's leg, and by the triangle inequality at least ``d``
+between its ends; the same holds for ``a`` to
 the first entry and the last exit to ``H``. So ``L >= travel`` of that relaxed
 solution. The actions: each ``i`` in ``R`` owns at least one and every O object
 with a table start and a table goal at least two, and an action is own for one
