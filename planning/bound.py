@@ -3,7 +3,8 @@ r"""A lower bound on the optimal cost of a scene, valid with dynamic stacking.
 The bound is the optimum of a *pickup-and-delivery relaxation* solved exactly by
 dynamic programming (``method = "dp"``) for up to :data:`MAX_EXACT` objects that
 must move, and an assignment relaxation of the same problem through
-``scipy.optimize.milp`` (``"assignment"``) beyond that. Either way the value
+``scipy.optimize.milp`` (``"assignment"``) up to :data:`MAX_ASSIGNMENT`; beyond
+that only ``h(s0)`` (``"heuristic"``). Either way the value
 returned is ``max(relaxation, h(s0))`` with ``h`` the admissible heuristic of
 :mod:`planning.heuristic`, so it is never looser than that; if the solver fails,
 ``h(s0)`` alone is returned (``"heuristic"``).
@@ -20,7 +21,9 @@ perimeter ring: each satisfies the triangle inequality), ``nu = 1/min(H, W)``.
   travel ``d(p_i, F_i)``;
 - *other* (O): a point event at ``p_i``, then (table goals only) a later point
   event at ``F_i``; it costs ``c_pp`` more when ``i`` starts on the table and
-  has a table goal.
+  has a table goal. For a *never-carried* object (SS or NS, or under DS one
+  that can stand on no object of the scene) O always visits ``p_i`` then
+  ``F_i`` and costs ``c_pp`` more.
 
 *Precedence*: ``pred(j)`` holds every other ``i`` in ``R`` whose footprint at
 ``p_i`` overlaps ``j``'s at ``F_j`` (unless ``p_i = F_j`` and ``i`` starts
@@ -56,7 +59,11 @@ it picks. Facts, for every ``i`` in ``R``:
    ``i`` is where ``i`` ends): its leg is ``d(p_i, F_i)``. In O with a table goal
    and a table start, ``i`` has at least two own actions: with one only, another
    action moved ``i``, so ``i`` stood on a base, which only that one action could
-   have done, and ``i`` would end on a base.
+   have done, and ``i`` would end on a base. A never-carried ``i`` (no action
+   but its own ever moves it: under SS a base that carries may not move, under
+   NS nothing stacks, and under DS an object is carried only standing on
+   another) in O has two own actions or more, and its last one places it at
+   ``F_i`` (nothing moves it afterwards).
 5. *Precedence.* Let ``i`` be in ``pred(j)`` and ``E_j`` the instant ``j`` comes to
    rest at ``F_j`` for good (the place of D's one action, or of ``r_j``): no later
    action moves ``j``. If ``i`` were still untouched at ``E_j``, it would stand at
@@ -69,26 +76,26 @@ it picks. Facts, for every ``i`` in ``R``:
    ``i`` ends on the table at ``p_i``, where it started: ``i`` was at its goal, not
    in ``R``. Hence ``i``'s first touch comes before ``E_j``.
 
-So the plan induces one relaxed solution: each object's branch as classified,
-D's job at its one action, O's events at the first touch's pick and at ``r_i``'s
-place (for a stack goal, the first touch's pick only), which keeps the precedence
-by fact 5 (a D job's first touch is its own pick). Order the events by time (an
-instant that opens a D job goes first; a job's instants are the pick and place
-of one action, so jobs never overlap, and jobs of different objects are
-different actions since an action picks one object). The walk between one
-event's exit and the next event's entry is a stretch of ``L`` disjoint from the
-others and from every job's leg, and by the triangle inequality at least ``d``
-between its ends; the same holds for ``a`` to
-the first entry and the last exit to ``H``. So ``L >= travel`` of that relaxed
-solution. The actions: each ``i`` in ``R`` owns at least one and every O object
-with a table start and a table goal at least two, and an action is own for one
-object only, so ``m >= |R| + extras``. Hence the plan costs at least that
-solution's value, and so at least the relaxation's optimum. ``h(s0)`` is a
-lower bound too, hence the max. The assignment relaxation drops the order
-constraints and lets the tour break into cycles through ``a``/``H`` and the
-events (every tour is such a cover); of the precedence it keeps only that two
-objects in each other's ``pred`` cannot both be D. So its optimum (and the MILP
-solver's dual bound, with a time limit) is below the DP's.
+So the plan induces one relaxed solution: each object's branch as classified, D's
+job at its one action, O's events at the first touch's pick and at ``r_i``'s place
+(for a stack goal, the first touch's pick only, unless never carried), which keeps
+the precedence by fact 5 (a D job's first touch is its own pick). Order the events
+by time (an instant that opens a D job goes first; a job's instants are the pick
+and place of one action, so jobs never overlap, and jobs of different objects are
+different actions since an action picks one object). The walk between one event's
+exit and the next event's entry is a stretch of ``L`` disjoint from the others and
+from every job's leg, and by the triangle inequality at least ``d`` between its
+ends; the same holds for ``a`` to the first entry and the last exit to ``H``. So
+``L >= travel`` of that relaxed solution. The actions: each ``i`` in ``R`` owns at
+least one and every O object with a table start and a table goal (or never
+carried) at least two, and an action is own for one object only, so ``m >= |R| +
+extras``. Hence the plan costs at least that solution's value, and so at least the
+relaxation's optimum. ``h(s0)`` is a lower bound too, hence the max. The
+assignment relaxation drops the order constraints and lets the tour break into
+cycles through ``a``/``H`` and the events (every tour is such a cover); of the
+precedence it keeps only that two objects in each other's ``pred`` cannot both be
+D. So its optimum (and the MILP solver's dual bound, with a time limit) is below
+the DP's.
 
 The test suite checks ``bound <= optimum`` against exhaustive search on tiny
 scenes in both metrics (stacking that beats every flat plan, start and goal
@@ -113,6 +120,9 @@ from planning.state import State, initial_state, remaining
 
 MAX_EXACT = 10  # objects that must move: 3^n states, about 1 s at n = 10
 MILP_TIME_LIMIT = 10.0  # seconds for the assignment relaxation beyond MAX_EXACT
+# beyond this the MILP (3n+1 nodes, ~9n^2 arcs) is slow (HiGHS took ~50 s at n = 30 on
+# this machine, time limit or not) and was below h(s0) on the scenes tried: h(s0) alone
+MAX_ASSIGNMENT = 20
 
 
 @dataclass(frozen=True)
@@ -134,6 +144,8 @@ class _Events:
     table_goal: list[bool]
     extra: list[float]  # extra c_pp of the O branch, already divided by nu
     pred: list[list[int]]  # pred[j]: objects whose first touch must come before j ends at F_j
+    never_carried: list[bool]  # only its own actions move it (SS, NS, or it can stand on nothing)
+    cpp: float  # c_pp / nu
 
 
 def _overlap(a: tuple[int, int], sa, b: tuple[int, int], sb) -> bool:
@@ -148,6 +160,7 @@ def _events(p: Problem, s: State, rem: list[int]) -> _Events:
     m = len(pts)
     dist = np.array([[p.d(pts[u], pts[v]) for v in range(m)] for u in range(m)], dtype=float)
     home = np.array([p.d(q, p.home) for q in pts], dtype=float)
+    never = [p.stacking != "ds" or not bool(p.can_stack[i].any()) for i in rem]
     table_goal = [p.goal_below[i] == -1 for i in rem]
     extra = [(p.c_pp / p.nu if tg and s.below[i] == -1 else 0.0) for i, tg in zip(rem, table_goal)]
     pred = [
@@ -160,50 +173,77 @@ def _events(p: Problem, s: State, rem: list[int]) -> _Events:
         ]
         for j in rem
     ]
-    return _Events(pts, dist, home, table_goal, extra, pred)
+    return _Events(pts, dist, home, table_goal, extra, pred, never, p.c_pp / p.nu)
+
+
+@dataclass(frozen=True)
+class _Step:
+    """One transition of an object's phase in the DP: from ``frm`` to ``to``, entered at
+    point ``entry``, left at ``exit``, with ``inner`` travel (extras included); ``ends``
+    when it puts the object at ``F_i`` for good (then the precedence applies)."""
+
+    frm: int
+    to: int
+    entry: int
+    exit: int
+    inner: float
+    ends: bool
+
+
+def _steps(ev: _Events, i: int) -> list[_Step]:
+    """The branches of object ``i`` (the ``i``-th of ``R``) as phase transitions; the
+    last phase is "done"."""
+    k = len(ev.table_goal)
+    pi, fi = 1 + i, 1 + k + i
+    inner = float(ev.dist[pi, fi])
+    if ev.never_carried[i]:  # D; or two or more own actions: visit p_i, then F_i
+        return [
+            _Step(0, 2, pi, fi, inner, True),
+            _Step(0, 1, pi, pi, ev.cpp, False),
+            _Step(1, 2, fi, fi, 0.0, True),
+        ]
+    if not ev.table_goal[i]:  # D, or O: only the visit to p_i
+        return [_Step(0, 1, pi, fi, inner, True), _Step(0, 1, pi, pi, ev.extra[i], False)]
+    return [
+        _Step(0, 2, pi, fi, inner, True),  # D
+        _Step(0, 1, pi, pi, ev.extra[i], False),  # O: visit p_i ...
+        _Step(1, 2, fi, fi, 0.0, True),  # ... then F_i
+    ]
 
 
 def _dp(ev: _Events) -> float:
     """Exact optimum of the relaxation (travel units, extras included): DP over the
-    per-object phases (0: untouched, 1: O's ``p_i`` visited, 2: done) and the last
-    point, layer by layer of the phase sum."""
+    objects' phases (mixed radix) and the last point, layer by layer of the phase sum
+    (every step raises it)."""
     k = len(ev.table_goal)
     m = 2 * k + 1
-    n_states = 3**k
+    steps = [_steps(ev, i) for i in range(k)]
+    radix = [1 + max(st.to for st in sl) for sl in steps]
+    place = np.cumprod([1] + radix[:-1])
+    n_states = int(np.prod(radix))
     dp = np.full((n_states, m), np.inf)
     dp[0, 0] = 0.0
     codes = np.arange(n_states)
-    digits = np.stack([(codes // 3**i) % 3 for i in range(k)])  # (k, n_states)
+    digits = np.stack([(codes // place[i]) % radix[i] for i in range(k)])  # (k, n_states)
     layer = digits.sum(axis=0)
-    for lay in range(2 * k):
+    for lay in range(int(layer.max())):
         states = codes[layer == lay]
         if not len(states):
             continue
         cur = dp[states]  # (S, m)
         for i in range(k):
             d_i = digits[i, states]
-            pi, fi = 1 + i, 1 + k + i
-            inner = ev.dist[pi, fi]
-            # the transitions that end at F_i need every pred[i] touched already
+            # a step that ends at F_i needs every pred[i] touched already (phase >= 1)
             ready = (digits[ev.pred[i]][:, states] >= 1).all(axis=0)
-            zero = d_i == 0
-            if zero.any():
-                src = states[zero]
-                reach_p = (cur[zero] + ev.dist[:, pi]).min(axis=1)
-                # D: the job p_i -> F_i, phase 0 -> 2
-                tgt = src + 2 * 3**i
-                ok = ready[zero]
-                dp[tgt[ok], fi] = np.minimum(dp[tgt[ok], fi], reach_p[ok] + inner)
-                # O: visit p_i (and pay the extra action); a table goal goes to phase 1
-                # and visits F_i later, a stack goal is done (phase 2)
-                tgt = src + (3**i if ev.table_goal[i] else 2 * 3**i)
-                dp[tgt, pi] = np.minimum(dp[tgt, pi], reach_p + ev.extra[i])
-            one = (d_i == 1) & ready
-            if one.any():  # O: the later visit to F_i, phase 1 -> 2
-                src = states[one]
-                reach_f = (cur[one] + ev.dist[:, fi]).min(axis=1)
-                tgt = src + 3**i
-                dp[tgt, fi] = np.minimum(dp[tgt, fi], reach_f)
+            for st in steps[i]:
+                sel = d_i == st.frm
+                if st.ends:
+                    sel &= ready
+                if not sel.any():
+                    continue
+                reach = (cur[sel] + ev.dist[:, st.entry]).min(axis=1)
+                tgt = states[sel] + (st.to - st.frm) * place[i]
+                dp[tgt, st.exit] = np.minimum(dp[tgt, st.exit], reach + st.inner)
     return float((dp[n_states - 1] + ev.home).min())
 
 
@@ -212,7 +252,7 @@ def _assignment(ev: _Events, time_limit: float) -> float | None:
     returns the solver's dual bound (a valid lower bound even when it stops on time), or
     None when the solver gives none."""
     from scipy.optimize import Bounds, LinearConstraint, milp
-    from scipy.sparse import lil_matrix
+    from scipy.sparse import coo_matrix
 
     k = len(ev.table_goal)
     # nodes: 0 depot (out at arm start, in at home); per object D job, O p-visit, O F-visit
@@ -241,27 +281,30 @@ def _assignment(ev: _Events, time_limit: float) -> float | None:
     for i in range(k):  # D's inner travel * y + extra * (1 - y)
         c[na + i] = ev.dist[1 + i, 1 + k + i] - ev.extra[i]
         const += ev.extra[i]
-    rows = lil_matrix((2 * nn, nvar))
+    au = np.array([u for u, _ in arcs])
+    av = np.array([v for _, v in arcs])
+    r_idx = [au, nn + av]  # out-degree of u, in-degree of v
+    c_idx = [np.arange(na), np.arange(na)]
+    vals = [np.ones(na), np.ones(na)]
     lo = np.zeros(2 * nn)
-    for t, (u, v) in enumerate(arcs):
-        rows[u, t] = 1.0  # out-degree of u
-        rows[nn + v, t] = 1.0  # in-degree of v
-    for u, (_, _, obj, kind) in enumerate(nodes):
-        if u == 0:
-            lo[u] = lo[nn + u] = 1.0
-            continue
+    lo[0] = lo[nn] = 1.0
+    for u, (_, _, obj, kind) in enumerate(nodes[1:], start=1):
         # degree = y for D, 1 - y for the O nodes: degree - sel*y = rhs
         sel = -1.0 if kind == 0 else 1.0
-        rhs = 0.0 if kind == 0 else 1.0
-        rows[u, na + obj] = sel
-        rows[nn + u, na + obj] = sel
-        lo[u] = lo[nn + u] = rhs
+        r_idx.append(np.array([u, nn + u]))
+        c_idx.append(np.array([na + obj, na + obj]))
+        vals.append(np.array([sel, sel]))
+        lo[u] = lo[nn + u] = 0.0 if kind == 0 else 1.0
+    rows = coo_matrix(
+        (np.concatenate(vals), (np.concatenate(r_idx), np.concatenate(c_idx))),
+        shape=(2 * nn, nvar),
+    )
     cons = [LinearConstraint(rows.tocsr(), lo, lo)]
     pairs = [(i, j) for j in range(k) for i in ev.pred[j] if i < j and j in ev.pred[i]]
     if pairs:  # a swap: the two cannot both go direct
-        cut = lil_matrix((len(pairs), nvar))
-        for r, (i, j) in enumerate(pairs):
-            cut[r, na + i] = cut[r, na + j] = 1.0
+        pr = np.repeat(np.arange(len(pairs)), 2)
+        pc = na + np.array(pairs).ravel()
+        cut = coo_matrix((np.ones(len(pc)), (pr, pc)), shape=(len(pairs), nvar))
         cons.append(LinearConstraint(cut.tocsr(), -np.inf, 1.0))
     res = milp(
         c,
@@ -295,6 +338,8 @@ def lower_bound(
     ev = _events(p, s, rem)
     if len(rem) <= max_exact:
         travel, method = _dp(ev), "dp"
+    elif len(rem) > MAX_ASSIGNMENT:
+        return Bound(h, "heuristic", h)
     else:
         try:
             got = _assignment(ev, time_limit)
