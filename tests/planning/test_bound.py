@@ -17,13 +17,12 @@ from tests.planning.test_heuristic import SCENES as HEURISTIC_SCENES
 
 SCENES = {
     **HEURISTIC_SCENES,
-    # start stack and goal stack together: the fork rides off in the basket, the cup
-    # must end on the pot
+    # start stack and goal stack together: the fork starts in the basket, the cup must
+    # end in it
     "stacks-both-ends": [
         obj("fork", "fork", "basket", (2, 3)),
         obj("basket", "basket", (0, 0), (0, 3)),
-        obj("cup", "paper-cup", (2, 0), "pot"),
-        obj("pot", "pot", (1, 2), (2, 2)),
+        obj("cup", "paper-cup", (2, 0), "basket"),
     ],
     # a three-cycle of goals: one object must take a buffer
     "cycle": [
@@ -116,3 +115,11 @@ def test_goal_state_bound_is_the_return_home():
     p = compile_problem(scene, "ds")
     b = lower_bound(p)
     assert b.method == "goal" and b.value == pytest.approx(p.nu * p.d(p.home, p.home))
+
+
+@pytest.mark.parametrize(("name", "stacking"), [("swap", "ns"), ("stacks-both-ends", "ss")])
+def test_bound_below_the_optimum_without_dynamic_stacking(name, stacking):
+    """Under SS and NS nothing is ever carried, and the bound uses that: still valid."""
+    p, opt = solved(name, "stationary", stacking)
+    b = lower_bound(p)
+    assert Heuristic(p)(initial_state(p)) - 1e-9 <= b.value <= opt + 1e-9
