@@ -21,8 +21,8 @@ perimeter ring: each satisfies the triangle inequality), ``nu = 1/min(H, W)``.
   travel ``d(p_i, F_i)``;
 - *other* (O): a point event at ``p_i``, then (table goals only) a later point
   event at ``F_i``; it costs ``c_pp`` more when ``i`` starts on the table and
-  has a table goal. For a *never-carried* object (SS or NS, or under DS one
-  that can stand on no object of the scene) O always visits ``p_i`` then
+  has a table goal. For a *never-carried* object (SS or NS, or under DS one on
+  the table that can stand on no object of the scene) O always visits ``p_i`` then
   ``F_i`` and costs ``c_pp`` more.
 
 *Precedence*: ``pred(j)`` holds every other ``i`` in ``R`` whose footprint at
@@ -160,7 +160,9 @@ def _events(p: Problem, s: State, rem: list[int]) -> _Events:
     m = len(pts)
     dist = np.array([[p.d(pts[u], pts[v]) for v in range(m)] for u in range(m)], dtype=float)
     home = np.array([p.d(q, p.home) for q in pts], dtype=float)
-    never = [p.stacking != "ds" or not bool(p.can_stack[i].any()) for i in rem]
+    never = [
+        p.stacking != "ds" or (s.below[i] == -1 and not bool(p.can_stack[i].any())) for i in rem
+    ]
     table_goal = [p.goal_below[i] == -1 for i in rem]
     extra = [(p.c_pp / p.nu if tg and s.below[i] == -1 else 0.0) for i, tg in zip(rem, table_goal)]
     pred = [
