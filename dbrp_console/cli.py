@@ -19,6 +19,8 @@ COMMAND_MODULES = [
     "bench_cmd",
     "scenes_cmd",
     "emulator_cmd",
+    "vision_cmd",
+    "calibrate_cmd",
 ]
 
 EXIT_OK = 0

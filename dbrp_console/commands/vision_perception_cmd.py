@@ -1,0 +1,275 @@
+"""``dbrp vision train | eval | detect | export-yolo``: the perception models' commands.
+
+Registered into the ``dbrp vision`` subparser (``vision_cmd.py``) by
+:func:`register_perception`; the data generator (``dbrp vision generate``) lives with
+the stand-in's renderer. Every bad input ends in one line naming the file and field.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from dbrp_console.commands.common import fail
+from planning.camera import CameraFileError, load_camera
+from planning.catalogue import CatalogueError, load_catalogue
+
+EXIT_BAD_INPUT = 2
+
+
+def register_perception(vsub) -> None:
+    """Add the perception subcommands to the ``vision`` subparsers ``vsub``."""
+    t = vsub.add_parser(
+        "train",
+        help="train the detector and the relation network (fixed steps and seed)",
+        description="Train both networks on CPU from a data folder (dbrp vision generate) "
+        "or a YOLO folder (images/, labels/, classes.txt, relations.json). Fixed step "
+        "counts and seeds, so a rerun reproduces the weights' metrics.",
+    )
+    t.add_argument("--data", required=True, metavar="DIR")
+    t.add_argument("--steps", type=int, required=True, help="detector steps")
+    t.add_argument("--relation-steps", type=int, help="relation network steps (default steps/3)")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--batch", type=int, default=8)
+    t.add_argument("--lr", type=float, help="learning rate (default 2e-3, 5e-4 with --init)")
+    t.add_argument("--input-size", type=int, default=320, help="network input long side, px")
+    t.add_argument("--threads", type=int, default=2)
+    t.add_argument("--init", metavar="WEIGHTS", help="fine-tune these weights")
+    t.add_argument("--limit", type=int, help="use only the first N pairs / images")
+    t.add_argument("-o", "--output", required=True, metavar="WEIGHTS", help="output .pt file")
+    t.add_argument("--catalogue", metavar="FILE")
+    t.set_defaults(handler=train_cmd)
+
+    e = vsub.add_parser(
+        "eval",
+        help="measure perception on a data folder and write the report",
+        description="Object F1, class accuracy, position error, relation, matching and "
+        "whole-scene accuracy, seconds per pair; report.md, confusion.png and "
+        "result.json under --out.",
+    )
+    e.add_argument("--data", required=True, metavar="DIR")
+    e.add_argument("--weights", metavar="FILE", help="weights (default: the shipped ones)")
+    e.add_argument("--out", required=True, metavar="DIR")
+    e.add_argument("--json", action="store_true", help="print the figures as one JSON object")
+    e.add_argument("--limit", type=int, help="only the first N pairs")
+    e.add_argument("--title", default="Perception on generated scene pairs")
+    e.add_argument("--threads", type=int, default=2)
+    e.add_argument(
+        "--record",
+        action="store_true",
+        help="also write the figures into the weights' sidecar (metrics)",
+    )
+    e.add_argument("--catalogue", metavar="FILE")
+    e.set_defaults(handler=eval_cmd)
+
+    d = vsub.add_parser(
+        "detect",
+        help="perceive one image pair and draw the detections",
+        description="Either --pair DIR (a data folder's pair) or --initial/--target images "
+        "with their camera files.",
+    )
+    d.add_argument("--pair", metavar="DIR")
+    d.add_argument("--initial", metavar="IMAGE")
+    d.add_argument("--target", metavar="IMAGE")
+    d.add_argument("--camera", metavar="FILE", help="camera file (both images)")
+    d.add_argument("--camera-target", metavar="FILE", help="the target image's camera file")
+    d.add_argument("--weights", metavar="FILE")
+    d.add_argument("-o", "--output", metavar="PNG", help="draw the detections here")
+    d.add_argument("--scene", metavar="FILE", help="write the perceived dbrp-scene/1 here")
+    d.add_argument("--table-size", default="1.0x1.0", metavar="XxY", help="metres")
+    d.add_argument("--json", action="store_true")
+    d.add_argument("--catalogue", metavar="FILE")
+    d.set_defaults(handler=detect_cmd)
+
+    x = vsub.add_parser("export-yolo", help="write a data folder in YOLO text format")
+    x.add_argument("--data", required=True, metavar="DIR")
+    x.add_argument("-o", "--output", required=True, metavar="DIR")
+    x.add_argument("--limit", type=int)
+    x.set_defaults(handler=export_cmd)
+
+
+def _errors():
+    from vision.calibrate import CalibrationError
+    from vision.data import DatasetError
+    from vision.weights import WeightsError
+
+    return (DatasetError, WeightsError, CalibrationError, CameraFileError, CatalogueError)
+
+
+def _samples(path: Path, names: list[str], limit: int | None):
+    from vision.data import Dataset, DatasetError, check_classes, train_images
+    from vision.yolo import import_yolo
+
+    if not path.is_dir():
+        raise DatasetError(f"{path}: no such data folder")
+    if (path / "dataset.json").exists():
+        ds = Dataset(path)
+        check_classes(ds.info.classes, names, str(path / "dataset.json"))
+        out = []
+        for k in range(len(ds) if limit is None else min(limit, len(ds))):
+            rec = ds.pair(k)
+            out += [train_images(rec.initial), train_images(rec.target)]
+        return out, {
+            "path": str(path),
+            "format": "dbrp-vision-data/1",
+            "seed": ds.info.seed,
+            "count": ds.info.count,
+            "jitter": ds.info.jitter,
+            "pairs_used": len(out) // 2,
+        }
+    samples = import_yolo(path, names)
+    if limit is not None:
+        samples = samples[:limit]
+    return samples, {"path": str(path), "format": "yolo", "seed": None, "images": len(samples)}
+
+
+def train_cmd(args) -> int:
+    from vision.train import TrainConfig, train
+    from vision.weights import load_weights, new_perception, save_weights
+
+    try:
+        cat = load_catalogue(args.catalogue)
+        if args.steps < 1:
+            return fail("--steps: must be at least 1")
+        p = (
+            load_weights(args.init, cat)
+            if args.init
+            else new_perception(cat, input_size=args.input_size)
+        )
+        samples, data_info = _samples(Path(args.data), p.classes, args.limit)
+    except _errors() as exc:
+        return fail(str(exc))
+    cfg = TrainConfig(
+        steps=args.steps,
+        seed=args.seed,
+        batch=args.batch,
+        lr=args.lr if args.lr is not None else (5e-4 if args.init else 2e-3),
+        relation_steps=args.relation_steps,
+        threads=args.threads,
+    )
+    try:
+        info = train(p, samples, cfg, cat, log=lambda s: print(s, flush=True))
+    except ValueError as exc:
+        return fail(str(exc))
+    extra = {
+        "data": data_info,
+        "training": info
+        | {
+            "init": (p.sidecar.get("sha256") if args.init else None),
+            "command": "dbrp " + " ".join(sys.argv[1:]),
+        },
+        "metrics": {},
+    }
+    out = save_weights(p, args.output, extra)
+    size = out.stat().st_size
+    print(
+        f"wrote {out} ({size / 1e6:.2f} MB) and {out.with_suffix('.json').name}; "
+        f"{info['seconds']['total']:.0f} s"
+    )
+    return 0
+
+
+def eval_cmd(args) -> int:
+    from vision.data import Dataset, check_classes
+    from vision.evaluate import evaluate, json_figures, write_report
+    from vision.pipeline import Perceiver
+    from vision.weights import write_sidecar
+
+    try:
+        cat = load_catalogue(args.catalogue)
+        per = Perceiver.load(args.weights, cat, threads=args.threads)
+        ds = Dataset(args.data)
+        check_classes(ds.info.classes, per.p.classes, str(Path(args.data) / "dataset.json"))
+    except _errors() as exc:
+        return fail(str(exc))
+    log = None if args.json else (lambda s: print(s, flush=True))
+    try:
+        result = evaluate(per, ds, args.limit, log)
+    except _errors() as exc:
+        return fail(str(exc))
+    data_info = {"root": str(ds.root), "seed": ds.info.seed, "jitter": ds.info.jitter}
+    report = write_report(result, args.out, args.title, data_info, per.p.sidecar)
+    if args.record and per.p.path is not None:
+        side = dict(per.p.sidecar)
+        metrics = dict(side.get("metrics") or {})
+        metrics[f"{Path(args.data).name} (seed {ds.info.seed}, jitter {ds.info.jitter})"] = (
+            json_figures(result)
+        )
+        side["metrics"] = metrics
+        write_sidecar(per.p.path, side)
+    if args.json:
+        print(json.dumps(json_figures(result)))
+    else:
+        for k, v in json_figures(result).items():
+            print(f"{k:26s} {v}")
+        print(f"report: {report}")
+    return 0
+
+
+def detect_cmd(args) -> int:
+    import cv2
+
+    from planning.scene_io import scene_to_dict, write_json_atomic
+    from vision.draw import draw_pair
+    from vision.pipeline import Perceiver
+    from vision.preprocess import read_image
+
+    try:
+        cat = load_catalogue(args.catalogue)
+        if args.pair:
+            pair = Path(args.pair)
+            paths = [pair / "initial.png", pair / "target.png"]
+            cams = [
+                load_camera(pair / "initial.camera.json"),
+                load_camera(pair / "target.camera.json"),
+            ]
+        else:
+            if not (args.initial and args.target and args.camera):
+                return fail("detect: give --pair DIR, or --initial, --target and --camera")
+            paths = [Path(args.initial), Path(args.target)]
+            cams = [load_camera(args.camera), load_camera(args.camera_target or args.camera)]
+        images = [read_image(p) for p in paths]
+        sx, sy = (float(v) for v in args.table_size.lower().split("x"))
+        per = Perceiver.load(args.weights, cat)
+    except ValueError as exc:
+        return fail(str(exc))
+    t0 = time.perf_counter()
+    ps = per.perceive(images[0], images[1], cams[0], cams[1])
+    wall = time.perf_counter() - t0
+    if args.output:
+        Path(args.output).parent.mkdir(parents=True, exist_ok=True)
+        cv2.imwrite(str(args.output), draw_pair(images[0], images[1], ps))
+    if args.scene:
+        write_json_atomic(Path(args.scene), scene_to_dict(ps.to_scene((sx, sy), catalogue=cat)))
+    if args.json:
+        print(json.dumps(ps.to_dict()))
+        return 0
+    for o in ps.objects:
+        print(
+            f"{o.id:14s} {max(o.class_scores.values()):.2f}  "
+            f"initial ({o.initial.xy[0]:.3f}, {o.initial.xy[1]:.3f})"
+            f"{' on ' + o.initial.on if o.initial.on else ''}  "
+            f"target ({o.target.xy[0]:.3f}, {o.target.xy[1]:.3f})"
+            f"{' on ' + o.target.on if o.target.on else ''}  match {o.match_confidence:.2f}"
+        )
+    for view, cls, score in ps.dropped:
+        print(f"dropped: a {cls} ({score}) in the {view} image has no partner in the other")
+    print(
+        f"{len(ps.objects)} objects in {wall:.3f} s "
+        + " ".join(f"{k} {v:.3f}" for k, v in ps.timings.items())
+    )
+    return 0
+
+
+def export_cmd(args) -> int:
+    from vision.data import Dataset
+    from vision.yolo import export_yolo
+
+    try:
+        n = export_yolo(Dataset(args.data), args.output, args.limit)
+    except _errors() as exc:
+        return fail(str(exc))
+    print(f"wrote {n} images with YOLO labels to {args.output}")
+    return 0

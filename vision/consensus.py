@@ -1,0 +1,141 @@
+"""Consensus across the two images, and instance matching (Hungarian).
+
+Both images show the same objects (only their places differ), so the two detection
+lists must be reconciled into one set:
+
+- every detection of the initial image is paired with at most one of the target
+  image by one assignment (``scipy.optimize.linear_sum_assignment``) whose cost is
+  infinite between classes that the detector never confused (so, in effect, one
+  assignment per group of confusable classes), and otherwise the class disagreement
+  (``-log`` of the chance that both detections are of one class), the colour distance
+  and, as in the paper, the distance between the box centres on the table;
+- a paired object exists when the mean of its two detection scores passes the
+  threshold (a shared vote: a faint detection in one image is confirmed by a clear one
+  in the other), and takes the class with the highest summed score of both images;
+- a detection left without a partner is dropped (a duplicate, a false detection, or an
+  object the other image does not show) and reported, so both images yield one set.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from vision.appearance import colour_distance
+from vision.decode import Detection
+
+INCOMPATIBLE = 1e6
+UNMATCHED_COST = 12.0
+COLOUR_WEIGHT = 0.25  # per Lab unit
+DISTANCE_WEIGHT = 1.0  # per metre between box centres on the table
+CLASS_EPS = 1e-3
+
+
+@dataclass(frozen=True)
+class MatchedObject:
+    """One object both images agree on: indices into each image's detections, the
+    voted class, its scores (mean of both images, normalised), the existence score and
+    how sure the match is (the assignment's margin, as a probability)."""
+
+    initial: int
+    target: int
+    cls: str
+    class_scores: dict[str, float]
+    score: float
+    match_confidence: float
+
+
+@dataclass(frozen=True)
+class Consensus:
+    objects: tuple[MatchedObject, ...]
+    dropped_initial: tuple[int, ...]
+    dropped_target: tuple[int, ...]
+
+
+def class_cost(a: Detection, b: Detection) -> float:
+    """``-log`` of the chance that two detections are of one class (infinite when no
+    class has a score in both)."""
+    pa, pb = a.probabilities(), b.probabilities()
+    common = sum(pa[c] * pb[c] for c in pa.keys() & pb.keys())
+    if common <= 0:
+        return INCOMPATIBLE
+    return -math.log(common + CLASS_EPS)
+
+
+def cost_matrix(
+    dets_a: list[Detection],
+    dets_b: list[Detection],
+    colour_a: np.ndarray | None = None,
+    colour_b: np.ndarray | None = None,
+    xy_a: np.ndarray | None = None,
+    xy_b: np.ndarray | None = None,
+) -> np.ndarray:
+    """Pairing costs ``(len(a), len(b))``; colours and table positions are optional."""
+    cost = np.array([[class_cost(a, b) for b in dets_b] for a in dets_a], float).reshape(
+        len(dets_a), len(dets_b)
+    )
+    if colour_a is not None and colour_b is not None and len(dets_a) and len(dets_b):
+        cost = cost + COLOUR_WEIGHT * colour_distance(colour_a, colour_b)
+    if xy_a is not None and xy_b is not None and len(dets_a) and len(dets_b):
+        cost = cost + DISTANCE_WEIGHT * np.linalg.norm(xy_a[:, None] - xy_b[None], axis=2)
+    return cost
+
+
+def reconcile(
+    dets_a: list[Detection],
+    dets_b: list[Detection],
+    cost: np.ndarray,
+    threshold: float = 0.3,
+) -> Consensus:
+    """Pair the detections of the two images and keep the objects both agree on."""
+    na, nb = len(dets_a), len(dets_b)
+    big = np.full((na + nb, nb + na), 0.0)
+    big[:na, :nb] = cost
+    big[:na, nb:] = INCOMPATIBLE
+    big[na:, :nb] = INCOMPATIBLE
+    big[np.arange(na), nb + np.arange(na)] = UNMATCHED_COST
+    big[na + np.arange(nb), np.arange(nb)] = UNMATCHED_COST
+    rows, cols = linear_sum_assignment(big)
+    objects: list[MatchedObject] = []
+    used_a, used_b = set(), set()
+    for r, c in zip(rows, cols):
+        if r >= na or c >= nb or cost[r, c] >= UNMATCHED_COST:
+            continue
+        a, b = dets_a[r], dets_b[c]
+        score = (a.score + b.score) / 2
+        if score < threshold:
+            continue
+        votes: dict[str, float] = {}
+        for d in (a, b):
+            for k, v in d.class_scores.items():
+                votes[k] = votes.get(k, 0.0) + v / 2
+        cls = max(votes, key=votes.__getitem__)
+        total = sum(votes.values()) or 1.0
+        objects.append(
+            MatchedObject(
+                r,
+                c,
+                cls,
+                {k: v / total for k, v in votes.items()},
+                score,
+                _margin(cost, r, c),
+            )
+        )
+        used_a.add(r)
+        used_b.add(c)
+    return Consensus(
+        tuple(objects),
+        tuple(i for i in range(na) if i not in used_a),
+        tuple(j for j in range(nb) if j not in used_b),
+    )
+
+
+def _margin(cost: np.ndarray, r: int, c: int) -> float:
+    """How much more likely the chosen partner is than any other, both ways, as a
+    probability (softmax over the row and over the column; the lower of the two)."""
+    row = np.exp(-(cost[r] - cost[r, c]))
+    col = np.exp(-(cost[:, c] - cost[r, c]))
+    return float(min(1.0 / row.sum(), 1.0 / col.sum()))

@@ -1,0 +1,415 @@
+"""Measuring perception against the renderer's truth (``dbrp vision eval``).
+
+Per image, perceived objects are paired with true ones by one assignment on box
+overlap (visible boxes; IoU at least 0.5, class-blind), and every figure is counted
+from that pairing:
+
+- object F1: a perceived object is a true positive when paired with a visible true
+  object of its class (objects the renderer shows no pixel of are left out of F1);
+- class accuracy: share of paired objects with the right class;
+- position error: distance between an object's own perceived footprint centre and
+  the true one (cm), over paired objects;
+- relation accuracy: share of all pairs of true objects, per image, whose relation
+  (a on b, b on a, none) is perceived right (a pair with an undetected member is wrong);
+- matching accuracy: share of true instances whose perceived object in the initial
+  image is the same perceived object in the target image; where two instances look
+  identical (same class and colour) either counts, and such cases are counted;
+- scene accuracy: share of pairs perceived exactly: the same objects and classes,
+  every match and relation right, every table-level position within 1 cm;
+- seconds per pair: the pipeline's own time (image files already read).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from vision.appearance import descriptors
+from vision.data import Dataset, ImageLabels, PairRecord
+from vision.decode import Detection, box_iou
+from vision.perceived import PerceivedScene
+from vision.pipeline import Perceiver
+from vision.preprocess import read_image
+
+IOU = 0.5
+POSITION_TOLERANCE = 0.01  # m, for scene accuracy
+IDENTICAL_LAB = 4.0  # measured colours closer than this (Lab units) look identical
+TARGETS = {
+    "object_f1": (">=", 0.995),
+    "relation_accuracy": (">=", 0.995),
+    "matching_accuracy": (">=", 0.99),
+    "position_error_cm_median": ("<=", 0.5),
+    "scene_accuracy": (">=", 0.98),
+    "seconds_per_pair": ("<=", 0.25),
+}
+PAPER = {"scene_accuracy": "0.9826 (simulated), 0.9242 (real)"}
+JSON_KEYS = (
+    "object_f1",
+    "class_accuracy",
+    "position_error_cm_median",
+    "position_error_cm_p95",
+    "relation_accuracy",
+    "matching_accuracy",
+    "scene_accuracy",
+    "seconds_per_pair",
+    "pairs",
+)
+
+
+@dataclass
+class Counts:
+    tp: int = 0
+    fp: int = 0
+    fn: int = 0
+    paired: int = 0
+    class_right: int = 0
+    rel_pairs: int = 0
+    rel_right: int = 0
+    edges_true: int = 0
+    edges_pred: int = 0
+    edges_right: int = 0
+    instances: int = 0
+    matched_right: int = 0
+    identical: int = 0
+    hidden: int = 0
+    scenes_right: int = 0
+    errors_m: list[float] = field(default_factory=list)
+    seconds: list[float] = field(default_factory=list)
+    stage_seconds: dict[str, list[float]] = field(default_factory=dict)
+    confusion: dict[tuple[str, str], int] = field(default_factory=dict)
+    failures: list[str] = field(default_factory=list)
+
+
+def _pair_views(ps: PerceivedScene, lab: ImageLabels, view: str) -> dict[int, int]:
+    """Perceived object index -> true object index (IoU >= 0.5, one assignment)."""
+    if not ps.objects or not lab.objects:
+        return {}
+    iou = np.zeros((len(ps.objects), len(lab.objects)))
+    for i, o in enumerate(ps.objects):
+        v = o.view(view)
+        for j, t in enumerate(lab.objects):
+            iou[i, j] = (
+                box_iou(v.box, t.box_visible)
+                if t.box_visible is not None
+                else box_iou(v.box_full, t.box_full)
+            )
+    rows, cols = linear_sum_assignment(-iou)
+    return {int(r): int(c) for r, c in zip(rows, cols) if iou[r, c] >= IOU}
+
+
+def _twins(rec: PairRecord) -> dict[str, set[str]]:
+    """Instances that look identical to another (same class and colour)."""
+    objs = rec.initial.objects
+    if all(o.colour is not None for o in objs):
+        colour = {o.instance: np.array(o.colour, float) for o in objs}
+        same = 0.5
+    else:
+        img = read_image(rec.initial.image)
+        vis = [o for o in objs if o.box_visible is not None]
+        fake = [
+            Detection(o.cls, 1.0, {o.cls: 1.0}, o.top_px, o.box_full, o.box_visible)  # type: ignore[arg-type]
+            for o in vis
+        ]
+        d = descriptors(img, fake)
+        colour = {o.instance: d[k] for k, o in enumerate(vis)}
+        same = IDENTICAL_LAB
+    out: dict[str, set[str]] = {o.instance: set() for o in objs}
+    for a in objs:
+        for b in objs:
+            if a is b or a.cls != b.cls or a.instance not in colour or b.instance not in colour:
+                continue
+            if np.linalg.norm(colour[a.instance] - colour[b.instance]) < same:
+                out[a.instance].add(b.instance)
+    return out
+
+
+def _relation(on_a: str | None, on_b: str | None, a: str, b: str) -> int:
+    return 0 if on_a == b else 1 if on_b == a else 2
+
+
+def score_pair(ps: PerceivedScene, rec: PairRecord, classes: list[str], c: Counts) -> bool:
+    """Add one pair's counts; True when the whole scene was perceived right."""
+    ok = True
+    why: list[str] = []
+    pairing = {}
+    for view in ("initial", "target"):
+        lab = rec.view(view)
+        pv = _pair_views(ps, lab, view)
+        pairing[view] = pv
+        inv = {t: p for p, t in pv.items()}
+        true_objs = lab.objects
+        c.hidden += sum(1 for t in true_objs if t.box_visible is None)
+        for p_i, o in enumerate(ps.objects):
+            t_i = pv.get(p_i)
+            if t_i is None:
+                c.fp += 1
+                c.confusion[("background", o.cls)] = c.confusion.get(("background", o.cls), 0) + 1
+                ok = False
+                why.append(f"{view}: {o.id} matches no true object")
+                continue
+            t = true_objs[t_i]
+            c.paired += 1
+            c.class_right += int(o.cls == t.cls)
+            if t.box_visible is not None:
+                if o.cls == t.cls:
+                    c.tp += 1
+                else:
+                    c.fp += 1
+                    c.fn += 1
+                c.confusion[(t.cls, o.cls)] = c.confusion.get((t.cls, o.cls), 0) + 1
+            if o.cls != t.cls:
+                ok = False
+                why.append(f"{view}: {t.instance} seen as {o.cls}")
+            v = o.view(view)
+            err = float(np.hypot(v.xy[0] - t.table_xy[0], v.xy[1] - t.table_xy[1]))
+            c.errors_m.append(err)
+            if t.on is None and err > POSITION_TOLERANCE:
+                ok = False
+                why.append(f"{view}: {t.instance} {100 * err:.1f} cm off")
+        for t_i, t in enumerate(true_objs):
+            if t_i not in inv:
+                if t.box_visible is not None:
+                    c.fn += 1
+                    c.confusion[(t.cls, "missed")] = c.confusion.get((t.cls, "missed"), 0) + 1
+                ok = False
+                why.append(f"{view}: {t.instance} missed")
+        # relations over all pairs of true objects
+        pred_on = {}
+        for t_i in range(len(true_objs)):
+            p_i = inv.get(t_i)
+            if p_i is None:
+                continue
+            base = ps.objects[p_i].view(view).on
+            base_p = next((k for k, o in enumerate(ps.objects) if o.id == base), None)
+            pred_on[t_i] = pv.get(base_p) if base_p is not None else None
+        index = {t.instance: k for k, t in enumerate(true_objs)}
+        true_on = {k: (index[t.on] if t.on is not None else None) for k, t in enumerate(true_objs)}
+        for a in range(len(true_objs)):
+            for b in range(a + 1, len(true_objs)):
+                c.rel_pairs += 1
+                truth = 0 if true_on[a] == b else 1 if true_on[b] == a else 2
+                if a in pred_on and b in pred_on:
+                    got = 0 if pred_on[a] == b else 1 if pred_on[b] == a else 2
+                    if got == truth:
+                        c.rel_right += 1
+                        continue
+                if truth != 2 or (a in pred_on and b in pred_on):
+                    ok = False
+                    why.append(f"{view}: relation {true_objs[a].instance}/{true_objs[b].instance}")
+        c.edges_true += sum(1 for v in true_on.values() if v is not None)
+        c.edges_pred += sum(1 for o in ps.objects if o.view(view).on is not None)
+        c.edges_right += sum(1 for k, v in pred_on.items() if v is not None and v == true_on[k])
+    # matching
+    twins = _twins(rec)
+    c.identical += sum(1 for v in twins.values() if v)
+    t_of_init = {p: rec.initial.objects[t].instance for p, t in pairing["initial"].items()}
+    t_of_targ = {p: rec.target.objects[t].instance for p, t in pairing["target"].items()}
+    by_inst = {inst: p for p, inst in t_of_init.items()}
+    for o in rec.initial.objects:
+        c.instances += 1
+        p = by_inst.get(o.instance)
+        got = t_of_targ.get(p) if p is not None else None
+        if got is not None and (got == o.instance or got in twins[o.instance]):
+            c.matched_right += 1
+        else:
+            ok = False
+            why.append(f"match: {o.instance} -> {got}")
+    if len(ps.objects) != len(rec.initial.objects):
+        ok = False
+    if ok:
+        c.scenes_right += 1
+    elif len(c.failures) < 40:
+        c.failures.append(f"{rec.name}: " + "; ".join(dict.fromkeys(why))[:300])
+    return ok
+
+
+def evaluate(
+    perceiver: Perceiver,
+    ds: Dataset,
+    limit: int | None = None,
+    log: Callable[[str], None] | None = None,
+) -> dict:
+    """Every figure of the module docstring over the data set's pairs."""
+    c = Counts()
+    n = len(ds) if limit is None else min(limit, len(ds))
+    t0 = time.perf_counter()
+    for k in range(n):
+        rec = ds.pair(k)
+        imgs = [read_image(rec.initial.image), read_image(rec.target.image)]
+        ps = perceiver.perceive(imgs[0], imgs[1], rec.initial.camera, rec.target.camera)
+        c.seconds.append(ps.timings["total"])
+        for st, v in ps.timings.items():
+            c.stage_seconds.setdefault(st, []).append(v)
+        score_pair(ps, rec, perceiver.p.classes, c)
+        if log and (k + 1) % 50 == 0:
+            log(f"  {k + 1}/{n} pairs ({time.perf_counter() - t0:.0f} s)")
+    return summarise(c, n, perceiver.p.classes)
+
+
+def summarise(c: Counts, n: int, classes: list[str]) -> dict:
+    prec = c.tp / max(1, c.tp + c.fp)
+    rec = c.tp / max(1, c.tp + c.fn)
+    f1 = 2 * prec * rec / max(1e-12, prec + rec)
+    err_cm = np.array(c.errors_m) * 100 if c.errors_m else np.array([np.nan])
+    out = {
+        "object_f1": round(f1, 5),
+        "class_accuracy": round(c.class_right / max(1, c.paired), 5),
+        "position_error_cm_median": round(float(np.median(err_cm)), 4),
+        "position_error_cm_p95": round(float(np.percentile(err_cm, 95)), 4),
+        "relation_accuracy": round(c.rel_right / max(1, c.rel_pairs), 5),
+        "matching_accuracy": round(c.matched_right / max(1, c.instances), 5),
+        "scene_accuracy": round(c.scenes_right / max(1, n), 5),
+        "seconds_per_pair": round(float(np.mean(c.seconds)) if c.seconds else 0.0, 4),
+        "pairs": n,
+        "details": {
+            "precision": round(prec, 5),
+            "recall": round(rec, 5),
+            "true_positives": c.tp,
+            "false_positives": c.fp,
+            "false_negatives": c.fn,
+            "hidden_objects": c.hidden,
+            "relation_pairs": c.rel_pairs,
+            "stack_edges_true": c.edges_true,
+            "stack_edges_perceived": c.edges_pred,
+            "stack_edges_right": c.edges_right,
+            "instances": c.instances,
+            "identical_looking_instances": c.identical,
+            "scenes_right": c.scenes_right,
+            "seconds_per_pair_p95": round(float(np.percentile(c.seconds, 95)), 4)
+            if c.seconds
+            else 0.0,
+            "stage_seconds_mean": {
+                k: round(float(np.mean(v)), 4) for k, v in c.stage_seconds.items()
+            },
+            "failures": c.failures,
+        },
+        "confusion": {
+            "classes": classes,
+            "counts": [[t, p, k] for (t, p), k in sorted(c.confusion.items())],
+        },
+    }
+    return out
+
+
+def json_figures(result: dict) -> dict:
+    """The one-line ``--json`` object."""
+    return {k: result[k] for k in JSON_KEYS}
+
+
+# ----------------------------------------------------------------------------- report
+
+
+def confusion_figure(result: dict, path: Path) -> Path:
+    """The confusion matrix as a PNG (matplotlib imported here, only when asked for)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    classes = list(result["confusion"]["classes"])
+    rows = classes + ["background"]
+    cols = classes + ["missed"]
+    m = np.zeros((len(rows), len(cols)), int)
+    for t, p, k in result["confusion"]["counts"]:
+        m[rows.index(t), cols.index(p)] += k
+    fig, ax = plt.subplots(figsize=(8, 7), dpi=110)
+    shown = np.log1p(m)
+    ax.imshow(shown, cmap="Blues")
+    ax.set_xticks(range(len(cols)), cols, rotation=60, ha="right")
+    ax.set_yticks(range(len(rows)), rows)
+    ax.set_xlabel("perceived")
+    ax.set_ylabel("true")
+    for i in range(len(rows)):
+        for j in range(len(cols)):
+            if m[i, j]:
+                ax.text(
+                    j,
+                    i,
+                    str(m[i, j]),
+                    ha="center",
+                    va="center",
+                    fontsize=7,
+                    color="white" if shown[i, j] > shown.max() / 2 else "black",
+                )
+    ax.set_title("Detections per image (true class vs perceived)")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def _meets(key: str, value: float) -> str:
+    if key not in TARGETS:
+        return ""
+    op, ref = TARGETS[key]
+    ok = value >= ref if op == ">=" else value <= ref
+    return "yes" if ok else "**no**"
+
+
+def write_report(
+    result: dict,
+    out: str | Path,
+    title: str,
+    data_info: dict,
+    weights_info: dict,
+    figure: bool = True,
+) -> Path:
+    """``report.md`` (+ ``confusion.png`` and ``result.json``) under ``out``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "result.json").write_text(json.dumps(result, indent=1) + "\n")
+    fig_line = ""
+    if figure:
+        try:
+            confusion_figure(result, out / "confusion.png")
+            fig_line = "\n![confusion matrix](confusion.png)\n"
+        except ImportError:
+            fig_line = "\n(matplotlib is not installed: no confusion figure)\n"
+    d = result["details"]
+    lines = [
+        f"# {title}",
+        "",
+        f"Data: `{data_info.get('root')}` ({result['pairs']} pairs, seed {data_info.get('seed')}, "
+        f"jitter {data_info.get('jitter')!r}). Weights: `{weights_info.get('file')}` "
+        f"(sha256 {str(weights_info.get('sha256', ''))[:12]}..., trained on data seed "
+        f"{weights_info.get('data', {}).get('seed')}).",
+        "",
+        "| figure | measured | target | met | paper |",
+        "|---|---|---|---|---|",
+    ]
+    for key in JSON_KEYS[:-1]:
+        tgt = TARGETS.get(key)
+        tgt_s = f"{tgt[0]} {tgt[1]}" if tgt else ""
+        lines.append(
+            f"| {key} | {result[key]} | {tgt_s} | {_meets(key, result[key])} | "
+            f"{PAPER.get(key, '')} |"
+        )
+    lines += [
+        "",
+        f"Detections: precision {d['precision']}, recall {d['recall']} "
+        f"({d['true_positives']} right, {d['false_positives']} wrong, "
+        f"{d['false_negatives']} missed); {d['hidden_objects']} true objects had no visible "
+        "pixel (left out of F1, still needed for scene accuracy).",
+        f"Stacking: {d['stack_edges_right']} of {d['stack_edges_true']} true 'on' relations "
+        f"found, {d['stack_edges_perceived']} perceived; relation accuracy counts all "
+        f"{d['relation_pairs']} object pairs.",
+        f"Matching: {d['instances']} instances; {d['identical_looking_instances']} looked "
+        "identical to another of the pair (same class and colour), where either match counts.",
+        f"Time per pair (mean over pairs, 2 CPU threads): {result['seconds_per_pair']} s, "
+        f"95th percentile {d['seconds_per_pair_p95']} s; by stage "
+        + ", ".join(f"{k} {v} s" for k, v in d["stage_seconds_mean"].items())
+        + ".",
+        fig_line,
+    ]
+    if d["failures"]:
+        lines += ["## Pairs not perceived exactly (first 40)", ""]
+        lines += [f"- {f}" for f in d["failures"]]
+    (out / "report.md").write_text("\n".join(lines) + "\n")
+    return out / "report.md"
