@@ -262,7 +262,8 @@ def train_relation(p: Perception, data: Loaded, cfg: TrainConfig, log: Log = pri
         loss.backward()
         opt.step()
         acc = float((logits.argmax(1) == yt).float().mean())
-        run_loss = float(loss) if run_loss is None else 0.98 * run_loss + 0.02 * float(loss)
+        lv = loss.item()
+        run_loss = lv if run_loss is None else 0.98 * run_loss + 0.02 * lv
         run_acc = acc if run_acc is None else 0.98 * run_acc + 0.02 * acc
         if (step + 1) % 100 == 0 or step + 1 == cfg.rel_steps:
             log(

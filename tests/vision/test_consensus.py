@@ -1,0 +1,102 @@
+"""Consensus and matching on constructed detections: duplicates, count mismatches,
+confusable classes, and colour deciding between instances of one class."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from planning.catalogue import default_catalogue
+from vision.consensus import cost_matrix, reconcile
+from vision.decode import Detection, decode, suppress_cross_group
+from vision.detector import REG_CHANNELS, STRIDE
+from vision.preprocess import plan_resize
+from vision.weights import catalogue_layout
+
+
+def det(cls: str, score: float, at: tuple[float, float], half: float = 10.0, **other) -> Detection:
+    scores = {cls: score, **other}
+    box = (at[0] - half, at[1] - half, at[0] + half, at[1] + half)
+    return Detection(cls, score, scores, at, box, box)
+
+
+def test_cross_group_duplicate_is_one_object() -> None:
+    a = det("apple", 0.9, (50, 50))
+    b = det("paper-cup", 0.4, (51, 50))
+    kept = suppress_cross_group([a, b], 0.7)
+    assert len(kept) == 1 and kept[0].cls == "apple"
+    assert set(kept[0].class_scores) == {"apple", "paper-cup"}
+    # a stack (a small object on a large one) is two objects
+    big = det("basket", 0.9, (50, 50), half=40)
+    assert len(suppress_cross_group([a, big], 0.7)) == 2
+
+
+def test_decode_merges_confusable_classes_and_reads_the_group_map() -> None:
+    classes, groups, class_groups = catalogue_layout(default_catalogue())
+    gidx = [groups.index(g) for g in class_groups]
+    rs = plan_resize(64, 64, 64)
+    heat = torch.full((12, 16, 16), -9.0)
+    mug, bowl = classes.index("mug"), classes.index("bowl")
+    heat[bowl, 5, 7] = 3.0  # a bowl ...
+    heat[mug, 5, 7] = 0.0  # ... the mug channel half agrees at the same cell
+    heat[mug, 5, 8] = -0.5  # and a weaker neighbouring mug peak (one object, not two)
+    reg = torch.zeros((4, REG_CHANNELS, 16, 16))
+    g = gidx[bowl]
+    reg[g, :, 5, 7] = torch.tensor([0.5, 0.25, 2, 2, 2, 2, 1, 1, 1, 1])
+    dets = decode(heat, reg, rs, classes, gidx, threshold=0.1)
+    assert len(dets) == 1
+    d = dets[0]
+    assert d.cls == "bowl" and abs(d.class_scores["mug"] - 0.5) < 1e-6
+    assert np.allclose(d.point, ((7 + 0.5) * STRIDE, (5 + 0.25) * STRIDE))
+    assert np.allclose(d.box_full, (d.point[0] - 8, d.point[1] - 8, d.point[0] + 8,
+                                    d.point[1] + 8))
+
+
+def test_count_mismatch_drops_the_unpartnered_detection() -> None:
+    a = [det("bowl", 0.95, (50, 50)), det("fork", 0.9, (100, 40)), det("mug", 0.6, (10, 10))]
+    b = [det("fork", 0.92, (30, 70)), det("bowl", 0.9, (80, 80))]
+    cons = reconcile(a, b, cost_matrix(a, b))
+    got = sorted((m.cls, m.initial, m.target) for m in cons.objects)
+    assert got == [("bowl", 0, 1), ("fork", 1, 0)]
+    assert cons.dropped_initial == (2,) and cons.dropped_target == ()
+
+
+def test_faint_detection_is_confirmed_by_the_other_image() -> None:
+    a = [det("knife", 0.12, (50, 50))]
+    b = [det("knife", 0.9, (60, 50))]
+    cons = reconcile(a, b, cost_matrix(a, b), threshold=0.3)
+    assert len(cons.objects) == 1
+    # two faint ones are not an object
+    b = [det("knife", 0.15, (60, 50))]
+    assert reconcile(a, b, cost_matrix(a, b), threshold=0.3).objects == ()
+
+
+def test_confusable_classes_share_a_vote() -> None:
+    a = [det("apple", 0.8, (50, 50), pear=0.2)]
+    b = [det("pear", 0.55, (70, 50), apple=0.45)]
+    cons = reconcile(a, b, cost_matrix(a, b))
+    assert len(cons.objects) == 1
+    m = cons.objects[0]
+    assert m.cls == "apple" and abs(sum(m.class_scores.values()) - 1) < 1e-9
+    # classes never confused with each other are never paired
+    c = [det("basket", 0.9, (70, 50))]
+    assert reconcile(a, c, cost_matrix(a, c)).objects == ()
+
+
+def test_colour_decides_between_instances_of_one_class() -> None:
+    a = [det("bowl", 0.9, (50, 50)), det("bowl", 0.9, (150, 50))]
+    b = [det("bowl", 0.9, (50, 50)), det("bowl", 0.9, (150, 50))]
+    red, blue = np.array([50.0, 60.0, 40.0]), np.array([40.0, 10.0, -50.0])
+    # positions say "stay", colours say "swapped": colour wins
+    cost = cost_matrix(a, b, np.stack([red, blue]), np.stack([blue, red]),
+                       np.array([[0.2, 0.2], [0.8, 0.2]]), np.array([[0.2, 0.2], [0.8, 0.2]]))
+    cons = reconcile(a, b, cost)
+    assert sorted((m.initial, m.target) for m in cons.objects) == [(0, 1), (1, 0)]
+    assert all(m.match_confidence > 0.99 for m in cons.objects)
+    # identical colours: the table distance decides, and the match is flagged as unsure
+    same = np.stack([red, red])
+    cost = cost_matrix(a, b, same, same, np.array([[0.2, 0.2], [0.8, 0.2]]),
+                       np.array([[0.8, 0.2], [0.2, 0.2]]))
+    cons = reconcile(a, b, cost)
+    assert sorted((m.initial, m.target) for m in cons.objects) == [(0, 1), (1, 0)]
+    assert all(m.match_confidence < 0.7 for m in cons.objects)
