@@ -39,6 +39,7 @@ class TrainConfig:
     relation_batch: int = 64
     threads: int = 2
     crop_variants: int = 2
+    crop: int = 192  # detector trains on random square windows of the input (0: whole)
 
     @property
     def rel_steps(self) -> int:
@@ -203,7 +204,7 @@ def train_detector(p: Perception, data: Loaded, cfg: TrainConfig, log: Log = pri
     for step in range(cfg.steps):
         for g in opt.param_groups:
             g["lr"] = _lr(step, cfg.steps, cfg.lr, warmup)
-        x, heat, reg, mask = _batch(rng, data, p, cfg.batch)
+        x, heat, reg, mask = _batch(rng, data, p, cfg.batch, cfg.crop)
         hl, rp = net(x)
         loss, parts = detector_loss(hl, rp, heat, reg, mask)
         opt.zero_grad()
@@ -306,6 +307,7 @@ def train(
         "lr": cfg.lr,
         "seed": cfg.seed,
         "threads": cfg.threads,
+        "crop": cfg.crop,
         "images": len(samples),
         "final_detector_loss": det,
         "final_relation": rel,
