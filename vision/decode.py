@@ -108,12 +108,26 @@ def decode(
                 tuple(float(v) for v in _ordered(full)),  # type: ignore[arg-type]
                 tuple(float(v) for v in _ordered(vis)),  # type: ignore[arg-type]
             )
-            # within a group, two peaks with heavily overlapping boxes are one object
-            if any(box_iou(det.box_full, o.box_full) > 0.5 for o in group_dets):
+            # within a group, two peaks are one object when their boxes overlap heavily
+            # or one's centre lies in the core of the other's box (objects of one group
+            # never stack, so their centres are never that close)
+            if any(
+                box_iou(det.box_full, o.box_full) > 0.5
+                or _in_core(det.point, o.box_visible)
+                or _in_core(o.point, det.box_visible)
+                for o in group_dets
+            ):
                 continue
             group_dets.append(det)
         out += group_dets
     return suppress_cross_group(out, cross_group_iou)
+
+
+def _in_core(p: tuple[float, float], box: Box, share: float = 0.5) -> bool:
+    """True when ``p`` lies in ``box`` shrunk about its centre to ``share`` of its size."""
+    cx, cy = (box[0] + box[2]) / 2, (box[1] + box[3]) / 2
+    hw, hh = (box[2] - box[0]) * share / 2, (box[3] - box[1]) * share / 2
+    return abs(p[0] - cx) <= hw and abs(p[1] - cy) <= hh
 
 
 def _ordered(b: np.ndarray) -> np.ndarray:

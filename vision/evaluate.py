@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from vision.appearance import descriptors
+from vision.appearance import colour_distance, descriptors
 from vision.data import Dataset, ImageLabels, PairRecord
 from vision.decode import Detection, box_iou
 from vision.perceived import PerceivedScene
@@ -39,7 +39,7 @@ from vision.preprocess import read_image
 
 IOU = 0.5
 POSITION_TOLERANCE = 0.01  # m, for scene accuracy
-IDENTICAL_LAB = 4.0  # measured colours closer than this (Lab units) look identical
+IDENTICAL = 0.3  # measured colour costs below this (vision.appearance) look identical
 TARGETS = {
     "object_f1": (">=", 0.995),
     "relation_accuracy": (">=", 0.995),
@@ -108,7 +108,7 @@ def _twins(rec: PairRecord) -> dict[str, set[str]]:
     objs = rec.initial.objects
     if all(o.colour is not None for o in objs):
         colour = {o.instance: np.array(o.colour, float) for o in objs}
-        same = 0.5
+        same, measured = 0.5, False
     else:
         img = read_image(rec.initial.image)
         vis = [o for o in objs if o.box_visible is not None]
@@ -118,15 +118,21 @@ def _twins(rec: PairRecord) -> dict[str, set[str]]:
         ]
         d = descriptors(img, fake)
         colour = {o.instance: d[k] for k, o in enumerate(vis)}
-        same = IDENTICAL_LAB
+        same, measured = IDENTICAL, True
     out: dict[str, set[str]] = {o.instance: set() for o in objs}
     for a in objs:
         for b in objs:
             if a is b or a.cls != b.cls or a.instance not in colour or b.instance not in colour:
                 continue
-            if np.linalg.norm(colour[a.instance] - colour[b.instance]) < same:
+            if _colour_gap(colour[a.instance], colour[b.instance], measured) < same:
                 out[a.instance].add(b.instance)
     return out
+
+
+def _colour_gap(a: np.ndarray, b: np.ndarray, measured: bool) -> float:
+    if measured:
+        return float(colour_distance(a[None], b[None])[0, 0])
+    return float(np.abs(a - b).max())
 
 
 def _relation(on_a: str | None, on_b: str | None, a: str, b: str) -> int:

@@ -1,8 +1,10 @@
 """Pixels to table metres at each object's own height.
 
 An object's top centre is at ``top_z`` above the table: its class's height over the
-height it stands at (0 on the table, else its base's bottom plus the base's ``rest``,
-the height at which a child rests, from the catalogue). The detector points at that
+height it stands at: 0 on the table; inside a container it fits in (its footprint
+within the container's, less the walls and some play) the base's bottom plus the
+base's ``rest``; otherwise (a spoon across a mug) it lies across the rim, at the
+base's full height. The same rule as the stand-in's (``docs/architecture.md``). The detector points at that
 top centre, so ``PinholeCamera.pixel_to_table`` at ``top_z`` gives the object's own
 footprint centre; a tall pot's rim is not at table height.
 """
@@ -13,6 +15,19 @@ import numpy as np
 
 from planning.camera import PinholeCamera
 from planning.catalogue import Catalogue
+
+WALL = 0.006  # m, a container's wall
+FIT_MARGIN = 0.004  # m of play a child needs to drop inside
+
+
+def support_height(catalogue: Catalogue, child: str, base: str) -> float:
+    """Height above the base's bottom at which a child of class ``child`` rests (bases
+    are square, so the turn of either does not matter)."""
+    b = catalogue.get(base)
+    if b.rest >= b.height - 1e-9:
+        return b.height  # not a container: on its top
+    room = min(b.footprint) - 2 * WALL - FIT_MARGIN
+    return b.rest if max(catalogue.get(child).footprint) <= room else b.height
 
 
 def heights(
@@ -29,7 +44,7 @@ def heights(
         if base is None or depth > n:
             z = 0.0
         else:
-            z = bottom_of(base, depth + 1) + catalogue.get(classes[base]).rest
+            z = bottom_of(base, depth + 1) + support_height(catalogue, classes[i], classes[base])
         bottom[i] = z
         return z
 

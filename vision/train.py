@@ -36,7 +36,7 @@ class TrainConfig:
     batch: int = 8
     lr: float = 2e-3
     relation_steps: int | None = None
-    relation_batch: int = 64
+    relation_batch: int = 32
     threads: int = 2
     crop_variants: int = 2
     crop: int = 192  # detector trains on random square windows of the input (0: whole)
@@ -164,7 +164,25 @@ def _photometric(rng, x: np.ndarray) -> np.ndarray:
     return np.clip(x, 0, 1).astype(np.float32)
 
 
-def _batch(rng, data: Loaded, p: Perception, size: int):
+def _window(rng, img: np.ndarray, objs: list, crop: int) -> tuple[np.ndarray, list]:
+    """A random ``crop`` x ``crop`` window (the network is fully convolutional, so it
+    learns from parts of images as well as from wholes, at a fraction of the cost)."""
+    h, w = img.shape[:2]
+    if crop <= 0 or crop >= min(h, w):
+        return img, objs
+    x0 = int(rng.integers(0, w - crop + 1))
+    y0 = int(rng.integers(0, h - crop + 1))
+    shift2 = np.array([x0, y0], float)
+    shift4 = np.array([x0, y0, x0, y0], float)
+    out = []
+    for label, group, pt, full, vis in objs:
+        q = pt - shift2
+        if 0 <= q[0] < crop and 0 <= q[1] < crop:
+            out.append((label, group, q, full - shift4, vis - shift4))
+    return np.ascontiguousarray(img[y0 : y0 + crop, x0 : x0 + crop]), out
+
+
+def _batch(rng, data: Loaded, p: Perception, size: int, crop: int = 0):
     idx = rng.integers(0, len(data.images), size)
     xs, heats, regs, masks = [], [], [], []
     square = data.images.shape[1] == data.images.shape[2]
@@ -175,6 +193,7 @@ def _batch(rng, data: Loaded, p: Perception, size: int):
             int(rng.integers(0, 4)) if square else 0,
             bool(rng.random() < 0.5),
         )
+        img, objs = _window(rng, img, objs, crop)
         x = _photometric(rng, img.transpose(2, 0, 1).astype(np.float32) / 255.0)
         hh, ww = x.shape[1] // STRIDE, x.shape[2] // STRIDE
         h, r, m = encode(objs, len(p.classes), len(p.groups), (hh, ww))

@@ -48,8 +48,7 @@ def test_decode_merges_confusable_classes_and_reads_the_group_map() -> None:
     d = dets[0]
     assert d.cls == "bowl" and abs(d.class_scores["mug"] - 0.5) < 1e-6
     assert np.allclose(d.point, ((7 + 0.5) * STRIDE, (5 + 0.25) * STRIDE))
-    assert np.allclose(d.box_full, (d.point[0] - 8, d.point[1] - 8, d.point[0] + 8,
-                                    d.point[1] + 8))
+    assert np.allclose(d.box_full, (d.point[0] - 8, d.point[1] - 8, d.point[0] + 8, d.point[1] + 8))
 
 
 def test_count_mismatch_drops_the_unpartnered_detection() -> None:
@@ -88,15 +87,22 @@ def test_colour_decides_between_instances_of_one_class() -> None:
     b = [det("bowl", 0.9, (50, 50)), det("bowl", 0.9, (150, 50))]
     red, blue = np.array([50.0, 60.0, 40.0]), np.array([40.0, 10.0, -50.0])
     # positions say "stay", colours say "swapped": colour wins
-    cost = cost_matrix(a, b, np.stack([red, blue]), np.stack([blue, red]),
-                       np.array([[0.2, 0.2], [0.8, 0.2]]), np.array([[0.2, 0.2], [0.8, 0.2]]))
+    cost = cost_matrix(
+        a,
+        b,
+        np.stack([red, blue]),
+        np.stack([blue, red]),
+        np.array([[0.2, 0.2], [0.8, 0.2]]),
+        np.array([[0.2, 0.2], [0.8, 0.2]]),
+    )
     cons = reconcile(a, b, cost)
     assert sorted((m.initial, m.target) for m in cons.objects) == [(0, 1), (1, 0)]
     assert all(m.match_confidence > 0.99 for m in cons.objects)
     # identical colours: the table distance decides, and the match is flagged as unsure
     same = np.stack([red, red])
-    cost = cost_matrix(a, b, same, same, np.array([[0.2, 0.2], [0.8, 0.2]]),
-                       np.array([[0.8, 0.2], [0.2, 0.2]]))
+    cost = cost_matrix(
+        a, b, same, same, np.array([[0.2, 0.2], [0.8, 0.2]]), np.array([[0.8, 0.2], [0.2, 0.2]])
+    )
     cons = reconcile(a, b, cost)
     assert sorted((m.initial, m.target) for m in cons.objects) == [(0, 1), (1, 0)]
     assert all(m.match_confidence < 0.7 for m in cons.objects)

@@ -69,8 +69,9 @@ def test_yolo_round_trip(data, tmp_path) -> None:
             assert max(abs(a - b) for a, b in zip(g.box_visible, w.box_visible)) < 0.01
             assert max(abs(a - b) for a, b in zip(g.point, w.point)) < 0.01
         kept = [k for k, o in enumerate(want.objects) if o.box_visible is not None]
-        want_rel = {(kept.index(c), kept.index(b)) for c, b in want.relations
-                    if c in kept and b in kept}
+        want_rel = {
+            (kept.index(c), kept.index(b)) for c, b in want.relations if c in kept and b in kept
+        }
         assert set(got.relations) == want_rel
 
 
@@ -95,10 +96,18 @@ def _view(xy, on=None):
 
 def test_perceived_scene_to_planner_scene() -> None:
     objs = [
-        PerceivedObject("box-1", "box", {"box": 1.0}, (0.23, 0.23), _view((0.3, 0.3)),
-                        _view((0.7, 0.7)), 0.99),
-        PerceivedObject("fork-1", "fork", {"fork": 1.0}, (0.17, 0.03), _view((0.31, 0.3), "box-1"),
-                        _view((0.2, 0.8)), 0.99),
+        PerceivedObject(
+            "box-1", "box", {"box": 1.0}, (0.23, 0.23), _view((0.3, 0.3)), _view((0.7, 0.7)), 0.99
+        ),
+        PerceivedObject(
+            "fork-1",
+            "fork",
+            {"fork": 1.0},
+            (0.17, 0.03),
+            _view((0.31, 0.3), "box-1"),
+            _view((0.2, 0.8)),
+            0.99,
+        ),
     ]
     scene = PerceivedScene(objs).to_scene((1.0, 1.0))
     assert check_scene(scene) == []

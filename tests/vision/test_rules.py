@@ -40,8 +40,12 @@ def test_a_three_level_stack_and_its_heights() -> None:
     assert st.on == (1, 2, None)
     bottom, top = heights(classes, list(st.on), cat)
     basket, bowl, fork = (cat.get(c) for c in ("basket", "bowl", "fork"))
-    assert bottom[1] == basket.rest and bottom[0] == basket.rest + bowl.rest
-    assert np.isclose(top[0], basket.rest + bowl.rest + fork.height)
+    # the bowl fits inside the basket; the 17 cm fork does not fit inside the 15 cm
+    # bowl, so it lies across the rim
+    assert bottom[1] == basket.rest and np.isclose(bottom[0], basket.rest + bowl.height)
+    assert np.isclose(top[0], basket.rest + bowl.height + fork.height)
+    _, top = heights(["apple", "bowl"], [1, None], cat)
+    assert np.isclose(top[0], bowl.rest + cat.get("apple").height)
     assert root_of(list(st.on), 0) == 2
 
 

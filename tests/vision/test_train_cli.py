@@ -20,13 +20,35 @@ def data(tmp_path_factory):
 
 
 def test_init_fine_tuning_on_yolo_export(data, tmp_path, capsys) -> None:
-    init = save_weights(new_perception(input_size=96, detector_width=8, relation_width=8),
-                        tmp_path / "init.pt", {"data": {"seed": None}})
+    init = save_weights(
+        new_perception(input_size=96, detector_width=8, relation_width=8),
+        tmp_path / "init.pt",
+        {"data": {"seed": None}},
+    )
     assert main(["vision", "export-yolo", "--data", str(data), "-o", str(tmp_path / "y")]) == 0
     before = load_weights(init).detector.state_dict()
-    rc = main(["vision", "train", "--data", str(tmp_path / "y"), "--init", str(init),
-               "--steps", "3", "--relation-steps", "2", "--batch", "2", "--seed", "5",
-               "--threads", "1", "-o", str(tmp_path / "tuned.pt")])
+    rc = main(
+        [
+            "vision",
+            "train",
+            "--data",
+            str(tmp_path / "y"),
+            "--init",
+            str(init),
+            "--steps",
+            "3",
+            "--relation-steps",
+            "2",
+            "--batch",
+            "2",
+            "--seed",
+            "5",
+            "--threads",
+            "1",
+            "-o",
+            str(tmp_path / "tuned.pt"),
+        ]
+    )
     assert rc == 0
     tuned = load_weights(tmp_path / "tuned.pt")
     side = tuned.sidecar
@@ -40,13 +62,46 @@ def test_init_fine_tuning_on_yolo_export(data, tmp_path, capsys) -> None:
 
 def test_train_and_eval_from_a_data_folder(data, tmp_path, capsys) -> None:
     out = tmp_path / "w.pt"
-    rc = main(["vision", "train", "--data", str(data), "--steps", "2", "--relation-steps", "2",
-               "--batch", "2", "--input-size", "64", "--threads", "1", "-o", str(out)])
+    rc = main(
+        [
+            "vision",
+            "train",
+            "--data",
+            str(data),
+            "--steps",
+            "2",
+            "--relation-steps",
+            "2",
+            "--batch",
+            "2",
+            "--input-size",
+            "64",
+            "--threads",
+            "1",
+            "-o",
+            str(out),
+        ]
+    )
     assert rc == 0
     assert load_weights(out).sidecar["data"]["seed"] == 21
     capsys.readouterr()
-    rc = main(["vision", "eval", "--data", str(data), "--weights", str(out), "--out",
-               str(tmp_path / "rep"), "--json", "--limit", "2", "--threads", "1"])
+    rc = main(
+        [
+            "vision",
+            "eval",
+            "--data",
+            str(data),
+            "--weights",
+            str(out),
+            "--out",
+            str(tmp_path / "rep"),
+            "--json",
+            "--limit",
+            "2",
+            "--threads",
+            "1",
+        ]
+    )
     assert rc == 0
     figures = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert figures["pairs"] == 2 and set(figures) >= {"object_f1", "scene_accuracy"}
@@ -54,11 +109,37 @@ def test_train_and_eval_from_a_data_folder(data, tmp_path, capsys) -> None:
 
 
 def test_bad_inputs_are_one_line(tmp_path, capsys) -> None:
-    assert main(["vision", "train", "--data", str(tmp_path / "no"), "--steps", "1", "-o",
-                 str(tmp_path / "w.pt")]) == 2
+    assert (
+        main(
+            [
+                "vision",
+                "train",
+                "--data",
+                str(tmp_path / "no"),
+                "--steps",
+                "1",
+                "-o",
+                str(tmp_path / "w.pt"),
+            ]
+        )
+        == 2
+    )
     assert "no such data folder" in capsys.readouterr().err
     (tmp_path / "bad.pt").write_bytes(b"junk")
-    assert main(["vision", "eval", "--data", str(tmp_path), "--weights",
-                 str(tmp_path / "bad.pt"), "--out", str(tmp_path / "r")]) == 2
+    assert (
+        main(
+            [
+                "vision",
+                "eval",
+                "--data",
+                str(tmp_path),
+                "--weights",
+                str(tmp_path / "bad.pt"),
+                "--out",
+                str(tmp_path / "r"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "bad.json: missing sidecar" in err and "Traceback" not in err
