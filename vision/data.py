@@ -257,7 +257,12 @@ class Dataset:
             raw=data,
         )
         pairs = self.root / "pairs"
-        self.folders = sorted(p for p in pairs.iterdir() if p.is_dir()) if pairs.is_dir() else []
+        # pair folders are named by their index; a half-written one carries a suffix
+        self.folders = (
+            sorted(p for p in pairs.iterdir() if p.is_dir() and p.name.isdigit())
+            if pairs.is_dir()
+            else []
+        )
         if not self.folders:
             raise DatasetError(f"{pairs}: no scene pairs (expected pairs/000000/ ...)")
 

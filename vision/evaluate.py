@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import torch
 from scipy.optimize import linear_sum_assignment
 
 from vision.appearance import colour_distance, descriptors
@@ -294,6 +295,7 @@ def summarise(c: Counts, n: int, classes: list[str]) -> dict:
                 k: round(float(np.mean(v)), 4) for k, v in c.stage_seconds.items()
             },
             "failures": c.failures,
+            "threads": torch.get_num_threads(),
         },
         "confusion": {
             "classes": classes,
@@ -408,7 +410,8 @@ def write_report(
         f"{d['relation_pairs']} object pairs.",
         f"Matching: {d['instances']} instances; {d['identical_looking_instances']} looked "
         "identical to another of the pair (same class and colour), where either match counts.",
-        f"Time per pair (mean over pairs, 2 CPU threads): {result['seconds_per_pair']} s, "
+        f"Time per pair (mean over pairs, {d.get('threads', '?')} CPU thread(s), image files "
+        f"already read): {result['seconds_per_pair']} s, "
         f"95th percentile {d['seconds_per_pair_p95']} s; by stage "
         + ", ".join(f"{k} {v} s" for k, v in d["stage_seconds_mean"].items())
         + ".",
