@@ -368,6 +368,7 @@ def write_report(
     data_info: dict,
     weights_info: dict,
     figure: bool = True,
+    commands: list[str] | None = None,
 ) -> Path:
     """``report.md`` (+ ``confusion.png`` and ``result.json``) under ``out``."""
     out = Path(out)
@@ -417,6 +418,8 @@ def write_report(
         + ".",
         fig_line,
     ]
+    if commands:
+        lines += ["## Commands behind these figures", "", "```"] + list(commands) + ["```", ""]
     if d["failures"]:
         lines += ["## Pairs not perceived exactly (first 40)", ""]
         lines += [f"- {f}" for f in d["failures"]]

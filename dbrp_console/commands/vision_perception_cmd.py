@@ -36,8 +36,12 @@ def register_perception(vsub) -> None:
     t.add_argument("--lr", type=float, help="learning rate (default 2e-3, 5e-4 with --init)")
     t.add_argument("--input-size", type=int, default=320, help="network input long side, px")
     t.add_argument("--threads", type=int, default=2)
-    t.add_argument("--crop", type=int, default=192,
-                   help="detector trains on random windows of this many input px (0: whole)")
+    t.add_argument(
+        "--crop",
+        type=int,
+        default=192,
+        help="detector trains on random windows of this many input px (0: whole)",
+    )
     t.add_argument("--init", metavar="WEIGHTS", help="fine-tune these weights")
     t.add_argument("--limit", type=int, help="use only the first N pairs / images")
     t.add_argument("-o", "--output", required=True, metavar="WEIGHTS", help="output .pt file")
@@ -193,7 +197,8 @@ def eval_cmd(args) -> int:
     except _errors() as exc:
         return fail(str(exc))
     data_info = {"root": str(ds.root), "seed": ds.info.seed, "jitter": ds.info.jitter}
-    report = write_report(result, args.out, args.title, data_info, per.p.sidecar)
+    commands = _commands(per.p.sidecar, ds.info, " ".join(sys.argv[1:]))
+    report = write_report(result, args.out, args.title, data_info, per.p.sidecar, commands=commands)
     if args.record and per.p.path is not None:
         side = dict(per.p.sidecar)
         metrics = dict(side.get("metrics") or {})
@@ -209,6 +214,29 @@ def eval_cmd(args) -> int:
             print(f"{k:26s} {v}")
         print(f"report: {report}")
     return 0
+
+
+def _generate_line(seed, count, jitter, root) -> str:
+    j = f" --jitter {jitter}" if jitter and jitter != "none" else ""
+    return f"dbrp vision generate --count {count} --seed {seed}{j} -o {root}"
+
+
+def _commands(side: dict, info, eval_args: str) -> list[str]:
+    """The generate / train / eval commands behind a report, as far as the files say."""
+    out = []
+    data = side.get("data") or {}
+    if data.get("seed") is not None and data.get("format") == "dbrp-vision-data/1":
+        out.append("# training data")
+        out.append(
+            _generate_line(data["seed"], data.get("count"), data.get("jitter"), data.get("path"))
+        )
+    train = side.get("training") or {}
+    if train.get("command"):
+        out.append(f"{train['command']}   # {train.get('seconds', {}).get('total', '?')} s")
+    out.append("# evaluation data")
+    out.append(_generate_line(info.seed, info.count, info.jitter, info.root))
+    out.append(f"dbrp {eval_args}")
+    return out
 
 
 def detect_cmd(args) -> int:

@@ -106,3 +106,17 @@ def test_colour_decides_between_instances_of_one_class() -> None:
     cons = reconcile(a, b, cost)
     assert sorted((m.initial, m.target) for m in cons.objects) == [(0, 1), (1, 0)]
     assert all(m.match_confidence < 0.7 for m in cons.objects)
+
+
+def test_colour_descriptor_ignores_a_light_change_but_not_another_colour() -> None:
+    from vision.appearance import colour_distance, descriptors
+
+    img = np.full((80, 120, 3), (90, 120, 100), np.uint8)  # the table
+    img[20:40, 20:40] = (40, 40, 200)  # a red cup
+    img[20:40, 70:90] = (40, 60, 190)  # a slightly different red cup
+    dets = [det("paper-cup", 0.9, (30, 30)), det("paper-cup", 0.9, (80, 30))]
+    darker = (img.astype(float) * [0.85, 0.9, 0.88]).round().astype(np.uint8)  # gain, tint
+    a, b = descriptors(img, dets), descriptors(darker, dets)
+    cost = colour_distance(a, b)
+    assert cost[0, 0] < 0.3 and cost[1, 1] < 0.3
+    assert cost[0, 1] > 1.0 and cost[1, 0] > 1.0
