@@ -35,6 +35,7 @@ class Settings:
 
     candidate: float = 0.08
     keep: float = 0.3
+    flip: bool = True  # also run the mirrored image and average (test-time augmentation)
 
 
 class Perceiver:
@@ -61,23 +62,33 @@ class Perceiver:
 
     # ------------------------------------------------------------------ stages
     def detect(self, images: list[np.ndarray]) -> list[list[Detection]]:
-        """Detections per image (one forward pass for all)."""
-        prepared = [prepare(img, self.p.input_size) for img in images]
+        """Detections per image (one forward pass for all, mirrored copies included)."""
+        n = len(images)
+        batch = list(images)
+        if self.settings.flip:
+            batch += [np.ascontiguousarray(img[:, ::-1]) for img in images]
+        prepared = [prepare(img, self.p.input_size) for img in batch]
         shapes = {a.shape for a, _ in prepared}
         with torch.no_grad():
             if len(shapes) == 1:
                 x = torch.from_numpy(np.stack([a for a, _ in prepared]))
                 heat, reg = self.p.detector(x)
-                outs = [(heat[k], reg[k]) for k in range(len(images))]
+                outs = [(heat[k], reg[k]) for k in range(len(batch))]
             else:
                 outs = []
                 for a, _ in prepared:
                     h, r = self.p.detector(torch.from_numpy(a)[None])
                     outs.append((h[0], r[0]))
         groups = self.p.class_groups
-        return [
+        dets = [
             decode(h, r, rs, self.p.classes, groups, self.settings.candidate)
             for (h, r), (_, rs) in zip(outs, prepared)
+        ]
+        if not self.settings.flip:
+            return dets
+        return [
+            merge_readings(dets[k], [mirror(d, images[k].shape[1]) for d in dets[n + k]], self.cat)
+            for k in range(n)
         ]
 
     def match(
@@ -202,6 +213,72 @@ class Perceiver:
             dropped,
             (w, h),
         )
+
+
+def mirror(d: Detection, width: int) -> Detection:
+    """A detection in a left-right mirrored image, in the original image's pixels."""
+    w1 = width - 1
+    fx0, fy0, fx1, fy1 = d.box_full
+    vx0, vy0, vx1, vy1 = d.box_visible
+    return Detection(
+        d.cls,
+        d.score,
+        d.class_scores,
+        (w1 - d.point[0], d.point[1]),
+        (w1 - fx1, fy0, w1 - fx0, fy1),
+        (w1 - vx1, vy0, w1 - vx0, vy1),
+    )
+
+
+def merge_readings(a: list[Detection], b: list[Detection], cat: Catalogue) -> list[Detection]:
+    """Two readings of one image (direct and mirrored) averaged: detections of one group
+    whose points are close are one object; one seen in a single reading keeps half its
+    score (the other reading gave it none)."""
+    used: set[int] = set()
+    out: list[Detection] = []
+    group = {c: cat.get(c).group for d in a + b for c in d.class_scores}
+    for d in sorted(a, key=lambda x: -x.score):
+        side = min(d.box_visible[2] - d.box_visible[0], d.box_visible[3] - d.box_visible[1])
+        reach = max(3.0, 0.3 * side)
+        best, best_dist = None, reach
+        for k, e in enumerate(b):
+            if k in used or group[e.cls] != group[d.cls]:
+                continue
+            dist = float(np.hypot(e.point[0] - d.point[0], e.point[1] - d.point[1]))
+            if dist < best_dist:
+                best, best_dist = k, dist
+        if best is None:
+            out.append(_scaled(d, 0.5))
+            continue
+        used.add(best)
+        out.append(_average(d, b[best]))
+    out += [_scaled(e, 0.5) for k, e in enumerate(b) if k not in used]
+    return out
+
+
+def _scaled(d: Detection, f: float) -> Detection:
+    cs = {c: v * f for c, v in d.class_scores.items()}
+    return Detection(d.cls, d.score * f, cs, d.point, d.box_full, d.box_visible)
+
+
+def _average(d: Detection, e: Detection) -> Detection:
+    cs = {
+        c: (d.class_scores.get(c, 0.0) + e.class_scores.get(c, 0.0)) / 2
+        for c in d.class_scores.keys() | e.class_scores.keys()
+    }
+    best = max(cs, key=cs.__getitem__)
+
+    def mean(x, y):
+        return tuple((u + v) / 2 for u, v in zip(x, y))
+
+    return Detection(
+        best,
+        cs[best],
+        cs,
+        mean(d.point, e.point),
+        mean(d.box_full, e.box_full),
+        mean(d.box_visible, e.box_visible),
+    )
 
 
 def _ids(classes: list[str]) -> list[str]:

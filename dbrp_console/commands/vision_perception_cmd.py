@@ -181,12 +181,13 @@ def train_cmd(args) -> int:
 def eval_cmd(args) -> int:
     from vision.data import Dataset, check_classes
     from vision.evaluate import evaluate, json_figures, write_report
-    from vision.pipeline import Perceiver
+    from vision.pipeline import Perceiver, Settings
     from vision.weights import write_sidecar
 
     try:
         cat = load_catalogue(args.catalogue)
-        per = Perceiver.load(args.weights, cat, threads=args.threads)
+        settings = Settings(flip=not args.no_flip)
+        per = Perceiver.load(args.weights, cat, threads=args.threads, settings=settings)
         ds = Dataset(args.data)
         check_classes(ds.info.classes, per.p.classes, str(Path(args.data) / "dataset.json"))
     except _errors() as exc:

@@ -120,3 +120,17 @@ def test_colour_descriptor_ignores_a_light_change_but_not_another_colour() -> No
     cost = colour_distance(a, b)
     assert cost[0, 0] < 0.3 and cost[1, 1] < 0.3
     assert cost[0, 1] > 1.0 and cost[1, 0] > 1.0
+
+
+def test_mirrored_reading_is_averaged_back() -> None:
+    from vision.pipeline import merge_readings, mirror
+
+    cat = default_catalogue()
+    direct = [det("bowl", 0.8, (50.0, 40.0)), det("fork", 0.6, (10.0, 10.0))]
+    # the mirrored image of width 101 sees the bowl at x = 100 - 52 (2 px off) and no fork
+    seen = [mirror(det("bowl", 0.9, (48.0, 40.0)), 101)]
+    merged = merge_readings(direct, seen, cat)
+    bowl = next(d for d in merged if d.cls == "bowl")
+    assert np.allclose(bowl.point, (51.0, 40.0)) and abs(bowl.score - 0.85) < 1e-9
+    fork = next(d for d in merged if d.cls == "fork")
+    assert abs(fork.score - 0.3) < 1e-9
