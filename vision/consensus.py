@@ -32,6 +32,7 @@ UNMATCHED_COST = 12.0
 COLOUR_WEIGHT = 1.0  # the colour distance is already in nats (vision.appearance)
 DISTANCE_WEIGHT = 0.5  # per metre between box centres on the table
 CLASS_EPS = 1e-3
+ACROSS_CLASS_COST = -math.log(0.2)  # across groups, the classes must agree this well
 
 
 @dataclass(frozen=True)
@@ -126,11 +127,56 @@ def reconcile(
         )
         used_a.add(r)
         used_b.add(c)
+    left_a = [i for i in range(na) if i not in used_a and dets_a[i].score >= threshold / 2]
+    left_b = [j for j in range(nb) if j not in used_b and dets_b[j].score >= threshold / 2]
+    for r, c in _across_groups(dets_a, dets_b, cost, left_a, left_b):
+        a, b = dets_a[r], dets_b[c]
+        score = (a.score + b.score) / 2
+        if score < threshold:
+            continue
+        votes: dict[str, float] = {}
+        for d in (a, b):
+            for k, v in (d.other_scores | d.class_scores).items():
+                votes[k] = votes.get(k, 0.0) + v / 2
+        cls = max(votes, key=votes.__getitem__)
+        total = sum(votes.values()) or 1.0
+        objects.append(
+            MatchedObject(r, c, cls, {k: v / total for k, v in votes.items()}, score, 0.5)
+        )
+        used_a.add(r)
+        used_b.add(c)
     return Consensus(
         tuple(objects),
         tuple(i for i in range(na) if i not in used_a),
         tuple(j for j in range(nb) if j not in used_b),
     )
+
+
+def _across_groups(dets_a, dets_b, cost, left_a, left_b) -> list[tuple[int, int]]:
+    """Second chance for detections left without a partner: the two images may disagree
+    about the group (a box read as a bowl in one of them). Pair them on the classes of
+    all groups (each detection's heat for every class at its cell) plus the colour and
+    distance part of the first pass, with the same threshold for leaving one alone."""
+    if not left_a or not left_b:
+        return []
+    sub = np.zeros((len(left_a), len(left_b)))
+    for i, r in enumerate(left_a):
+        for j, c in enumerate(left_b):
+            a, b = dets_a[r], dets_b[c]
+            extra = cost[r, c] - class_cost(a, b)  # the colour and distance part
+            cls_cost = _full_class_cost(a, b)
+            sub[i, j] = (cls_cost if cls_cost < ACROSS_CLASS_COST else INCOMPATIBLE) + max(
+                0.0, extra
+            )
+    rows, cols = linear_sum_assignment(sub)
+    return [(left_a[i], left_b[j]) for i, j in zip(rows, cols) if sub[i, j] < UNMATCHED_COST]
+
+
+def _full_class_cost(a: Detection, b: Detection) -> float:
+    pa, pb = a.other_scores | a.class_scores, b.other_scores | b.class_scores
+    ta, tb = sum(pa.values()) or 1.0, sum(pb.values()) or 1.0
+    common = sum(pa[c] / ta * pb[c] / tb for c in pa.keys() & pb.keys())
+    return -math.log(common + CLASS_EPS) if common > 0 else INCOMPATIBLE
 
 
 def _margin(cost: np.ndarray, r: int, c: int) -> float:

@@ -8,7 +8,7 @@ classes, so one peak), and near-identical boxes from two groups are one object t
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -30,6 +30,11 @@ class Detection:
     point: tuple[float, float]
     box_full: Box
     box_visible: Box
+    # the heat of the classes of the other groups at the same cell, and what every
+    # group's map says there (point, full box, visible box): used only when the two
+    # images disagree about the group (a box seen as a bowl in one of them)
+    other_scores: dict[str, float] = field(default_factory=dict)
+    by_group: tuple = ()
 
     def probabilities(self) -> dict[str, float]:
         """Class scores normalised to sum to one."""
@@ -78,36 +83,16 @@ def decode(
         group_dets: list[Detection] = []
         for k in order.tolist():
             y, x = int(ys[k]), int(xs[k])
-            r = reg_np[g, :, y, x]
-            p = np.array([(x + r[0]) * STRIDE, (y + r[1]) * STRIDE])
-            full = np.array(
-                [
-                    p[0] - r[2] * STRIDE,
-                    p[1] - r[3] * STRIDE,
-                    p[0] + r[4] * STRIDE,
-                    p[1] + r[5] * STRIDE,
-                ]
-            )
-            vis = np.array(
-                [
-                    p[0] - r[6] * STRIDE,
-                    p[1] - r[7] * STRIDE,
-                    p[0] + r[8] * STRIDE,
-                    p[1] + r[9] * STRIDE,
-                ]
-            )
-            full, vis = resize.box_to_image(full), resize.box_to_image(vis)
-            pt = resize.to_image(p)
+            readings = tuple(_reading(reg_np[gg, :, y, x], x, y, resize) for gg in range(n_groups))
+            pt, full, vis = readings[g]
             cs = {classes[c]: float(heat_np[c, y, x]) for c in members}
+            others = {
+                classes[c]: float(heat_np[c, y, x])
+                for c in range(len(classes))
+                if class_groups[c] != g
+            }
             best = max(cs, key=cs.__getitem__)
-            det = Detection(
-                best,
-                cs[best],
-                cs,
-                (float(pt[0]), float(pt[1])),
-                tuple(float(v) for v in _ordered(full)),  # type: ignore[arg-type]
-                tuple(float(v) for v in _ordered(vis)),  # type: ignore[arg-type]
-            )
+            det = Detection(best, cs[best], cs, pt, full, vis, others, readings)
             # within a group, two peaks are one object when their boxes overlap heavily
             # or one's centre lies in the core of the other's box (objects of one group
             # never stack, so their centres are never that close)
@@ -121,6 +106,34 @@ def decode(
             group_dets.append(det)
         out += group_dets
     return suppress_cross_group(out, cross_group_iou)
+
+
+def _reading(r: np.ndarray, x: int, y: int, resize: Resize) -> tuple:
+    """One group map's reading at cell ``(x, y)``: (point, full box, visible box) in
+    image pixels."""
+    p = np.array([(x + r[0]) * STRIDE, (y + r[1]) * STRIDE])
+    full = np.array(
+        [p[0] - r[2] * STRIDE, p[1] - r[3] * STRIDE, p[0] + r[4] * STRIDE, p[1] + r[5] * STRIDE]
+    )
+    vis = np.array(
+        [p[0] - r[6] * STRIDE, p[1] - r[7] * STRIDE, p[0] + r[8] * STRIDE, p[1] + r[9] * STRIDE]
+    )
+    full, vis = resize.box_to_image(full), resize.box_to_image(vis)
+    pt = resize.to_image(p)
+    return (
+        (float(pt[0]), float(pt[1])),
+        tuple(float(v) for v in _ordered(full)),
+        tuple(float(v) for v in _ordered(vis)),
+    )
+
+
+def regroup(d: Detection, cls: str, group: int) -> Detection:
+    """The detection read from another group's map (after the two images voted for a
+    class of that group); unchanged when it has no reading for it."""
+    if group >= len(d.by_group):
+        return d
+    pt, full, vis = d.by_group[group]
+    return Detection(cls, d.score, d.class_scores, pt, full, vis, d.other_scores, d.by_group)
 
 
 def _in_core(p: tuple[float, float], box: Box, share: float = 0.5) -> bool:
@@ -147,5 +160,8 @@ def suppress_cross_group(dets: list[Detection], iou: float) -> list[Detection]:
         o = kept[twin]
         merged = dict(d.class_scores)
         merged.update(o.class_scores)
-        kept[twin] = Detection(o.cls, o.score, merged, o.point, o.box_full, o.box_visible)
+        others = {k: v for k, v in o.other_scores.items() if k not in merged}
+        kept[twin] = Detection(
+            o.cls, o.score, merged, o.point, o.box_full, o.box_visible, others, o.by_group
+        )
     return kept

@@ -85,3 +85,56 @@ def footprint_on_table(
     ex, ey = np.ptp(xy[:, 0]), np.ptp(xy[:, 1])
     long_x = ex >= ey
     return (max(a, b), min(a, b)) if long_x else (min(a, b), max(a, b))
+
+
+def box_of(
+    camera: PinholeCamera,
+    xy: np.ndarray,
+    footprint: tuple[float, float],
+    bottom_z: float,
+    top_z: float,
+) -> np.ndarray:
+    """The pixel box of an upright box-shaped object of ``footprint`` (along x, y)
+    standing at ``xy`` between ``bottom_z`` and ``top_z``."""
+    hx, hy = footprint[0] / 2, footprint[1] / 2
+    corners = np.array(
+        [
+            [xy[0] + sx * hx, xy[1] + sy * hy, z]
+            for sx in (-1, 1)
+            for sy in (-1, 1)
+            for z in (bottom_z, top_z)
+        ]
+    )
+    px = camera.project(corners)
+    return np.array([px[:, 0].min(), px[:, 1].min(), px[:, 0].max(), px[:, 1].max()])
+
+
+def position_from_box(
+    camera: PinholeCamera,
+    box: tuple[float, float, float, float],
+    footprint: tuple[float, float],
+    bottom_z: float,
+    top_z: float,
+    start: np.ndarray,
+    iterations: int = 4,
+) -> np.ndarray:
+    """The table position whose projected 3-D box best fits the detected full box (least
+    squares over its four sides, Gauss-Newton from ``start``): a second reading of an
+    object's position, from its outline rather than its centre."""
+    xy = np.asarray(start, float).copy()
+    target = np.asarray(box, float)
+    eps = 1e-3
+    for _ in range(iterations):
+        r = box_of(camera, xy, footprint, bottom_z, top_z) - target
+        J = np.stack(
+            [
+                (box_of(camera, xy + d, footprint, bottom_z, top_z) - target - r) / eps
+                for d in (np.array([eps, 0.0]), np.array([0.0, eps]))
+            ],
+            axis=1,
+        )
+        step, *_ = np.linalg.lstsq(J, -r, rcond=None)
+        xy = xy + step
+        if np.abs(step).max() < 1e-5:
+            break
+    return xy

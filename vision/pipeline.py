@@ -17,8 +17,14 @@ from planning.camera import PinholeCamera
 from planning.catalogue import Catalogue, default_catalogue
 from vision.appearance import descriptors
 from vision.consensus import Consensus, cost_matrix, reconcile
-from vision.decode import Detection, decode
-from vision.geometry import footprint_on_table, heights, root_of, table_positions
+from vision.decode import Detection, decode, regroup
+from vision.geometry import (
+    footprint_on_table,
+    heights,
+    position_from_box,
+    root_of,
+    table_positions,
+)
 from vision.perceived import ObjectView, PerceivedObject, PerceivedScene
 from vision.preprocess import prepare
 from vision.relation import boxes_overlap, crop_pair, relation_probabilities
@@ -26,6 +32,7 @@ from vision.rules import Stacking, enforce
 from vision.weights import Perception, load_weights
 
 VIEWS = ("initial", "target")
+DEFAULT_POINT_WEIGHT = 0.5  # share of the centre-point reading in an object's position
 
 
 @dataclass(frozen=True)
@@ -135,6 +142,13 @@ class Perceiver:
         table = {pair: probs[k] for k, pair in enumerate(pairs)}
         return enforce(classes, table, self.cat), table
 
+    def _as_voted(self, d: Detection, cls: str, groups: list[str]) -> Detection:
+        """A detection whose group the vote overruled, re-read from the voted group's map."""
+        g = self.cat.get(cls).group
+        if self.cat.get(d.cls).group == g:
+            return d
+        return regroup(d, cls, groups.index(g))
+
     # ------------------------------------------------------------------ all
     def perceive(
         self,
@@ -153,18 +167,31 @@ class Perceiver:
         t2 = time.perf_counter()
         classes = [m.cls for m in cons.objects]
         ids = _ids(classes)
+        groups = list(self.p.groups)
         per_view: list[list[Detection]] = [
-            [dets[0][m.initial] for m in cons.objects],
-            [dets[1][m.target] for m in cons.objects],
+            [self._as_voted(dets[0][m.initial], m.cls, groups) for m in cons.objects],
+            [self._as_voted(dets[1][m.target], m.cls, groups) for m in cons.objects],
         ]
         stackings = [self.relations(img, d, classes)[0] for img, d in zip(images, per_view)]
         t3 = time.perf_counter()
         views: list[list[ObjectView]] = []
-        for cam, d, st in zip(cameras, per_view, stackings):
+        sizes: list[tuple[float, float]] = []
+        fusion = self.p.sidecar.get("position_fusion", {}).get("weights", {})
+        for k, (cam, d, st) in enumerate(zip(cameras, per_view, stackings)):
             on = list(st.on)
-            _, tops = heights(classes, on, self.cat)
+            bottoms, tops = heights(classes, on, self.cat)
             pts = np.array([x.point for x in d]).reshape(-1, 2)
             xy = table_positions(cam, pts, tops)
+            if k == 0:
+                sizes = [
+                    footprint_on_table(cam, x.box_full, tops[i], self.cat.get(classes[i]).footprint)
+                    for i, x in enumerate(d)
+                ]
+            for i, x in enumerate(d):
+                w = float(fusion.get(classes[i], DEFAULT_POINT_WEIGHT))
+                if w < 1.0:
+                    bxy = position_from_box(cam, x.box_full, sizes[i], bottoms[i], tops[i], xy[i])
+                    xy[i] = w * xy[i] + (1 - w) * bxy
             vs = []
             for i, x in enumerate(d):
                 r = root_of(on, i)
@@ -184,13 +211,15 @@ class Perceiver:
             views.append(vs)
         objects = []
         for i, m in enumerate(cons.objects):
-            v0 = views[0][i]
-            size = footprint_on_table(
-                camera_initial, v0.box_full, v0.top_z, self.cat.get(m.cls).footprint
-            )
             objects.append(
                 PerceivedObject(
-                    ids[i], m.cls, m.class_scores, size, v0, views[1][i], m.match_confidence
+                    ids[i],
+                    m.cls,
+                    m.class_scores,
+                    sizes[i],
+                    views[0][i],
+                    views[1][i],
+                    m.match_confidence,
                 )
             )
         t4 = time.perf_counter()
@@ -218,15 +247,23 @@ class Perceiver:
 def mirror(d: Detection, width: int) -> Detection:
     """A detection in a left-right mirrored image, in the original image's pixels."""
     w1 = width - 1
-    fx0, fy0, fx1, fy1 = d.box_full
-    vx0, vy0, vx1, vy1 = d.box_visible
+
+    def point(p):
+        return (w1 - p[0], p[1])
+
+    def box(b):
+        return (w1 - b[2], b[1], w1 - b[0], b[3])
+
+    by_group = tuple((point(p), box(f), box(v)) for p, f, v in d.by_group)
     return Detection(
         d.cls,
         d.score,
         d.class_scores,
-        (w1 - d.point[0], d.point[1]),
-        (w1 - fx1, fy0, w1 - fx0, fy1),
-        (w1 - vx1, vy0, w1 - vx0, vy1),
+        point(d.point),
+        box(d.box_full),
+        box(d.box_visible),
+        d.other_scores,
+        by_group,
     )
 
 
@@ -258,19 +295,26 @@ def merge_readings(a: list[Detection], b: list[Detection], cat: Catalogue) -> li
 
 def _scaled(d: Detection, f: float) -> Detection:
     cs = {c: v * f for c, v in d.class_scores.items()}
-    return Detection(d.cls, d.score * f, cs, d.point, d.box_full, d.box_visible)
+    others = {c: v * f for c, v in d.other_scores.items()}
+    return Detection(d.cls, d.score * f, cs, d.point, d.box_full, d.box_visible, others, d.by_group)
+
+
+def _mean_scores(a: dict[str, float], b: dict[str, float]) -> dict[str, float]:
+    return {c: (a.get(c, 0.0) + b.get(c, 0.0)) / 2 for c in a.keys() | b.keys()}
 
 
 def _average(d: Detection, e: Detection) -> Detection:
-    cs = {
-        c: (d.class_scores.get(c, 0.0) + e.class_scores.get(c, 0.0)) / 2
-        for c in d.class_scores.keys() | e.class_scores.keys()
-    }
+    cs = _mean_scores(d.class_scores, e.class_scores)
     best = max(cs, key=cs.__getitem__)
+    others = {c: v for c, v in _mean_scores(d.other_scores, e.other_scores).items() if c not in cs}
 
     def mean(x, y):
         return tuple((u + v) / 2 for u, v in zip(x, y))
 
+    by_group = tuple(
+        (mean(a[0], b[0]), mean(a[1], b[1]), mean(a[2], b[2]))
+        for a, b in zip(d.by_group, e.by_group)
+    )
     return Detection(
         best,
         cs[best],
@@ -278,6 +322,8 @@ def _average(d: Detection, e: Detection) -> Detection:
         mean(d.point, e.point),
         mean(d.box_full, e.box_full),
         mean(d.box_visible, e.box_visible),
+        others,
+        by_group,
     )
 
 

@@ -63,6 +63,11 @@ def register_perception(vsub) -> None:
     e.add_argument("--title", default="Perception on generated scene pairs")
     e.add_argument("--threads", type=int, default=2)
     e.add_argument(
+        "--no-flip",
+        action="store_true",
+        help="do not also read each image mirrored (faster, a little less exact)",
+    )
+    e.add_argument(
         "--record",
         action="store_true",
         help="also write the figures into the weights' sidecar (metrics)",
@@ -88,6 +93,19 @@ def register_perception(vsub) -> None:
     d.add_argument("--json", action="store_true")
     d.add_argument("--catalogue", metavar="FILE")
     d.set_defaults(handler=detect_cmd)
+
+    f = vsub.add_parser(
+        "fit-positions",
+        help="weigh each class's two position readings on validation data (sidecar)",
+        description="On a data folder not used for training, find per class the weight "
+        "of the centre-point reading against the full-box reading that minimises the "
+        "position error, and write it into the weights' sidecar (position_fusion).",
+    )
+    f.add_argument("--data", required=True, metavar="DIR")
+    f.add_argument("--weights", metavar="FILE", help="weights (default: the shipped ones)")
+    f.add_argument("--limit", type=int)
+    f.add_argument("--threads", type=int, default=2)
+    f.set_defaults(handler=fit_positions_cmd)
 
     x = vsub.add_parser("export-yolo", help="write a data folder in YOLO text format")
     x.add_argument("--data", required=True, metavar="DIR")
@@ -292,6 +310,36 @@ def detect_cmd(args) -> int:
         f"{len(ps.objects)} objects in {wall:.3f} s "
         + " ".join(f"{k} {v:.3f}" for k, v in ps.timings.items())
     )
+    return 0
+
+
+def fit_positions_cmd(args) -> int:
+    from vision.data import Dataset
+    from vision.fusion import fit_fusion
+    from vision.pipeline import Perceiver
+    from vision.weights import write_sidecar
+
+    try:
+        per = Perceiver.load(args.weights, threads=args.threads)
+        ds = Dataset(args.data)
+        if per.p.sidecar.get("data", {}).get("seed") == ds.info.seed:
+            return fail(
+                f"{args.data}: seed {ds.info.seed} is the training data's; "
+                "fit on data the networks have not seen"
+            )
+        fit = fit_fusion(per, ds, args.limit)
+    except _errors() as exc:
+        return fail(str(exc))
+    side = dict(per.p.sidecar)
+    side["position_fusion"] = fit
+    write_sidecar(per.p.path, side)
+    for cls, w in fit["weights"].items():
+        e = fit["errors"][cls]
+        print(
+            f"{cls:10s} point weight {w:.2f}  median cm: point {e['point_cm_median']}, "
+            f"box {e['box_cm_median']}, fused {e['fused_cm_median']}  (n={e['n']})"
+        )
+    print(f"wrote position_fusion into {per.p.path.with_suffix('.json')}")
     return 0
 
 

@@ -134,3 +134,48 @@ def test_mirrored_reading_is_averaged_back() -> None:
     assert np.allclose(bowl.point, (51.0, 40.0)) and abs(bowl.score - 0.85) < 1e-9
     fork = next(d for d in merged if d.cls == "fork")
     assert abs(fork.score - 0.3) < 1e-9
+
+
+def test_a_group_confused_in_one_image_is_paired_on_all_classes() -> None:
+    # the box is read as a bowl in the initial image (another group), as a box in the
+    # target; each detection also carries the heat of the other groups' classes
+    a = [
+        Detection(
+            "bowl",
+            0.7,
+            {"bowl": 0.7},
+            (50, 50),
+            (0, 0, 99, 99),
+            (0, 0, 99, 99),
+            {"box": 0.5, "fork": 0.01},
+            (),
+        )
+    ]
+    b = [
+        Detection(
+            "box",
+            0.9,
+            {"box": 0.9},
+            (80, 50),
+            (30, 0, 129, 99),
+            (30, 0, 129, 99),
+            {"bowl": 0.2},
+            (),
+        )
+    ]
+    cons = reconcile(a, b, cost_matrix(a, b))
+    assert len(cons.objects) == 1 and cons.objects[0].cls == "box"
+    # but a fork and a bowl (what a fork lying in a bowl leaves) stay apart
+    c = [
+        Detection(
+            "fork",
+            0.8,
+            {"fork": 0.8},
+            (50, 50),
+            (40, 0, 60, 99),
+            (40, 0, 60, 99),
+            {"bowl": 0.02},
+            (),
+        )
+    ]
+    assert reconcile(c, a, cost_matrix(c, a)).objects == ()
