@@ -31,41 +31,57 @@ def table_colour(img: np.ndarray) -> np.ndarray:
     return np.median(border, axis=0)
 
 
+OCCLUDER_SCORE = 0.25  # detections this sure hide what lies under their box
+
+
+def _region(d: Detection, shrink: float, w: int, h: int) -> tuple[int, int, int, int]:
+    x0, y0, x1, y1 = d.box_visible
+    bw, bh = x1 - x0, y1 - y0
+    c0, c1 = int(max(0, x0 + shrink * bw)), int(min(w, x1 - shrink * bw + 1))
+    r0, r1 = int(max(0, y0 + shrink * bh)), int(min(h, y1 - shrink * bh + 1))
+    return c0, c1, r0, r1
+
+
 def descriptors(bgr: np.ndarray, dets: list[Detection]) -> np.ndarray:
-    """``(N, 3)`` log colour ratios (object over table, per BGR channel)."""
+    """``(N, 3)`` log colour ratios (object over table, per BGR channel). The inner
+    part of the box is tried first; where what stands on the object covers it (a bowl
+    in a pot), the whole box less that cover is used, so the pot is described by its
+    rim, not by the bowl."""
     table = table_colour(bgr).astype(np.float32) + 1.0
     h, w = bgr.shape[:2]
     out = np.zeros((len(dets), 3), np.float32)
+    covers = [o for o in dets if o.score >= OCCLUDER_SCORE]
     for k, d in enumerate(dets):
-        x0, y0, x1, y1 = d.box_visible
-        bw, bh = x1 - x0, y1 - y0
-        c0, c1 = int(max(0, x0 + SHRINK * bw)), int(min(w, x1 - SHRINK * bw + 1))
-        r0, r1 = int(max(0, y0 + SHRINK * bh)), int(min(h, y1 - SHRINK * bh + 1))
-        if c1 <= c0 or r1 <= r0:
-            c0, c1 = int(max(0, d.point[0] - 1)), int(min(w, d.point[0] + 2))
-            r0, r1 = int(max(0, d.point[1] - 1)), int(min(h, d.point[1] + 2))
-        keep = np.ones((max(r1 - r0, 0), max(c1 - c0, 0)), bool)
-        area = bw * bh
-        for o in dets:
-            if o is d:
+        area = (d.box_visible[2] - d.box_visible[0]) * (d.box_visible[3] - d.box_visible[1])
+        chosen = None
+        for shrink, exclude in ((SHRINK, True), (0.05, True), (SHRINK, False)):
+            c0, c1, r0, r1 = _region(d, shrink, w, h)
+            if c1 <= c0 or r1 <= r0:
                 continue
-            ox0, oy0, ox1, oy1 = o.box_visible
-            if (ox1 - ox0) * (oy1 - oy0) >= area:
+            patch = np.log((bgr[r0:r1, c0:c1].astype(np.float32) + 1.0) / table)
+            sel = np.abs(patch).max(axis=2) > TABLE_LOG
+            if exclude:
+                for o in covers:
+                    if o is d:
+                        continue
+                    ox0, oy0, ox1, oy1 = o.box_visible
+                    if (ox1 - ox0) * (oy1 - oy0) >= area:
+                        continue
+                    a0, a1 = int(max(ox0, c0)) - c0, int(min(ox1 + 1, c1)) - c0
+                    b0, b1 = int(max(oy0, r0)) - r0, int(min(oy1 + 1, r1)) - r0
+                    if a1 > a0 and b1 > b0:
+                        sel[b0:b1, a0:a1] = False
+            if sel.sum() >= max(8, 0.05 * sel.size):
+                chosen = patch[sel]
+                break
+            if chosen is None and sel.sum() >= 4:
+                chosen = patch[sel]
+        if chosen is None:
+            c0, c1, r0, r1 = _region(d, 0.0, w, h)
+            if c1 <= c0 or r1 <= r0:
                 continue
-            a0, a1 = int(max(ox0, c0)) - c0, int(min(ox1 + 1, c1)) - c0
-            b0, b1 = int(max(oy0, r0)) - r0, int(min(oy1 + 1, r1)) - r0
-            if a1 > a0 and b1 > b0:
-                keep[b0:b1, a0:a1] = False
-        if r1 <= r0 or c1 <= c0:
-            continue
-        patch = np.log((bgr[r0:r1, c0:c1].astype(np.float32) + 1.0) / table)
-        if patch.size == 0:
-            continue
-        not_table = np.abs(patch).max(axis=2) > TABLE_LOG
-        sel = keep & not_table
-        if sel.sum() < 4:
-            sel = keep if keep.sum() >= 4 else np.ones_like(keep)
-        out[k] = np.log(np.exp(patch[sel]).mean(axis=0))
+            chosen = np.log((bgr[r0:r1, c0:c1].astype(np.float32) + 1.0) / table).reshape(-1, 3)
+        out[k] = np.log(np.exp(chosen).mean(axis=0))
     return out
 
 

@@ -29,6 +29,7 @@ from vision.decode import Detection
 
 INCOMPATIBLE = 1e6
 UNMATCHED_COST = 12.0
+COLOUR_CAP = 8.0  # nats: below UNMATCHED_COST, so one class's last two always pair
 COLOUR_WEIGHT = 1.0  # the colour distance is already in nats (vision.appearance)
 DISTANCE_WEIGHT = 0.5  # per metre between box centres on the table
 CLASS_EPS = 1e-3
@@ -79,7 +80,9 @@ def cost_matrix(
         len(dets_a), len(dets_b)
     )
     if colour_a is not None and colour_b is not None and len(dets_a) and len(dets_b):
-        cost = cost + COLOUR_WEIGHT * colour_distance(colour_a, colour_b)
+        # colour sorts instances of a class but never vetoes a pair on its own (a base's
+        # colour may be half hidden by what stands on it in one image only)
+        cost = cost + np.minimum(COLOUR_WEIGHT * colour_distance(colour_a, colour_b), COLOUR_CAP)
     if xy_a is not None and xy_b is not None and len(dets_a) and len(dets_b):
         cost = cost + DISTANCE_WEIGHT * np.linalg.norm(xy_a[:, None] - xy_b[None], axis=2)
     return cost
