@@ -100,8 +100,10 @@ def reconcile(
     big[:na, :nb] = cost
     big[:na, nb:] = INCOMPATIBLE
     big[na:, :nb] = INCOMPATIBLE
-    big[np.arange(na), nb + np.arange(na)] = UNMATCHED_COST
-    big[na + np.arange(nb), np.arange(nb)] = UNMATCHED_COST
+    # leaving a detection without a partner costs in proportion to its score: a faint
+    # peak is readily dropped, a clear one only when nothing in the other image fits
+    big[np.arange(na), nb + np.arange(na)] = [UNMATCHED_COST * d.score for d in dets_a]
+    big[na + np.arange(nb), np.arange(nb)] = [UNMATCHED_COST * d.score for d in dets_b]
     rows, cols = linear_sum_assignment(big)
     objects: list[MatchedObject] = []
     used_a, used_b = set(), set()

@@ -149,7 +149,8 @@ def _ordered(b: np.ndarray) -> np.ndarray:
 
 def suppress_cross_group(dets: list[Detection], iou: float) -> list[Detection]:
     """Near-identical full boxes from different groups are one object: the stronger
-    detection stays and takes the other's class scores into its own."""
+    detection stays and keeps the other's class scores as the other groups' evidence
+    (used when the two images disagree about the group)."""
     dets = sorted(dets, key=lambda d: -d.score)
     kept: list[Detection] = []
     for d in dets:
@@ -158,10 +159,17 @@ def suppress_cross_group(dets: list[Detection], iou: float) -> list[Detection]:
             kept.append(d)
             continue
         o = kept[twin]
-        merged = dict(d.class_scores)
-        merged.update(o.class_scores)
-        others = {k: v for k, v in o.other_scores.items() if k not in merged}
+        others = dict(o.other_scores)
+        for k, v in d.class_scores.items():
+            others[k] = max(others.get(k, 0.0), v)
         kept[twin] = Detection(
-            o.cls, o.score, merged, o.point, o.box_full, o.box_visible, others, o.by_group
+            o.cls,
+            o.score,
+            o.class_scores,
+            o.point,
+            o.box_full,
+            o.box_visible,
+            others,
+            o.by_group,
         )
     return kept

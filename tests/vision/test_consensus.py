@@ -25,7 +25,7 @@ def test_cross_group_duplicate_is_one_object() -> None:
     b = det("paper-cup", 0.4, (51, 50))
     kept = suppress_cross_group([a, b], 0.7)
     assert len(kept) == 1 and kept[0].cls == "apple"
-    assert set(kept[0].class_scores) == {"apple", "paper-cup"}
+    assert set(kept[0].class_scores) == {"apple"} and set(kept[0].other_scores) == {"paper-cup"}
     # a stack (a small object on a large one) is two objects
     big = det("basket", 0.9, (50, 50), half=40)
     assert len(suppress_cross_group([a, big], 0.7)) == 2
