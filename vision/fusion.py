@@ -58,8 +58,7 @@ def fit_fusion(perceiver: Perceiver, ds: Dataset, limit: int | None = None) -> d
     errors: dict[str, dict[str, float]] = {}
     for cls, rows in sorted(readings.items()):
         P, B, T = (np.array([r[i] for r in rows]) for i in range(3))
-        den = float(np.sum((P - B) ** 2))
-        w = float(np.clip(np.sum((B - T) * (B - P)) / den, 0.0, 1.0)) if den > 0 else 0.5
+        w = _fit_weight(P, B, T)
         weights[cls] = round(w, 3)
         fused = w * P + (1 - w) * B
         errors[cls] = {
@@ -73,3 +72,11 @@ def fit_fusion(perceiver: Perceiver, ds: Dataset, limit: int | None = None) -> d
         "data": {"path": str(ds.root), "seed": ds.info.seed, "pairs": n},
         "errors": errors,
     }
+
+
+def _fit_weight(P: np.ndarray, B: np.ndarray, T: np.ndarray) -> float:
+    """argmin_w sum |w P + (1 - w) B - T|^2 in [0, 1] (0.5 when the readings agree)."""
+    den = float(np.sum((P - B) ** 2))
+    if den <= 0:
+        return 0.5
+    return float(np.clip(np.sum((B - T) * (B - P)) / den, 0.0, 1.0))

@@ -61,3 +61,28 @@ def test_cycles_are_broken_at_the_weakest_edge() -> None:
 def test_nothing_to_decide() -> None:
     st = enforce(["apple", "pear"], {}, default_catalogue())
     assert st.on == (None, None) and st.confidence == (1.0, 1.0)
+
+
+def test_position_from_the_full_box_recovers_the_footprint_centre() -> None:
+    from planning.camera import look_at
+    from vision.geometry import box_of, position_from_box
+
+    cam = look_at((0.52, 0.47, 1.6), (0.5, 0.5, 0.0), (0, 1, 0), (640, 640), 38.0)
+    for xy, fp, z0, z1 in (
+        ((0.2, 0.8), (0.21, 0.21), 0.0, 0.13),
+        ((0.7, 0.3), (0.17, 0.03), 0.09, 0.11),
+    ):
+        box = box_of(cam, np.array(xy), fp, z0, z1)
+        got = position_from_box(cam, tuple(box), fp, z0, z1, np.array(xy) + [0.02, -0.015])
+        assert np.allclose(got, xy, atol=1e-4)
+
+
+def test_fitted_fusion_weight_prefers_the_better_reading() -> None:
+    from vision.fusion import _fit_weight
+
+    rng = np.random.default_rng(0)
+    truth = rng.uniform(0, 1, (200, 2))
+    point = truth + rng.normal(0, 0.001, (200, 2))
+    box = truth + rng.normal(0, 0.004, (200, 2))
+    assert _fit_weight(point, box, truth) > 0.85
+    assert _fit_weight(box, point, truth) < 0.15
