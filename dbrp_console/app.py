@@ -8,10 +8,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-import threading
 from collections.abc import Callable
 from functools import partial
-from pathlib import Path
 
 from textual.app import App
 from textual.binding import Binding
@@ -19,6 +17,7 @@ from textual.command import DiscoveryHit, Hit, Hits, Provider
 from textual.theme import Theme
 
 from dbrp_console.robot import capture_standin, open_robot
+from dbrp_console.screens.base import StageScreen
 from dbrp_console.screens.capture import CaptureScreen
 from dbrp_console.screens.connect import ConnectScreen
 from dbrp_console.screens.correct import CorrectScreen
@@ -26,15 +25,15 @@ from dbrp_console.screens.dialogs import Confirm
 from dbrp_console.screens.execute import ExecuteScreen
 from dbrp_console.screens.finish import FinishScreen
 from dbrp_console.screens.help import HelpScreen
+from dbrp_console.screens.messages import SessionChanged
 from dbrp_console.screens.plan import PlanScreen
 from dbrp_console.session import ConnectConfig, Session, SessionError, new_session
 from dbrp_console.store import SessionFileError
 from drivers.base import Driver
 from drivers.registry import driver_names
+from planning.resources import bundled_file
 from planning.scene import Scene, SceneError
 from planning.scene_io import load_scene
-
-DEMO_SCENE = Path(__file__).resolve().parents[1] / "scenes" / "demo.scene.json"
 
 # Plain, high-contrast colours that survive a basic 256-colour terminal over SSH.
 CONSOLE_THEME = Theme(
@@ -139,6 +138,7 @@ class ConsoleApp(App):
         self.session = session
         self.driver_factory = driver_factory
         self.robot_busy = False
+        self.plan_choice: tuple[str, float] | None = None  # set by the Plan screen
         self._start = start
         session.listeners.append(self._on_session)
 
@@ -183,15 +183,15 @@ class ConsoleApp(App):
     # ------------------------------------------------------------------ session glue
 
     def _on_session(self, kind: str, data: dict) -> None:
-        if kind not in ("step", "draft") or not self.is_running:
-            return
-        refresh = getattr(self.screen, "refresh_view", None)
-        if refresh is None:
-            return
-        if threading.get_ident() == self._thread_id:
-            refresh()
-        else:
-            self.call_from_thread(refresh)
+        """From any thread: a step or draft change becomes a message (never a blocking call)."""
+        if kind in ("step", "draft") and self.is_running:
+            self.post_message(SessionChanged(kind, data))
+
+    def on_session_changed(self, message: SessionChanged) -> None:
+        """Redraw the shown stage screen (one still mounting draws itself when mounted)."""
+        screen = self.screen
+        if isinstance(screen, StageScreen) and screen.is_mounted:
+            screen.refresh_view()
 
     def task_scene(self) -> Scene:
         """The scene file the Connect screen names, read afresh."""
@@ -216,11 +216,11 @@ class ConsoleApp(App):
         capture_standin(self.session, self.task_scene())
 
     def planner_settings(self) -> tuple[str, float]:
-        try:
-            plan = self.get_screen("plan")
-            return plan.settings() or ("strap+ds", 5.0)
-        except Exception:  # noqa: BLE001 - the plan screen may not be built yet
-            return "strap+ds", 5.0
+        """The planner and time limit the Plan screen last used, else the session's."""
+        if self.plan_choice is not None:
+            return self.plan_choice
+        cfg = self.session.planner.settings
+        return cfg.planner, cfg.time_limit
 
     def on_unmount(self) -> None:
         self.session.close()
@@ -243,9 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--driver", choices=driver_names(), default="sim")
     p.add_argument("--port", metavar="URL")
     p.add_argument("--profile", metavar="FILE")
-    p.add_argument(
-        "--scene", metavar="FILE", default=str(DEMO_SCENE), help="task scene (default: the demo)"
-    )
+    p.add_argument("--scene", metavar="FILE", help="task scene (default: the bundled demo scene)")
     p.add_argument(
         "--connect", metavar="URL", help="also stream the recording to a running Rerun viewer"
     )
@@ -255,9 +253,8 @@ def build_parser() -> argparse.ArgumentParser:
 def make_session(args) -> Session:
     if args.resume:
         return Session.resume(args.resume, connect_viewer=args.connect)
-    return new_session(
-        args.driver, args.scene, args.port, args.profile, args.session_dir, args.connect
-    )
+    scene = args.scene or str(bundled_file("demo.scene.json"))
+    return new_session(args.driver, scene, args.port, args.profile, args.session_dir, args.connect)
 
 
 def main(argv: list[str] | None = None) -> int:

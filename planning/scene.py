@@ -1,7 +1,7 @@
 """Scene model: the table, the robot's cost settings, and every object's start and goal.
 
 Positions live on the planner grid (cells of ``resolution`` metres, see
-DESIGN.md "Units and frames"). A placement is either on the table at a cell or
+docs/architecture.md "Units and frames"). A placement is either on the table at a cell or
 on top of another object; a stacked object's position is its base's.
 """
 
@@ -68,6 +68,12 @@ class Scene:
             object.__setattr__(self, "home", default_home(self.grid, self.mode))
 
     @property
+    def home_cell(self) -> tuple[int, int]:
+        """The robot's home cell (``__post_init__`` always sets ``home``)."""
+        assert self.home is not None
+        return (self.home[0], self.home[1])
+
+    @property
     def ids(self) -> list[str]:
         return [o.id for o in self.objects]
 
@@ -97,7 +103,8 @@ class Scene:
 
 
 def default_home(grid: tuple[int, int], mode: str) -> tuple[int, int]:
-    """DESIGN.md: stationary home is the table centre, mobile home the middle of edge x = 0."""
+    """Stationary home is the table centre, mobile home the middle of edge x = 0
+    (docs/architecture.md "Cost")."""
     h, w = grid
     if mode == "mobile":
         return (0, (w - 1) // 2)
@@ -196,7 +203,7 @@ def check_arrangement(scene: Scene, which: str, catalogue: Catalogue) -> list[st
     # overlaps between table-level stacks (a stack is as wide as its widest member)
     if problems:
         return problems
-    roots = {}
+    roots: dict[str, list[SceneObject]] = {}
     for o in scene.objects:
         r = o
         while getattr(r, which).on is not None:

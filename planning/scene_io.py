@@ -17,19 +17,15 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
+from planning.atomic import write_json_atomic as write_json_atomic  # re-exported
 from planning.catalogue import Catalogue, CatalogueError, default_catalogue
+from planning.paper_format import PAPER_MOBILE_GRIDS as PAPER_MOBILE_GRIDS  # re-exported
+from planning.paper_format import paper_default_mode as paper_default_mode  # re-exported
+from planning.paper_format import paper_to_scene
+from planning.paper_format import scene_to_paper as scene_to_paper  # re-exported
 from planning.scene import MODES, Placement, Scene, SceneError, SceneObject, validate_scene
 
 SCENE_FORMAT = "dbrp-scene/1"
-PAPER_MOBILE_GRIDS = {(101, 201), (100, 200)}
-
-
-def paper_default_mode(grid: tuple[int, int]) -> str:
-    """The paper's mobile sets are the 1 m x 2 m tables; everything else is stationary."""
-    return "mobile" if tuple(grid) in PAPER_MOBILE_GRIDS else "stationary"
-
-
-# ----------------------------------------------------------------------------- reading
 
 
 def _num_pair(value, where: str) -> tuple[float, float]:
@@ -62,7 +58,7 @@ def scene_from_dict(
     if data.get("format") == SCENE_FORMAT:
         scene = _from_dbrp(data, catalogue, source)
     elif "grid_size" in data and "objects" in data:
-        scene = _from_paper(data, catalogue, source)
+        scene = paper_to_scene(data, catalogue, source)
     elif "format" in data:
         raise SceneError(
             f"unknown format {data['format']!r} (expected {SCENE_FORMAT!r})", source=source
@@ -171,71 +167,6 @@ def _placement(p, where: str, res: float) -> Placement:
     raise SceneError(f'{where}: expected "at" or "on"')
 
 
-def _from_paper(data: dict, catalogue: Catalogue, source: str) -> Scene:
-    try:
-        grid = (int(data["grid_size"][0]), int(data["grid_size"][1]))
-    except (TypeError, ValueError, IndexError, KeyError):
-        raise SceneError(
-            f"grid_size: expected [H, W], got {data.get('grid_size')!r}", source=source
-        ) from None
-    raw = data["objects"]
-    if not isinstance(raw, list) or not raw:
-        raise SceneError("objects: expected a non-empty list", source=source)
-    problems: list[str] = []
-    parsed = []
-    for k, o in enumerate(raw):
-        where = f"objects[{k}]"
-        try:
-            oid = int(o.get("object_id", k))
-            label = int(o["label"])
-            cls = catalogue.by_label(label).name
-            size = tuple(int(v) for v in o["size"])
-            ip = tuple(int(v) for v in o["initial_pos"])
-            tp = tuple(int(v) for v in o["target_pos"])
-            ib, tb = o.get("initial_base_id"), o.get("target_base_id")
-            parsed.append((oid, cls, size, ip, tp, ib, tb))
-        except CatalogueError as exc:
-            problems.append(f"{where}: {exc}")
-        except (KeyError, TypeError, ValueError) as exc:
-            problems.append(f"{where}: bad or missing field {exc}")
-    if problems:
-        raise SceneError(problems, source=source)
-    parsed.sort(key=lambda t: t[0])
-    names = {p[0]: f"{p[1]}-{p[0]}" for p in parsed}
-
-    def place(pos, base, field_name, oid) -> Placement:
-        if base is None:
-            return Placement(at=pos)
-        if int(base) not in names:
-            raise SceneError(
-                f"object {names[oid]!r}: {field_name} names unknown object {base!r}", source=source
-            )
-        return Placement(on=names[int(base)])
-
-    objects = tuple(
-        SceneObject(
-            id=names[oid],
-            cls=cls,
-            size=(size[0], size[1]),
-            start=place(ip, ib, "initial_base_id", oid),
-            goal=place(tp, tb, "target_base_id", oid),
-        )
-        for oid, cls, size, ip, tp, ib, tb in parsed
-    )
-    sid = data.get("scene_id")
-    name = f"{Path(source.split('#')[0]).stem}#{sid}" if sid is not None else Path(source).stem
-    meta = {"paper": True, "scene_id": sid, "phi": data.get("phi"), "explicit_home": False}
-    return Scene(
-        name=name,
-        grid=grid,
-        objects=objects,
-        resolution=0.01,
-        mode=paper_default_mode(grid),
-        pick_place_cost=0.2,
-        metadata=meta,
-    )
-
-
 def _read_json(path: Path) -> object:
     try:
         text = path.read_text()
@@ -303,7 +234,10 @@ def load_scene(
         if 0 <= k < len(entries):
             return scene_from_dict(entries[k][1], catalogue, f"{spec}#{k}", mode)
         raise SceneError(f"no scene {k} (file has {len(entries)})", source=spec)
-    return scene_from_dict(_read_json(p), catalogue, spec, mode)
+    data = _read_json(p)
+    if not isinstance(data, dict):
+        raise SceneError("expected a JSON object (a scene)", source=spec)
+    return scene_from_dict(data, catalogue, spec, mode)
 
 
 def iter_scene_files(paths: list[str | os.PathLike]) -> Iterator[str]:
@@ -346,7 +280,10 @@ def scene_to_dict(scene: Scene) -> dict:
         return round(v * res, 6)
 
     def place(p: Placement) -> dict:
-        return {"on": p.on} if p.on is not None else {"at": [m(p.at[0]), m(p.at[1])]}
+        if p.on is not None:
+            return {"on": p.on}
+        assert p.at is not None  # a placement is on an object or at a cell
+        return {"at": [m(p.at[0]), m(p.at[1])]}
 
     return {
         "format": SCENE_FORMAT,
@@ -354,7 +291,7 @@ def scene_to_dict(scene: Scene) -> dict:
         "table": {"size": [m(scene.grid[0]), m(scene.grid[1])], "resolution": res},
         "robot": {
             "mode": scene.mode,
-            "home": [m(scene.home[0]), m(scene.home[1])],
+            "home": [m(scene.home_cell[0]), m(scene.home_cell[1])],
             "pick_place_cost": scene.pick_place_cost,
         },
         "objects": [
@@ -368,45 +305,6 @@ def scene_to_dict(scene: Scene) -> dict:
             for o in scene.objects
         ],
     }
-
-
-def scene_to_paper(scene: Scene, catalogue: Catalogue | None = None, scene_id: int = 0) -> dict:
-    """The paper's benchmark JSON for a scene (cells; stacked objects carry their root's cell)."""
-    from planning.scene import resolve_positions
-
-    catalogue = catalogue or default_catalogue()
-    idx = {o.id: i for i, o in enumerate(scene.objects)}
-    sp, gp = resolve_positions(scene, "start"), resolve_positions(scene, "goal")
-    objs = []
-    for i, o in enumerate(scene.objects):
-        objs.append(
-            {
-                "object_id": i,
-                "label": catalogue.get(o.cls).label,
-                "size": list(o.size),
-                "initial_pos": list(sp[o.id]),
-                "target_pos": list(gp[o.id]),
-                "initial_base_id": idx[o.start.on] if o.start.on else None,
-                "target_base_id": idx[o.goal.on] if o.goal.on else None,
-            }
-        )
-    area = sum(o.size[0] * o.size[1] for o in scene.objects)
-    return {
-        "scene_id": scene_id,
-        "phi": area / (scene.grid[0] * scene.grid[1]),
-        "num_objects": len(objs),
-        "grid_size": list(scene.grid),
-        "objects": objs,
-    }
-
-
-def write_json_atomic(path: str | os.PathLike, data: object) -> None:
-    """Write JSON through a temporary file and a rename, so a crash never leaves half a file."""
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = p.with_name(p.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1) + "\n")
-    os.replace(tmp, p)
 
 
 def save_scene(scene: Scene, path: str | os.PathLike) -> None:

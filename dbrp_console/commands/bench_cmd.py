@@ -13,6 +13,8 @@ import sys
 import time
 from pathlib import Path
 
+from planning.atomic import write_text_atomic
+
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
@@ -96,6 +98,7 @@ def handler(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from dbrp_console.commands.bench_progress import BenchProgress
     from planning.bench.report import write_report
     from planning.bench.runner import parse_planners, run_bench
 
@@ -109,21 +112,23 @@ def _run(args: argparse.Namespace) -> int:
         return _err("--workers must not be negative")
     planners = parse_planners(args.planners)
     t0 = time.monotonic()
-    s = run_bench(
-        args.scenes,
-        planners,
-        args.out,
-        args.time_limit,
-        seeds=args.seed,
-        budget=args.budget,
-        buffers=args.buffers,
-        mode=args.mode,
-        refine=not args.no_refine,
-        workers=args.workers,
-        engine=args.engine,
-        address=args.address,
-        max_tasks_per_child=args.max_tasks_per_child,
-    )
+    with BenchProgress() as progress:
+        s = run_bench(
+            args.scenes,
+            planners,
+            args.out,
+            args.time_limit,
+            seeds=args.seed,
+            budget=args.budget,
+            buffers=args.buffers,
+            mode=args.mode,
+            refine=not args.no_refine,
+            workers=args.workers,
+            engine=args.engine,
+            address=args.address,
+            max_tasks_per_child=args.max_tasks_per_child,
+            on_row=progress,
+        )
     print(
         f"{s.ran} runs in {time.monotonic() - t0:.1f} s ({s.skipped} already done), {s.solved} solved, "
         f"{s.failed} invalid or failed; rows in {Path(args.out) / 'runs.csv'}"
@@ -169,10 +174,7 @@ def _paper_check(args: argparse.Namespace) -> int:
     s = replay_results(args.results, args.scenes[0], tol=args.tol)
     secs = time.monotonic() - t0
     md = summary_markdown(s, _command_line())
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(md)
-    tmp.replace(out)
+    write_text_atomic(out, md)
     print(
         f"checked {s.checked} solved plans in {secs:.1f} s: {s.valid} valid, {s.matching} match their "
         f"stored cost within {args.tol:g} (worst error {s.worst_error:.3g}); summary in {out}"

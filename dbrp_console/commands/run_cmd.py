@@ -22,12 +22,19 @@ def register(sub) -> None:
     p.add_argument("--driver", choices=driver_names(), required=True)
     p.add_argument("--port", metavar="URL", help="serial port URL (serial driver)")
     p.add_argument(
-        "--profile", metavar="FILE", help="robot profile TOML (default scenes/robots/delta.toml)"
+        "--profile", metavar="FILE", help="robot profile TOML (default: the bundled delta.toml)"
     )
     p.add_argument("--scene", required=True, metavar="FILE", help="task scene file")
     p.add_argument("--planner", default=DEFAULT_PLANNER, choices=PLANNERS)
     p.add_argument("-t", "--time-limit", type=float, default=5.0, metavar="SECONDS")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--budget",
+        type=int,
+        metavar="N",
+        help="stop the planner after N A* expansions or MCTS iterations (with --seed, the "
+        "same plan every run, whatever the machine's speed); the time limit still applies",
+    )
     p.add_argument(
         "--session-dir", metavar="DIR", help="session folder (default sessions/DATE-TIME)"
     )
@@ -48,6 +55,9 @@ def run(args) -> int:
             file=sys.stderr,
         )
         return EXIT_BAD_INPUT
+    if args.budget is not None and args.budget <= 0:
+        print(f"dbrp run: --budget: must be a positive count, got {args.budget}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     return run_headless(
         RunOptions(
             driver=args.driver,
@@ -59,5 +69,6 @@ def run(args) -> int:
             seed=args.seed,
             session_dir=args.session_dir,
             connect=args.connect,
+            budget=args.budget,
         )
     )
