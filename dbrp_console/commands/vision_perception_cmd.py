@@ -198,8 +198,9 @@ def train_cmd(args) -> int:
 
 def eval_cmd(args) -> int:
     from vision.data import Dataset, check_classes
-    from vision.evaluate import evaluate, json_figures, write_report
+    from vision.evaluate import evaluate, json_figures
     from vision.pipeline import Perceiver, Settings
+    from vision.report import write_report
     from vision.weights import write_sidecar
 
     try:
