@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from dbrp_console.commands.common import fail
@@ -67,6 +68,7 @@ def register_perception(vsub) -> None:
         action="store_true",
         help="do not also read each image mirrored (faster, a little less exact)",
     )
+    e.add_argument("--keep", type=float, help="score an object needs (mean of both images)")
     e.add_argument(
         "--record",
         action="store_true",
@@ -206,6 +208,8 @@ def eval_cmd(args) -> int:
     try:
         cat = load_catalogue(args.catalogue)
         settings = Settings(flip=not args.no_flip)
+        if args.keep is not None:
+            settings = replace(settings, keep=args.keep)
         per = Perceiver.load(args.weights, cat, threads=args.threads, settings=settings)
         ds = Dataset(args.data)
         check_classes(ds.info.classes, per.p.classes, str(Path(args.data) / "dataset.json"))
