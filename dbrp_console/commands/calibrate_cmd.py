@@ -65,8 +65,9 @@ def run(args) -> int:
     out = save_camera(cal.camera, Path(args.output))
     f = cal.camera.K[0, 0]
     c = cal.camera.centre
+    where = "the stand-in's own camera, exact" if cal.points == 0 else f"over {cal.points} points"
     print(
-        f"reprojection error {cal.error_px:.3f} px over {cal.points} points; "
+        f"reprojection error {cal.error_px:.3f} px ({where}); "
         f"f = {f:.1f} px, camera at ({c[0]:.3f}, {c[1]:.3f}, {c[2]:.3f}) m"
     )
     if cal.warning:

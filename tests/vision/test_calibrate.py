@@ -147,3 +147,31 @@ def test_board_spec_errors() -> None:
         BoardSpec.parse("colour=red")
     with pytest.raises(CalibrationError, match="dictionary"):
         BoardSpec.parse("dict=NOPE")
+
+
+def test_calibrate_command(tmp_path, capsys) -> None:
+    from dbrp_console.cli import main
+    from planning.camera import load_camera
+
+    cam = _oblique()
+    spec = "squares=7x5,square=0.06,marker=0.045,dict=4X4_50,origin=0.28:0.65"
+    cv2.imwrite(str(tmp_path / "board.png"), render_board(BoardSpec.parse(spec), cam))
+    out = tmp_path / "camera.json"
+    assert (
+        main(
+            [
+                "calibrate",
+                "--board",
+                str(tmp_path / "board.png"),
+                "--board-spec",
+                spec,
+                "-o",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert "reprojection error" in capsys.readouterr().out
+    assert load_camera(out).source == "board"
+    assert main(["calibrate", "--board", str(tmp_path / "board.png"), "-o", str(out)]) == 2
+    assert "--board-spec" in capsys.readouterr().err
