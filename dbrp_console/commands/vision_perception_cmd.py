@@ -257,6 +257,12 @@ def _commands(side: dict, info, eval_args: str) -> list[str]:
     train = side.get("training") or {}
     if train.get("command"):
         out.append(f"{train['command']}   # {train.get('seconds', {}).get('total', '?')} s")
+    fusion = side.get("position_fusion") or {}
+    if fusion.get("data"):
+        fd = fusion["data"]
+        out.append("# validation data (position weights per class)")
+        out.append(_generate_line(fd.get("seed"), fd.get("pairs"), None, fd.get("path")))
+        out.append(f"dbrp vision fit-positions --data {fd.get('path')} --weights WEIGHTS")
     out.append("# evaluation data")
     out.append(_generate_line(info.seed, info.count, info.jitter, info.root))
     out.append(f"dbrp {eval_args}")
