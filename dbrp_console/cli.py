@@ -20,6 +20,7 @@ COMMAND_MODULES = [
     "scenes_cmd",
     "emulator_cmd",
     "vision_cmd",
+    "calibrate_cmd",
 ]
 
 EXIT_OK = 0

@@ -69,7 +69,13 @@ def register_generate(actions) -> None:
     g.set_defaults(handler=generate_handler)
 
 
-ACTIONS: list[Callable] = [register_generate]
+def _register_perception(actions) -> None:
+    from dbrp_console.commands.vision_perception_cmd import register_perception
+
+    register_perception(actions)
+
+
+ACTIONS: list[Callable] = [register_generate, _register_perception]
 
 
 def register(subparsers) -> None:
