@@ -212,8 +212,8 @@ class ConsoleApp(App):
             scene = self.task_scene()
         s.attach_driver(self.driver_factory(s.config, scene))
 
-    def capture_standin(self) -> None:
-        capture_standin(self.session, self.task_scene())
+    def capture_standin(self) -> str:
+        return capture_standin(self.session, self.task_scene())
 
     def planner_settings(self) -> tuple[str, float]:
         """The planner and time limit the Plan screen last used, else the session's."""

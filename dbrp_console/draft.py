@@ -18,6 +18,7 @@ from planning.scene import Placement, Scene, SceneObject, check_scene, resolve_p
 
 WHICH = ("initial", "target")
 EDITABLE = ("cls", "x", "y", "w", "h")
+LOW_CONFIDENCE = 0.8  # below this, the Correct screen lists an object first and flags it
 
 
 class DraftError(ValueError):
@@ -38,6 +39,28 @@ class DraftObject:
     on: str | None = None
     confidence: float | None = None  # None: given directly (scene file, operator)
     source: str = "file"
+    # what perception said about it (None where it did not come from a detector)
+    class_scores: dict[str, float] | None = None
+    match_confidence: float | None = None  # how sure the initial-target match is
+    relation_confidence: float | None = None  # how sure what it stands on is
+    detected: dict | None = None  # the detector's own values (cls, x, y, on), never edited
+
+    def flags(self, low: float) -> list[str]:
+        """Why the operator should check this object first (empty: nothing below ``low``)."""
+        out = []
+        if self.class_scores:
+            top = sorted(self.class_scores.items(), key=lambda kv: -kv[1])
+            if top[0][1] < low:
+                alt = f" (or {top[1][0]} {top[1][1]:.2f})" if len(top) > 1 else ""
+                out.append(f"class {top[0][0]} {top[0][1]:.2f}{alt}")
+        if self.match_confidence is not None and self.match_confidence < low:
+            out.append(f"match {self.match_confidence:.2f}")
+        if self.relation_confidence is not None and self.relation_confidence < low:
+            what = f"on {self.on}" if self.on else "on the table"
+            out.append(f"relation {what} {self.relation_confidence:.2f}")
+        if not out and self.confidence is not None and self.confidence < low:
+            out.append(f"detection {self.confidence:.2f}")
+        return out
 
 
 @dataclass
@@ -89,6 +112,17 @@ class Draft:
                 )
         d.pairs = {o.id: o.id for o in scene.objects}
         return d
+
+    def flagged(self, which: str, low: float = LOW_CONFIDENCE) -> list[tuple[DraftObject, list]]:
+        """Each object of one arrangement with its flags, flagged ones first (least
+        confident first), then the rest in their order: what the operator checks first."""
+        objs = self.arrangement(which)
+        rows = [(o, o.flags(low)) for o in objs]
+        flagged = sorted(
+            (r for r in rows if r[1]),
+            key=lambda r: r[0].confidence if r[0].confidence is not None else 1.0,
+        )
+        return flagged + [r for r in rows if not r[1]]
 
     def arrangement(self, which: str) -> list[DraftObject]:
         if which not in WHICH:

@@ -4,6 +4,7 @@ the corrected draft as the task scene."""
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -12,6 +13,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 from dbrp_console.draft import Draft, DraftError, DraftObject
 from dbrp_console.model import SessionError, SessionState
 from planning.atomic import write_bytes_atomic
+from planning.camera import PinholeCamera, save_camera
 from planning.scene import Scene, SceneError
 from planning.scene_io import load_scene
 
@@ -20,6 +22,7 @@ if TYPE_CHECKING:
     from dbrp_console.store import SessionStore
 
 _EDITS = ("set_field", "add", "delete", "pair", "set_on")
+CORRECTED = "vision, corrected"  # the source of a detected object the operator changed
 
 
 class Host(Protocol):
@@ -40,8 +43,15 @@ class DraftEditor:
     def __init__(self, host: Host) -> None:
         self.host = host
 
-    def capture_image(self, which: str, image: Any, boxes: tuple | list = ()) -> str:
-        """Store and record one camera image (a BGR array) and any boxes the source gave."""
+    def capture_image(
+        self,
+        which: str,
+        image: Any,
+        boxes: tuple | list = (),
+        camera: PinholeCamera | None = None,
+    ) -> str:
+        """Store and record one camera image (a BGR array), its camera (``dbrp-camera/1``
+        next to it) and any boxes the source gave."""
         import cv2
 
         path = self.host.store.path(f"images/{which}.png")
@@ -55,6 +65,10 @@ class DraftEditor:
             raise SessionError(f"{path}: cannot write the {which} image ({why})")
         write_bytes_atomic(path, png.tobytes())
         self.host.state.images[which] = f"images/{which}.png"
+        if camera is not None:
+            save_camera(camera, self.host.store.path(f"images/{which}.camera.json"))
+            self.host.state.cameras[which] = f"images/{which}.camera.json"
+            self.host.recorder.camera(which, camera)
         self.host.recorder.image(which, image)
         if boxes:
             self.host.recorder.detections(
@@ -64,6 +78,7 @@ class DraftEditor:
             "capture",
             f"{which} image captured ({image.shape[1]}x{image.shape[0]})",
             boxes=len(boxes),
+            camera=self.host.state.cameras.get(which) if camera is not None else None,
         )
         self.host.save()
         return str(path)
@@ -102,9 +117,19 @@ class DraftEditor:
         }
         if op not in edits:
             raise DraftError(f"unknown edit {op!r} (expected one of {', '.join(_EDITS)})")
+        which, oid = _subject(op, args)
+        before = _values(draft, which, oid)
         change = edits[op](*args)
+        if op != "add" and before is not None and before["detected"] is not None:
+            # an object the detector gave, now changed by the operator
+            with contextlib.suppress(DraftError):
+                draft.find(which, oid).source = CORRECTED  # type: ignore[arg-type]
         problems = draft.problems()
         entry = {"time": round(time.time(), 3), "change": change, "problems": len(problems)}
+        if which is not None and oid is not None:
+            entry.update(which=which, object=oid, before=before, after=_values(draft, which, oid))
+            if before is not None and before.get("detected") is not None:
+                entry["detected"] = before["detected"]  # what the detector said, kept
         self.host.state.corrections.append(entry)
         self.host.store.save_draft(draft, self.host.state.corrections)
         self.host.recorder.event("correction", change, problems=problems)
@@ -143,3 +168,29 @@ class DraftEditor:
         self.host.state.stage = "plan"
         self.host.save()
         return scene
+
+
+def _subject(op: str, args: tuple) -> tuple[str | None, str | None]:
+    """The arrangement and object an edit changes (for the correction record)."""
+    if op == "pair":
+        return "initial", args[0]
+    if op == "add":
+        return args[0], args[1].id
+    if op in ("set_field", "delete", "set_on"):
+        return args[0], args[1]
+    return None, None
+
+
+def _values(draft: Draft, which: str | None, oid: str | None) -> dict | None:
+    """An object's values now (None where it does not exist), its pair included."""
+    if which is None or oid is None:
+        return None
+    try:
+        o = draft.find(which, oid)
+    except DraftError:
+        return None
+    out = {k: getattr(o, k) for k in ("cls", "x", "y", "w", "h", "on", "source")}
+    out["detected"] = o.detected
+    if which == "initial":
+        out["pair"] = draft.pairs.get(oid)
+    return out

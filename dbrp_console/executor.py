@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from typing import TYPE_CHECKING, Protocol
 
@@ -55,6 +56,9 @@ class Executor:
         self.running: StepState | None = None
         self.replanning = False
         self.lock = threading.RLock()
+        # called after each step reported done, before the closed loop's look (tests
+        # disturb the stand-in's table here)
+        self.after_step: list[Callable[[StepState], None]] = []
         self._cancel = threading.Event()
         self._pause = threading.Event()
 
@@ -150,6 +154,11 @@ class Executor:
                     f"step {st.index + 1} {st.status.value}: retry it, skip it or replan"
                 )
             self.refuse_busy()
+            if self.state.mismatch:
+                raise SessionError(
+                    "the camera saw the table differ from the believed arrangement: replan "
+                    "from what it sees, or accept the belief and go on"
+                )
             held = self.held_object()
             if held is not None:
                 raise SessionError(holding_message(held, st.index + 1))
@@ -202,8 +211,29 @@ class Executor:
             seconds=round(st.seconds, 3),
         )
         self.host.emit("step", index=st.index)
+        if status is StepStatus.DONE:
+            for fn in list(self.after_step):
+                fn(st)
+            self._look(st)
         self._maybe_finished()
         return st
+
+    def _look(self, st: StepState) -> None:
+        """The closed loop's look after a done step (when it is on); a look that fails
+        stops the session just as a difference does."""
+        loop = getattr(self.host, "loop", None)
+        if loop is None or not loop.enabled:
+            return
+        number = self.state.step_number(st)
+        try:
+            loop.check(st, number)
+        except Exception as exc:  # noqa: BLE001 - a failed look must stop, not crash, the run
+            why = str(exc) if isinstance(exc, SessionError | ValueError) else repr(exc)
+            self.state.mismatch = [
+                {"kind": "look", "message": f"after step {number}: the look failed: {why}"}
+            ]
+            self.host.recorder.event("verify", self.state.mismatch[0]["message"], level="ERROR")
+            self.host.save()
 
     def _send(self, st: StepState, step: Step, drv: Driver) -> StepReport:
         if self._cancel.is_set():  # abort pressed before the robot was told anything
@@ -218,7 +248,8 @@ class Executor:
 
     def _maybe_finished(self) -> None:
         seg = self.state.segment
-        if seg is not None and seg.steps and self.state.current_step() is None:
+        done = seg is not None and seg.steps and self.state.current_step() is None
+        if done and not self.state.mismatch:
             self.state.stage = "finish"
             self.host.save()
 
@@ -236,7 +267,7 @@ class Executor:
             if st is None or st.status.stuck:
                 break
             last = self.execute_next()
-            if last.status is not StepStatus.DONE:
+            if last.status is not StepStatus.DONE or self.state.mismatch:
                 break
         return last
 

@@ -1,5 +1,6 @@
-"""The whole session end to end without the TUI (``dbrp run``): connect, capture,
-confirm, plan, execute every step, finish. Prints one line per stage."""
+"""The whole session end to end without the TUI (``dbrp run``): connect, capture and
+perceive, confirm, plan, execute every step (looking after each with
+``--verify-steps``), finish. Prints one line per stage."""
 
 from __future__ import annotations
 
@@ -7,11 +8,13 @@ import sys
 from dataclasses import dataclass
 from typing import TextIO
 
-from dbrp_console.robot import capture_standin, open_robot
-from dbrp_console.session import PlanSettings, SessionError, new_session
+from dbrp_console.model import ConnectConfig
+from dbrp_console.perception import PerceptionError, weights_label
+from dbrp_console.robot import open_robot
+from dbrp_console.session import PlanSettings, Session, SessionError, default_session_dir
 from dbrp_console.store import SessionFileError
 from drivers.base import Driver, StepStatus
-from planning.scene import SceneError
+from planning.scene import Scene, SceneError
 from planning.scene_io import load_scene
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_NO_PLAN = 0, 1, 2, 3
@@ -20,7 +23,7 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_NO_PLAN = 0, 1, 2, 3
 @dataclass
 class RunOptions:
     driver: str
-    scene: str
+    scene: str | None
     port: str | None = None
     profile: str | None = None
     planner: str = "strap+ds"
@@ -29,92 +32,182 @@ class RunOptions:
     session_dir: str | None = None
     connect: str | None = None
     budget: int | None = None  # A* expansions / MCTS iterations: a repeatable plan
+    perception: str = "vision"  # vision | oracle (the stand-in's ground truth, named so)
+    weights: str | None = None
+    images: list[str] | None = None  # INITIAL TARGET image files (with camera_file)
+    camera_file: str | None = None
+    verify_steps: bool = False
+    auto_replan: int = 0  # replans from the seen table allowed without asking
 
     def plan_settings(self) -> PlanSettings:
         return PlanSettings(self.planner, self.time_limit, self.seed, self.budget)
 
+    def connect_config(self) -> ConnectConfig:
+        cfg = ConnectConfig.for_driver(self.driver, self.scene, self.port, self.profile)
+        cfg.perception, cfg.weights, cfg.verify_steps = (
+            self.perception,
+            self.weights,
+            self.verify_steps,
+        )
+        if self.images:
+            cfg.camera, cfg.images, cfg.camera_file = "files", list(self.images), self.camera_file
+        return cfg
+
+
+def _err(text: str) -> None:
+    print(f"dbrp run: {text}", file=sys.stderr)
+
 
 def run_headless(opts: RunOptions, out: TextIO | None = None, driver: Driver | None = None) -> int:
-    """Exit 0 only when every step was acknowledged (and on the stand-in the goal check passed).
-    ``driver`` overrides the one the options name (tests pass a test double)."""
+    """Exit 0 only when every step was acknowledged (and on the stand-in the goal check
+    against the true task passed); 2 for bad input (a scene, weights or camera file),
+    with the session folder and its recording kept. ``driver`` overrides the one the
+    options name (tests pass a test double)."""
     out = out or sys.stdout
-    try:
-        scene = load_scene(opts.scene)
-    except SceneError as exc:
-        print(f"dbrp run: {exc}", file=sys.stderr)
+    scene = None
+    if opts.scene:
+        try:
+            scene = load_scene(opts.scene)
+        except SceneError as exc:
+            _err(str(exc))
+            return EXIT_BAD_INPUT
+    elif opts.driver == "sim" or not opts.images:
+        _err("--scene: give the task scene file (or --images INITIAL TARGET --camera-file FILE)")
         return EXIT_BAD_INPUT
     try:
-        session = new_session(
-            opts.driver,
-            opts.scene,
-            opts.port,
-            opts.profile,
-            opts.session_dir,
-            opts.connect,
+        session = Session.create(
+            opts.session_dir or default_session_dir(),
+            opts.connect_config(),
+            connect_viewer=opts.connect,
             planning=opts.plan_settings(),
         )
     except (SessionError, SessionFileError) as exc:
-        print(f"dbrp run: {exc}", file=sys.stderr)
+        _err(str(exc))
         return EXIT_BAD_INPUT
     except OSError as exc:
-        print(f"dbrp run: session folder {opts.session_dir or 'sessions/'}: {exc}", file=sys.stderr)
+        _err(f"session folder {opts.session_dir or 'sessions/'}: {exc}")
         return EXIT_BAD_INPUT
-    config = session.config
     print(f"session: {session.store.root}", file=out)
     try:
-        try:
-            drv = driver if driver is not None else open_robot(config, scene)
-            session.attach_driver(drv)
-        except SessionError as exc:
-            print(f"dbrp run: {exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        print(f"robot: {drv.name} {session.robot_state}", file=out)
-        if opts.driver == "sim":
-            capture_standin(session, scene)
-            print(
-                "capture: initial and target images from the stand-in; objects from its ground truth",
-                file=out,
-            )
-        else:
-            session.load_scene_file(opts.scene)
-            print(
-                "capture: objects from the scene file (table taken to be in the start arrangement)",
-                file=out,
-            )
-        problems = session.problems()
-        if problems:
-            for p in problems:
-                print(f"dbrp run: {p}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        session.decide("scene confirmed without review (--yes)")
-        session.confirm_scene()
-        result = session.plan()
-        if result.plan is None:
-            print(f"dbrp run: no plan from {opts.planner}: {result.message}", file=sys.stderr)
-            return EXIT_NO_PLAN
-        seg = session.choose_plan(opts.planner)
-        print(
-            f"plan: {opts.planner}, {len(seg.steps)} actions, cost {result.plan.cost:.3f} "
-            f"(return home included)",
-            file=out,
-        )
-        while session.current_step() is not None:
-            st = session.execute_next()
-            print(
-                f"  step {st.index + 1}/{len(seg.steps)} {st.status.value:<11} {st.describe(seg.scene)}"
-                + (f"  ({st.message})" if st.message and st.status is not StepStatus.DONE else ""),
-                file=out,
-            )
-            if st.status is not StepStatus.DONE:
-                break
-        summary = session.finish()
-        for line in summary.lines():
-            print(line, file=out)
-        all_done = all(s.status is StepStatus.DONE for s in session.segment.steps)
-        goal_ok = summary.goal_reached is not False
-        return EXIT_OK if all_done and goal_ok else EXIT_FAILED
+        return _run(session, opts, scene, out, driver)
+    except PerceptionError as exc:
+        session.recorder.event("error", f"perception: {exc}", level="ERROR")
+        _err(str(exc))
+        return EXIT_BAD_INPUT
     except SessionError as exc:
-        print(f"dbrp run: {exc}", file=sys.stderr)
+        _err(str(exc))
         return EXIT_FAILED
     finally:
         session.close()
+
+
+def _run(
+    session: Session, opts: RunOptions, scene: Scene | None, out: TextIO, driver: Driver | None
+) -> int:
+    perceives = opts.driver == "sim" or bool(opts.images)
+    if perceives:  # weights and camera file checked before the robot moves
+        session.capture.check_inputs()
+        if opts.perception == "vision":
+            print(f"perception: {weights_label(session.capture.perceiver())}", file=out)
+    try:
+        drv = driver if driver is not None else open_robot(session.config, scene)
+        session.attach_driver(drv)
+    except SessionError as exc:
+        _err(str(exc))
+        return EXIT_BAD_INPUT
+    print(f"robot: {drv.name} {session.robot_state}", file=out)
+    if opts.images:
+        said = session.capture_files(*opts.images)
+        print(f"capture: {opts.images[0]}, {opts.images[1]} ({opts.camera_file}); {said}", file=out)
+    elif opts.driver == "sim":
+        said = session.capture_standin(scene)
+        print(f"capture: both arrangements from the stand-in camera; {said}", file=out)
+    else:
+        session.load_scene_file(opts.scene or "")
+        print(
+            "capture: objects from the scene file (table taken to be in the start arrangement)",
+            file=out,
+        )
+    _print_perception(session, out)
+    problems = session.problems()
+    if problems:
+        for p in problems:
+            _err(p)
+        _err("the captured scene is not valid; correct it in the console (dbrp-console --resume)")
+        return EXIT_FAILED
+    session.decide("scene confirmed without review (--yes)")
+    session.confirm_scene()
+    result = session.plan()
+    if result.plan is None:
+        _err(f"no plan from {opts.planner}: {result.message}")
+        return EXIT_NO_PLAN
+    seg = session.choose_plan(opts.planner)
+    print(
+        f"plan: {opts.planner}, {len(seg.steps)} actions, cost {result.plan.cost:.3f} "
+        "(return home included)",
+        file=out,
+    )
+    replans = 0
+    while True:
+        st = session.current_step()
+        if st is None and not session.state.mismatch:
+            break
+        if session.state.mismatch:
+            for line in session.loop.differences:
+                print(f"  look: {line}", file=out)
+            if replans >= opts.auto_replan:
+                _err(
+                    "stopped: the camera sees the table differ from the believed arrangement"
+                    + (" (--auto-replan K replans from what it sees)" if not replans else "")
+                )
+                for line in session.finish().lines():
+                    print(line, file=out)
+                return EXIT_FAILED
+            replans += 1
+            result = session.replan_from_seen(opts.planner)
+            if result.plan is None:
+                _err(f"no plan from the seen table: {result.message}")
+                return EXIT_NO_PLAN
+            seg = session.segment
+            print(
+                f"replan {replans}: from the seen table, {len(seg.steps)} actions, "
+                f"cost {result.plan.cost:.3f}",
+                file=out,
+            )
+            continue
+        st = session.execute_next()
+        print(
+            f"  step {st.index + 1}/{len(seg.steps)} {st.status.value:<11} "
+            f"{st.describe(seg.scene)}"
+            + (f"  ({st.message})" if st.message and st.status is not StepStatus.DONE else ""),
+            file=out,
+        )
+        if st.status is not StepStatus.DONE:
+            break
+        if opts.verify_steps and not session.state.mismatch:
+            print("    look: the table matches the belief", file=out)
+    summary = session.finish()
+    for line in summary.lines():
+        print(line, file=out)
+    all_done = all(s.status is StepStatus.DONE for s in session.segment.steps)
+    goal_ok = summary.goal_reached is not False
+    return EXIT_OK if all_done and goal_ok else EXIT_FAILED
+
+
+def _print_perception(session: Session, out: TextIO) -> None:
+    """How perception went, the objects to check first named."""
+    rec = session.state.perception
+    if rec is None or session.draft is None:
+        return
+    if rec.get("mode") == "oracle":
+        print(f"objects: {rec['label']} (not perceived)", file=out)
+        return
+    t = rec.get("timings", {})
+    stages = ", ".join(f"{k} {v:.3f}" for k, v in t.items() if k != "total")
+    print(
+        f"perception: {rec.get('objects')} objects in {t.get('total', 0.0):.2f} s ({stages})",
+        file=out,
+    )
+    for o, flags in session.draft.flagged("initial"):
+        if flags:
+            print(f"  check {o.id}: {', '.join(flags)}", file=out)

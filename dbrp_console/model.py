@@ -34,6 +34,11 @@ class ConnectConfig:
     camera: str = "stand-in"  # stand-in | files | opencv
     images: list[str] = field(default_factory=list)
     task: str | None = None  # scene file the stand-in lays out
+    perception: str = "vision"  # vision (the detector) | oracle (the stand-in's ground truth)
+    weights: str | None = None  # perception weights file (None: the shipped ones)
+    camera_file: str | None = None  # dbrp-camera/1 of an OpenCV camera or image files
+    device: str | None = None  # OpenCV device index, stream URL or video file
+    verify_steps: bool = False  # look after every step and compare (the closed loop)
 
     @classmethod
     def for_driver(
@@ -127,6 +132,9 @@ class SessionState:
     recording_id: str = field(default_factory=lambda: str(uuid.uuid4()))
     started: float = field(default_factory=time.time)
     images: dict[str, str] = field(default_factory=dict)
+    cameras: dict[str, str] = field(default_factory=dict)  # which -> its camera file
+    perception: dict | None = None  # what perception found ({"source", "file", ...})
+    mismatch: list[dict] = field(default_factory=list)  # the last look's differences
     draft: Draft | None = None
     corrections: list[dict] = field(default_factory=list)
     scene: Scene | None = None

@@ -127,13 +127,14 @@ class SessionPlanner:
                 "move the objects or plan again"
             ) from None
 
-    def choose(self, planner: str) -> Segment:
-        """Make this planner's plan (from the believed arrangement) the next segment;
-        the caller holds the executor's lock and has refused a busy robot."""
+    def choose(self, planner: str, scene: Scene | None = None) -> Segment:
+        """Make this planner's plan (from ``scene``, default the believed arrangement)
+        the next segment; the caller holds the executor's lock and has refused a busy
+        robot."""
         host, state = self.host, self.host.state
         if planner not in state.plans:
             raise SessionError(f"no plan from {planner!r} yet")
-        scene = state.current_start_scene()
+        scene = scene or state.current_start_scene()
         assert scene is not None  # a plan exists, so a scene was confirmed
         plan = state.plans[planner]
         try:

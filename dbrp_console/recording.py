@@ -2,13 +2,20 @@
 
 Layout of entities (read back by :mod:`dbrp_console.review`):
 
-- ``camera/<which>/image`` and ``camera/<which>/detections`` (2-D boxes);
+- ``camera/<which>/image`` and ``camera/<which>/detections`` (2-D boxes: perceived
+  ones labelled ``id class score``, the oracle's ``... (ORACLE ground truth)``),
+  ``camera/<which>`` the image's pinhole camera and ``camera/<which>/camera_file`` its
+  ``dbrp-camera/1`` file, ``camera/<which>/points`` each object's top-centre pixel;
+- ``perception/matches`` the initial-target matches with their confidence,
+  ``perception/seconds/<stage>`` the time of each perception stage,
+  ``stacks/perceived-<which>`` the perceived relations with their confidence;
 - ``table/<which>`` corrected scenes as 3-D boxes, ``stacks/<which>`` the stack graph;
 - ``plan/path`` each action's arm path, ``plan/cost`` per-action cost scalars;
 - ``robot/position`` the arm over time;
 - ``planner/incumbent``, ``planner/expansions`` planner progress scalars;
 - ``events/<kind>`` one text line per thing that happened, kind in
-  capture, correction, plan, sent, reply, step, decision, finish, error
+  capture, perception, correction, plan, sent, reply, step, verify, decision, finish,
+  error
   (an unexpected failure the console caught and kept running after).
 
 Timelines: ``step`` (0 before execution, k while executing step k) and ``wall``.
@@ -20,21 +27,28 @@ import json
 import threading
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from planning.camera import PinholeCamera
 from planning.catalogue import Catalogue, default_catalogue
 from planning.scene import Scene, resolve_positions
 
+if TYPE_CHECKING:
+    from vision.perceived import PerceivedScene
+
 EVENT_KINDS = (
     "capture",
+    "perception",
     "correction",
     "plan",
     "sent",
     "reply",
     "step",
+    "verify",
     "decision",
     "finish",
     "error",
@@ -161,6 +175,72 @@ class Recorder:
                 ),
             )
 
+    def camera(self, which: str, camera: PinholeCamera) -> None:
+        """The image's camera: a pinhole over the image and its ``dbrp-camera/1`` file."""
+        w, h = camera.size
+        with self._lock:
+            self._time()
+            self.rec.log(
+                f"camera/{which}",
+                rr.Pinhole(image_from_camera=np.asarray(camera.K, float), resolution=[w, h]),
+            )
+            self.rec.log(
+                f"camera/{which}/camera_file",
+                rr.TextDocument(json.dumps(camera.to_json(), indent=1), media_type="text/plain"),
+            )
+        self.flush()
+
+    def perception(self, ps: PerceivedScene) -> None:
+        """What perception found: labelled, scored boxes and points in both images, the
+        matches, the relations with their confidence and the time of each stage."""
+        classes = self.catalogue.names
+        rows = ["| id | class | score | initial box | target box | match | relation i/t |"]
+        rows.append("|---|---|---|---|---|---|---|")
+        with self._lock:
+            self._time()
+            for which in ("initial", "target"):
+                views = [(o, o.view(which)) for o in ps.objects]
+                labels = [f"{o.id} {o.cls} {v.score:.2f}" for o, v in views]
+                ids = [classes.index(o.cls) if o.cls in classes else 0 for o, _ in views]
+                boxes = [
+                    (v.box[0], v.box[1], v.box[2] - v.box[0], v.box[3] - v.box[1]) for _, v in views
+                ]
+                self.rec.log(
+                    f"camera/{which}/detections",
+                    rr.Boxes2D(
+                        array=np.asarray(boxes, dtype=float).reshape(-1, 4),
+                        array_format=rr.Box2DFormat.XYWH,
+                        labels=labels,
+                        class_ids=ids,
+                    ),
+                )
+                self.rec.log(
+                    f"camera/{which}/points",
+                    rr.Points2D([list(v.point_px) for _, v in views] or np.zeros((0, 2))),
+                )
+                self.rec.log(
+                    f"stacks/perceived-{which}",
+                    rr.GraphNodes(
+                        node_ids=[o.id for o, _ in views],
+                        labels=[f"{o.id} ({v.relation_confidence:.2f})" for o, v in views],
+                    ),
+                    rr.GraphEdges(
+                        edges=[(o.id, v.on) for o, v in views if v.on], graph_type="directed"
+                    ),
+                )
+            for o in ps.objects:
+                rows.append(
+                    f"| {o.id} | {o.cls} | {o.confidence:.2f} | {_box(o.initial.box)} | "
+                    f"{_box(o.target.box)} | {o.match_confidence:.2f} | "
+                    f"{o.initial.relation_confidence:.2f}/{o.target.relation_confidence:.2f} |"
+                )
+            self.rec.log(
+                "perception/matches", rr.TextDocument("\n".join(rows), media_type="text/markdown")
+            )
+            for stage, sec in ps.timings.items():
+                self.rec.log(f"perception/seconds/{stage}", rr.Scalars(float(sec)))
+        self.flush()
+
     def scene(self, scene: Scene, which: str) -> None:
         """Both the 3-D boxes of one arrangement ('start' or 'goal') and its stack graph."""
         attr = "start" if which in ("start", "initial") else "goal"
@@ -245,3 +325,7 @@ class Recorder:
             return [int(h[i : i + 2], 16) for i in (0, 2, 4)]
         except (ValueError, IndexError):
             return [200, 0, 200]
+
+
+def _box(b: tuple[float, float, float, float]) -> str:
+    return "(" + ", ".join(f"{v:.0f}" for v in b) + ")"

@@ -14,15 +14,27 @@ from pathlib import Path
 
 ORDER = {
     "capture": 0,
-    "correction": 1,
-    "plan": 2,
-    "decision": 3,
-    "sent": 4,
-    "reply": 5,
-    "step": 6,
-    "finish": 7,
-    "error": 8,
+    "perception": 1,
+    "correction": 2,
+    "plan": 3,
+    "decision": 4,
+    "sent": 5,
+    "reply": 6,
+    "step": 7,
+    "verify": 8,
+    "finish": 9,
+    "error": 10,
 }
+# the session's stages as the review tells them, each with the event kinds it shows
+STAGE_KINDS = (
+    ("capture", "capture"),
+    ("perception", "perception"),
+    ("correction", "correction"),
+    ("plan", "plan"),
+    ("steps", "step"),
+    ("looks", "verify"),
+    ("goal", "finish"),
+)
 
 
 class ReviewError(ValueError):
@@ -134,12 +146,37 @@ def session_recordings(target: str | Path) -> list[Path]:
     return [p]
 
 
+def stage_lines(review: Review) -> list[str]:
+    """One line per stage of the session, in order: how many events, and the one that
+    says most (the perception's stage times, the goal's verdict)."""
+    out = []
+    for stage, kind in STAGE_KINDS:
+        events = [e for e in review.events if e.kind == kind]
+        if not events:
+            out.append(f"  {stage:<11} -")
+            continue
+        if stage == "perception":
+            key = next((e for e in events if e.text.startswith(("perception:", "ORACLE"))), None)
+        elif stage == "goal":
+            key = next((e for e in events if e.text.startswith("goal")), None)
+        elif stage == "steps":
+            done = sum(" done" in e.text for e in events)
+            key = Event(0, 0, kind, "INFO", f"{done} of {len(events)} step reports done")
+        else:
+            key = events[-1]
+        text = (key or events[-1]).text
+        out.append(f"  {stage:<11} {len(events):>3}  {text[:150]}")
+    return out
+
+
 def format_review(review: Review) -> str:
     lines = [
         f"recording: {', '.join(review.files)}",
         f"events: {len(review.events)} ({', '.join(f'{k} {v}' for k, v in sorted(review.kinds().items()))}); "
         f"images: {sum(len(v) for v in review.images.values())}; robot positions: {review.positions}",
     ]
+    lines.append("stages:")
+    lines.extend(stage_lines(review))
     for planner, inc in sorted(review.incumbents.items()):
         lines.append(
             f"planner {planner}: {len(inc)} progress reports, incumbent {inc[0]:.3f} -> {inc[-1]:.3f}"

@@ -6,10 +6,8 @@ from a :class:`~dbrp_console.session.ConnectConfig` and says clearly what is mis
 
 from __future__ import annotations
 
-from dbrp_console.camera import CameraError, StandInCamera
-from dbrp_console.draft import Draft, DraftObject
 from dbrp_console.session import ConnectConfig, Session, SessionError
-from drivers.base import Driver, DriverError, NotSupportedError
+from drivers.base import Driver, DriverError
 from drivers.registry import all_drivers, get_entry, open_driver
 from planning.scene import Scene
 
@@ -47,57 +45,7 @@ def open_robot(config: ConnectConfig, scene: Scene | None) -> Driver:
         raise SessionError(f"driver {config.driver}: {exc}") from None
 
 
-def draft_from_detections(scene: Scene, initial: list, target: list) -> Draft:
-    """The objects to correct from the stand-in's ground-truth detections of both
-    arrangements (ids, classes, table positions, who stands on whom); sizes from the
-    task scene where it knows the object, else the catalogue's footprint."""
-    from planning.catalogue import default_catalogue
-
-    cat = default_catalogue()
-    d = Draft.from_scene(scene, source="stand-in ground truth", confidence=1.0)
-    known = {o.id: o for o in d.initial}
-    for which, dets in (("initial", initial), ("target", target)):
-        objs = []
-        for det in dets:
-            ref = known.get(det.id)
-            w, h = (ref.w, ref.h) if ref is not None else cat.get(det.cls).footprint
-            objs.append(
-                DraftObject(
-                    det.id,
-                    det.cls,
-                    round(det.table_xy[0], 3),
-                    round(det.table_xy[1], 3),
-                    w,
-                    h,
-                    det.on,
-                    det.confidence,
-                    "stand-in ground truth",
-                )
-            )
-        setattr(d, which, objs)
-    tgt = {o.id for o in d.target}
-    d.pairs = {o.id: o.id for o in d.initial if o.id in tgt}
-    return d
-
-
-def capture_standin(session: Session, scene: Scene) -> None:
-    """Lay out the goal, then the start, on the stand-in; grab both images; take the
-    stand-in's own ground-truth detections (named as such: there is no detector yet)
-    as the objects to correct. The table is left in the start arrangement."""
-    drv = session.driver
-    if drv is None:
-        raise SessionError("no robot connected: connect the stand-in first")
-    try:
-        cam = StandInCamera(drv)
-    except CameraError as exc:
-        raise SessionError(str(exc)) from None
-    dets = {}
-    for which, arrangement in (("target", "goal"), ("initial", "start")):
-        try:
-            drv.layout(arrangement)
-        except NotSupportedError as exc:
-            raise SessionError(f"{exc}: capture from image files instead") from None
-        session.capture_image(which, cam.grab(), cam.boxes())
-        dets[which] = cam.detections()
-    draft = draft_from_detections(scene, dets["initial"], dets["target"])
-    session.load_draft(draft, "the stand-in's ground-truth detections (no detector yet)")
+def capture_standin(session: Session, scene: Scene) -> str:
+    """Both arrangements from the stand-in; the objects by the session's perception
+    (or its explicitly named oracle). See :meth:`CaptureFlow.standin`."""
+    return session.capture_standin(scene)

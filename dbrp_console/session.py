@@ -18,6 +18,8 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from dbrp_console.capture import CaptureFlow, true_task
+from dbrp_console.closedloop import ClosedLoop
 from dbrp_console.draft import Draft
 from dbrp_console.editing import DraftEditor
 from dbrp_console.executor import Executor
@@ -77,6 +79,8 @@ class Session:
         self.executor = Executor(self)
         self.planner = SessionPlanner(self, planning or PlanSettings(), planner_fn)
         self.editor = DraftEditor(self)
+        self.capture = CaptureFlow(self)
+        self.loop = ClosedLoop(self)
         self.goal_result: tuple[bool, str] | None = None
         self._connect_viewer = connect_viewer
 
@@ -190,8 +194,22 @@ class Session:
 
     # ------------------------------------------------------------ 2. capture, 3. correct
 
-    def capture_image(self, which: str, image: Any, boxes: tuple | list = ()) -> str:
-        return self.editor.capture_image(which, image, boxes)
+    def capture_image(
+        self, which: str, image: Any, boxes: tuple | list = (), camera: Any = None
+    ) -> str:
+        return self.editor.capture_image(which, image, boxes, camera)
+
+    def capture_standin(self, scene: Scene | None = None) -> str:
+        """Both arrangements from the stand-in, objects by perception (or the oracle)."""
+        return self.capture.standin(scene)
+
+    def capture_files(self, initial: str, target: str) -> str:
+        """Two image files with the config's camera file, objects by perception."""
+        return self.capture.files(initial, target)
+
+    def capture_opencv(self, which: str) -> str:
+        """One image from the OpenCV camera; perception runs once both are in."""
+        return self.capture.grab_opencv(which)
 
     def load_draft(self, draft: Draft, how: str) -> None:
         self.editor.load_draft(draft, how)
@@ -261,6 +279,37 @@ class Session:
             ex.replanning = False
         return result
 
+    def replan_from_seen(
+        self,
+        planner: str | None = None,
+        time_limit: float | None = None,
+        seed: int | None = None,
+        on_progress: Callable[[Progress], None] | None = None,
+        should_stop: Callable[[], bool] | None = None,
+    ) -> PlanResult:
+        """After the camera saw a difference: plan from the seen table (goals kept) and
+        make that the new segment (blocking)."""
+        ex = self.executor
+        with ex.lock:
+            ex.refuse_busy()
+            scene = self.loop.seen_scene()
+            ex.replanning = True
+        planner = planner or self.planner.settings.planner
+        try:
+            self.decide(
+                f"replan from the table the camera sees with {planner}",
+                differences=self.loop.differences,
+            )
+            result = self.planner.plan(planner, time_limit, seed, on_progress, scene, should_stop)
+            if result.plan is not None:
+                with ex.lock:
+                    self.planner.choose(planner, scene)
+                    self.state.mismatch = []
+                    self.save()
+        finally:
+            ex.replanning = False
+        return result
+
     # ------------------------------------------------------------ 5. execute
 
     def execute_next(self) -> StepState:
@@ -294,7 +343,9 @@ class Session:
 
     def check_goal(self) -> tuple[bool, str]:
         """The believed arrangement against the goal, and the driver's own check of the
-        table where it can make one (the stand-in reads its physics back)."""
+        table where it can make one (the stand-in reads its physics back) against the
+        true task where the driver has one (the stand-in's own scene): a perceived
+        scene checked against itself would hide the perception's errors."""
         seg = self.segment
         if seg is None:
             return False, "nothing was executed"
@@ -304,10 +355,12 @@ class Session:
         except PlanError as exc:
             ok, msg = False, f"believed arrangement: {exc.reason}"
         drv = self.driver
-        got = drv.check_goal(self.scene) if drv is not None and self.scene is not None else None
+        truth = true_task(drv) or self.scene
+        got = drv.check_goal(truth) if drv is not None and truth is not None else None
         if got is not None:
             ok = ok and got.ok
-            msg = f"{msg}; {drv.name} table: {got.message}"
+            against = "the true task" if truth is not self.scene else "the confirmed scene"
+            msg = f"{msg}; {drv.name} table: {got.message} (checked against {against})"
         self.goal_result = (ok, msg)
         self.recorder.event(
             "finish",

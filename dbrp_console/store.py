@@ -11,7 +11,9 @@ DIR/scene.scene.json       the confirmed scene (dbrp-scene/1)
 DIR/segment-K.scene.json   the scene each (re)plan started from
 DIR/segment-K.plan.json    the plan being executed in segment K (dbrp-plan/1)
 DIR/plans/P.N.plan.json    every plan planner P made (N = 1, 2, ...), none overwritten
-DIR/images/*.png           camera captures
+DIR/images/W.png           camera captures (W = initial, target, after-step-K)
+DIR/images/W.camera.json   the camera of each capture (dbrp-camera/1)
+DIR/perception.json        what perception found (dbrp-perception/1), or the oracle's label
 DIR/recording.rrd          the Rerun recording (recording.partN.rrd after a resume)
 ```
 """
@@ -120,6 +122,9 @@ class SessionStore:
                 "recording_id": state.recording_id,
                 "started": state.started,
                 "images": state.images,
+                "cameras": state.cameras,
+                "perception": state.perception,
+                "mismatch": state.mismatch,
                 "scene": "scene.scene.json" if state.scene is not None else None,
                 "plans": dict(state.plan_files),
                 "segments": segs,
@@ -189,6 +194,12 @@ class SessionStore:
         state.started = float(data["started"])
         reading.append("images")
         state.images = dict(data.get("images") or {})
+        reading.append("cameras")
+        state.cameras = dict(data.get("cameras") or {})
+        reading.append("perception")
+        state.perception = dict(data["perception"]) if data.get("perception") else None
+        reading.append("mismatch")
+        state.mismatch = [dict(m) for m in data.get("mismatch") or []]
         if self.exists("draft.json"):
             reading.append("draft.json")
             draft, where_d = self.read("draft.json"), self.path("draft.json")

@@ -24,7 +24,40 @@ def register(sub) -> None:
     p.add_argument(
         "--profile", metavar="FILE", help="robot profile TOML (default: the bundled delta.toml)"
     )
-    p.add_argument("--scene", required=True, metavar="FILE", help="task scene file")
+    p.add_argument(
+        "--scene",
+        metavar="FILE",
+        help="task scene file (the stand-in lays it out; needed unless --images is given)",
+    )
+    p.add_argument(
+        "--perception",
+        choices=("vision", "oracle"),
+        default="vision",
+        help="where the objects come from: vision (the detector, default) or oracle (the "
+        "stand-in's own ground truth, labelled ORACLE everywhere)",
+    )
+    p.add_argument(
+        "--weights", metavar="FILE", help="perception weights (default: the shipped ones)"
+    )
+    p.add_argument(
+        "--images",
+        nargs=2,
+        metavar=("INITIAL", "TARGET"),
+        help="perceive these two image files instead of the stand-in camera (with --camera-file)",
+    )
+    p.add_argument("--camera-file", metavar="FILE", help="the images' camera (dbrp-camera/1)")
+    p.add_argument(
+        "--verify-steps",
+        action="store_true",
+        help="after each step the camera looks; a difference from the belief stops the run",
+    )
+    p.add_argument(
+        "--auto-replan",
+        type=int,
+        default=0,
+        metavar="K",
+        help="with --verify-steps: replan from the seen table up to K times without asking",
+    )
     p.add_argument("--planner", default=DEFAULT_PLANNER, choices=PLANNERS)
     p.add_argument("-t", "--time-limit", type=float, default=5.0, metavar="SECONDS")
     p.add_argument("--seed", type=int, default=0)
@@ -58,6 +91,20 @@ def run(args) -> int:
     if args.budget is not None and args.budget <= 0:
         print(f"dbrp run: --budget: must be a positive count, got {args.budget}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if args.images and not args.camera_file:
+        print("dbrp run: --images needs --camera-file FILE (dbrp-camera/1)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.images and args.perception == "oracle":
+        print("dbrp run: --perception oracle knows only the stand-in's table", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.auto_replan < 0:
+        print(
+            f"dbrp run: --auto-replan: must be 0 or more, got {args.auto_replan}", file=sys.stderr
+        )
+        return EXIT_BAD_INPUT
+    if args.scene is None and not args.images:
+        print("dbrp run: --scene FILE is needed (or --images with --camera-file)", file=sys.stderr)
+        return EXIT_BAD_INPUT
     return run_headless(
         RunOptions(
             driver=args.driver,
@@ -70,5 +117,11 @@ def run(args) -> int:
             session_dir=args.session_dir,
             connect=args.connect,
             budget=args.budget,
+            perception=args.perception,
+            weights=args.weights,
+            images=list(args.images) if args.images else None,
+            camera_file=args.camera_file,
+            verify_steps=args.verify_steps,
+            auto_replan=args.auto_replan,
         )
     )

@@ -35,12 +35,18 @@ class ConnectScreen(StageScreen):
             yield Label("profile")
             yield Input(cfg.profile or "", placeholder="scenes/robots/delta.toml", id="profile")
             yield Label("camera")
-            yield Select(
-                [(CAMERA_LABELS[k], k) for k in CAMERA_KINDS],
-                value=cfg.camera,
-                allow_blank=False,
-                id="camera",
-            )
+            with Horizontal(id="camera-row"):
+                yield Select(
+                    [(CAMERA_LABELS[k], k) for k in CAMERA_KINDS],
+                    value=cfg.camera,
+                    allow_blank=False,
+                    id="camera",
+                )
+                yield Input(
+                    cfg.device or "",
+                    placeholder="OpenCV: device index, URL or video file",
+                    id="device",
+                )
             yield Label("task scene")
             yield Input(cfg.task or "", placeholder="scene the stand-in lays out", id="task")
         with Horizontal(classes="buttons"):
@@ -68,6 +74,7 @@ class ConnectScreen(StageScreen):
         cfg = self.session.config
         cfg.driver = str(self.query_one("#driver", Select).value)
         cfg.camera = str(self.query_one("#camera", Select).value)
+        cfg.device = self.query_one("#device", Input).value.strip() or None
         cfg.port = self.query_one("#port", Input).value.strip() or None
         cfg.profile = self.query_one("#profile", Input).value.strip() or None
         cfg.task = self.query_one("#task", Input).value.strip() or None

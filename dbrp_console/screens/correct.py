@@ -1,5 +1,7 @@
 """3. Correct: the object table of each arrangement, pairing, stack relations and the
-map; every change validated at once, with the reasons shown."""
+map; every change validated at once, with the reasons shown. Perceived objects show
+their confidence; those with a low class score, match or relation confidence come first,
+flagged with why (``Draft.flagged``)."""
 
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ COLUMNS = [
     ("on", "on"),
     ("conf", "conf"),
     ("pair", "pair"),
+    ("check first", "check"),
 ]
 
 
@@ -41,6 +44,7 @@ class CorrectScreen(StageScreen):
     def __init__(self) -> None:
         super().__init__()
         self.which = "initial"
+        self.order: list[str] = []  # object ids in the order the table shows them
 
     def body(self) -> ComposeResult:
         with Horizontal(id="correct-top"):
@@ -66,16 +70,22 @@ class CorrectScreen(StageScreen):
         if d is None:
             self.query_one("#which", Static).update("no objects yet: capture first (F3)")
             return
-        objs = d.arrangement(self.which)
-        keys = keys_for([o.id for o in objs])
+        rows = d.flagged(self.which)  # low-confidence objects, matches, relations first
+        objs = [o for o, _ in rows]
+        self.order = [o.id for o in objs]
+        keys = keys_for([o.id for o in d.arrangement(self.which)])
         back = {t: i for i, t in d.pairs.items()}
         row, col = table.cursor_coordinate
         table.clear()
-        for o in objs:
+        for o, flags in rows:
             pair = d.pairs.get(o.id, "-") if self.which == "initial" else back.get(o.id, "-")
-            conf = "-" if o.confidence is None else f"{o.confidence:.2f}"
+            low = bool(flags)
+            conf = Text(
+                "-" if o.confidence is None else f"{o.confidence:.2f}",
+                style="bold red" if low else "",
+            )
             table.add_row(
-                f"{keys[o.id]} {o.id}",
+                Text(f"{keys[o.id]} {o.id}", style="bold yellow" if low else ""),
                 o.cls,
                 f"{o.x:.2f}",
                 f"{o.y:.2f}",
@@ -83,18 +93,25 @@ class CorrectScreen(StageScreen):
                 keys.get(o.on, o.on or ""),
                 conf,
                 pair,
+                Text("! " + "; ".join(flags), style="bold red") if low else "",
                 key=o.id,
             )
         if objs:
             table.move_cursor(row=min(row, len(objs) - 1), column=col)
         other = "target" if self.which == "initial" else "initial"
+        flagged = sum(1 for _, f in rows if f)
+        sources = sorted({o.source for o in objs})
+        oracle = any(src.startswith("ORACLE") for src in sources)
         self.query_one("#which", Static).update(
             Text.assemble(
                 (f" {self.which.upper()} ", "bold reverse"),
-                f"  {len(objs)} objects  (t: show {other})",
+                f"  {len(objs)} objects  ",
+                (f"{flagged} to check first  ", "bold red") if flagged else "",
+                ("ORACLE ground truth  ", "bold yellow") if oracle else "",
+                f"(t: show {other})",
             )
         )
-        sel = objs[table.cursor_row].id if objs else None
+        sel = objs[min(table.cursor_row, len(objs) - 1)].id if objs else None
         items = [MapItem(o.id, o.cls, o.x, o.y, o.w, o.h, o.on) for o in objs]
         m = render_map(items, d.table, 18, 12, keys, frozenset([sel]) if sel else frozenset())
         self.query_one("#map", Static).update(m)
@@ -122,7 +139,7 @@ class CorrectScreen(StageScreen):
             return
         table = self.query_one(DataTable)
         keys = keys_for([o.id for o in objs])
-        sel = objs[min(table.cursor_row, len(objs) - 1)].id
+        sel = self._row_id(table.cursor_row)
         items = [MapItem(o.id, o.cls, o.x, o.y, o.w, o.h, o.on) for o in objs]
         self.query_one("#map", Static).update(
             render_map(items, d.table, 18, 12, keys, frozenset([sel]))
@@ -163,15 +180,20 @@ class CorrectScreen(StageScreen):
         if d is None or not d.arrangement(self.which):
             return None
         table = self.query_one(DataTable)
-        objs = d.arrangement(self.which)
-        return objs[min(table.cursor_row, len(objs) - 1)].id, COLUMNS[table.cursor_column][1]
+        return self._row_id(table.cursor_row), COLUMNS[table.cursor_column][1]
+
+    def _row_id(self, row: int) -> str:
+        """The object shown in a table row (rows are sorted: flagged objects first)."""
+        d = self.session.draft
+        ids = [o.id for o, _ in d.flagged(self.which)]
+        return ids[min(row, len(ids) - 1)]
 
     def on_data_table_cell_selected(self, event: DataTable.CellSelected) -> None:
         sel = self.selected()
         if sel is None:
             return
         oid, field = sel
-        if field in ("id", "conf"):
+        if field in ("id", "conf", "check"):
             self.say(f"{field} cannot be edited; use the command line (:) for add and delete", True)
             return
         o = self.session.draft.find(self.which, oid)

@@ -40,6 +40,8 @@ class ExecuteScreen(StageScreen):
         ("k", "skip", "skip"),
         ("l", "replan", "replan"),
         ("o", "release", "release"),
+        ("v", "toggle_look", "look after steps"),
+        ("g", "accept", "accept belief"),
     ]
 
     def __init__(self) -> None:
@@ -50,6 +52,7 @@ class ExecuteScreen(StageScreen):
         with Horizontal(id="exec-main"):
             yield DataTable(id="steps", cursor_type="row")
             yield Static("", id="believed")
+        yield Static("", id="look-line")
         yield Static("", id="robot-line")
 
     def on_mount(self) -> None:
@@ -89,6 +92,19 @@ class ExecuteScreen(StageScreen):
         m.append("\n").append_text(render_map(items, table, 20, 9, keys, hi))
         m.append("\n").append_text(legend(items, keys, 23))
         self.query_one("#believed", Static).update(m)
+        look = self.query_one("#look-line", Static)
+        diffs = s.loop.differences
+        if diffs:
+            look.update(
+                "LOOK: the camera sees the table differ from the belief (l replans from what it "
+                "sees, g accepts the belief):\n" + "\n".join(f"  {d}" for d in diffs[:3])
+            )
+        else:
+            look.update(
+                "look after every step: "
+                + ("ON (v turns it off)" if s.loop.enabled else "off (v turns it on)")
+            )
+        look.set_class(bool(diffs), "mismatch")
         p = s.robot_position
         done = sum(1 for x in seg.steps if x.status is StepStatus.DONE)
         held = s.held_object()
@@ -140,7 +156,7 @@ class ExecuteScreen(StageScreen):
     def _after(self, st) -> None:
         if st is None:
             self.say("nothing was executed")
-        elif st.status is StepStatus.DONE:
+        elif st.status is StepStatus.DONE and not self.session.state.mismatch:
             if self.session.current_step() is None:
                 self.say("every step done: F7 for the summary")
                 self.app.goto("finish")
@@ -151,6 +167,8 @@ class ExecuteScreen(StageScreen):
                 f"step {st.index + 1} {st.status.value}: {st.message}  (t retry, k skip, l replan)",
                 True,
             )
+        if st is not None and self.session.state.mismatch:
+            self.say("the camera sees a difference: l replans from what it sees, g accepts", True)
 
     def action_pause(self) -> None:
         self.session.pause()
@@ -182,17 +200,37 @@ class ExecuteScreen(StageScreen):
         self.refresh_view()
         self.say(f"step {st.index + 1} skipped")
 
+    def action_toggle_look(self) -> None:
+        self.session.loop.set_enabled(not self.session.loop.enabled)
+        self.refresh_view()
+        self.say(f"look after every step: {'on' if self.session.loop.enabled else 'off'}")
+
+    def action_accept(self) -> None:
+        try:
+            self.session.loop.accept()
+        except SessionError as exc:
+            self.say(str(exc), True)
+            return
+        self.refresh_view()
+        self.say("the belief stands; s or r goes on")
+
     def action_replan(self) -> None:
         if self._busy():
             return
         self.replanning = True  # no step, retry or skip until the new plan is in
-        self.say("replanning from the believed arrangement…")
-        self.replan_worker(*self.app.planner_settings())
+        seen = bool(self.session.state.mismatch)
+        self.say(
+            "replanning from the table the camera sees…"
+            if seen
+            else "replanning from the believed arrangement…"
+        )
+        self.replan_worker(*self.app.planner_settings(), seen)
 
     @work(thread=True, exclusive=True, group="planner")
-    def replan_worker(self, planner: str, t: float) -> None:
+    def replan_worker(self, planner: str, t: float, seen: bool = False) -> None:
+        how = self.session.replan_from_seen if seen else self.session.replan
         try:
-            result = self.guarded("replan", lambda: self.session.replan(planner, t))
+            result = self.guarded("replan", lambda: how(planner, t))
         finally:
             self.replanning = False
             self.changed()

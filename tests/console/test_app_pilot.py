@@ -57,7 +57,9 @@ async def _test_workflow_abort_resume_finish(tmp_path, budget_planner):
 
     root = tmp_path / "s"
     session = Session.create(
-        root, ConnectConfig(driver="sim", task=str(DEMO)), planner_fn=budget_planner
+        root,
+        ConnectConfig(driver="sim", task=str(DEMO), perception="oracle"),
+        planner_fn=budget_planner,
     )
     robots: list[SimDriver] = []
 
@@ -76,7 +78,7 @@ async def _test_workflow_abort_resume_finish(tmp_path, budget_planner):
         await app.workers.wait_for_complete()
         await pilot.pause()
         assert "captured both arrangements" in message(app), message(app)
-        assert {o.source for o in session.draft.initial} == {"stand-in ground truth"}
+        assert {o.source for o in session.draft.initial} == {"ORACLE: stand-in ground truth"}
         assert (root / "images" / "initial.png").is_file() and (
             root / "images" / "target.png"
         ).is_file()

@@ -118,7 +118,7 @@ def test_dbrp_run_on_the_standin_reaches_the_goal_and_records_images(tmp_path, c
     assert (
         dbrp(
             ["run", "--driver", "sim", "--scene", str(DEMO), "--session-dir", str(root)]
-            + ["--budget", str(BUDGET), "--yes"]
+            + ["--budget", str(BUDGET), "--yes", "--perception", "oracle"]
         )
         == 0
     )

@@ -1,0 +1,360 @@
+"""Capture inside a session (docs/architecture.md, "Capture and perception"): images of
+the target and the initial arrangement with their cameras, then the objects in them.
+
+Where the images come from: the stand-in's camera (it lays out the target, captures,
+then the start, captures), an OpenCV camera (device index, URL or video file, with a
+camera file) or two image files with a camera file. Where the objects come from:
+perception (``vision``, the default) or, on the stand-in only, the explicitly named
+``oracle`` (its ground truth, labelled ORACLE in the screen, the session record and the
+recording). The closed loop's :meth:`CaptureFlow.look` reads the table the same way.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, Protocol
+
+import numpy as np
+
+from dbrp_console.camera import CameraError, OpenCVCamera, StandInCamera
+from dbrp_console.draft import Draft, DraftObject
+from dbrp_console.lookcheck import TableObject
+from dbrp_console.model import SessionError, SessionState
+from dbrp_console.perception import (
+    ORACLE_SOURCE,
+    PERCEPTION_MODES,
+    Frame,
+    PerceptionError,
+    draft_from_perceived,
+    load_perceiver,
+    look,
+    perceived_record,
+    read_camera_file,
+    timings_line,
+    weights_label,
+)
+from drivers.base import Driver, NotSupportedError
+from planning.camera import PinholeCamera
+from planning.scene import Scene
+
+if TYPE_CHECKING:
+    from dbrp_console.editing import DraftEditor
+    from dbrp_console.recording import Recorder
+    from dbrp_console.store import SessionStore
+    from vision.pipeline import Perceiver
+
+VIEWS = ("initial", "target")
+
+
+class Host(Protocol):
+    """What the capture flow needs from the session that owns it."""
+
+    state: SessionState
+    store: SessionStore
+    recorder: Recorder
+    editor: DraftEditor
+
+    @property
+    def driver(self) -> Driver | None: ...
+
+    def save(self) -> None: ...
+
+    def decide(self, text: str, **data: object) -> None: ...
+
+
+def frame_of(scene: Scene | None) -> Frame:
+    """The table and robot settings of the task (the objects come from perception)."""
+    if scene is None:
+        return Frame()
+    res = scene.resolution
+    home = scene.cell_to_m(scene.home) if scene.metadata.get("explicit_home") else None
+    return Frame(
+        scene.name,
+        (scene.grid[0] * res, scene.grid[1] * res),
+        res,
+        scene.mode,
+        home,
+        scene.pick_place_cost,
+    )
+
+
+def true_task(driver: Driver | None) -> Scene | None:
+    """The scene a stand-in driver laid out (its true task), None for a real robot."""
+    scene = getattr(driver, "scene", None)
+    return scene if isinstance(scene, Scene) else None
+
+
+class CaptureFlow:
+    """Capture and perception for one session; the perceiver is loaded once."""
+
+    def __init__(self, host: Host) -> None:
+        self.host = host
+        self._perceiver: Perceiver | None = None
+        self._loaded: str | None = None
+        self._grabbed: dict[str, np.ndarray] = {}  # OpenCV images waiting for their pair
+
+    @property
+    def config(self):
+        return self.host.state.config
+
+    # ------------------------------------------------------------ inputs, checked early
+
+    def perceiver(self) -> Perceiver:
+        """The networks the config names; :class:`PerceptionError` for a bad file."""
+        key = self.config.weights or ""
+        if self._perceiver is None or self._loaded != key:
+            self._perceiver = load_perceiver(self.config.weights)
+            self._loaded = key
+        return self._perceiver
+
+    def check_inputs(self) -> None:
+        """Load the weights and read the camera file now (before the robot moves)."""
+        mode = self.config.perception
+        if mode not in PERCEPTION_MODES:
+            raise PerceptionError(
+                f"perception {mode!r}: expected one of {', '.join(PERCEPTION_MODES)}"
+            )
+        if mode == "vision":
+            self.perceiver()
+        if self.config.camera in ("files", "opencv") and self.config.camera_file:
+            read_camera_file(self.config.camera_file)
+
+    def _camera_file(self) -> PinholeCamera:
+        if not self.config.camera_file:
+            raise PerceptionError(
+                f"the {self.config.camera} camera needs its camera file (dbrp-camera/1; "
+                "dbrp calibrate makes one): give --camera-file FILE"
+            )
+        return read_camera_file(self.config.camera_file)
+
+    # ------------------------------------------------------------ the three sources
+
+    def standin(self, scene: Scene | None = None) -> str:
+        """Lay out the target, capture it, lay out the start, capture it; then the
+        objects by perception or the oracle. The table is left in the start."""
+        drv = self.host.driver
+        if drv is None:
+            raise SessionError("no robot connected: connect the stand-in first")
+        if self.config.perception == "vision":
+            self.perceiver()  # a bad weights file is named before anything moves
+        try:
+            cam = StandInCamera(drv)
+        except CameraError as exc:
+            raise SessionError(str(exc)) from None
+        pin = _pinhole(cam)
+        images, dets = {}, {}
+        for which, arrangement in (("target", "goal"), ("initial", "start")):
+            try:
+                drv.layout(arrangement)
+            except NotSupportedError as exc:
+                raise SessionError(f"{exc}: capture from image files instead") from None
+            images[which] = cam.grab()
+            oracle = self.config.perception == "oracle"
+            self.host.editor.capture_image(which, images[which], cam.boxes() if oracle else (), pin)
+            dets[which] = cam.detections()
+        task = scene or true_task(drv)
+        if self.config.perception == "oracle":
+            if task is None:
+                raise SessionError("the oracle needs the stand-in's task scene")
+            self._oracle(task, dets)
+            return "ORACLE: objects from the stand-in's ground truth"
+        if pin is None:
+            raise SessionError(f"driver {drv.name}'s camera has no camera model to perceive with")
+        return self._perceive(images, {"initial": pin, "target": pin}, frame_of(task))
+
+    def files(self, initial: str, target: str) -> str:
+        """Two image files (initial, target) with the config's camera file."""
+        import cv2
+
+        self._require_vision("image files")
+        self.perceiver()  # a bad weights file is named before anything is stored
+        cam = self._camera_file()
+        images = {}
+        for which, path in (("initial", initial), ("target", target)):
+            img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+            if img is None:
+                raise PerceptionError(f"image file {path}: not a readable image")
+            _check_size(img, cam, str(path), self.config.camera_file or "?")
+            images[which] = img
+        self.config.images = [str(initial), str(target)]
+        for which in VIEWS:
+            self.host.editor.capture_image(which, images[which], (), cam)
+        return self._perceive(images, {"initial": cam, "target": cam}, frame_of(None))
+
+    def grab_opencv(self, which: str) -> str:
+        """One image from the OpenCV camera (the operator arranges the table first);
+        once both are in, perception reads them."""
+        if which not in VIEWS:
+            raise SessionError(f"capture: expected initial or target, got {which!r}")
+        self._require_vision("the OpenCV camera")
+        cam = self._camera_file()
+        img = self._opencv().grab()
+        _check_size(img, cam, f"OpenCV device {self.config.device}", self.config.camera_file or "?")
+        self.host.editor.capture_image(which, img, (), cam)
+        self._grabbed[which] = img
+        if all(w in self._grabbed for w in VIEWS):
+            images = {w: self._grabbed.pop(w) for w in VIEWS}
+            return self._perceive(images, {"initial": cam, "target": cam}, frame_of(None))
+        other = "initial" if which == "target" else "target"
+        return f"{which} image captured; arrange the {other} arrangement and grab it"
+
+    def _opencv(self) -> OpenCVCamera:
+        dev = self.config.device
+        if dev is None or not str(dev).strip():
+            raise SessionError("the OpenCV camera needs a device index, stream URL or video file")
+        d = str(dev).strip()
+        return OpenCVCamera(int(d) if d.isdigit() else d)
+
+    def _require_vision(self, where: str) -> None:
+        if self.config.perception != "vision":
+            raise SessionError(
+                f"the oracle knows only the stand-in's table, not {where}: use --perception vision"
+            )
+
+    # ------------------------------------------------------------ objects
+
+    def _oracle(self, scene: Scene, dets: dict[str, list]) -> None:
+        draft = draft_from_detections(scene, dets["initial"], dets["target"])
+        st = self.host.state
+        st.perception = {"mode": "oracle", "label": ORACLE_SOURCE}
+        self.host.store.write("perception.json", {"format": "dbrp-perception/1", **st.perception})
+        self.host.recorder.event(
+            "perception",
+            "ORACLE: the objects are the stand-in's ground truth, not perceived",
+            level="WARN",
+        )
+        self.host.editor.load_draft(draft, "the ORACLE (the stand-in's ground truth)")
+
+    def _perceive(
+        self, images: dict[str, Any], cameras: dict[str, PinholeCamera], frame: Frame
+    ) -> str:
+        per = self.perceiver()
+        label = weights_label(per)
+        ps = per.perceive(
+            images["initial"], images["target"], cameras["initial"], cameras["target"]
+        )
+        rec = self.host.recorder
+        rec.perception(ps)
+        rec.event(
+            "perception",
+            f"perception: {len(ps.objects)} objects in {timings_line(ps)} with {label}",
+            timings={k: round(v, 4) for k, v in ps.timings.items()},
+            dropped=ps.dropped,
+        )
+        for o in ps.objects:
+            i, t = o.initial, o.target
+            rec.event(
+                "perception",
+                f"{o.id}: {o.cls} {max(o.class_scores.values()):.2f}, match "
+                f"{o.match_confidence:.2f}, initial {_where(i.on, i.scene_xy)} "
+                f"({i.relation_confidence:.2f}), target {_where(t.on, t.scene_xy)} "
+                f"({t.relation_confidence:.2f})",
+                level="INFO" if o.confidence >= 0.8 else "WARN",
+            )
+        self.host.store.write("perception.json", perceived_record(ps, label))
+        self.host.state.perception = {
+            "mode": "vision",
+            "weights": label,
+            "file": "perception.json",
+            "objects": len(ps.objects),
+            "timings": {k: round(v, 4) for k, v in ps.timings.items()},
+        }
+        draft = draft_from_perceived(ps, frame)
+        self.host.editor.load_draft(draft, f"perception ({label})")
+        return f"perceived {len(ps.objects)} objects in {ps.timings.get('total', 0.0):.2f} s"
+
+    # ------------------------------------------------------------ the closed loop's look
+
+    def look(self, name: str) -> list[TableObject]:
+        """Capture the table as it is now (stored as ``images/NAME.png``) and read it:
+        by perception, or by the oracle on the stand-in."""
+        drv = self.host.driver
+        if self.config.perception == "oracle":
+            if drv is None or drv.camera is None:
+                raise SessionError("the oracle's look needs the stand-in's camera")
+            cam = StandInCamera(drv)
+            self.host.editor.capture_image(name, cam.grab(), cam.boxes(), _pinhole(cam))
+            return oracle_table(cam.detections())
+        if self.config.camera == "stand-in":
+            if drv is None or drv.camera is None:
+                raise SessionError("the stand-in camera needs the connected stand-in")
+            scam = StandInCamera(drv)
+            img, pin = scam.grab(), _pinhole(scam)
+        elif self.config.camera == "opencv":
+            img, pin = self._opencv().grab(), self._camera_file()
+        else:
+            raise SessionError(
+                "looking after each step needs a live camera (the stand-in's or an OpenCV one), "
+                "not image files"
+            )
+        if pin is None:
+            raise SessionError("this camera has no camera model to perceive with")
+        self.host.editor.capture_image(name, img, (), pin)
+        return look(self.perceiver(), img, pin)
+
+
+def _pinhole(cam: StandInCamera) -> PinholeCamera | None:
+    make = getattr(cam.cam, "pinhole", None)
+    return make() if callable(make) else None
+
+
+def _check_size(img: np.ndarray, cam: PinholeCamera, image: str, camera_file: str) -> None:
+    h, w = img.shape[:2]
+    if (w, h) != tuple(cam.size):
+        raise PerceptionError(
+            f"camera file {camera_file}: made for {cam.size[0]}x{cam.size[1]} images, "
+            f"but {image} is {w}x{h}"
+        )
+
+
+def _where(on: str | None, xy: tuple[float, float]) -> str:
+    return f"on {on}" if on else f"at ({xy[0]:.3f}, {xy[1]:.3f})"
+
+
+def oracle_table(dets: list) -> list[TableObject]:
+    """The stand-in's ground truth as table objects (a stack where its bottom stands)."""
+    by_id = {d.id: d for d in dets}
+
+    def root(d):
+        seen = set()
+        while d.on is not None and d.on in by_id and d.id not in seen:
+            seen.add(d.id)
+            d = by_id[d.on]
+        return d
+
+    return [
+        TableObject(d.id, d.cls, tuple(root(d).table_xy), d.on if d.on != "?" else None)
+        for d in dets
+    ]
+
+
+def draft_from_detections(scene: Scene, initial: list, target: list) -> Draft:
+    """The ORACLE's draft: the stand-in's ground-truth detections of both arrangements
+    (ids, classes, table positions, who stands on whom), labelled as such; sizes from
+    the task scene where it knows the object, else the catalogue's footprint."""
+    from planning.catalogue import default_catalogue
+
+    cat = default_catalogue()
+    d = Draft.from_scene(scene, source=ORACLE_SOURCE, confidence=1.0)
+    known = {o.id: o for o in d.initial}
+    for which, dets in (("initial", initial), ("target", target)):
+        objs = []
+        for det in dets:
+            ref = known.get(det.id)
+            w, h = (ref.w, ref.h) if ref is not None else cat.get(det.cls).footprint
+            objs.append(
+                DraftObject(
+                    det.id,
+                    det.cls,
+                    round(det.table_xy[0], 3),
+                    round(det.table_xy[1], 3),
+                    w,
+                    h,
+                    det.on,
+                    det.confidence,
+                    ORACLE_SOURCE,
+                )
+            )
+        setattr(d, which, objs)
+    tgt = {o.id for o in d.target}
+    d.pairs = {o.id: o.id for o in d.initial if o.id in tgt}
+    return d

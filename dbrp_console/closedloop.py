@@ -1,0 +1,105 @@
+"""The closed loop (docs/architecture.md, "Closed loop"): after each step the camera
+looks, the table it sees is compared with the arrangement the session believes, and a
+difference stops the session until the operator (or ``--auto-replan K``) replans from
+the seen table, or accepts the belief and goes on. Plain Python: the Execute screen only
+toggles it and shows the differences."""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from typing import TYPE_CHECKING, Protocol
+
+from dbrp_console.lookcheck import Difference, TableObject, believed_table, compare, scene_from_seen
+from dbrp_console.model import SessionError, SessionState, StepState
+from planning.scene import Scene, check_scene
+
+if TYPE_CHECKING:
+    from dbrp_console.capture import CaptureFlow
+    from dbrp_console.recording import Recorder
+
+
+class Host(Protocol):
+    state: SessionState
+    recorder: Recorder
+    capture: CaptureFlow
+
+    def save(self) -> None: ...
+
+    def decide(self, text: str, **data: object) -> None: ...
+
+    def emit(self, kind: str, **data: object) -> None: ...
+
+
+class ClosedLoop:
+    def __init__(self, host: Host) -> None:
+        self.host = host
+        self.seen: list[TableObject] = []  # what the last look saw
+        self.looks = 0
+
+    @property
+    def enabled(self) -> bool:
+        return bool(self.host.state.config.verify_steps)
+
+    def set_enabled(self, on: bool) -> None:
+        self.host.state.config.verify_steps = on
+        self.host.decide(f"look after every step: {'on' if on else 'off'}")
+        self.host.save()
+
+    def check(self, st: StepState, number: int) -> list[Difference]:
+        """Look at the table after step ``number`` and compare it with the belief; the
+        differences are kept in the session (``state.mismatch``) until dealt with."""
+        state = self.host.state
+        self.seen = self.host.capture.look(f"after-step-{number}")
+        self.looks += 1
+        diffs = compare(self.seen, believed_table(state.believed_scene()))
+        state.mismatch = [asdict(d) for d in diffs]
+        rec = self.host.recorder
+        if diffs:
+            rec.event(
+                "verify",
+                f"after step {number}: the camera sees {len(diffs)} difference(s) from the "
+                "believed arrangement; stopped",
+                level="WARN",
+                differences=[d.message for d in diffs],
+            )
+            for d in diffs:
+                rec.event("verify", f"  {d.kind}: {d.message}", level="WARN")
+        else:
+            rec.event(
+                "verify",
+                f"after step {number}: the camera sees the believed arrangement "
+                f"({len(self.seen)} objects)",
+            )
+        self.host.save()
+        self.host.emit("step", index=st.index)
+        return diffs
+
+    @property
+    def differences(self) -> list[str]:
+        return [str(d.get("message", d)) for d in self.host.state.mismatch]
+
+    def accept(self) -> None:
+        """Go on with the belief as it is (the operator judged the look wrong)."""
+        if not self.host.state.mismatch:
+            raise SessionError("no difference to accept")
+        self.host.decide(
+            "the operator accepts the believed arrangement over the camera's look",
+            differences=self.differences,
+        )
+        self.host.state.mismatch = []
+        self.host.save()
+
+    def seen_scene(self) -> Scene:
+        """The believed scene with its start moved to what the last look saw."""
+        if not self.host.state.mismatch:
+            raise SessionError("the camera saw no difference: nothing to replan from")
+        if not self.seen:
+            raise SessionError("no look to replan from (look again: the step toggle on Execute)")
+        try:
+            scene = scene_from_seen(self.host.state.believed_scene(), self.seen)
+        except ValueError as exc:
+            raise SessionError(str(exc)) from None
+        problems = check_scene(scene)
+        if problems:
+            raise SessionError("the seen table is not a valid start: " + "; ".join(problems))
+        return scene

@@ -1,0 +1,169 @@
+"""The closed loop's comparison: the table the camera sees against the arrangement the
+session believes is there (docs/architecture.md, "Closed loop").
+
+Plain data in, plain data out. Objects are matched within their class by position
+(Hungarian, ``scipy.optimize.linear_sum_assignment``); a seen object of another class at
+a believed object's place is a class difference; matched objects are compared by where
+their stack stands and by what they stand on. The pipeline benchmark has the same
+check (``dbrp_console/pipeline``); this one serves the console's executor.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from planning.scene import Placement, Scene, resolve_positions
+
+POSITION_TOLERANCE = 0.015  # m: perception's own error stays well inside this
+MATCH_RADIUS = 0.06  # m: further apart than this, two objects are not the same one
+KINDS = ("missing", "unexpected", "class", "moved", "stacking")
+
+
+@dataclass(frozen=True)
+class TableObject:
+    """One object on the table: class, where its stack stands (m), what it stands on
+    (another id in the same list, or None) and its footprint (m)."""
+
+    id: str
+    cls: str
+    xy: tuple[float, float]
+    on: str | None = None
+    size: tuple[float, float] = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Difference:
+    """One way the seen table differs from the believed one."""
+
+    kind: str
+    message: str
+    believed: str | None = None
+    seen: str | None = None
+
+
+def believed_table(scene: Scene) -> list[TableObject]:
+    """A scene's start arrangement as table objects."""
+    cells = resolve_positions(scene, "start")
+    res = scene.resolution
+    return [
+        TableObject(
+            o.id,
+            o.cls,
+            scene.cell_to_m(cells[o.id]),
+            o.start.on,
+            (o.size[0] * res, o.size[1] * res),
+        )
+        for o in scene.objects
+    ]
+
+
+def _match(
+    a: list[TableObject], b: list[TableObject], same_class: bool, radius: float
+) -> list[tuple[int, int]]:
+    if not a or not b:
+        return []
+    big = 1e6
+    cost = np.full((len(a), len(b)), big)
+    for i, x in enumerate(a):
+        for j, y in enumerate(b):
+            if same_class and x.cls != y.cls:
+                continue
+            d = math.dist(x.xy, y.xy)
+            if d <= radius:
+                cost[i, j] = d
+    rows, cols = linear_sum_assignment(cost)
+    return [(int(i), int(j)) for i, j in zip(rows, cols) if cost[i, j] < big]
+
+
+def _at(xy: tuple[float, float]) -> str:
+    return f"({xy[0]:.3f}, {xy[1]:.3f})"
+
+
+def compare(
+    seen: list[TableObject],
+    believed: list[TableObject],
+    tolerance: float = POSITION_TOLERANCE,
+    radius: float = MATCH_RADIUS,
+) -> list[Difference]:
+    """Every difference between the ``seen`` table and the ``believed`` one; empty when
+    they agree (classes, stack positions within ``tolerance`` m, stacking)."""
+    pairs = _match(believed, seen, True, radius)
+    left_b = [i for i in range(len(believed)) if i not in {i for i, _ in pairs}]
+    left_s = [j for j in range(len(seen)) if j not in {j for _, j in pairs}]
+    out: list[Difference] = []
+    for bi, sj in _match([believed[i] for i in left_b], [seen[j] for j in left_s], False, radius):
+        b, s = believed[left_b[bi]], seen[left_s[sj]]
+        msg = f"{b.id}: a {b.cls} was expected at {_at(b.xy)}; a {s.cls} is seen there"
+        out.append(Difference("class", msg, b.id, s.id))
+    classed_b = {d.believed for d in out}
+    classed_s = {d.seen for d in out}
+    for i in left_b:
+        b = believed[i]
+        if b.id not in classed_b:
+            msg = f"{b.id}: not seen near {_at(b.xy)} where it should be"
+            out.append(Difference("missing", msg, b.id))
+    for j in left_s:
+        s = seen[j]
+        if s.id not in classed_s:
+            msg = f"a {s.cls} is seen at {_at(s.xy)} where nothing should be"
+            out.append(Difference("unexpected", msg, None, s.id))
+    to_seen = {believed[i].id: seen[j].id for i, j in pairs}
+    to_believed = {seen[j].id: believed[i].id for i, j in pairs}
+    for i, j in pairs:
+        b, s = believed[i], seen[j]
+        d = math.dist(b.xy, s.xy)
+        if d > tolerance:
+            msg = (
+                f"{b.id}: seen at {_at(s.xy)}, {d * 100:.1f} cm from {_at(b.xy)} where it should be"
+            )
+            out.append(Difference("moved", msg, b.id, s.id))
+        want = to_seen.get(b.on, "?") if b.on is not None else None
+        if s.on != want:
+            where = f"on {b.on}" if b.on else "on the table"
+            got = f"on {to_believed.get(s.on, s.on)}" if s.on else "on the table"
+            out.append(
+                Difference("stacking", f"{b.id}: should stand {where}, is seen {got}", b.id, s.id)
+            )
+    return out
+
+
+def far_matches(
+    seen: list[TableObject], believed: list[TableObject]
+) -> dict[str, TableObject] | None:
+    """Each believed object's seen counterpart, matched within its class by position at
+    any distance (for a replan from the seen table); None when the classes or counts
+    differ (the objects themselves changed: a replan cannot say which is which)."""
+    if sorted(o.cls for o in seen) != sorted(o.cls for o in believed):
+        return None
+    pairs = _match(believed, seen, True, math.inf)
+    if len(pairs) != len(believed):
+        return None
+    return {believed[i].id: seen[j] for i, j in pairs}
+
+
+def scene_from_seen(scene: Scene, seen: list[TableObject]) -> Scene:
+    """``scene`` (the believed one) with its start moved to the seen table, goals kept;
+    :class:`ValueError` saying why when the seen objects are not the believed ones."""
+    believed = believed_table(scene)
+    match = far_matches(seen, believed)
+    if match is None:
+        got = ", ".join(sorted(o.cls for o in seen)) or "nothing"
+        raise ValueError(
+            f"the camera sees other objects than the plan's ({got}): "
+            "correct the scene by hand (capture again)"
+        )
+    seen_to_id = {s.id: oid for oid, s in match.items()}
+    res = scene.resolution
+    objs = []
+    for o in scene.objects:
+        s = match[o.id]
+        if s.on is not None:
+            start = Placement(on=seen_to_id.get(s.on, s.on))
+        else:
+            start = Placement(at=(int(round(s.xy[0] / res)), int(round(s.xy[1] / res))))
+        objs.append(replace(o, start=start))
+    return replace(scene, objects=tuple(objs))

@@ -1,0 +1,168 @@
+"""Perception as the console uses it (docs/architecture.md, "Capture and perception"):
+load the networks with a clear message for a bad weights file, turn an image pair's
+:class:`vision.perceived.PerceivedScene` into the operator's draft, read one image on its
+own for the closed loop, and describe what was perceived for the session record.
+
+``vision`` is imported lazily, so that the console starts (and the oracle works)
+without torch being loaded.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from dbrp_console.draft import Draft, DraftObject
+from dbrp_console.lookcheck import TableObject
+from planning.camera import CameraFileError, PinholeCamera, load_camera
+
+if TYPE_CHECKING:
+    from vision.perceived import PerceivedScene
+    from vision.pipeline import Perceiver
+
+PERCEPTION_MODES = ("vision", "oracle")
+VISION_SOURCE = "vision"
+ORACLE_SOURCE = "ORACLE: stand-in ground truth"
+
+
+class PerceptionError(ValueError):
+    """Perception cannot run: a bad weights or camera file (the message names it)."""
+
+
+@dataclass(frozen=True)
+class Frame:
+    """The shape of the table the draft is built on (the task's, where one is known)."""
+
+    name: str = "perceived"
+    table: tuple[float, float] = (1.0, 1.0)
+    resolution: float = 0.01
+    mode: str = "stationary"
+    home: tuple[float, float] | None = None
+    pick_place_cost: float = 0.2
+
+
+def load_perceiver(weights: str | Path | None = None) -> Perceiver:
+    """The networks of ``weights`` (default: the shipped ones); :class:`PerceptionError`
+    naming the file and the fault otherwise."""
+    try:
+        from vision.pipeline import Perceiver
+        from vision.weights import WeightsError
+    except ImportError as exc:  # torch or OpenCV missing from the environment
+        raise PerceptionError(
+            f"perception needs the vision package's dependencies: {exc}"
+        ) from None
+    try:
+        return Perceiver.load(weights, threads=1)
+    except WeightsError as exc:
+        raise PerceptionError(f"weights file {exc}") from None
+
+
+def read_camera_file(path: str | Path) -> PinholeCamera:
+    """A ``dbrp-camera/1`` file, or :class:`PerceptionError` naming it and the fault."""
+    try:
+        return load_camera(path)
+    except CameraFileError as exc:
+        raise PerceptionError(f"camera file {exc}") from None
+
+
+def weights_label(perceiver: Perceiver) -> str:
+    """Which weights ran (file and the start of its checksum) for the record."""
+    p = perceiver.p
+    sha = str(p.sidecar.get("sha256", "?"))[:12]
+    return f"{p.path or 'shipped weights'} (sha256 {sha}...)"
+
+
+def draft_from_perceived(ps: PerceivedScene, frame: Frame) -> Draft:
+    """The operator's draft: each perceived object in both arrangements under its
+    perceived id (so pairs are the perceived matches), with its class scores, match and
+    relation confidence and the detector's own values kept in ``detected``."""
+    d = Draft(
+        name=frame.name,
+        table=frame.table,
+        resolution=frame.resolution,
+        mode=frame.mode,
+        home=frame.home,
+        pick_place_cost=frame.pick_place_cost,
+    )
+    for o in ps.objects:
+        for which in ("initial", "target"):
+            v = o.view(which)
+            x, y = round(v.scene_xy[0], 4), round(v.scene_xy[1], 4)
+            obj = DraftObject(
+                o.id,
+                o.cls,
+                x,
+                y,
+                round(float(o.size[0]), 4),
+                round(float(o.size[1]), 4),
+                v.on,
+                round(float(o.confidence), 4),
+                VISION_SOURCE,
+                class_scores={k: round(float(s), 4) for k, s in o.class_scores.items()},
+                match_confidence=round(float(o.match_confidence), 4),
+                relation_confidence=round(float(v.relation_confidence), 4),
+                detected={"cls": o.cls, "x": x, "y": y, "on": v.on, "score": round(v.score, 4)},
+            )
+            d.arrangement(which).append(obj)
+    d.pairs = {o.id: o.id for o in ps.objects}
+    return d
+
+
+def perceived_record(ps: PerceivedScene, weights: str) -> dict[str, Any]:
+    """What perception gave, as the session folder keeps it (``perception.json``)."""
+    data = ps.to_dict()
+    data["format"] = "dbrp-perception/1"
+    data["weights"] = weights
+    return data
+
+
+def timings_line(ps: PerceivedScene) -> str:
+    t = ps.timings
+    stages = ", ".join(f"{k} {v:.3f} s" for k, v in t.items() if k != "total")
+    return f"{t.get('total', 0.0):.3f} s ({stages})"
+
+
+def look(perceiver: Perceiver, image: np.ndarray, camera: PinholeCamera) -> list[TableObject]:
+    """One image on its own (the closed loop's look after a step): detections above the
+    Perceiver's keep threshold, stacking by its relation network and the catalogue's
+    rules, table positions at each object's own height; a stacked object stands where
+    its stack's bottom does."""
+    from vision.geometry import footprint_on_table, heights, root_of, table_positions
+
+    per = perceiver
+    dets = [d for d in per.detect([image])[0] if d.score >= per.settings.keep]
+    classes = [d.cls for d in dets]
+    ids = _ids(classes)
+    stacking, _ = per.relations(image, dets, classes)
+    on = list(stacking.on)
+    _, tops = heights(classes, on, per.cat)
+    pts = np.array([d.point for d in dets], float).reshape(-1, 2)
+    xy = table_positions(camera, pts, tops)
+    out = []
+    for i, d in enumerate(dets):
+        r = root_of(on, i)
+        size = footprint_on_table(camera, d.box_full, tops[i], per.cat.get(d.cls).footprint)
+        base = on[i]
+        out.append(
+            TableObject(
+                ids[i],
+                d.cls,
+                (float(xy[r, 0]), float(xy[r, 1])),
+                None if base is None else ids[base],
+                (float(size[0]), float(size[1])),
+            )
+        )
+    return out
+
+
+def _ids(classes: list[str]) -> list[str]:
+    """``CLASS-K`` ids numbered per class from 1 (as the Perceiver numbers them)."""
+    count: dict[str, int] = {}
+    out = []
+    for c in classes:
+        count[c] = count.get(c, 0) + 1
+        out.append(f"{c}-{count[c]}")
+    return out
