@@ -1,9 +1,9 @@
 """Camera sources the console captures from: the stand-in's rendered camera,
 image files, or an OpenCV device. Every source gives a BGR ``np.ndarray``.
 
-There is no detector yet (``vision/`` is not built): the stand-in's own
-ground-truth boxes are passed through and labelled as ground truth, image
-files and devices give images only, and their objects come from scene files.
+Sources give images only; the objects in them come from perception
+(:mod:`dbrp_console.capture`). The stand-in's own ground-truth boxes are used only
+by the explicitly named oracle and labelled ``ORACLE ground truth``.
 """
 
 from __future__ import annotations
@@ -111,7 +111,7 @@ class StandInCamera:
         out = []
         for d in self.detections():
             x0, y0, x1, y1 = (float(v) for v in d.box_px)
-            label = f"{d.id} {d.cls} (ground truth)"
+            label = f"{d.id} {d.cls} (ORACLE ground truth)"
             out.append(Box2D(label, x0, y0, x1 - x0, y1 - y0, d.confidence))
         return out
 

@@ -113,10 +113,10 @@ class CaptureFlow:
             raise PerceptionError(
                 f"perception {mode!r}: expected one of {', '.join(PERCEPTION_MODES)}"
             )
-        if mode == "vision":
-            self.perceiver()
         if self.config.camera in ("files", "opencv") and self.config.camera_file:
             read_camera_file(self.config.camera_file)
+        if mode == "vision":
+            self.perceiver()
 
     def _camera_file(self) -> PinholeCamera:
         if not self.config.camera_file:

@@ -11,7 +11,6 @@ from __future__ import annotations
 import contextlib
 import threading
 import time
-from collections.abc import Callable
 from dataclasses import replace
 from typing import TYPE_CHECKING, Protocol
 
@@ -56,9 +55,6 @@ class Executor:
         self.running: StepState | None = None
         self.replanning = False
         self.lock = threading.RLock()
-        # called after each step reported done, before the closed loop's look (tests
-        # disturb the stand-in's table here)
-        self.after_step: list[Callable[[StepState], None]] = []
         self._cancel = threading.Event()
         self._pause = threading.Event()
 
@@ -212,8 +208,6 @@ class Executor:
         )
         self.host.emit("step", index=st.index)
         if status is StepStatus.DONE:
-            for fn in list(self.after_step):
-                fn(st)
             self._look(st)
         self._maybe_finished()
         return st

@@ -1,0 +1,117 @@
+"""The closed loop on the stand-in (``dbrp run --verify-steps``) with the explicitly named
+oracle: a table disturbed between two steps (a test double of the stand-in moves the box
+after step 1) stops the run with the difference shown; with ``--auto-replan 1`` the
+session replans from the seen table and reaches the true goal. Also: the ORACLE label
+in the session record, the recording and the draft."""
+
+from __future__ import annotations
+
+import io
+import json
+
+import pybullet as p
+
+from dbrp_console.headless import RunOptions, run_headless
+from dbrp_console.lookcheck import TableObject, compare
+from dbrp_console.review import read_recording, session_recordings
+from drivers.base import StepStatus
+from drivers.sim import SimDriver
+from planning.scene_io import load_scene
+from tests.console.conftest import BUDGET, DEMO
+
+
+class NudgedStandIn(SimDriver):
+    """The stand-in, except that after step ``after`` someone moves ``oid`` by ``dx`` m."""
+
+    def __init__(self, scene, after: int = 0, oid: str = "box-1", dx: float = -0.12) -> None:
+        super().__init__(scene)
+        self.after, self.oid, self.dx = after, oid, dx
+        self.nudged = False
+
+    def execute(self, step, cancel=None):
+        report = super().execute(step, cancel)
+        if step.index == self.after and report.status is StepStatus.DONE and not self.nudged:
+            body = self.bodies[self.oid]
+            pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
+            new = (pos[0] + self.dx, pos[1], pos[2])
+            p.resetBasePositionAndOrientation(body, new, orn, physicsClientId=self.client)
+            self.settle(0.3)
+            self.nudged = True
+        return report
+
+
+def _run(tmp_path, name: str, auto_replan: int, dx: float):
+    out, root = io.StringIO(), tmp_path / name
+    opts = RunOptions(
+        driver="sim",
+        scene=str(DEMO),
+        session_dir=str(root),
+        budget=BUDGET,
+        perception="oracle",
+        verify_steps=True,
+        auto_replan=auto_replan,
+    )
+    robot = NudgedStandIn(load_scene(DEMO), dx=dx)
+    code = run_headless(opts, out, driver=robot)
+    return code, out.getvalue(), root, robot
+
+
+def test_a_disturbed_table_stops_the_run_with_the_difference(tmp_path, capsys):
+    code, out, root, robot = _run(tmp_path, "stop", auto_replan=0, dx=-0.04)
+    assert robot.nudged
+    assert code == 1, out
+    assert "look: box-1: seen at (0.710, 0.250), 4.0 cm from (0.750, 0.250)" in out, out
+    assert "stopped: the camera sees the table differ" in capsys.readouterr().err
+    assert "step 2/5" not in out  # nothing ran after the look
+    session = json.loads((root / "session.json").read_text())
+    assert session["mismatch"][0]["kind"] == "moved"
+    # the oracle is named as such in the session record, its files and the recording
+    assert session["config"]["perception"] == "oracle"
+    assert json.loads((root / "perception.json").read_text())["mode"] == "oracle"
+    draft = json.loads((root / "draft.json").read_text())
+    assert {o["source"] for o in draft["initial"]} == {"ORACLE: stand-in ground truth"}
+    review = read_recording(session_recordings(root))
+    assert any(e.kind == "perception" and e.text.startswith("ORACLE") for e in review.events)
+    assert any(e.kind == "verify" and "moved" in e.text for e in review.events)
+    labels = " ".join(e.text for e in review.events if e.kind == "capture")
+    assert "ORACLE" in labels
+    # the look after step 1 is stored with its camera
+    assert (root / "images" / "after-step-1.png").is_file()
+    assert (root / "images" / "after-step-1.camera.json").is_file()
+
+
+def test_auto_replan_from_the_seen_table_reaches_the_true_goal(tmp_path):
+    # 12 cm: too far to be the same box by position (missing here, unexpected there), but
+    # the same objects, so the replan knows which is which
+    code, out, root, robot = _run(tmp_path, "replan", auto_replan=1, dx=-0.12)
+    assert robot.nudged
+    assert code == 0, out
+    assert "look: box-1: not seen near (0.750, 0.250)" in out
+    assert "replan 1: from the seen table" in out
+    assert "goal: reached" in out and "checked against the true task" in out
+    seg1 = load_scene(root / "segment-1.scene.json")
+    assert seg1.cell_to_m(seg1.obj("box-1").start.at) == (0.63, 0.25)
+
+
+def test_compare_names_each_kind_of_difference():
+    believed = [
+        TableObject("bowl-1", "bowl", (0.2, 0.2)),
+        TableObject("spoon-1", "spoon", (0.2, 0.2), on="bowl-1"),
+        TableObject("mug-1", "mug", (0.6, 0.6)),
+        TableObject("apple-1", "apple", (0.8, 0.2)),
+    ]
+    seen = [
+        TableObject("bowl-1", "bowl", (0.205, 0.2)),
+        TableObject("spoon-1", "spoon", (0.23, 0.2)),  # fell off the bowl
+        TableObject("paper-cup-1", "paper-cup", (0.6, 0.6)),  # where the mug should be
+        TableObject("pear-1", "pear", (0.4, 0.9)),  # nothing should be here; apple gone
+    ]
+    kinds = sorted((d.kind, d.believed) for d in compare(seen, believed))
+    assert kinds == [
+        ("class", "mug-1"),
+        ("missing", "apple-1"),
+        ("moved", "spoon-1"),
+        ("stacking", "spoon-1"),
+        ("unexpected", None),
+    ]
+    assert compare(believed, believed) == []
