@@ -247,6 +247,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--connect", metavar="URL", help="also stream the recording to a running Rerun viewer"
     )
+    p.add_argument(
+        "--perception",
+        choices=("vision", "oracle"),
+        default="vision",
+        help="objects by the detector (default) or the stand-in's ground truth (ORACLE)",
+    )
+    p.add_argument("--weights", metavar="FILE", help="perception weights (default: shipped)")
+    p.add_argument("--camera-file", metavar="FILE", help="camera file of the images or device")
     return p
 
 
@@ -254,7 +262,11 @@ def make_session(args) -> Session:
     if args.resume:
         return Session.resume(args.resume, connect_viewer=args.connect)
     scene = args.scene or str(bundled_file("demo.scene.json"))
-    return new_session(args.driver, scene, args.port, args.profile, args.session_dir, args.connect)
+    s = new_session(args.driver, scene, args.port, args.profile, args.session_dir, args.connect)
+    s.config.perception, s.config.weights = args.perception, args.weights
+    s.config.camera_file = args.camera_file
+    s.save()
+    return s
 
 
 def main(argv: list[str] | None = None) -> int:

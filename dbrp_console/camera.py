@@ -68,13 +68,26 @@ class ImageFilesCamera:
 
 
 class OpenCVCamera:
+    """An OpenCV source: a device index or stream URL is opened afresh for every grab
+    (a fresh frame, not one the driver buffered while the operator arranged the table);
+    a video file stays open, so each grab gives its next frame."""
+
     def __init__(self, device: int | str = 0) -> None:
         self.device = device
         self.name = f"opencv {device}"
+        self._video = None
+        self.is_file = isinstance(device, str) and Path(device).is_file()
 
     def grab(self) -> np.ndarray:
         import cv2
 
+        if self.is_file:
+            if self._video is None:
+                self._video = cv2.VideoCapture(str(self.device))
+            ok, img = self._video.read()
+            if not ok or img is None:
+                raise CameraError(f"video file {self.device}: no more frames (or not a video)")
+            return img
         cap = cv2.VideoCapture(self.device)
         try:
             ok, img = cap.read()
@@ -83,6 +96,11 @@ class OpenCVCamera:
         if not ok or img is None:
             raise CameraError(f"OpenCV device {self.device!r}: no image (is a camera attached?)")
         return img
+
+    def close(self) -> None:
+        if self._video is not None:
+            self._video.release()
+            self._video = None
 
     def boxes(self) -> list[Box2D]:
         return []

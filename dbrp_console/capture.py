@@ -34,7 +34,8 @@ from dbrp_console.perception import (
 )
 from drivers.base import Driver, NotSupportedError
 from planning.camera import PinholeCamera
-from planning.scene import Scene
+from planning.scene import Scene, SceneError
+from planning.scene_io import load_scene
 
 if TYPE_CHECKING:
     from dbrp_console.editing import DraftEditor
@@ -91,6 +92,7 @@ class CaptureFlow:
         self._perceiver: Perceiver | None = None
         self._loaded: str | None = None
         self._grabbed: dict[str, np.ndarray] = {}  # OpenCV images waiting for their pair
+        self._opencv_cam: OpenCVCamera | None = None
 
     @property
     def config(self):
@@ -178,7 +180,7 @@ class CaptureFlow:
         self.config.images = [str(initial), str(target)]
         for which in VIEWS:
             self.host.editor.capture_image(which, images[which], (), cam)
-        return self._perceive(images, {"initial": cam, "target": cam}, frame_of(None))
+        return self._perceive(images, {"initial": cam, "target": cam}, self._task_frame())
 
     def grab_opencv(self, which: str) -> str:
         """One image from the OpenCV camera (the operator arranges the table first);
@@ -187,22 +189,43 @@ class CaptureFlow:
             raise SessionError(f"capture: expected initial or target, got {which!r}")
         self._require_vision("the OpenCV camera")
         cam = self._camera_file()
-        img = self._opencv().grab()
+        try:
+            img = self._opencv().grab()
+        except CameraError as exc:
+            raise SessionError(str(exc)) from None
         _check_size(img, cam, f"OpenCV device {self.config.device}", self.config.camera_file or "?")
         self.host.editor.capture_image(which, img, (), cam)
         self._grabbed[which] = img
         if all(w in self._grabbed for w in VIEWS):
             images = {w: self._grabbed.pop(w) for w in VIEWS}
-            return self._perceive(images, {"initial": cam, "target": cam}, frame_of(None))
+            return self._perceive(images, {"initial": cam, "target": cam}, self._task_frame())
         other = "initial" if which == "target" else "target"
         return f"{which} image captured; arrange the {other} arrangement and grab it"
 
     def _opencv(self) -> OpenCVCamera:
+        """The OpenCV source the config names (kept, so a video file goes on frame by frame)."""
         dev = self.config.device
         if dev is None or not str(dev).strip():
             raise SessionError("the OpenCV camera needs a device index, stream URL or video file")
         d = str(dev).strip()
-        return OpenCVCamera(int(d) if d.isdigit() else d)
+        want = int(d) if d.isdigit() else d
+        if self._opencv_cam is None or self._opencv_cam.device != want:
+            self._opencv_cam = OpenCVCamera(want)
+        return self._opencv_cam
+
+    def close(self) -> None:
+        if self._opencv_cam is not None:
+            self._opencv_cam.close()
+
+    def _task_frame(self) -> Frame:
+        """The task's table where one is known (the stand-in's, or the config's scene)."""
+        scene = true_task(self.host.driver)
+        if scene is None and self.config.task:
+            try:
+                scene = load_scene(self.config.task)
+            except SceneError:
+                scene = None
+        return frame_of(scene)
 
     def _require_vision(self, where: str) -> None:
         if self.config.perception != "vision":
@@ -280,7 +303,10 @@ class CaptureFlow:
             scam = StandInCamera(drv)
             img, pin = scam.grab(), _pinhole(scam)
         elif self.config.camera == "opencv":
-            img, pin = self._opencv().grab(), self._camera_file()
+            try:
+                img, pin = self._opencv().grab(), self._camera_file()
+            except CameraError as exc:
+                raise SessionError(str(exc)) from None
         else:
             raise SessionError(
                 "looking after each step needs a live camera (the stand-in's or an OpenCV one), "

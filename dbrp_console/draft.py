@@ -52,14 +52,17 @@ class DraftObject:
             top = sorted(self.class_scores.items(), key=lambda kv: -kv[1])
             if top[0][1] < low:
                 alt = f" (or {top[1][0]} {top[1][1]:.2f})" if len(top) > 1 else ""
-                out.append(f"class {top[0][0]} {top[0][1]:.2f}{alt}")
+                out.append(f"class {top[0][1]:.2f}{alt}")
         if self.match_confidence is not None and self.match_confidence < low:
             out.append(f"match {self.match_confidence:.2f}")
         if self.relation_confidence is not None and self.relation_confidence < low:
             what = f"on {self.on}" if self.on else "on the table"
             out.append(f"relation {what} {self.relation_confidence:.2f}")
-        if not out and self.confidence is not None and self.confidence < low:
-            out.append(f"detection {self.confidence:.2f}")
+        score = (self.detected or {}).get("score")
+        if score is not None and score < low:
+            out.append(f"detection {score:.2f}")
+        elif not out and self.confidence is not None and self.confidence < low:
+            out.append(f"confidence {self.confidence:.2f}")
         return out
 
 

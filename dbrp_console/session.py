@@ -154,6 +154,7 @@ class Session:
 
     def close(self) -> None:
         self.executor.detach()
+        self.capture.close()
         if self.recorder is not None:
             self.recorder.close()
 

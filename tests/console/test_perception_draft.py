@@ -67,7 +67,7 @@ def test_perceived_draft_flags_the_unsure_first_and_keeps_what_was_detected(make
     rows = s.draft.flagged("initial")
     first = {o.id: flags for o, flags in rows[:3]}
     assert set(first) == set(UNSURE)
-    assert first["mug-1"] == ["class mug 0.55 (or paper-cup 0.40)"]
+    assert first["mug-1"] == ["class 0.55 (or paper-cup 0.40)"]
     assert first["apple-1"] == ["match 0.50"]
     assert first["spoon-1"] == ["relation on the table 0.60"]
     assert all(not flags for _, flags in rows[3:])

@@ -116,3 +116,30 @@ async def _capture_screen(tmp_path, budget_planner) -> None:
         assert flagged == sorted(flagged, reverse=True)
         assert all(c >= 0.8 for c, f in zip(confs, flagged) if not f)
     session.close()
+
+
+def test_opencv_video_file_capture_perceives_both_frames(tmp_path, make_session):
+    """An OpenCV source that is a video file: the first grab is the target, the next the
+    initial arrangement (lossless frames of the stand-in camera, with its camera file)."""
+    import cv2
+
+    from planning.camera import save_camera
+    from planning.scene_io import load_scene
+
+    robot = SimDriver(load_scene(DEMO))
+    frames = []
+    for arrangement in ("goal", "start"):
+        robot.layout(arrangement)
+        frames.append(robot.camera.grab())
+    save_camera(robot.camera.pinhole(), tmp_path / "camera.json")
+    robot.close()
+    video = tmp_path / "table.avi"
+    out = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"FFV1"), 1, (640, 640))
+    for f in frames:
+        out.write(f)
+    out.release()
+    s = make_session(camera="opencv", device=str(video), camera_file=str(tmp_path / "camera.json"))
+    assert "arrange the initial arrangement" in s.capture_opencv("target")
+    assert "perceived 6 objects" in s.capture_opencv("initial")
+    assert sorted(o.cls for o in s.draft.initial) == sorted(o.cls for o in load_scene(DEMO).objects)
+    assert set(s.images) == {"initial", "target"} and set(s.state.cameras) == set(s.images)
