@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -75,7 +75,7 @@ class OpenCVCamera:
     def __init__(self, device: int | str = 0) -> None:
         self.device = device
         self.name = f"opencv {device}"
-        self._video = None
+        self._video: Any = None  # cv2.VideoCapture of a video file, opened on first grab
         self.is_file = isinstance(device, str) and Path(device).is_file()
 
     def grab(self) -> np.ndarray:

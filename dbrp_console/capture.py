@@ -67,7 +67,9 @@ def frame_of(scene: Scene | None) -> Frame:
     if scene is None:
         return Frame()
     res = scene.resolution
-    home = scene.cell_to_m(scene.home) if scene.metadata.get("explicit_home") else None
+    home = None
+    if scene.metadata.get("explicit_home") and scene.home is not None:
+        home = scene.cell_to_m(scene.home)
     return Frame(
         scene.name,
         (scene.grid[0] * res, scene.grid[1] * res),

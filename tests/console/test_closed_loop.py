@@ -6,11 +6,13 @@ in the session record, the recording and the draft."""
 
 from __future__ import annotations
 
+import asyncio
 import io
 import json
 
 import pybullet as p
 
+from dbrp_console.app import ConsoleApp
 from dbrp_console.headless import RunOptions, run_headless
 from dbrp_console.lookcheck import TableObject, compare
 from dbrp_console.review import read_recording, session_recordings
@@ -18,6 +20,7 @@ from drivers.base import StepStatus
 from drivers.sim import SimDriver
 from planning.scene_io import load_scene
 from tests.console.conftest import BUDGET, DEMO
+from tests.console.fakes import FakeDriver
 
 
 class NudgedStandIn(SimDriver):
@@ -115,3 +118,40 @@ def test_compare_names_each_kind_of_difference():
         ("unexpected", None),
     ]
     assert compare(believed, believed) == []
+
+
+def test_execute_screen_toggles_the_look_and_shows_why_it_stopped(make_session):
+    asyncio.run(_execute_screen(make_session()))
+
+
+async def _execute_screen(s) -> None:
+    """The test-double robot has no camera: with the look on, the look after step 1
+    fails, which stops the session just as a difference would, and the screen says so."""
+    s.load_scene_file(DEMO)
+    s.confirm_scene()
+    s.plan("strap+ds")
+    s.choose_plan("strap+ds")
+    app = ConsoleApp(s, driver_factory=lambda cfg, scene: FakeDriver(), start="execute")
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.pause()
+        look = app.screen.query_one("#look-line")
+        assert "off (v turns it on)" in str(look.render())
+        await pilot.press("v")
+        await pilot.pause()
+        assert s.config.verify_steps and "ON (v turns it off)" in str(look.render())
+        await pilot.press("s")
+        await app.workers.wait_for_complete()
+        await pilot.pause()
+        text = str(look.render())
+        assert "LOOK: the camera sees the table differ" in text
+        assert "after step 1: the look failed" in text
+        await pilot.press("s")  # refused until the operator decides
+        await app.workers.wait_for_complete()
+        await pilot.pause()
+        assert "camera saw the table differ" in str(app.screen.query_one("#message").render())
+        assert [st.status.value for st in s.segment.steps[:2]] == ["done", "pending"]
+        await pilot.press("g")  # accept the belief
+        await pilot.pause()
+        assert s.state.mismatch == [] and "belief stands" in str(
+            app.screen.query_one("#message").render()
+        )
