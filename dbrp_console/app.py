@@ -27,7 +27,7 @@ from dbrp_console.screens.finish import FinishScreen
 from dbrp_console.screens.help import HelpScreen
 from dbrp_console.screens.messages import SessionChanged
 from dbrp_console.screens.plan import PlanScreen
-from dbrp_console.session import ConnectConfig, Session, SessionError, new_session
+from dbrp_console.session import ConnectConfig, Session, SessionError, default_session_dir
 from dbrp_console.store import SessionFileError
 from drivers.base import Driver
 from drivers.registry import driver_names
@@ -262,11 +262,11 @@ def make_session(args) -> Session:
     if args.resume:
         return Session.resume(args.resume, connect_viewer=args.connect)
     scene = args.scene or str(bundled_file("demo.scene.json"))
-    s = new_session(args.driver, scene, args.port, args.profile, args.session_dir, args.connect)
-    s.config.perception, s.config.weights = args.perception, args.weights
-    s.config.camera_file = args.camera_file
-    s.save()
-    return s
+    config = ConnectConfig.for_driver(args.driver, scene, args.port, args.profile)
+    config.perception, config.weights = args.perception, args.weights
+    config.camera_file = args.camera_file
+    root = args.session_dir or default_session_dir()
+    return Session.create(root, config, connect_viewer=args.connect)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -157,6 +157,8 @@ def stage_lines(review: Review) -> list[str]:
             continue
         if stage == "perception":
             key = next((e for e in events if e.text.startswith(("perception:", "ORACLE"))), None)
+        elif stage == "capture":
+            key = next((e for e in events if e.text.startswith("objects from")), None)
         elif stage == "goal":
             key = next((e for e in events if e.text.startswith("goal")), None)
         elif stage == "steps":

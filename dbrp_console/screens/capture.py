@@ -96,7 +96,7 @@ class CaptureScreen(StageScreen):
         cfg.camera_file = self.query_one("#camera-file", Input).value.strip() or None
 
     def on_select_changed(self, event: Select.Changed) -> None:
-        if event.select.id == "perception":
+        if event.select.id == "perception" and event.value != self.session.config.perception:
             self._read_choices()
             self.session.decide(f"perception: {self.session.config.perception}")
             self.refresh_view()
