@@ -164,7 +164,13 @@ def _run(
                     print(line, file=out)
                 return EXIT_FAILED
             replans += 1
-            result = session.replan_from_seen(opts.planner)
+            try:
+                result = session.replan_from_seen(opts.planner)
+            except SessionError as exc:
+                _err(f"cannot replan from the seen table: {exc}")
+                for line in session.finish().lines():
+                    print(line, file=out)
+                return EXIT_FAILED
             if result.plan is None:
                 _err(f"no plan from the seen table: {result.message}")
                 return EXIT_NO_PLAN

@@ -21,6 +21,7 @@ from planning.scene import Placement, Scene, resolve_positions
 POSITION_TOLERANCE = 0.015  # m: perception's own error stays well inside this
 MATCH_RADIUS = 0.06  # m: further apart than this, two objects are not the same one
 KINDS = ("missing", "unexpected", "class", "moved", "stacking")
+CLASS_RATIO = 0.5  # a seen class scored this share of the best still counts as that class
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,16 @@ class TableObject:
     xy: tuple[float, float]
     on: str | None = None
     size: tuple[float, float] = (0.0, 0.0)
+    scores: dict[str, float] | None = None  # a detector's class scores, where it gave them
+
+    def could_be(self, cls: str) -> bool:
+        """Its class, or one its detector scored at least half as high (a spoon the look
+        calls a fork at 0.49 against 0.46 is still the spoon the plan put there)."""
+        if cls == self.cls:
+            return True
+        if not self.scores:
+            return False
+        return self.scores.get(cls, 0.0) >= CLASS_RATIO * max(self.scores.values())
 
 
 @dataclass(frozen=True)
@@ -70,7 +81,7 @@ def _match(
     cost = np.full((len(a), len(b)), big)
     for i, x in enumerate(a):
         for j, y in enumerate(b):
-            if same_class and x.cls != y.cls:
+            if same_class and not y.could_be(x.cls):
                 continue
             d = math.dist(x.xy, y.xy)
             if d <= radius:
@@ -134,10 +145,10 @@ def compare(
 def far_matches(
     seen: list[TableObject], believed: list[TableObject]
 ) -> dict[str, TableObject] | None:
-    """Each believed object's seen counterpart, matched within its class by position at
-    any distance (for a replan from the seen table); None when the classes or counts
-    differ (the objects themselves changed: a replan cannot say which is which)."""
-    if sorted(o.cls for o in seen) != sorted(o.cls for o in believed):
+    """Each believed object's seen counterpart, matched within its class (as
+    :meth:`TableObject.could_be` allows) by position at any distance (for a replan from
+    the seen table); None when the objects differ (a replan cannot say which is which)."""
+    if len(seen) != len(believed):
         return None
     pairs = _match(believed, seen, True, math.inf)
     if len(pairs) != len(believed):

@@ -153,6 +153,7 @@ def look(perceiver: Perceiver, image: np.ndarray, camera: PinholeCamera) -> list
                 (float(xy[r, 0]), float(xy[r, 1])),
                 None if base is None else ids[base],
                 (float(size[0]), float(size[1])),
+                {c: float(v) for c, v in d.probabilities().items()},
             )
         )
     return out

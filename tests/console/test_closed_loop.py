@@ -155,3 +155,11 @@ async def _execute_screen(s) -> None:
         assert s.state.mismatch == [] and "belief stands" in str(
             app.screen.query_one("#message").render()
         )
+
+
+def test_a_look_unsure_between_two_classes_is_not_a_class_difference():
+    believed = [TableObject("spoon-1", "spoon", (0.3, 0.12))]
+    unsure = TableObject("fork-1", "fork", (0.302, 0.121), scores={"fork": 0.5, "spoon": 0.45})
+    sure = TableObject("fork-1", "fork", (0.302, 0.121), scores={"fork": 0.9, "spoon": 0.05})
+    assert compare([unsure], believed) == []
+    assert [d.kind for d in compare([sure], believed)] == ["class"]
