@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from dbrp_console.commands.common import fail
@@ -63,6 +64,12 @@ def register_perception(vsub) -> None:
     e.add_argument("--title", default="Perception on generated scene pairs")
     e.add_argument("--threads", type=int, default=2)
     e.add_argument(
+        "--no-flip",
+        action="store_true",
+        help="do not also read each image mirrored (faster, a little less exact)",
+    )
+    e.add_argument("--keep", type=float, help="score an object needs (mean of both images)")
+    e.add_argument(
         "--record",
         action="store_true",
         help="also write the figures into the weights' sidecar (metrics)",
@@ -88,6 +95,19 @@ def register_perception(vsub) -> None:
     d.add_argument("--json", action="store_true")
     d.add_argument("--catalogue", metavar="FILE")
     d.set_defaults(handler=detect_cmd)
+
+    f = vsub.add_parser(
+        "fit-positions",
+        help="weigh each class's two position readings on validation data (sidecar)",
+        description="On a data folder not used for training, find per class the weight "
+        "of the centre-point reading against the full-box reading that minimises the "
+        "position error, and write it into the weights' sidecar (position_fusion).",
+    )
+    f.add_argument("--data", required=True, metavar="DIR")
+    f.add_argument("--weights", metavar="FILE", help="weights (default: the shipped ones)")
+    f.add_argument("--limit", type=int)
+    f.add_argument("--threads", type=int, default=2)
+    f.set_defaults(handler=fit_positions_cmd)
 
     x = vsub.add_parser("export-yolo", help="write a data folder in YOLO text format")
     x.add_argument("--data", required=True, metavar="DIR")
@@ -180,13 +200,17 @@ def train_cmd(args) -> int:
 
 def eval_cmd(args) -> int:
     from vision.data import Dataset, check_classes
-    from vision.evaluate import evaluate, json_figures, write_report
-    from vision.pipeline import Perceiver
+    from vision.evaluate import evaluate, json_figures
+    from vision.pipeline import Perceiver, Settings
+    from vision.report import write_report
     from vision.weights import write_sidecar
 
     try:
         cat = load_catalogue(args.catalogue)
-        per = Perceiver.load(args.weights, cat, threads=args.threads)
+        settings = Settings(flip=not args.no_flip)
+        if args.keep is not None:
+            settings = replace(settings, keep=args.keep)
+        per = Perceiver.load(args.weights, cat, threads=args.threads, settings=settings)
         ds = Dataset(args.data)
         check_classes(ds.info.classes, per.p.classes, str(Path(args.data) / "dataset.json"))
     except _errors() as exc:
@@ -233,6 +257,12 @@ def _commands(side: dict, info, eval_args: str) -> list[str]:
     train = side.get("training") or {}
     if train.get("command"):
         out.append(f"{train['command']}   # {train.get('seconds', {}).get('total', '?')} s")
+    fusion = side.get("position_fusion") or {}
+    if fusion.get("data"):
+        fd = fusion["data"]
+        out.append("# validation data (position weights per class)")
+        out.append(_generate_line(fd.get("seed"), fd.get("pairs"), None, fd.get("path")))
+        out.append(f"dbrp vision fit-positions --data {fd.get('path')} --weights WEIGHTS")
     out.append("# evaluation data")
     out.append(_generate_line(info.seed, info.count, info.jitter, info.root))
     out.append(f"dbrp {eval_args}")
@@ -291,6 +321,36 @@ def detect_cmd(args) -> int:
         f"{len(ps.objects)} objects in {wall:.3f} s "
         + " ".join(f"{k} {v:.3f}" for k, v in ps.timings.items())
     )
+    return 0
+
+
+def fit_positions_cmd(args) -> int:
+    from vision.data import Dataset
+    from vision.fusion import fit_fusion
+    from vision.pipeline import Perceiver
+    from vision.weights import write_sidecar
+
+    try:
+        per = Perceiver.load(args.weights, threads=args.threads)
+        ds = Dataset(args.data)
+        if per.p.sidecar.get("data", {}).get("seed") == ds.info.seed:
+            return fail(
+                f"{args.data}: seed {ds.info.seed} is the training data's; "
+                "fit on data the networks have not seen"
+            )
+        fit = fit_fusion(per, ds, args.limit)
+    except _errors() as exc:
+        return fail(str(exc))
+    side = dict(per.p.sidecar)
+    side["position_fusion"] = fit
+    write_sidecar(per.p.path, side)
+    for cls, w in fit["weights"].items():
+        e = fit["errors"][cls]
+        print(
+            f"{cls:10s} point weight {w:.2f}  median cm: point {e['point_cm_median']}, "
+            f"box {e['box_cm_median']}, fused {e['fused_cm_median']}  (n={e['n']})"
+        )
+    print(f"wrote position_fusion into {per.p.path.with_suffix('.json')}")
     return 0
 
 
