@@ -100,6 +100,11 @@ class CaptureFlow:
     def config(self):
         return self.host.state.config
 
+    @property
+    def waiting(self) -> set[str]:
+        """The OpenCV images grabbed so far whose pair is not in yet."""
+        return set(self._grabbed)
+
     # ------------------------------------------------------------ inputs, checked early
 
     def perceiver(self) -> Perceiver:

@@ -117,15 +117,12 @@ class CaptureScreen(StageScreen):
             self.action_load_images()
             return
         if cfg.camera == "opencv":
-            which = "initial" if "target" in self._grabbed() else "target"
+            which = "initial" if "target" in self.session.capture.waiting else "target"
             self.say(f"grabbing the {which} image…")
             self.opencv_worker(which)
             return
         self.say("laying out, grabbing and perceiving…")
         self.grab_worker()
-
-    def _grabbed(self) -> set[str]:
-        return set(self.session.capture._grabbed)
 
     @work(thread=True, exclusive=True, group="robot")
     def grab_worker(self) -> None:
