@@ -27,7 +27,7 @@ from dbrp_console.screens.finish import FinishScreen
 from dbrp_console.screens.help import HelpScreen
 from dbrp_console.screens.messages import SessionChanged
 from dbrp_console.screens.plan import PlanScreen
-from dbrp_console.session import ConnectConfig, Session, SessionError, new_session
+from dbrp_console.session import ConnectConfig, Session, SessionError, default_session_dir
 from dbrp_console.store import SessionFileError
 from drivers.base import Driver
 from drivers.registry import driver_names
@@ -212,8 +212,8 @@ class ConsoleApp(App):
             scene = self.task_scene()
         s.attach_driver(self.driver_factory(s.config, scene))
 
-    def capture_standin(self) -> None:
-        capture_standin(self.session, self.task_scene())
+    def capture_standin(self) -> str:
+        return capture_standin(self.session, self.task_scene())
 
     def planner_settings(self) -> tuple[str, float]:
         """The planner and time limit the Plan screen last used, else the session's."""
@@ -247,6 +247,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--connect", metavar="URL", help="also stream the recording to a running Rerun viewer"
     )
+    p.add_argument(
+        "--perception",
+        choices=("vision", "oracle"),
+        default="vision",
+        help="objects by the detector (default) or the stand-in's ground truth (ORACLE)",
+    )
+    p.add_argument("--weights", metavar="FILE", help="perception weights (default: shipped)")
+    p.add_argument("--camera-file", metavar="FILE", help="camera file of the images or device")
     return p
 
 
@@ -254,7 +262,11 @@ def make_session(args) -> Session:
     if args.resume:
         return Session.resume(args.resume, connect_viewer=args.connect)
     scene = args.scene or str(bundled_file("demo.scene.json"))
-    return new_session(args.driver, scene, args.port, args.profile, args.session_dir, args.connect)
+    config = ConnectConfig.for_driver(args.driver, scene, args.port, args.profile)
+    config.perception, config.weights = args.perception, args.weights
+    config.camera_file = args.camera_file
+    root = args.session_dir or default_session_dir()
+    return Session.create(root, config, connect_viewer=args.connect)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,16 +1,16 @@
 """Camera sources the console captures from: the stand-in's rendered camera,
 image files, or an OpenCV device. Every source gives a BGR ``np.ndarray``.
 
-There is no detector yet (``vision/`` is not built): the stand-in's own
-ground-truth boxes are passed through and labelled as ground truth, image
-files and devices give images only, and their objects come from scene files.
+Sources give images only; the objects in them come from perception
+(:mod:`dbrp_console.capture`). The stand-in's own ground-truth boxes are used only
+by the explicitly named oracle and labelled ``ORACLE ground truth``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -68,13 +68,26 @@ class ImageFilesCamera:
 
 
 class OpenCVCamera:
+    """An OpenCV source: a device index or stream URL is opened afresh for every grab
+    (a fresh frame, not one the driver buffered while the operator arranged the table);
+    a video file stays open, so each grab gives its next frame."""
+
     def __init__(self, device: int | str = 0) -> None:
         self.device = device
         self.name = f"opencv {device}"
+        self._video: Any = None  # cv2.VideoCapture of a video file, opened on first grab
+        self.is_file = isinstance(device, str) and Path(device).is_file()
 
     def grab(self) -> np.ndarray:
         import cv2
 
+        if self.is_file:
+            if self._video is None:
+                self._video = cv2.VideoCapture(str(self.device))
+            ok, img = self._video.read()
+            if not ok or img is None:
+                raise CameraError(f"video file {self.device}: no more frames (or not a video)")
+            return img
         cap = cv2.VideoCapture(self.device)
         try:
             ok, img = cap.read()
@@ -83,6 +96,11 @@ class OpenCVCamera:
         if not ok or img is None:
             raise CameraError(f"OpenCV device {self.device!r}: no image (is a camera attached?)")
         return img
+
+    def close(self) -> None:
+        if self._video is not None:
+            self._video.release()
+            self._video = None
 
     def boxes(self) -> list[Box2D]:
         return []
@@ -111,7 +129,7 @@ class StandInCamera:
         out = []
         for d in self.detections():
             x0, y0, x1, y1 = (float(v) for v in d.box_px)
-            label = f"{d.id} {d.cls} (ground truth)"
+            label = f"{d.id} {d.cls} (ORACLE ground truth)"
             out.append(Box2D(label, x0, y0, x1 - x0, y1 - y0, d.confidence))
         return out
 

@@ -1,0 +1,165 @@
+"""The closed loop on the stand-in (``dbrp run --verify-steps``) with the explicitly named
+oracle: a table disturbed between two steps (a test double of the stand-in moves the box
+after step 1) stops the run with the difference shown; with ``--auto-replan 1`` the
+session replans from the seen table and reaches the true goal. Also: the ORACLE label
+in the session record, the recording and the draft."""
+
+from __future__ import annotations
+
+import asyncio
+import io
+import json
+
+import pybullet as p
+
+from dbrp_console.app import ConsoleApp
+from dbrp_console.headless import RunOptions, run_headless
+from dbrp_console.lookcheck import TableObject, compare
+from dbrp_console.review import read_recording, session_recordings
+from drivers.base import StepStatus
+from drivers.sim import SimDriver
+from planning.scene_io import load_scene
+from tests.console.conftest import BUDGET, DEMO
+from tests.console.fakes import FakeDriver
+
+
+class NudgedStandIn(SimDriver):
+    """The stand-in, except that after step ``after`` someone moves ``oid`` by ``dx`` m."""
+
+    def __init__(self, scene, after: int = 0, oid: str = "box-1", dx: float = -0.12) -> None:
+        super().__init__(scene)
+        self.after, self.oid, self.dx = after, oid, dx
+        self.nudged = False
+
+    def execute(self, step, cancel=None):
+        report = super().execute(step, cancel)
+        if step.index == self.after and report.status is StepStatus.DONE and not self.nudged:
+            body = self.bodies[self.oid]
+            pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
+            new = (pos[0] + self.dx, pos[1], pos[2])
+            p.resetBasePositionAndOrientation(body, new, orn, physicsClientId=self.client)
+            self.settle(0.3)
+            self.nudged = True
+        return report
+
+
+def _run(tmp_path, name: str, auto_replan: int, dx: float):
+    out, root = io.StringIO(), tmp_path / name
+    opts = RunOptions(
+        driver="sim",
+        scene=str(DEMO),
+        session_dir=str(root),
+        budget=BUDGET,
+        perception="oracle",
+        verify_steps=True,
+        auto_replan=auto_replan,
+    )
+    robot = NudgedStandIn(load_scene(DEMO), dx=dx)
+    code = run_headless(opts, out, driver=robot)
+    return code, out.getvalue(), root, robot
+
+
+def test_a_disturbed_table_stops_the_run_with_the_difference(tmp_path, capsys):
+    code, out, root, robot = _run(tmp_path, "stop", auto_replan=0, dx=-0.04)
+    assert robot.nudged
+    assert code == 1, out
+    assert "look: box-1: seen at (0.710, 0.250), 4.0 cm from (0.750, 0.250)" in out, out
+    assert "stopped: the camera sees the table differ" in capsys.readouterr().err
+    assert "step 2/5" not in out  # nothing ran after the look
+    session = json.loads((root / "session.json").read_text())
+    assert session["mismatch"][0]["kind"] == "moved"
+    # the oracle is named as such in the session record, its files and the recording
+    assert session["config"]["perception"] == "oracle"
+    assert json.loads((root / "perception.json").read_text())["mode"] == "oracle"
+    draft = json.loads((root / "draft.json").read_text())
+    assert {o["source"] for o in draft["initial"]} == {"ORACLE: stand-in ground truth"}
+    review = read_recording(session_recordings(root))
+    assert any(e.kind == "perception" and e.text.startswith("ORACLE") for e in review.events)
+    assert any(e.kind == "verify" and "moved" in e.text for e in review.events)
+    labels = " ".join(e.text for e in review.events if e.kind == "capture")
+    assert "ORACLE" in labels
+    # the look after step 1 is stored with its camera
+    assert (root / "images" / "after-step-1.png").is_file()
+    assert (root / "images" / "after-step-1.camera.json").is_file()
+
+
+def test_auto_replan_from_the_seen_table_reaches_the_true_goal(tmp_path):
+    # 12 cm: too far to be the same box by position (missing here, unexpected there), but
+    # the same objects, so the replan knows which is which
+    code, out, root, robot = _run(tmp_path, "replan", auto_replan=1, dx=-0.12)
+    assert robot.nudged
+    assert code == 0, out
+    assert "look: box-1: not seen near (0.750, 0.250)" in out
+    assert "replan 1: from the seen table" in out
+    assert "goal: reached" in out and "checked against the true task" in out
+    seg1 = load_scene(root / "segment-1.scene.json")
+    assert seg1.cell_to_m(seg1.obj("box-1").start.at) == (0.63, 0.25)
+
+
+def test_compare_names_each_kind_of_difference():
+    believed = [
+        TableObject("bowl-1", "bowl", (0.2, 0.2)),
+        TableObject("spoon-1", "spoon", (0.2, 0.2), on="bowl-1"),
+        TableObject("mug-1", "mug", (0.6, 0.6)),
+        TableObject("apple-1", "apple", (0.8, 0.2)),
+    ]
+    seen = [
+        TableObject("bowl-1", "bowl", (0.205, 0.2)),
+        TableObject("spoon-1", "spoon", (0.23, 0.2)),  # fell off the bowl
+        TableObject("paper-cup-1", "paper-cup", (0.6, 0.6)),  # where the mug should be
+        TableObject("pear-1", "pear", (0.4, 0.9)),  # nothing should be here; apple gone
+    ]
+    kinds = sorted((d.kind, d.believed) for d in compare(seen, believed))
+    assert kinds == [
+        ("class", "mug-1"),
+        ("missing", "apple-1"),
+        ("moved", "spoon-1"),
+        ("stacking", "spoon-1"),
+        ("unexpected", None),
+    ]
+    assert compare(believed, believed) == []
+
+
+def test_execute_screen_toggles_the_look_and_shows_why_it_stopped(make_session):
+    asyncio.run(_execute_screen(make_session()))
+
+
+async def _execute_screen(s) -> None:
+    """The test-double robot has no camera: with the look on, the look after step 1
+    fails, which stops the session just as a difference would, and the screen says so."""
+    s.load_scene_file(DEMO)
+    s.confirm_scene()
+    s.plan("strap+ds")
+    s.choose_plan("strap+ds")
+    app = ConsoleApp(s, driver_factory=lambda cfg, scene: FakeDriver(), start="execute")
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.pause()
+        look = app.screen.query_one("#look-line")
+        assert "off (v turns it on)" in str(look.render())
+        await pilot.press("v")
+        await pilot.pause()
+        assert s.config.verify_steps and "ON (v turns it off)" in str(look.render())
+        await pilot.press("s")
+        await app.workers.wait_for_complete()
+        await pilot.pause()
+        text = str(look.render())
+        assert "LOOK: the camera sees the table differ" in text
+        assert "after step 1: the look failed" in text
+        await pilot.press("s")  # refused until the operator decides
+        await app.workers.wait_for_complete()
+        await pilot.pause()
+        assert "camera saw the table differ" in str(app.screen.query_one("#message").render())
+        assert [st.status.value for st in s.segment.steps[:2]] == ["done", "pending"]
+        await pilot.press("g")  # accept the belief
+        await pilot.pause()
+        assert s.state.mismatch == [] and "belief stands" in str(
+            app.screen.query_one("#message").render()
+        )
+
+
+def test_a_look_unsure_between_two_classes_is_not_a_class_difference():
+    believed = [TableObject("spoon-1", "spoon", (0.3, 0.12))]
+    unsure = TableObject("fork-1", "fork", (0.302, 0.121), scores={"fork": 0.5, "spoon": 0.45})
+    sure = TableObject("fork-1", "fork", (0.302, 0.121), scores={"fork": 0.9, "spoon": 0.05})
+    assert compare([unsure], believed) == []
+    assert [d.kind for d in compare([sure], believed)] == ["class"]
