@@ -8,7 +8,8 @@ lists must be reconciled into one set:
   infinite between classes that the detector never confused (so, in effect, one
   assignment per group of confusable classes), and otherwise the class disagreement
   (``-log`` of the chance that both detections are of one class), the colour distance
-  (chroma over lightness, both relative to the table) and, as in the paper, the distance between the box centres on the table;
+  (chroma over lightness, both relative to the table) and, as in the paper, the
+  distance between the box centres on the table;
 - a paired object exists when the mean of its two detection scores passes the
   threshold (a shared vote: a faint detection in one image is confirmed by a clear one
   in the other), and takes the class with the highest summed score of both images;

@@ -4,7 +4,8 @@ An object's top centre is at ``top_z`` above the table: its class's height over 
 height it stands at: 0 on the table; inside a container it fits in (its footprint
 within the container's, less the walls and some play) the base's bottom plus the
 base's ``rest``; otherwise (a spoon across a mug) it lies across the rim, at the
-base's full height. The same rule as the stand-in's (``docs/architecture.md``). The detector points at that
+base's full height. The same rule as the stand-in's (``docs/architecture.md``). The
+detector points at that
 top centre, so ``PinholeCamera.pixel_to_table`` at ``top_z`` gives the object's own
 footprint centre; a tall pot's rim is not at table height.
 """

@@ -130,7 +130,8 @@ def _run(args: argparse.Namespace) -> int:
             on_row=progress,
         )
     print(
-        f"{s.ran} runs in {time.monotonic() - t0:.1f} s ({s.skipped} already done), {s.solved} solved, "
+        f"{s.ran} runs in {time.monotonic() - t0:.1f} s ({s.skipped} already done), "
+        f"{s.solved} solved, "
         f"{s.failed} invalid or failed; rows in {Path(args.out) / 'runs.csv'}"
     )
     if args.report:
@@ -176,7 +177,8 @@ def _paper_check(args: argparse.Namespace) -> int:
     md = summary_markdown(s, _command_line())
     write_text_atomic(out, md)
     print(
-        f"checked {s.checked} solved plans in {secs:.1f} s: {s.valid} valid, {s.matching} match their "
+        f"checked {s.checked} solved plans in {secs:.1f} s: {s.valid} valid, "
+        f"{s.matching} match their "
         f"stored cost within {args.tol:g} (worst error {s.worst_error:.3g}); summary in {out}"
     )
     return EXIT_OK if s.matching == s.checked else EXIT_FAILED
