@@ -3,6 +3,7 @@
 dbrp bench --scenes PATH... --planners strap+ds,strap --time-limit 5 --out DIR [--report DIR]
 dbrp bench report --runs DIR... --out docs/benchmarks/NAME [--paper-results CSV]
 dbrp bench paper-check --results CSV --scenes DIR [--out docs/benchmarks/paper_replay.md]
+dbrp bench pipeline --tasks 40 --objects 10 --seed S --out DIR ...  (see bench_pipeline_cmd)
 """
 
 from __future__ import annotations
@@ -20,11 +21,17 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "bench",
         help="benchmark planners over scene sets; report; replay the authors' plans",
-        description="ACTION is `run` (the default), `report` or `paper-check`.",
+        description="ACTION is `run` (the default), `report`, `paper-check`, `pipeline` "
+        "(the full pipeline on the stand-in) or `pipeline-report`.",
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog=__doc__,
     )
-    p.add_argument("action", nargs="?", default="run", choices=("run", "report", "paper-check"))
+    p.add_argument(
+        "action",
+        nargs="?",
+        default="run",
+        choices=("run", "report", "paper-check", "pipeline", "pipeline-report"),
+    )
     r = p.add_argument_group("run")
     r.add_argument(
         "--scenes",
@@ -66,6 +73,9 @@ def register(subparsers) -> None:
     c = p.add_argument_group("paper-check")
     c.add_argument("--results", metavar="CSV", help="the authors' results.csv")
     c.add_argument("--tol", type=float, default=1e-6)
+    from dbrp_console.commands import bench_pipeline_cmd
+
+    bench_pipeline_cmd.add_arguments(p)
     p.set_defaults(handler=handler)
 
 
@@ -83,6 +93,10 @@ def handler(args: argparse.Namespace) -> int:
     from planning.paper_results import PaperResultsError
     from planning.scene import SceneError
 
+    if args.action in ("pipeline", "pipeline-report"):
+        from dbrp_console.commands import bench_pipeline_cmd
+
+        return bench_pipeline_cmd.handler(args, _command_line())
     try:
         if args.action == "report":
             return _report(args)

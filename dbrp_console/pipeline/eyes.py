@@ -1,0 +1,111 @@
+"""Perception as the pipeline calls it: an image pair to a ``PerceivedScene`` (the
+vision package's ``Perceiver``), and one image to the objects on the table now (the
+closed loop's look after a step).
+
+The single-view entry point is built here on the Perceiver's own stages (``detect``,
+``relations``) and the vision package's geometry, so that one image is read exactly as
+each image of a pair is, without the consensus across two images.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from planning.camera import PinholeCamera
+from vision.perceived import PerceivedScene
+
+
+@dataclass(frozen=True)
+class SeenObject:
+    """One object in a single image: class, its own footprint centre and its stack's
+    position on the table (m), what it stands on (another ``SeenObject.id`` or None),
+    its footprint (m) and detection score."""
+
+    id: str
+    cls: str
+    xy: tuple[float, float]
+    scene_xy: tuple[float, float]
+    on: str | None
+    size: tuple[float, float]
+    score: float
+
+
+class Eyes(Protocol):
+    """What the runner needs from perception."""
+
+    def pair(
+        self,
+        initial: np.ndarray,
+        target: np.ndarray,
+        camera_initial: PinholeCamera,
+        camera_target: PinholeCamera,
+    ) -> PerceivedScene: ...
+
+    def view(self, image: np.ndarray, camera: PinholeCamera) -> list[SeenObject]: ...
+
+
+def class_ids(classes: list[str]) -> list[str]:
+    """``CLASS-K`` ids, numbered per class from 1 in the order given (as the Perceiver)."""
+    count: dict[str, int] = {}
+    out = []
+    for c in classes:
+        count[c] = count.get(c, 0) + 1
+        out.append(f"{c}-{count[c]}")
+    return out
+
+
+class VisionEyes:
+    """The trained networks (``vision.pipeline.Perceiver``) behind the :class:`Eyes` calls."""
+
+    def __init__(self, perceiver) -> None:
+        self.perceiver = perceiver
+
+    @classmethod
+    def load(cls, weights=None, threads: int | None = 1) -> VisionEyes:
+        """From a weights file (default: the shipped one); raises ``WeightsError``."""
+        from vision.pipeline import Perceiver
+
+        return cls(Perceiver.load(weights, threads=threads))
+
+    @property
+    def source(self) -> str:
+        path = getattr(self.perceiver.p, "path", None)
+        return str(path) if path else "?"
+
+    def pair(self, initial, target, camera_initial, camera_target) -> PerceivedScene:
+        return self.perceiver.perceive(initial, target, camera_initial, camera_target)
+
+    def view(self, image: np.ndarray, camera: PinholeCamera) -> list[SeenObject]:
+        """One image on its own: detections above the Perceiver's keep threshold, their
+        stacking by the relation network with the catalogue's rules, table positions at
+        each object's own height."""
+        from vision.geometry import footprint_on_table, heights, root_of, table_positions
+
+        per = self.perceiver
+        dets = [d for d in per.detect([image])[0] if d.score >= per.settings.keep]
+        classes = [d.cls for d in dets]
+        ids = class_ids(classes)
+        stacking, _ = per.relations(image, dets, classes)
+        on = list(stacking.on)
+        _, tops = heights(classes, on, per.cat)
+        pts = np.array([d.point for d in dets], float).reshape(-1, 2)
+        xy = table_positions(camera, pts, tops)
+        out = []
+        for i, d in enumerate(dets):
+            r = root_of(on, i)
+            size = footprint_on_table(camera, d.box_full, tops[i], per.cat.get(d.cls).footprint)
+            out.append(
+                SeenObject(
+                    ids[i],
+                    d.cls,
+                    (float(xy[i, 0]), float(xy[i, 1])),
+                    (float(xy[r, 0]), float(xy[r, 1])),
+                    None if on[i] is None else ids[on[i]],  # type: ignore[index]
+                    (float(size[0]), float(size[1])),
+                    float(d.score),
+                )
+            )
+        return out

@@ -1,0 +1,130 @@
+"""What really happened during a step, from the stand-in's physics (the benchmark's
+referee, not something the robot knows): a grasp lost, a collision, a stack fallen.
+And the executed cost, from where the arm really gripped and let go.
+"""
+
+from __future__ import annotations
+
+import math
+
+from dbrp_console.pipeline.classify import Fault
+from drivers.base import Step, StepReport, StepStatus
+from drivers.sim import Arrangement
+from planning.cost import make_metric, normaliser
+from planning.scene import Scene
+
+BUMP = 0.005  # m: an object outside the moving stack that moved this far was hit
+
+
+def _riders(arr: Arrangement, oid: str) -> list[str]:
+    out, cur = [], oid
+    for _ in range(len(arr.on)):
+        nxt = next((k for k, b in arr.on.items() if b == cur), None)
+        if nxt is None:
+            break
+        out.append(nxt)
+        cur = nxt
+    return out
+
+
+def _under(arr: Arrangement, scene: Scene, xy: tuple[float, float], skip: set[str]) -> str | None:
+    """The topmost object (outside ``skip``) whose footprint holds the point ``xy``."""
+    from drivers.heights import size_m
+
+    best, top = None, -1.0
+    for oid, (x, y, z) in arr.positions.items():
+        if oid in skip:
+            continue
+        sx, sy = size_m(scene, oid)
+        if abs(xy[0] - x) <= sx / 2 and abs(xy[1] - y) <= sy / 2 and z > top:
+            best, top = oid, z
+    return best
+
+
+def step_faults(
+    scene: Scene,
+    step: Step,
+    report: StepReport,
+    picked: str | None,
+    before: Arrangement,
+    after: Arrangement,
+) -> list[Fault]:
+    """The execution faults of one step (``scene``: the true scene the stand-in holds;
+    ``picked``: what its grip really took)."""
+    k = step.index + 1
+    out: list[Fault] = []
+    if report.status != StepStatus.DONE:
+        out.append(Fault("execution", "grasp lost", f"step {k}: {report.message}"))
+    moving = {picked, *_riders(before, picked)} if picked else set()
+    for oid in _riders(before, picked) if picked else []:
+        if after.on.get(oid) != before.on.get(oid):
+            out.append(
+                Fault(
+                    "execution",
+                    "stack fallen",
+                    f"step {k}: {oid} fell off {before.on[oid]} while {picked} was carried",
+                )
+            )
+    for oid, (x, y, _) in before.positions.items():
+        if oid in moving:
+            continue
+        ax, ay, _ = after.positions[oid]
+        d = math.hypot(ax - x, ay - y)
+        if d > BUMP or after.on.get(oid) != before.on.get(oid):
+            out.append(
+                Fault(
+                    "execution",
+                    "collision",
+                    f"step {k}: {oid} was pushed {d * 1000:.0f} mm"
+                    + (
+                        f" and now stands on {after.on.get(oid) or 'the table'}"
+                        if after.on.get(oid) != before.on.get(oid)
+                        else ""
+                    )
+                    + (f" while {picked} was carried" if picked else ""),
+                )
+            )
+    if picked and report.status == StepStatus.DONE:
+        want = _under(before, scene, step.place, moving) if step.kind == "stack" else None
+        got = after.on.get(picked)
+        if got != want:
+            kind = "stack fallen" if step.kind == "stack" else "collision"
+            where = f"on {want}" if want else "on the table"
+            out.append(
+                Fault(
+                    "execution",
+                    kind,
+                    f"step {k}: {picked} should have come to stand {where}, stands on "
+                    f"{got or 'the table'}",
+                )
+            )
+    return out
+
+
+def executed_cost(
+    scene: Scene, contacts: list[tuple[str, tuple[float, float, float]]], home: bool
+) -> float:
+    """The cost model of docs/architecture.md ("Cost") over the points where the arm
+    really gripped and released (metres to cells), plus the way home when the run
+    ended there."""
+    metric = make_metric(scene.mode, scene.grid)
+    nu = normaliser(scene.grid)
+    res = scene.resolution
+
+    def cell(xyz: tuple[float, float, float]):
+        c = (xyz[0] / res, xyz[1] / res)
+        return c if scene.mode == "stationary" else (int(round(c[0])), int(round(c[1])))
+
+    arm = scene.home_cell
+    total = 0.0
+    grip = None
+    for kind, xyz in contacts:
+        if kind == "grip":
+            grip = cell(xyz)
+        elif grip is not None:
+            place = cell(xyz)
+            total += nu * (metric.d(arm, grip) + metric.d(grip, place)) + scene.pick_place_cost
+            arm, grip = place, None
+    if home:
+        total += nu * metric.d(arm, scene.home_cell)
+    return total

@@ -1,0 +1,308 @@
+"""The pipeline benchmark's report (``docs/benchmarks/pipeline/report.md``): solved
+counts beside the paper's, actions per task, executed cost beside the planner's cost on
+the true scenes, open and closed loop side by side, the failure table with causes, and a
+contact sheet (initial, target, final image) of every failed task.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from dbrp_console.pipeline.artifacts import load_rows, task_dir
+from dbrp_console.pipeline.bench import ROWS_FILE, RUN_FILE
+
+# the paper's full-pipeline results (Experiments: the full system)
+PAPER = {10: ("39/40 simulated tasks", 7.6), 5: ("18/20 real tasks", 5.1)}
+COST_TOLERANCE = 1e-6
+STAGES = ("stage", "perceive", "plan", "execute", "verify", "readback")
+
+
+@dataclass
+class Run:
+    path: Path
+    header: dict
+    rows: list[dict]
+
+    @property
+    def opts(self) -> dict:
+        return self.header.get("options", {})
+
+    @property
+    def label(self) -> str:
+        o = self.opts
+        return (
+            f"{o.get('objects')} objects, jitter {o.get('jitter')}, {o.get('perception')}, "
+            f"{'closed' if o.get('verify_steps') else 'open'} loop"
+            + (f" (auto-replan {o['auto_replan']})" if o.get("auto_replan") else "")
+        )
+
+    @property
+    def key(self) -> tuple:
+        o = self.opts
+        return (o.get("objects"), o.get("jitter"), o.get("seed"), o.get("perception"))
+
+
+def load_run(path: str | Path) -> Run:
+    path = Path(path)
+    try:
+        header = json.loads((path / RUN_FILE).read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path / RUN_FILE}: not a pipeline run folder ({exc})") from None
+    rows = sorted(load_rows(path / ROWS_FILE), key=lambda r: r.get("index", 0))
+    return Run(path, header, rows)
+
+
+def _mean(xs) -> float | None:
+    xs = [x for x in xs if x is not None]
+    return statistics.fmean(xs) if xs else None
+
+
+def _f(x, nd: int = 2) -> str:
+    return "–" if x is None else f"{x:.{nd}f}"
+
+
+def summary(run: Run) -> dict:
+    rows = run.rows
+    solved = [r for r in rows if r.get("solved")]
+    same = [r for r in solved if not r.get("replans")]
+    equal = [
+        r
+        for r in same
+        if r.get("cost_executed") is not None
+        and abs(r["cost_executed"] - r["cost_planned"]) <= COST_TOLERANCE
+    ]
+    return {
+        "tasks": len(rows),
+        "solved": len(solved),
+        "perception_ok": sum(bool(r.get("perception_ok")) for r in rows),
+        "actions_planned": _mean(r.get("actions_planned") for r in rows),
+        "actions_executed": _mean(r.get("actions_executed") for r in rows),
+        "actions_solved": _mean(r.get("actions_executed") for r in solved),
+        "cost_executed": _mean(r.get("cost_executed") for r in solved),
+        "cost_true": _mean(r.get("cost_true") for r in solved),
+        "cost_equal": (len(equal), len(same)),
+        "replans": sum(r.get("replans", 0) or 0 for r in rows),
+        "incidents": sum(
+            any(f["kind"] in ("collision", "stack fallen") for f in r.get("execution_faults", []))
+            for r in rows
+        ),
+        "silent": sum(bool(r.get("silent")) for r in rows),
+        "seconds": {s: _mean((r.get("seconds") or {}).get(s) for r in rows) for s in STAGES},
+        "wall": _mean(r.get("wall_seconds") for r in rows),
+    }
+
+
+def contact_sheet(run: Run, out: Path, width: int = 240) -> Path | None:
+    """One row per failed task: its initial, target and final image, captioned."""
+    failed = [r for r in run.rows if not r.get("solved")]
+    if not failed:
+        return None
+    tiles = []
+    for r in failed:
+        d = task_dir(run.path, r["index"])
+        row = []
+        for name in ("initial", "target", "final"):
+            img = cv2.imread(str(d / f"{name}.png"))
+            if img is None:
+                img = np.full((width, width, 3), 40, np.uint8)
+            img = cv2.resize(img, (width, width), interpolation=cv2.INTER_AREA)
+            cv2.putText(
+                img,
+                f"{r['name']} {name}",
+                (6, 18),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.5,
+                (255, 255, 255),
+                2,
+                cv2.LINE_AA,
+            )
+            cv2.putText(
+                img,
+                f"{r['name']} {name}",
+                (6, 18),
+                cv2.FONT_HERSHEY_SIMPLEX,
+                0.5,
+                (0, 0, 0),
+                1,
+                cv2.LINE_AA,
+            )
+            row.append(img)
+        cause = r.get("cause") or {}
+        strip = np.full((26, width * 3, 3), 255, np.uint8)
+        text = f"{cause.get('stage', '?')}: {cause.get('kind', '?')}: {cause.get('message', '')}"
+        cv2.putText(
+            strip, text[:110], (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (0, 0, 0), 1, cv2.LINE_AA
+        )
+        tiles.append(np.vstack([np.hstack(row), strip]))
+    sheet = np.vstack(tiles)
+    out.mkdir(parents=True, exist_ok=True)
+    name = (
+        "contact-"
+        + "-".join(
+            str(v)
+            for v in (
+                run.opts.get("objects"),
+                run.opts.get("jitter"),
+                "closed" if run.opts.get("verify_steps") else "open",
+                run.opts.get("perception"),
+            )
+        )
+        + ".png"
+    )
+    if not cv2.imwrite(str(out / name), sheet):
+        raise OSError(f"{out / name}: OpenCV could not write the contact sheet")
+    return out / name
+
+
+def write_report(runs: list[str | Path], out: str | Path, command: str = "") -> Path:
+    """``OUT/report.md`` (and the contact sheets beside it) for the given run folders."""
+    out = Path(out)
+    loaded = [load_run(p) for p in runs]
+    lines = ["# Full pipeline on the stand-in (`dbrp bench pipeline`)", ""]
+    lines += [
+        "Each task: a random start and goal by the catalogue's rules (duplicates, stacks in "
+        "both), laid out and photographed on the stand-in, perceived from the two images "
+        "with no human correction, planned from the perceived scene, run on the stand-in "
+        "robot (it grips by position), read back and compared with the TRUE goal (every "
+        "object of the right class within 1 cm of its goal, the same stacks).",
+        "",
+    ]
+    if command:
+        lines += ["Commands:", "", "```", command, "```", ""]
+    lines += [
+        "## Solved",
+        "",
+        "| run | weights | solved | paper | perception exact | actions/task (planned, "
+        "executed) | paper actions | executed cost (solved) | planner on the true scene | "
+        "executed = planned |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    sums = {id(r): summary(r) for r in loaded}
+    for r in loaded:
+        s = sums[id(r)]
+        paper, pa = PAPER.get(r.opts.get("objects"), ("–", None))
+        w = r.header.get("sha256")
+        weights = f"`{w[:10]}`" if w else r.header.get("perception", "?")
+        eq = s["cost_equal"]
+        lines.append(
+            f"| {r.label} | {weights} | **{s['solved']}/{s['tasks']}** | {paper} | "
+            f"{s['perception_ok']}/{s['tasks']} | {_f(s['actions_planned'], 1)}, "
+            f"{_f(s['actions_executed'], 1)} | {_f(pa, 1)} | {_f(s['cost_executed'], 3)} | "
+            f"{_f(s['cost_true'], 3)} | {eq[0]}/{eq[1]} |"
+        )
+    lines += [
+        "",
+        "Executed cost is measured from where the stand-in's arm really gripped and let go "
+        '(the cost model of docs/architecture.md); "planner on the true scene" plans the '
+        "same task from the true scene with the same planner, seed and limits, so the gap "
+        'between the two columns is what perception\'s errors cost. "executed = planned" '
+        f"counts solved tasks without a replan whose two costs agree within {COST_TOLERANCE:g}.",
+        "",
+        "## Seconds per task and stage (mean)",
+        "",
+        "| run | " + " | ".join(STAGES) + " | wall |",
+        "|---|" + "---|" * (len(STAGES) + 1),
+    ]
+    for r in loaded:
+        s = sums[id(r)]
+        lines.append(
+            f"| {r.label} | "
+            + " | ".join(_f(s["seconds"][k]) for k in STAGES)
+            + f" | {_f(s['wall'], 1)} |"
+        )
+    by_key: dict[tuple, dict[str, Run]] = {}
+    for r in loaded:
+        by_key.setdefault(r.key, {})["closed" if r.opts.get("verify_steps") else "open"] = r
+    pairs = [(k, v) for k, v in by_key.items() if len(v) == 2]
+    if pairs:
+        lines += [
+            "",
+            "## Open loop and closed loop, the same tasks",
+            "",
+            "| tasks | open loop solved | closed loop solved | extra actions (closed - open, "
+            "mean) | replans | closed-loop stops | incidents open / closed | silent |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for k, v in pairs:
+            o, c = v["open"], v["closed"]
+            so, sc = sums[id(o)], sums[id(c)]
+            oi = {r["index"]: r for r in o.rows}
+            extra = [
+                (r.get("actions_executed") or 0) - (oi[r["index"]].get("actions_executed") or 0)
+                for r in c.rows
+                if r["index"] in oi
+            ]
+            stops = sum((r.get("cause") or {}).get("stage") == "verify" for r in c.rows) + sum(
+                bool(r.get("stopped") and "closed loop" in r["stopped"])
+                for r in c.rows
+                if r.get("solved")
+            )
+            lines.append(
+                f"| {k[0]} objects, jitter {k[1]}, seed {k[2]} | {so['solved']}/{so['tasks']} | "
+                f"{sc['solved']}/{sc['tasks']} | {_f(_mean(extra), 2)} | {sc['replans']} | "
+                f"{stops} | {so['incidents']} / {sc['incidents']} | "
+                f"{so['silent']} / {sc['silent']} |"
+            )
+    lines += ["", "## Failures", ""]
+    causes: Counter = Counter()
+    any_failed = False
+    for r in loaded:
+        failed = [x for x in r.rows if not x.get("solved")]
+        for x in failed:
+            c = x.get("cause") or {}
+            causes[(r.label, c.get("stage", "?"), c.get("kind", "?"))] += 1
+        if not failed:
+            continue
+        any_failed = True
+        lines += [
+            f"### {r.label}",
+            "",
+            "| task | first cause | what | stopped | read-back |",
+            "|---|---|---|---|---|",
+        ]
+        for x in failed:
+            c = x.get("cause") or {}
+            msg = (c.get("message") or x.get("error") or "").replace("|", "/")
+            lines.append(
+                f"| {x['name']} | {c.get('stage', '?')}: {c.get('kind', '?')} | {msg[:220]} | "
+                f"{(x.get('stopped') or 'no').replace('|', '/')[:120]} | "
+                f"{(x.get('goal') or '').replace('|', '/')[:160]} |"
+            )
+        sheet = contact_sheet(r, out)
+        if sheet is not None:
+            lines += ["", f"Contact sheet (initial, target, final): ![]({sheet.name})", ""]
+    if not any_failed:
+        lines.append("No task failed.")
+    if causes:
+        lines += ["", "| run | stage | kind | tasks |", "|---|---|---|---|"]
+        for (label, st, kind), n in sorted(causes.items()):
+            lines.append(f"| {label} | {st} | {kind} | {n} |")
+    lines += [
+        "",
+        "## Safety",
+        "",
+        "Incidents (from the stand-in's physics: an object outside the carried stack pushed "
+        "more than 5 mm, a stack that lost a member) and whether anything said so: a run "
+        "stops at a failed step with its reason, the closed loop stops at a look that "
+        "disagrees with the plan, and every run ends with the read-back against the true "
+        'goal. "Silent" counts incidents that did none of these.',
+        "",
+        "| run | tasks with an incident | silent |",
+        "|---|---|---|",
+    ]
+    for r in loaded:
+        s = sums[id(r)]
+        lines.append(f"| {r.label} | {s['incidents']} | {s['silent']} |")
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "report.md"
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    tmp.replace(path)
+    return path

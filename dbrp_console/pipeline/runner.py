@@ -1,0 +1,280 @@
+"""One benchmark task end to end: stage, perceive, plan, execute (open or closed loop),
+read back, classify. Returns one row (plain JSON-able dict) and, given a folder, writes
+the task's images, scenes and Rerun recording there.
+
+Safety (issue 12): the plan's steps pass the driver's workspace check before anything
+moves; a step that fails stops the run with its reason; the closed loop stops at the
+first look that disagrees with the believed table; and every run ends with the
+stand-in's read-back against the true goal, so a mismatch is never silent.
+"""
+
+from __future__ import annotations
+
+import random
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from dbrp_console.pipeline.classify import Fault, first_cause, perception_faults
+from dbrp_console.pipeline.monitor import executed_cost, step_faults
+from dbrp_console.pipeline.stage import StagedTask, stage_task
+from dbrp_console.pipeline.tasks import TaskSpec, draw_task_scene, task_seed
+from dbrp_console.pipeline.verify import believed_after, compare, seen_table
+from drivers.base import DriverError, StepStatus
+from drivers.render import KitchenRenderer, variation
+from drivers.steps import plan_to_steps
+from planning.api import plan as run_planner
+from planning.plan import Action
+from planning.scene import Scene, SceneError
+from planning.validate import PlanError
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """A benchmark run's options (everything a task's outcome depends on besides its
+    index and the weights)."""
+
+    objects: int = 10
+    seed: int = 0
+    jitter: str = "none"
+    planner: str = "strap+ds"
+    time_limit: float = 5.0
+    budget: int | None = None
+    verify_steps: bool = False
+    auto_replan: int = 0
+    perception: str = "vision"  # "vision" or "oracle"
+    speed: float = 0.3  # m/s travel (the bundled delta profile's travel speed)
+    sim_hz: int = 240  # the stand-in's physics steps per second (SimDriver's default)
+
+    @property
+    def loop(self) -> str:
+        return "closed" if self.verify_steps else "open"
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class Segment:
+    """A plan and its steps on the scene it was made from (the first perception, or a
+    replan's)."""
+
+    scene: Scene
+    actions: list[Action]
+    steps: list
+    cost: float
+
+
+@dataclass
+class TaskTrace:
+    """Everything a task produced, for the files, the recording and the contact sheet."""
+
+    staged: StagedTask | None = None
+    perceived: object = None  # vision.perceived.PerceivedScene
+    perceived_scene: Scene | None = None
+    segments: list[Segment] = field(default_factory=list)
+    step_log: list[dict] = field(default_factory=list)
+    final: np.ndarray | None = None
+    looks: list[dict] = field(default_factory=list)
+
+
+class _Stop(Exception):
+    def __init__(self, fault: Fault) -> None:
+        super().__init__(str(fault))
+        self.fault = fault
+
+
+def _plan(scene: Scene, opts: RunOptions, seed: int, checker=None) -> Segment:
+    """Plan ``scene`` and turn the plan into steps the driver accepts; a planning fault
+    (:class:`_Stop`) says why not."""
+    try:
+        res = run_planner(
+            scene, opts.planner, time_limit=opts.time_limit, seed=seed, budget=opts.budget
+        )
+    except SceneError as exc:
+        raise _Stop(
+            Fault("planning", "refused", f"the perceived scene is invalid: {exc}")
+        ) from None
+    if not res.solved or res.plan is None:
+        msg = res.message or "no plan within the limits"
+        raise _Stop(Fault("planning", "none found", msg))
+    try:
+        steps = plan_to_steps(scene, res.plan.actions, speed=opts.speed)
+    except PlanError as exc:
+        raise _Stop(Fault("planning", "refused", f"the plan breaks a rule: {exc}")) from None
+    if checker is not None:
+        try:
+            checker(steps)
+        except DriverError as exc:
+            raise _Stop(Fault("planning", "refused", f"workspace check: {exc}")) from None
+    return Segment(scene, list(res.plan.actions), steps, float(res.plan.cost))
+
+
+def _to_scene(perceived, truth: Scene, name: str) -> Scene:
+    table = (truth.grid[0] * truth.resolution, truth.grid[1] * truth.resolution)
+    return perceived.to_scene(table, truth.resolution, name, truth.mode)
+
+
+def run_task(
+    index: int,
+    opts: RunOptions,
+    eyes,
+    renderer: KitchenRenderer,
+    trace: TaskTrace | None = None,
+) -> dict:
+    """Run task ``index`` of the run ``opts`` with perception ``eyes``; returns its row."""
+    trace = trace if trace is not None else TaskTrace()
+    spec = TaskSpec(opts.seed, index, opts.objects, opts.jitter)
+    secs: dict[str, float] = {}
+    row: dict = {
+        "index": index,
+        "name": spec.name,
+        "objects": opts.objects,
+        "jitter": opts.jitter,
+        "loop": opts.loop,
+        "perception": opts.perception,
+    }
+    t = time.perf_counter()
+    staged = stage_task(
+        lambda a: draw_task_scene(spec, a, renderer.catalogue),
+        lambda a: task_seed(opts.seed, index, a),
+        renderer,
+        variation(opts.jitter),
+        1.0 / opts.sim_hz,
+    )
+    trace.staged = staged
+    secs["stage"] = time.perf_counter() - t
+    row["attempts"] = staged.attempts
+    try:
+        return _run(row, secs, spec, opts, eyes, staged, trace)
+    finally:
+        row["seconds"] = {k: round(v, 3) for k, v in secs.items()}
+
+
+def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> dict:
+    truth, sim = staged.scene, staged.sim
+    cam_i, cam_t = staged.rigs["initial"].camera, staged.rigs["target"].camera
+    if hasattr(eyes, "bind"):
+        eyes.bind(staged)
+    t = time.perf_counter()
+    perceived = eyes.pair(staged.images["initial"], staged.images["target"], cam_i, cam_t)
+    pscene = _to_scene(perceived, truth, spec.name + "-perceived")
+    secs["perceive"] = time.perf_counter() - t
+    trace.perceived, trace.perceived_scene = perceived, pscene
+    p_faults = perception_faults(pscene, truth)
+    row["perceived_objects"] = len(pscene.objects)
+    row["perception_ok"] = not p_faults
+    row["perception_faults"] = [f.to_dict() for f in p_faults]
+    plan_seed = task_seed(opts.seed, spec.index, 1000)
+    # the planner on the true scene: what the task costs without perception's errors
+    t = time.perf_counter()
+    try:
+        true_seg = _plan(truth, opts, plan_seed)
+        row["cost_true"] = round(true_seg.cost, 6)
+        row["actions_true"] = len(true_seg.actions)
+    except _Stop as exc:
+        row["cost_true"], row["actions_true"] = None, None
+        row["true_plan_fault"] = str(exc.fault)
+    secs["plan_true"] = time.perf_counter() - t
+    plan_fault: Fault | None = None
+    verify_fault: Fault | None = None
+    exec_faults: list[Fault] = []
+    t = time.perf_counter()
+    try:
+        seg = _plan(pscene, opts, plan_seed, sim.check_steps)
+    except _Stop as exc:
+        seg, plan_fault = None, exc.fault
+    secs["plan"] = time.perf_counter() - t
+    row["actions_planned"] = len(seg.actions) if seg else 0
+    row["cost_planned"] = round(seg.cost, 6) if seg else None
+    executed = replans = 0
+    stopped: str | None = plan_fault.message if plan_fault else None
+    secs["execute"] = secs["verify"] = 0.0
+    if seg is not None:
+        trace.segments.append(seg)
+        sim.home()
+        sim.contacts.clear()
+        i = 0
+        while i < len(seg.steps):
+            step = seg.steps[i]
+            t = time.perf_counter()
+            before = sim.read_arrangement()
+            rep = sim.execute(step)
+            picked = sim.last_picked
+            if sim.holding is not None:
+                sim.release()
+            after = sim.read_arrangement()
+            faults = step_faults(truth, step, rep, picked, before, after)
+            secs["execute"] += time.perf_counter() - t
+            exec_faults += faults
+            trace.step_log.append(
+                {
+                    "step": executed + 1,
+                    "segment": len(trace.segments) - 1,
+                    "action": step.description,
+                    "status": rep.status.value,
+                    "message": rep.message,
+                    "picked": picked,
+                    "faults": [str(f) for f in faults],
+                }
+            )
+            if rep.status != StepStatus.DONE:
+                stopped = f"step {executed + 1} {rep.status.value}: {rep.message}"
+                break
+            executed += 1
+            i += 1
+            if not opts.verify_steps:
+                continue
+            t = time.perf_counter()
+            look = sim.shoot(staged.rigs["initial"], staged.rng)
+            seen = eyes.view(look, cam_i)
+            diffs = compare(seen_table(seen), believed_after(seg.scene, seg.actions, i))
+            trace.looks.append({"step": executed, "differences": [d.message for d in diffs]})
+            if diffs:
+                what = "; ".join(d.message for d in diffs[:4])
+                if replans >= opts.auto_replan:
+                    verify_fault = Fault("verify", "mismatch", f"after step {executed}: {what}")
+                    stopped = f"closed loop: the table differs from the plan after step {executed}"
+                    secs["verify"] += time.perf_counter() - t
+                    break
+                replans += 1
+                perceived2 = eyes.pair(look, staged.images["target"], cam_i, cam_t)
+                scene2 = _to_scene(perceived2, truth, f"{spec.name}-replan{replans}")
+                try:
+                    seg = _plan(scene2, opts, plan_seed + replans, sim.check_steps)
+                except _Stop as exc:
+                    verify_fault = Fault(
+                        "verify", "replan failed", f"after step {executed} ({what}): {exc.fault}"
+                    )
+                    stopped = f"closed loop: replanning after step {executed} failed"
+                    secs["verify"] += time.perf_counter() - t
+                    break
+                trace.segments.append(seg)
+                i = 0
+            secs["verify"] += time.perf_counter() - t
+        complete = stopped is None
+        if complete:
+            sim.home()
+        row["cost_executed"] = round(executed_cost(truth, sim.contacts, complete), 6)
+    else:
+        row["cost_executed"] = None
+    row["actions_executed"] = executed
+    row["replans"] = replans
+    row["stopped"] = stopped
+    t = time.perf_counter()
+    goal = sim.check_goal()
+    trace.final = sim.shoot(staged.rigs["initial"], random.Random(spec.index))
+    secs["readback"] = time.perf_counter() - t
+    row["solved"] = bool(goal.ok)
+    row["goal"] = goal.message
+    row["execution_faults"] = [f.to_dict() for f in exec_faults]
+    cause = None if goal.ok else first_cause(p_faults, plan_fault, exec_faults, verify_fault)
+    if not goal.ok and cause is None:
+        cause = Fault("execution", "goal missed", goal.message)
+    row["cause"] = cause.to_dict() if cause else None
+    # an incident (something hit, a stack dropped) that neither stopped the run nor shows
+    # in the read-back would be silent: the safety target is that this never happens
+    incident = any(f.kind in ("collision", "stack fallen") for f in exec_faults)
+    row["silent"] = bool(incident and stopped is None and goal.ok)
+    return row

@@ -1,0 +1,170 @@
+"""The closed loop's check: the table the camera sees against the arrangement the
+executor believes is there (docs/architecture.md, "Pipeline benchmark").
+
+:func:`compare` is plain data in, plain data out, so that both the benchmark and the
+console's executor call it after a step: objects are matched within their class by
+position (Hungarian, ``scipy.optimize.linear_sum_assignment``), a seen object of another
+class at a believed object's place is a class difference, and matched objects are
+compared by where their stack stands and by what they stand on.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from planning.plan import Action
+from planning.scene import Scene
+from planning.validate import replay
+
+POSITION_TOLERANCE = 0.015  # m: perception's own error stays well inside this
+MATCH_RADIUS = 0.06  # m: further apart than this, two objects are not the same one
+KINDS = ("missing", "unexpected", "class", "moved", "stacking")
+
+
+@dataclass(frozen=True)
+class TableObject:
+    """One object on the table: class, where its stack stands (m), what it stands on
+    (another object's id in the same list, or None) and its footprint (m)."""
+
+    id: str
+    cls: str
+    xy: tuple[float, float]
+    on: str | None = None
+    size: tuple[float, float] = (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class Difference:
+    """One way the seen table differs from the believed one; ``believed`` / ``seen``
+    name the objects involved (None where there is none)."""
+
+    kind: str
+    message: str
+    believed: str | None = None
+    seen: str | None = None
+
+
+def believed_after(scene: Scene, actions: Iterable[Action], done: int) -> list[TableObject]:
+    """The arrangement the plan's first ``done`` actions leave, from ``scene``'s start."""
+    acts = list(actions)[:done]
+    rep = replay(scene, acts, require_goal=False) if acts else None
+    if rep is None:
+        from planning.scene import resolve_positions
+
+        cells = resolve_positions(scene, "start")
+        bases = {o.id: o.start.on for o in scene.objects}
+    else:
+        cells, bases = rep.positions[-1], rep.bases[-1]
+    res = scene.resolution
+    return [
+        TableObject(
+            o.id,
+            o.cls,
+            scene.cell_to_m(cells[o.id]),
+            bases[o.id],
+            (o.size[0] * res, o.size[1] * res),
+        )
+        for o in scene.objects
+    ]
+
+
+def seen_table(seen) -> list[TableObject]:
+    """Single-view objects (``eyes.SeenObject``) as :class:`TableObject`: a stacked
+    object stands where its stack's bottom does."""
+    return [TableObject(s.id, s.cls, tuple(s.scene_xy), s.on, tuple(s.size)) for s in seen]
+
+
+def _match(
+    a: list[TableObject], b: list[TableObject], same_class: bool, radius: float
+) -> list[tuple[int, int]]:
+    if not a or not b:
+        return []
+    big = 1e6
+    cost = np.full((len(a), len(b)), big)
+    for i, x in enumerate(a):
+        for j, y in enumerate(b):
+            if same_class and x.cls != y.cls:
+                continue
+            d = math.dist(x.xy, y.xy)
+            if d <= radius:
+                cost[i, j] = d
+    rows, cols = linear_sum_assignment(cost)
+    return [(int(i), int(j)) for i, j in zip(rows, cols) if cost[i, j] < big]
+
+
+def _at(xy: tuple[float, float]) -> str:
+    return f"({xy[0]:.3f}, {xy[1]:.3f})"
+
+
+def compare(
+    perceived: list[TableObject],
+    believed: list[TableObject],
+    tolerance: float = POSITION_TOLERANCE,
+    radius: float = MATCH_RADIUS,
+) -> list[Difference]:
+    """Every difference between the ``perceived`` table and the ``believed`` one; empty
+    when they agree (classes, stack positions within ``tolerance`` m, stacking)."""
+    pairs = _match(believed, perceived, True, radius)
+    left_b = [i for i in range(len(believed)) if i not in {i for i, _ in pairs}]
+    left_s = [j for j in range(len(perceived)) if j not in {j for _, j in pairs}]
+    out: list[Difference] = []
+    # a seen object of another class where a believed one should be
+    for bi, sj in _match(
+        [believed[i] for i in left_b], [perceived[j] for j in left_s], False, radius
+    ):
+        b, s = believed[left_b[bi]], perceived[left_s[sj]]
+        out.append(
+            Difference(
+                "class",
+                f"{b.id}: a {b.cls} was expected at {_at(b.xy)}; a {s.cls} is seen there",
+                b.id,
+                s.id,
+            )
+        )
+    classed_b = {d.believed for d in out}
+    classed_s = {d.seen for d in out}
+    for i in left_b:
+        b = believed[i]
+        if b.id not in classed_b:
+            out.append(
+                Difference("missing", f"{b.id}: not seen near {_at(b.xy)} where it should be", b.id)
+            )
+    for j in left_s:
+        s = perceived[j]
+        if s.id not in classed_s:
+            out.append(
+                Difference(
+                    "unexpected",
+                    f"a {s.cls} is seen at {_at(s.xy)} where nothing should be",
+                    None,
+                    s.id,
+                )
+            )
+    to_seen = {believed[i].id: perceived[j].id for i, j in pairs}
+    for i, j in pairs:
+        b, s = believed[i], perceived[j]
+        d = math.dist(b.xy, s.xy)
+        if d > tolerance:
+            out.append(
+                Difference(
+                    "moved",
+                    f"{b.id}: seen at {_at(s.xy)}, {d * 100:.1f} cm from where it should be "
+                    f"{_at(b.xy)}",
+                    b.id,
+                    s.id,
+                )
+            )
+        want = to_seen.get(b.on, "?") if b.on is not None else None
+        if s.on != want:
+            where = f"on {b.on}" if b.on else "on the table"
+            seen_on = next((believed[k].id for k, m in pairs if perceived[m].id == s.on), s.on)
+            got = f"on {seen_on}" if s.on else "on the table"
+            out.append(
+                Difference("stacking", f"{b.id}: should stand {where}, is seen {got}", b.id, s.id)
+            )
+    return out

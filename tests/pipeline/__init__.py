@@ -1,0 +1,1 @@
+"""Tests of the full-pipeline benchmark (dbrp_console/pipeline)."""

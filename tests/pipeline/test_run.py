@@ -1,0 +1,104 @@
+"""The benchmark end to end on the stand-in: tasks run, rows written, a rerun resumes,
+and the closed loop sees what a wrong first reading missed. Planning uses expansion
+budgets (repeatable), never wall time."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from dbrp_console.cli import main
+from dbrp_console.pipeline.artifacts import load_rows, task_dir
+from dbrp_console.pipeline.bench import PipelineError, run_pipeline
+from dbrp_console.pipeline.oracle import OracleEyes
+from dbrp_console.pipeline.report import write_report
+from dbrp_console.pipeline.runner import TaskTrace, run_task
+from drivers.render import KitchenRenderer
+from tests.pipeline.helpers import DroppingEyes, small_options, write_task_scenes
+
+
+@pytest.fixture(scope="module")
+def renderer():
+    r = KitchenRenderer()
+    yield r
+    r.close()
+
+
+def _run_one(renderer, eyes, **opts) -> dict:
+    trace = TaskTrace()
+    try:
+        return run_task(0, small_options(objects=4, **opts), eyes, renderer, trace)
+    finally:
+        if trace.staged is not None:
+            trace.staged.close()
+
+
+def test_two_tasks_end_to_end_with_the_oracle_then_resume(tmp_path):
+    out = tmp_path / "run"
+    opts = small_options(perception="oracle")
+    s = run_pipeline(out, opts, 2, workers=0, eyes=OracleEyes())
+    assert (s.ran, s.skipped, s.solved) == (2, 0, 2)
+    rows = load_rows(out / "tasks.jsonl")
+    assert sorted(r["index"] for r in rows) == [0, 1]
+    for r in rows:
+        assert r["solved"] and r["cause"] is None and r["perception_ok"]
+        assert r["actions_executed"] == r["actions_planned"] > 0
+        # the stand-in follows the plan: the cost measured from where it gripped and
+        # let go is the planned cost, and (perfect perception) the true scene's
+        assert r["cost_executed"] == pytest.approx(r["cost_planned"], abs=1e-6)
+        assert r["cost_planned"] == pytest.approx(r["cost_true"], abs=1e-6)
+        d = task_dir(out, r["index"])
+        for name in ("initial.png", "target.png", "final.png", "recording.rrd", "scene.json"):
+            assert (d / name).stat().st_size > 0, name
+        assert json.loads((d / "initial.camera.json").read_text())["format"] == "dbrp-camera/1"
+    # a rerun skips what is done; other options into the same folder are refused
+    again = run_pipeline(out, opts, 2, workers=0, eyes=OracleEyes())
+    assert (again.ran, again.skipped) == (0, 2)
+    with pytest.raises(PipelineError, match="run.json"):
+        run_pipeline(out, small_options(perception="oracle", objects=4), 2, eyes=OracleEyes())
+    report = write_report([out], tmp_path / "report")
+    text = report.read_text()
+    assert "**2/2**" in text and "No task failed." in text
+
+
+def test_a_missed_object_fails_open_loop_and_is_caught_closed_loop(renderer):
+    open_row = _run_one(renderer, DroppingEyes())
+    assert not open_row["solved"]
+    assert open_row["cause"]["stage"] == "perception"
+    assert open_row["cause"]["kind"] == "count"
+    assert "not at" in open_row["goal"] or "mm from its goal" in open_row["goal"]
+    # closed loop, no replanning: it stops at the first look with the difference
+    stop_row = _run_one(renderer, DroppingEyes(), verify_steps=True)
+    assert not stop_row["solved"]
+    assert stop_row["stopped"].startswith("closed loop: the table differs")
+    assert stop_row["actions_executed"] == 1
+    # closed loop with one replan from the perceived table: solved
+    eyes = DroppingEyes()
+    row = _run_one(renderer, eyes, verify_steps=True, auto_replan=1)
+    assert row["solved"], row["goal"]
+    assert row["replans"] == 1 and eyes.pairs == 2
+    assert row["perception_faults"][0]["kind"] == "count"
+    assert eyes.dropped in row["perception_faults"][0]["message"]
+
+
+def test_bad_options_get_clear_messages(tmp_path, capsys):
+    out = str(tmp_path / "x")
+    assert main(["bench", "pipeline", "--out", out, "--auto-replan", "1"]) == 2
+    assert "--auto-replan needs --verify-steps" in capsys.readouterr().err
+    assert main(["bench", "pipeline", "--out", out, "--seed", "1", "2"]) == 2
+    assert "--seed: give one seed" in capsys.readouterr().err
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not weights")
+    assert main(["bench", "pipeline", "--out", out, "--weights", str(bad)]) == 2
+    assert "bad" in capsys.readouterr().err
+
+
+def test_task_scenes_are_valid_scene_files(tmp_path):
+    from planning.scene import check_scene
+    from planning.scene_io import load_scene
+
+    paths = write_task_scenes(tmp_path, seed=0, count=2, objects=5)
+    for p in paths:
+        scene = load_scene(p)
+        assert len(scene.objects) == 5 and not check_scene(scene)

@@ -1,0 +1,71 @@
+"""The closed loop's comparison of the seen table with the believed one."""
+
+from __future__ import annotations
+
+from dbrp_console.pipeline.verify import TableObject, believed_after, compare
+from planning.plan import Action
+from planning.scene import Placement, Scene, SceneObject
+
+BELIEVED = [
+    TableObject("bowl-1", "bowl", (0.20, 0.20), None, (0.12, 0.12)),
+    TableObject("apple-1", "apple", (0.20, 0.20), "bowl-1", (0.08, 0.08)),
+    TableObject("fork-1", "fork", (0.60, 0.60), None, (0.15, 0.03)),
+    TableObject("fork-2", "fork", (0.30, 0.70), None, (0.15, 0.03)),
+]
+
+
+def seen(*changes) -> list[TableObject]:
+    """The believed table as perception would name it (its own ids), with changes."""
+    out = [TableObject(f"s{k}", b.cls, b.xy, b.on, b.size) for k, b in enumerate(BELIEVED)]
+    out[1] = TableObject("s1", "apple", (0.203, 0.198), "s0", (0.08, 0.08))
+    for k, obj in changes:
+        if obj is None:
+            out.pop(k)
+        else:
+            out[k] = obj
+    return out
+
+
+def test_the_same_table_within_perception_noise_agrees():
+    noisy = seen((2, TableObject("s2", "fork", (0.605, 0.596), None, (0.15, 0.03))))
+    assert compare(noisy, BELIEVED) == []
+
+
+def test_a_moved_object_is_found_with_its_distance():
+    got = compare(seen((2, TableObject("s2", "fork", (0.64, 0.60), None, (0.15, 0.03)))), BELIEVED)
+    assert [d.kind for d in got] == ["moved"]
+    assert got[0].believed == "fork-1" and "4.0 cm" in got[0].message
+
+
+def test_missing_unexpected_and_class_differences():
+    got = compare(seen((3, None)), BELIEVED)
+    assert [(d.kind, d.believed) for d in got] == [("missing", "fork-2")]
+    extra = seen() + [TableObject("s9", "mug", (0.8, 0.2), None, (0.09, 0.09))]
+    got = compare(extra, BELIEVED)
+    assert [(d.kind, d.seen) for d in got] == [("unexpected", "s9")]
+    got = compare(seen((3, TableObject("s3", "spoon", (0.30, 0.70), None, (0.15, 0.03)))), BELIEVED)
+    assert [(d.kind, d.believed, d.seen) for d in got] == [("class", "fork-2", "s3")]
+
+
+def test_a_fallen_stack_is_a_stacking_difference():
+    fallen = seen((1, TableObject("s1", "apple", (0.21, 0.20), None, (0.08, 0.08))))
+    got = compare(fallen, BELIEVED)
+    assert [d.kind for d in got] == ["stacking"]
+    assert "should stand on bowl-1, is seen on the table" in got[0].message
+
+
+def test_believed_after_follows_the_plan():
+    scene = Scene(
+        "t",
+        (100, 100),
+        (
+            SceneObject("bowl-1", "bowl", (15, 15), Placement(at=(20, 20)), Placement(at=(70, 30))),
+            SceneObject("fork-1", "fork", (3, 17), Placement(at=(50, 50)), Placement(on="bowl-1")),
+        ),
+    )
+    acts = [Action("stack", "fork-1", on="bowl-1"), Action("move", "bowl-1", to=(70, 30))]
+    start = {o.id: o for o in believed_after(scene, acts, 0)}
+    assert start["fork-1"].xy == (0.5, 0.5) and start["fork-1"].on is None
+    end = {o.id: o for o in believed_after(scene, acts, 2)}
+    assert end["fork-1"].on == "bowl-1" and end["fork-1"].xy == (0.7, 0.3)
+    assert end["bowl-1"].xy == (0.7, 0.3)
