@@ -80,9 +80,7 @@ class StagedSim(SimDriver):
         self.poses = poses
         self.contacts: list[tuple[str, tuple[float, float, float]]] = []  # ("grip"|"release", xyz)
         try:
-            super().__init__(
-                scene, catalogue=catalogue or renderer.catalogue, time_step=time_step
-            )
+            super().__init__(scene, catalogue=catalogue or renderer.catalogue, time_step=time_step)
         except LayoutRejected:
             self.close()
             raise
