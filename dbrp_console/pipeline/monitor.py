@@ -105,15 +105,14 @@ def executed_cost(
     scene: Scene, contacts: list[tuple[str, tuple[float, float, float]]], home: bool
 ) -> float:
     """The cost model of docs/architecture.md ("Cost") over the points where the arm
-    really gripped and released (metres to cells), plus the way home when the run
-    ended there."""
+    really gripped and released, at the planner's resolution (the nearest cell: the
+    model is defined on cells), plus the way home when the run ended there."""
     metric = make_metric(scene.mode, scene.grid)
     nu = normaliser(scene.grid)
     res = scene.resolution
 
-    def cell(xyz: tuple[float, float, float]):
-        c = (xyz[0] / res, xyz[1] / res)
-        return c if scene.mode == "stationary" else (int(round(c[0])), int(round(c[1])))
+    def cell(xyz: tuple[float, float, float]) -> tuple[int, int]:
+        return (int(round(xyz[0] / res)), int(round(xyz[1] / res)))
 
     arm = scene.home_cell
     total = 0.0

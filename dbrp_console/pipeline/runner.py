@@ -85,9 +85,10 @@ class _Stop(Exception):
         self.fault = fault
 
 
-def _plan(scene: Scene, opts: RunOptions, seed: int, checker=None) -> Segment:
-    """Plan ``scene`` and turn the plan into steps the driver accepts; a planning fault
-    (:class:`_Stop`) says why not."""
+def _plan(scene: Scene, opts: RunOptions, seed: int, checker=None, perceived=None) -> Segment:
+    """Plan ``scene`` and turn the plan into steps the driver accepts (with
+    ``perceived``: at perception's own estimates, :func:`precise_points`); a planning
+    fault (:class:`_Stop`) says why not."""
     try:
         res = run_planner(
             scene, opts.planner, time_limit=opts.time_limit, seed=seed, budget=opts.budget
@@ -103,12 +104,35 @@ def _plan(scene: Scene, opts: RunOptions, seed: int, checker=None) -> Segment:
         steps = plan_to_steps(scene, res.plan.actions, speed=opts.speed)
     except PlanError as exc:
         raise _Stop(Fault("planning", "refused", f"the plan breaks a rule: {exc}")) from None
+    if perceived is not None:
+        steps = precise_points(steps, perceived)
     if checker is not None:
         try:
             checker(steps)
         except DriverError as exc:
             raise _Stop(Fault("planning", "refused", f"workspace check: {exc}")) from None
     return Segment(scene, list(res.plan.actions), steps, float(res.plan.cost))
+
+
+def precise_points(steps: list, perceived) -> list:
+    """Grip and stack on what has not moved yet at perception's own estimate of where it
+    stands (sub-centimetre), not at the centre of the 1 cm cell the planner rounded it
+    to: a held object keeps the offset it was gripped with, so the rounding would be
+    carried to the goal. Moves still go to their planned cells (the goal is on the
+    grid). The rounded cells are what the planner costed; the estimates round to them."""
+    from dataclasses import replace
+
+    where = {o.id: tuple(o.initial.scene_xy) for o in perceived.objects}
+    touched: set[str] = set()
+    out = []
+    for st in steps:
+        pick = where[st.object] if st.object not in touched else st.pick
+        place = st.place
+        if st.kind == "stack" and st.on is not None and st.on not in touched:
+            place = where[st.on]
+        out.append(replace(st, pick=pick, place=place))
+        touched |= {st.object, *st.carried}
+    return out
 
 
 def _to_scene(perceived, truth: Scene, name: str) -> Scene:
@@ -182,7 +206,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
     exec_faults: list[Fault] = []
     t = time.perf_counter()
     try:
-        seg = _plan(pscene, opts, plan_seed, sim.check_steps)
+        seg = _plan(pscene, opts, plan_seed, sim.check_steps, perceived)
     except _Stop as exc:
         seg, plan_fault = None, exc.fault
     secs["plan"] = time.perf_counter() - t
@@ -242,7 +266,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
                 perceived2 = eyes.pair(look, staged.images["target"], cam_i, cam_t)
                 scene2 = _to_scene(perceived2, truth, f"{spec.name}-replan{replans}")
                 try:
-                    seg = _plan(scene2, opts, plan_seed + replans, sim.check_steps)
+                    seg = _plan(scene2, opts, plan_seed + replans, sim.check_steps, perceived2)
                 except _Stop as exc:
                     verify_fault = Fault(
                         "verify", "replan failed", f"after step {executed} ({what}): {exc.fault}"

@@ -1,0 +1,72 @@
+"""The report from run folders: solved beside the paper, open and closed loop side by
+side, the failure table and a contact sheet of the failed tasks."""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import numpy as np
+
+from dbrp_console.pipeline.artifacts import task_dir
+from dbrp_console.pipeline.report import write_report
+
+
+def _run(folder, closed: bool, rows: list[dict]) -> None:
+    opts = {
+        "objects": 5,
+        "jitter": "both",
+        "seed": 3,
+        "perception": "vision",
+        "verify_steps": closed,
+        "auto_replan": 1 if closed else 0,
+    }
+    folder.mkdir(parents=True)
+    (folder / "run.json").write_text(
+        json.dumps({"format": "dbrp-pipeline-run/1", "options": opts, "sha256": "ab" * 32})
+    )
+    (folder / "tasks.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    for r in rows:
+        d = task_dir(folder, r["index"])
+        d.mkdir(parents=True)
+        for name in ("initial", "target", "final"):
+            cv2.imwrite(str(d / f"{name}.png"), np.full((64, 64, 3), 90, np.uint8))
+
+
+def _row(index: int, solved: bool, executed: int, cause=None, replans: int = 0) -> dict:
+    return {
+        "index": index,
+        "name": f"task-{index:04d}",
+        "solved": solved,
+        "actions_planned": 4,
+        "actions_executed": executed,
+        "cost_planned": 3.0,
+        "cost_executed": 3.0 if solved and not replans else 2.0,
+        "cost_true": 2.9,
+        "perception_ok": cause is None,
+        "replans": replans,
+        "cause": cause,
+        "execution_faults": [],
+        "silent": False,
+        "goal": "g",
+        "stopped": None,
+        "seconds": {"stage": 1.0, "perceive": 0.2, "plan": 1.0, "execute": 5.0},
+    }
+
+
+def test_report_tables_and_contact_sheet(tmp_path):
+    miss = {"stage": "perception", "kind": "count", "message": "missed mug-1 (at (0.2, 0.3))"}
+    _run(tmp_path / "open", False, [_row(0, True, 4), _row(1, False, 4, miss)])
+    _run(tmp_path / "closed", True, [_row(0, True, 4), _row(1, True, 6, None, replans=1)])
+    path = write_report([tmp_path / "open", tmp_path / "closed"], tmp_path / "docs", "dbrp ...")
+    text = path.read_text()
+    assert "| 5 objects, jitter both, vision, open loop | `abababab" in text
+    assert "**1/2**" in text and "**2/2**" in text and "18/20 real tasks" in text
+    # open and closed loop side by side: 1/2 vs 2/2, one extra action per task on average
+    assert "| 5 objects, jitter both, seed 3 | 1/2 | 2/2 | 1.00 | 1 |" in text
+    assert "| task-0001 | perception: count | missed mug-1" in text
+    sheet = tmp_path / "docs" / "contact-5-both-open-vision.png"
+    img = cv2.imread(str(sheet))
+    assert img is not None and img.shape[1] == 3 * 240  # initial, target, final
+    # executed = planned counts solved tasks without a replan
+    assert "| 1/1 |" in text
