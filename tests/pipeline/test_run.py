@@ -28,7 +28,7 @@ def renderer():
 def _run_one(renderer, eyes, **opts) -> dict:
     trace = TaskTrace()
     try:
-        return run_task(0, small_options(objects=4, **opts), eyes, renderer, trace)
+        return run_task(0, small_options(objects=3, **opts), eyes, renderer, trace)
     finally:
         if trace.staged is not None:
             trace.staged.close()
@@ -62,18 +62,21 @@ def test_two_tasks_end_to_end_with_the_oracle_then_resume(tmp_path):
     assert "**2/2**" in text and "No task failed." in text
 
 
-def test_a_missed_object_fails_open_loop_and_is_caught_closed_loop(renderer):
-    open_row = _run_one(renderer, DroppingEyes())
-    assert not open_row["solved"]
-    assert open_row["cause"]["stage"] == "perception"
-    assert open_row["cause"]["kind"] == "count"
-    assert "not at" in open_row["goal"] or "mm from its goal" in open_row["goal"]
-    # closed loop, no replanning: it stops at the first look with the difference
-    stop_row = _run_one(renderer, DroppingEyes(), verify_steps=True)
-    assert not stop_row["solved"]
-    assert stop_row["stopped"].startswith("closed loop: the table differs")
-    assert stop_row["actions_executed"] == 1
-    # closed loop with one replan from the perceived table: solved
+def test_a_missed_object_fails_open_loop_and_the_read_back_says_so(renderer):
+    row = _run_one(renderer, DroppingEyes())
+    assert not row["solved"] and row["stopped"] is None
+    assert row["cause"]["stage"] == "perception" and row["cause"]["kind"] == "count"
+    assert "wanted within 10 mm" in row["goal"]  # the read-back shows the mismatch
+
+
+def test_closed_loop_stops_at_the_first_look_that_differs(renderer):
+    row = _run_one(renderer, DroppingEyes(), verify_steps=True)
+    assert not row["solved"]
+    assert row["stopped"].startswith("closed loop: the table differs")
+    assert row["actions_executed"] == 1
+
+
+def test_closed_loop_replans_from_the_perceived_table_and_solves(renderer):
     eyes = DroppingEyes()
     row = _run_one(renderer, eyes, verify_steps=True, auto_replan=1)
     assert row["solved"], row["goal"]
