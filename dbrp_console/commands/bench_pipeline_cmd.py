@@ -49,6 +49,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="vision (the trained networks, default) or oracle (the stand-in's truth, "
         "labelled as such: separates planning and execution from perception)",
     )
+    g.add_argument(
+        "--sim-hz",
+        type=int,
+        default=240,
+        help="the stand-in's physics steps per second (default 240, the stand-in's own)",
+    )
+    g.add_argument(
+        "--solver-iterations",
+        type=int,
+        default=80,
+        help="the stand-in's constraint-solver iterations per step (default 80, its own)",
+    )
     g.add_argument("--no-record", action="store_true", help="no Rerun recording per task")
 
 
@@ -98,6 +110,10 @@ def _run(args: argparse.Namespace, command: str) -> int:
         return _err(f"--time-limit must be positive, got {time_limit}")
     if args.budget is not None and args.budget < 1:
         return _err(f"--budget must be at least 1, got {args.budget}")
+    if not 60 <= args.sim_hz <= 1000:
+        return _err(f"--sim-hz: 60 to 1000, got {args.sim_hz}")
+    if not 5 <= args.solver_iterations <= 500:
+        return _err(f"--solver-iterations: 5 to 500, got {args.solver_iterations}")
     opts = RunOptions(
         objects=args.objects,
         seed=args.seed[0],
@@ -108,6 +124,8 @@ def _run(args: argparse.Namespace, command: str) -> int:
         verify_steps=args.verify_steps,
         auto_replan=args.auto_replan,
         perception=args.perception,
+        sim_hz=args.sim_hz,
+        solver_iterations=args.solver_iterations,
     )
     t0 = time.monotonic()
     try:

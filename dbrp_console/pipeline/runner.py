@@ -46,6 +46,7 @@ class RunOptions:
     perception: str = "vision"  # "vision" or "oracle"
     speed: float = 0.3  # m/s travel (the bundled delta profile's travel speed)
     sim_hz: int = 240  # the stand-in's physics steps per second (SimDriver's default)
+    solver_iterations: int = 80  # the stand-in's constraint solver (SimDriver's default)
 
     @property
     def loop(self) -> str:
@@ -166,6 +167,7 @@ def run_task(
         renderer,
         variation(opts.jitter),
         1.0 / opts.sim_hz,
+        opts.solver_iterations,
     )
     trace.staged = staged
     secs["stage"] = time.perf_counter() - t

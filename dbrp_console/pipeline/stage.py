@@ -74,6 +74,7 @@ class StagedSim(SimDriver):
         poses: dict[str, dict],
         catalogue: Catalogue | None = None,
         time_step: float = 1.0 / 240.0,
+        solver_iterations: int | None = None,
     ) -> None:
         self.renderer = renderer
         self.look = look
@@ -84,6 +85,10 @@ class StagedSim(SimDriver):
         except LayoutRejected:
             self.close()
             raise
+        if solver_iterations is not None:
+            p.setPhysicsEngineParameter(
+                numSolverIterations=solver_iterations, physicsClientId=self.client
+            )
 
     # ------------------------------------------------------------------ world
     def _build_table(self) -> None:
@@ -206,6 +211,7 @@ def stage_task(
     renderer: KitchenRenderer,
     var: Variation,
     time_step: float = 1.0 / 240.0,
+    solver_iterations: int | None = None,
 ) -> StagedTask:
     """Draw, lay out and photograph a task: the goal is laid out and photographed (the
     target image, stacks off-centre as the renderer puts them), then the start (the
@@ -226,7 +232,7 @@ def stage_task(
             "start": renderer._poses(scene, "start", rng, replace(var, offset_prob=0.0)),
         }
         try:
-            sim = StagedSim(scene, renderer, look, poses, time_step=time_step)
+            sim = StagedSim(scene, renderer, look, poses, time_step, solver_iterations)
         except LayoutRejected as exc:
             last = str(exc)
             continue
