@@ -232,7 +232,14 @@ def stage_task(
             "start": renderer._poses(scene, "start", rng, replace(var, offset_prob=0.0)),
         }
         try:
-            sim = StagedSim(scene, renderer, look, poses, time_step, solver_iterations)
+            sim = StagedSim(
+                scene,
+                renderer,
+                look,
+                poses,
+                time_step=time_step,
+                solver_iterations=solver_iterations,
+            )
         except LayoutRejected as exc:
             last = str(exc)
             continue
