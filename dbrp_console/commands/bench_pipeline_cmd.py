@@ -62,6 +62,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="the stand-in's constraint-solver iterations per step (default 80, its own)",
     )
     g.add_argument("--no-record", action="store_true", help="no Rerun recording per task")
+    g.add_argument(
+        "--notes", metavar="FILE", default=None, help="pipeline-report: Markdown to append"
+    )
 
 
 def _err(msg: str) -> int:
@@ -159,8 +162,14 @@ def _report(args: argparse.Namespace, command: str) -> int:
         return _err("pipeline-report: --runs: give the folders dbrp bench pipeline wrote")
     if not args.out:
         return _err("pipeline-report: --out: the report folder (docs/benchmarks/pipeline)")
+    notes = ""
+    if args.notes:
+        try:
+            notes = Path(args.notes).read_text()
+        except OSError as exc:
+            return _err(f"--notes {args.notes}: {exc.strerror}")
     try:
-        path = write_report(args.runs, args.out, command)
+        path = write_report(args.runs, args.out, command, notes)
     except ValueError as exc:
         return _err(str(exc))
     print(f"report: {path}")

@@ -36,8 +36,12 @@ def register_perception(vsub) -> None:
     t.add_argument("--lr", type=float, help="learning rate (default 2e-3, 5e-4 with --init)")
     t.add_argument("--input-size", type=int, default=320, help="network input long side, px")
     t.add_argument("--threads", type=int, default=2)
-    t.add_argument("--crop", type=int, default=192,
-                   help="detector trains on random windows of this many input px (0: whole)")
+    t.add_argument(
+        "--crop",
+        type=int,
+        default=192,
+        help="detector trains on random windows of this many input px (0: whole)",
+    )
     t.add_argument("--init", metavar="WEIGHTS", help="fine-tune these weights")
     t.add_argument("--limit", type=int, help="use only the first N pairs / images")
     t.add_argument("-o", "--output", required=True, metavar="WEIGHTS", help="output .pt file")

@@ -161,8 +161,11 @@ def contact_sheet(run: Run, out: Path, width: int = 240) -> Path | None:
     return out / name
 
 
-def write_report(runs: list[str | Path], out: str | Path, command: str = "") -> Path:
-    """``OUT/report.md`` (and the contact sheets beside it) for the given run folders."""
+def write_report(
+    runs: list[str | Path], out: str | Path, command: str = "", notes: str = ""
+) -> Path:
+    """``OUT/report.md`` (and the contact sheets beside it) for the given run folders;
+    ``notes`` (Markdown) goes after the tables: what the failures say, what was changed."""
     out = Path(out)
     loaded = [load_run(p) for p in runs]
     lines = ["# Full pipeline on the stand-in (`dbrp bench pipeline`)", ""]
@@ -300,6 +303,8 @@ def write_report(runs: list[str | Path], out: str | Path, command: str = "") -> 
     for r in loaded:
         s = sums[id(r)]
         lines.append(f"| {r.label} | {s['incidents']} | {s['silent']} |")
+    if notes:
+        lines += ["", notes.strip()]
     out.mkdir(parents=True, exist_ok=True)
     path = out / "report.md"
     tmp = path.with_name(path.name + ".tmp")
