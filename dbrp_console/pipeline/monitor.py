@@ -14,6 +14,7 @@ from planning.cost import make_metric, normaliser
 from planning.scene import Scene
 
 BUMP = 0.005  # m: an object outside the moving stack that moved this far was hit
+BASE_BUMP = 0.01  # m: the stack a child is put on gives a little as it lands (by design)
 
 
 def _riders(arr: Arrangement, oid: str) -> list[str]:
@@ -56,6 +57,12 @@ def step_faults(
     if report.status != StepStatus.DONE:
         out.append(Fault("execution", "grasp lost", f"step {k}: {report.message}"))
     moving = {picked, *_riders(before, picked)} if picked else set()
+    landing: set[str] = set()  # the stack a stack action puts the child on
+    if step.kind == "stack":
+        cur = _under(before, scene, step.place, moving)
+        while cur is not None and cur not in landing and cur != "?":
+            landing.add(cur)
+            cur = before.on.get(cur)
     for oid in _riders(before, picked) if picked else []:
         if after.on.get(oid) != before.on.get(oid):
             out.append(
@@ -70,7 +77,8 @@ def step_faults(
             continue
         ax, ay, _ = after.positions[oid]
         d = math.hypot(ax - x, ay - y)
-        if d > BUMP or after.on.get(oid) != before.on.get(oid):
+        limit = BASE_BUMP if oid in landing else BUMP
+        if d > limit or after.on.get(oid) != before.on.get(oid):
             out.append(
                 Fault(
                     "execution",
