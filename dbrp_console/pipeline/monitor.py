@@ -14,6 +14,8 @@ from planning.cost import make_metric, normaliser
 from planning.scene import Scene
 
 BUMP = 0.005  # m: an object outside the moving stack that moved this far was hit
+RIDER_SHIFT_Z = 0.01  # m a rider may rise or sink on its base while carried
+RIDER_SHIFT_XY = 0.015  # m it may slide on it
 BASE_BUMP = 0.01  # m: the stack a child is put on gives a little as it lands (by design)
 
 
@@ -64,12 +66,27 @@ def step_faults(
             landing.add(cur)
             cur = before.on.get(cur)
     for oid in _riders(before, picked) if picked else []:
-        if after.on.get(oid) != before.on.get(oid):
+        base = before.on[oid]
+        if after.on.get(oid) != base:
             out.append(
                 Fault(
                     "execution",
                     "stack fallen",
-                    f"step {k}: {oid} fell off {before.on[oid]} while {picked} was carried",
+                    f"step {k}: {oid} fell off {base} while {picked} was carried",
+                )
+            )
+            continue
+        b0, b1 = before.positions[base], after.positions[base]
+        o0, o1 = before.positions[oid], after.positions[oid]
+        dz = (o1[2] - b1[2]) - (o0[2] - b0[2])
+        dxy = math.hypot((o1[0] - b1[0]) - (o0[0] - b0[0]), (o1[1] - b1[1]) - (o0[1] - b0[1]))
+        if abs(dz) > RIDER_SHIFT_Z or dxy > RIDER_SHIFT_XY:
+            out.append(
+                Fault(
+                    "execution",
+                    "stack fallen",
+                    f"step {k}: {oid} shifted on {base} while {picked} was carried "
+                    f"({dxy * 1000:.0f} mm across, {dz * 1000:+.0f} mm up)",
                 )
             )
     for oid, (x, y, _) in before.positions.items():
