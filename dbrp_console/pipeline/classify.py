@@ -39,12 +39,28 @@ class Fault:
     stage: str
     kind: str
     message: str
+    minor: bool = False  # a start position one cell off: the grip uses the finer estimate
 
     def __str__(self) -> str:
         return f"{self.stage}: {self.kind}: {self.message}"
 
     def to_dict(self) -> dict:
-        return {"stage": self.stage, "kind": self.kind, "message": self.message}
+        out = {"stage": self.stage, "kind": self.kind, "message": self.message}
+        if self.minor:
+            out["minor"] = True
+        return out
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Fault:
+        minor = d.get("minor")
+        if minor is None:  # rows written before the flag: the same rule, from the message
+            m = d.get("message", "")
+            minor = (
+                d.get("kind") == "position"
+                and m.startswith("initial image:")
+                and ("(1.0 cm off)" in m)
+            )
+        return cls(d["stage"], d["kind"], d["message"], bool(minor))
 
 
 def _depth(scene: Scene, which: str, oid: str) -> int:
@@ -157,13 +173,15 @@ def perception_faults(perceived: Scene, truth: Scene) -> list[Fault]:
                 continue
             pp, tp = getattr(po, which), getattr(to, which)
             if pp.at is not None and tp.at is not None and tuple(pp.at) != tuple(tp.at):
-                d = math.dist(pp.at, tp.at) * truth.resolution * 100
+                cells = math.dist(pp.at, tp.at)
+                d = cells * truth.resolution * 100
                 out.append(
                     Fault(
                         "perception",
                         "position",
                         f"{img} image: {p} ({t}) perceived at cell {tuple(pp.at)}, truly "
                         f"{tuple(tp.at)} ({d:.1f} cm off)",
+                        minor=which == "start" and cells <= 1.0,
                     )
                 )
             if which == "start" and tuple(po.size) != tuple(to.size):
@@ -183,11 +201,17 @@ def first_cause(
     perception: list[Fault], planning: Fault | None, execution: list[Fault], verify: Fault | None
 ) -> Fault | None:
     """The first fault by stage: perception, then planning, then execution; a closed
-    loop's stop (``verify``) counts only when nothing earlier explains the failure."""
-    if perception:
-        return perception[0]
+    loop's stop (``verify``) counts only when nothing earlier explains the failure. A
+    minor perception fault (a start position one cell off: the robot grips at
+    perception's finer estimate, which the rounding does not reach) is the cause only
+    when nothing else is."""
+    major = [f for f in perception if not f.minor]
+    if major:
+        return major[0]
     if planning is not None:
         return planning
     if execution:
         return execution[0]
-    return verify
+    if verify is not None:
+        return verify
+    return perception[0] if perception else None

@@ -56,6 +56,8 @@ def load_run(path: str | Path) -> Run:
     except (OSError, json.JSONDecodeError) as exc:
         raise ValueError(f"{path / RUN_FILE}: not a pipeline run folder ({exc})") from None
     rows = sorted(load_rows(path / ROWS_FILE), key=lambda r: r.get("index", 0))
+    for r in rows:
+        r["cause"] = row_cause(r) if not r.get("solved") else None
     return Run(path, header, rows)
 
 
@@ -66,6 +68,26 @@ def _mean(xs) -> float | None:
 
 def _f(x, nd: int = 2) -> str:
     return "–" if x is None else f"{x:.{nd}f}"
+
+
+def row_cause(row: dict) -> dict | None:
+    """A failed row's first cause, recomputed from its stored faults with the current
+    rule (:func:`classify.first_cause`), so rows written by earlier code read alike."""
+    if row.get("solved"):
+        return None
+    if row.get("error"):
+        return row.get("cause")
+    from dbrp_console.pipeline.classify import Fault, first_cause
+
+    per = [Fault.from_dict(f) for f in row.get("perception_faults", [])]
+    ex = [Fault.from_dict(f) for f in row.get("execution_faults", [])]
+    old = row.get("cause") or {}
+    pf = row.get("planning_fault") or (old if old.get("stage") == "planning" else None)
+    vf = row.get("verify_fault") or (old if old.get("stage") == "verify" else None)
+    plan = Fault.from_dict(pf) if pf else None
+    ver = Fault.from_dict(vf) if vf else None
+    got = first_cause(per, plan, ex, ver)
+    return got.to_dict() if got else old or None
 
 
 def summary(run: Run) -> dict:

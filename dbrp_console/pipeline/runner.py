@@ -295,6 +295,8 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
     row["solved"] = bool(goal.ok)
     row["goal"] = goal.message
     row["execution_faults"] = [f.to_dict() for f in exec_faults]
+    row["planning_fault"] = plan_fault.to_dict() if plan_fault else None
+    row["verify_fault"] = verify_fault.to_dict() if verify_fault else None
     cause = None if goal.ok else first_cause(p_faults, plan_fault, exec_faults, verify_fault)
     if not goal.ok and cause is None:
         cause = Fault("execution", "goal missed", goal.message)

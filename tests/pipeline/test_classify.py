@@ -103,3 +103,15 @@ def test_faults_come_in_stage_order_and_the_first_is_the_cause():
     assert first_cause([], plan, [Fault("execution", "collision", "y")], None) == plan
     ex = Fault("execution", "collision", "y")
     assert first_cause([], None, [ex], Fault("verify", "mismatch", "z")) == ex
+
+
+def test_a_start_position_one_cell_off_is_minor_and_not_the_cause_of_a_later_fault():
+    got = perception_faults(_with(TRUTH, "fork-1", start=Placement(at=(61, 60))), TRUTH)
+    assert got[0].minor
+    ex = Fault("execution", "stack fallen", "y")
+    assert first_cause(got, None, [ex], None) == ex
+    assert first_cause(got, None, [], None) == got[0]  # the only explanation left
+    two = perception_faults(_with(TRUTH, "fork-1", start=Placement(at=(62, 60))), TRUTH)
+    assert not two[0].minor and first_cause(two, None, [ex], None) == two[0]
+    goal = perception_faults(_with(TRUTH, "fork-1", goal=Placement(at=(81, 80))), TRUTH)
+    assert not goal[0].minor  # a goal one cell off is placed one cell off
