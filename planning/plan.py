@@ -9,8 +9,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from planning.atomic import write_json_atomic
 from planning.scene import Scene
-from planning.scene_io import write_json_atomic
 
 PLAN_FORMAT = "dbrp-plan/1"
 

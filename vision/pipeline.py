@@ -17,8 +17,14 @@ from planning.camera import PinholeCamera
 from planning.catalogue import Catalogue, default_catalogue
 from vision.appearance import descriptors
 from vision.consensus import Consensus, cost_matrix, reconcile
-from vision.decode import Detection, decode
-from vision.geometry import footprint_on_table, heights, root_of, table_positions
+from vision.decode import Detection, decode, regroup
+from vision.geometry import (
+    footprint_on_table,
+    heights,
+    position_from_box,
+    root_of,
+    table_positions,
+)
 from vision.perceived import ObjectView, PerceivedObject, PerceivedScene
 from vision.preprocess import prepare
 from vision.relation import boxes_overlap, crop_pair, relation_probabilities
@@ -26,6 +32,7 @@ from vision.rules import Stacking, enforce
 from vision.weights import Perception, load_weights
 
 VIEWS = ("initial", "target")
+DEFAULT_POINT_WEIGHT = 0.5  # share of the centre-point reading in an object's position
 
 
 @dataclass(frozen=True)
@@ -35,6 +42,7 @@ class Settings:
 
     candidate: float = 0.08
     keep: float = 0.3
+    flip: bool = True  # also run the mirrored image and average (test-time augmentation)
 
 
 class Perceiver:
@@ -61,23 +69,33 @@ class Perceiver:
 
     # ------------------------------------------------------------------ stages
     def detect(self, images: list[np.ndarray]) -> list[list[Detection]]:
-        """Detections per image (one forward pass for all)."""
-        prepared = [prepare(img, self.p.input_size) for img in images]
+        """Detections per image (one forward pass for all, mirrored copies included)."""
+        n = len(images)
+        batch = list(images)
+        if self.settings.flip:
+            batch += [np.ascontiguousarray(img[:, ::-1]) for img in images]
+        prepared = [prepare(img, self.p.input_size) for img in batch]
         shapes = {a.shape for a, _ in prepared}
         with torch.no_grad():
             if len(shapes) == 1:
                 x = torch.from_numpy(np.stack([a for a, _ in prepared]))
                 heat, reg = self.p.detector(x)
-                outs = [(heat[k], reg[k]) for k in range(len(images))]
+                outs = [(heat[k], reg[k]) for k in range(len(batch))]
             else:
                 outs = []
                 for a, _ in prepared:
                     h, r = self.p.detector(torch.from_numpy(a)[None])
                     outs.append((h[0], r[0]))
         groups = self.p.class_groups
-        return [
+        dets = [
             decode(h, r, rs, self.p.classes, groups, self.settings.candidate)
             for (h, r), (_, rs) in zip(outs, prepared)
+        ]
+        if not self.settings.flip:
+            return dets
+        return [
+            merge_readings(dets[k], [mirror(d, images[k].shape[1]) for d in dets[n + k]], self.cat)
+            for k in range(n)
         ]
 
     def match(
@@ -124,6 +142,13 @@ class Perceiver:
         table = {pair: probs[k] for k, pair in enumerate(pairs)}
         return enforce(classes, table, self.cat), table
 
+    def _as_voted(self, d: Detection, cls: str, groups: list[str]) -> Detection:
+        """A detection whose group the vote overruled, re-read from the voted group's map."""
+        g = self.cat.get(cls).group
+        if self.cat.get(d.cls).group == g:
+            return d
+        return regroup(d, cls, groups.index(g))
+
     # ------------------------------------------------------------------ all
     def perceive(
         self,
@@ -142,18 +167,31 @@ class Perceiver:
         t2 = time.perf_counter()
         classes = [m.cls for m in cons.objects]
         ids = _ids(classes)
+        groups = list(self.p.groups)
         per_view: list[list[Detection]] = [
-            [dets[0][m.initial] for m in cons.objects],
-            [dets[1][m.target] for m in cons.objects],
+            [self._as_voted(dets[0][m.initial], m.cls, groups) for m in cons.objects],
+            [self._as_voted(dets[1][m.target], m.cls, groups) for m in cons.objects],
         ]
         stackings = [self.relations(img, d, classes)[0] for img, d in zip(images, per_view)]
         t3 = time.perf_counter()
         views: list[list[ObjectView]] = []
-        for cam, d, st in zip(cameras, per_view, stackings):
+        sizes: list[tuple[float, float]] = []
+        fusion = self.p.sidecar.get("position_fusion", {}).get("weights", {})
+        for k, (cam, d, st) in enumerate(zip(cameras, per_view, stackings)):
             on = list(st.on)
-            _, tops = heights(classes, on, self.cat)
+            bottoms, tops = heights(classes, on, self.cat)
             pts = np.array([x.point for x in d]).reshape(-1, 2)
             xy = table_positions(cam, pts, tops)
+            if k == 0:
+                sizes = [
+                    footprint_on_table(cam, x.box_full, tops[i], self.cat.get(classes[i]).footprint)
+                    for i, x in enumerate(d)
+                ]
+            for i, x in enumerate(d):
+                w = float(fusion.get(classes[i], DEFAULT_POINT_WEIGHT))
+                if w < 1.0:
+                    bxy = position_from_box(cam, x.box_full, sizes[i], bottoms[i], tops[i], xy[i])
+                    xy[i] = w * xy[i] + (1 - w) * bxy
             vs = []
             for i, x in enumerate(d):
                 r = root_of(on, i)
@@ -173,13 +211,15 @@ class Perceiver:
             views.append(vs)
         objects = []
         for i, m in enumerate(cons.objects):
-            v0 = views[0][i]
-            size = footprint_on_table(
-                camera_initial, v0.box_full, v0.top_z, self.cat.get(m.cls).footprint
-            )
             objects.append(
                 PerceivedObject(
-                    ids[i], m.cls, m.class_scores, size, v0, views[1][i], m.match_confidence
+                    ids[i],
+                    m.cls,
+                    m.class_scores,
+                    sizes[i],
+                    views[0][i],
+                    views[1][i],
+                    m.match_confidence,
                 )
             )
         t4 = time.perf_counter()
@@ -202,6 +242,89 @@ class Perceiver:
             dropped,
             (w, h),
         )
+
+
+def mirror(d: Detection, width: int) -> Detection:
+    """A detection in a left-right mirrored image, in the original image's pixels."""
+    w1 = width - 1
+
+    def point(p):
+        return (w1 - p[0], p[1])
+
+    def box(b):
+        return (w1 - b[2], b[1], w1 - b[0], b[3])
+
+    by_group = tuple((point(p), box(f), box(v)) for p, f, v in d.by_group)
+    return Detection(
+        d.cls,
+        d.score,
+        d.class_scores,
+        point(d.point),
+        box(d.box_full),
+        box(d.box_visible),
+        d.other_scores,
+        by_group,
+    )
+
+
+def merge_readings(a: list[Detection], b: list[Detection], cat: Catalogue) -> list[Detection]:
+    """Two readings of one image (direct and mirrored) averaged: detections of one group
+    whose points are close are one object; one seen in a single reading keeps half its
+    score (the other reading gave it none)."""
+    used: set[int] = set()
+    out: list[Detection] = []
+    group = {c: cat.get(c).group for d in a + b for c in d.class_scores}
+    for d in sorted(a, key=lambda x: -x.score):
+        side = min(d.box_visible[2] - d.box_visible[0], d.box_visible[3] - d.box_visible[1])
+        reach = max(3.0, 0.3 * side)
+        best, best_dist = None, reach
+        for k, e in enumerate(b):
+            if k in used or group[e.cls] != group[d.cls]:
+                continue
+            dist = float(np.hypot(e.point[0] - d.point[0], e.point[1] - d.point[1]))
+            if dist < best_dist:
+                best, best_dist = k, dist
+        if best is None:
+            out.append(_scaled(d, 0.5))
+            continue
+        used.add(best)
+        out.append(_average(d, b[best]))
+    out += [_scaled(e, 0.5) for k, e in enumerate(b) if k not in used]
+    return out
+
+
+def _scaled(d: Detection, f: float) -> Detection:
+    cs = {c: v * f for c, v in d.class_scores.items()}
+    others = {c: v * f for c, v in d.other_scores.items()}
+    return Detection(d.cls, d.score * f, cs, d.point, d.box_full, d.box_visible, others, d.by_group)
+
+
+def _mean_scores(a: dict[str, float], b: dict[str, float]) -> dict[str, float]:
+    return {c: (a.get(c, 0.0) + b.get(c, 0.0)) / 2 for c in a.keys() | b.keys()}
+
+
+def _average(d: Detection, e: Detection) -> Detection:
+    cs = _mean_scores(d.class_scores, e.class_scores)
+    best = max(cs, key=cs.__getitem__)
+    others = {c: v for c, v in _mean_scores(d.other_scores, e.other_scores).items() if c not in cs}
+
+    def mean(x, y):
+        return tuple((u + v) / 2 for u, v in zip(x, y))
+
+    by_group = tuple(
+        (mean(a[0], b[0]), mean(a[1], b[1]), mean(a[2], b[2]))
+        for a, b in zip(d.by_group, e.by_group)
+    )
+    return Detection(
+        best,
+        cs[best],
+        cs,
+        mean(d.point, e.point),
+        mean(d.box_full, e.box_full),
+        mean(d.box_visible, e.box_visible),
+        others,
+        by_group,
+    )
 
 
 def _ids(classes: list[str]) -> list[str]:

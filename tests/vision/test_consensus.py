@@ -25,7 +25,7 @@ def test_cross_group_duplicate_is_one_object() -> None:
     b = det("paper-cup", 0.4, (51, 50))
     kept = suppress_cross_group([a, b], 0.7)
     assert len(kept) == 1 and kept[0].cls == "apple"
-    assert set(kept[0].class_scores) == {"apple", "paper-cup"}
+    assert set(kept[0].class_scores) == {"apple"} and set(kept[0].other_scores) == {"paper-cup"}
     # a stack (a small object on a large one) is two objects
     big = det("basket", 0.9, (50, 50), half=40)
     assert len(suppress_cross_group([a, big], 0.7)) == 2
@@ -48,8 +48,7 @@ def test_decode_merges_confusable_classes_and_reads_the_group_map() -> None:
     d = dets[0]
     assert d.cls == "bowl" and abs(d.class_scores["mug"] - 0.5) < 1e-6
     assert np.allclose(d.point, ((7 + 0.5) * STRIDE, (5 + 0.25) * STRIDE))
-    assert np.allclose(d.box_full, (d.point[0] - 8, d.point[1] - 8, d.point[0] + 8,
-                                    d.point[1] + 8))
+    assert np.allclose(d.box_full, (d.point[0] - 8, d.point[1] - 8, d.point[0] + 8, d.point[1] + 8))
 
 
 def test_count_mismatch_drops_the_unpartnered_detection() -> None:
@@ -88,15 +87,95 @@ def test_colour_decides_between_instances_of_one_class() -> None:
     b = [det("bowl", 0.9, (50, 50)), det("bowl", 0.9, (150, 50))]
     red, blue = np.array([50.0, 60.0, 40.0]), np.array([40.0, 10.0, -50.0])
     # positions say "stay", colours say "swapped": colour wins
-    cost = cost_matrix(a, b, np.stack([red, blue]), np.stack([blue, red]),
-                       np.array([[0.2, 0.2], [0.8, 0.2]]), np.array([[0.2, 0.2], [0.8, 0.2]]))
+    cost = cost_matrix(
+        a,
+        b,
+        np.stack([red, blue]),
+        np.stack([blue, red]),
+        np.array([[0.2, 0.2], [0.8, 0.2]]),
+        np.array([[0.2, 0.2], [0.8, 0.2]]),
+    )
     cons = reconcile(a, b, cost)
     assert sorted((m.initial, m.target) for m in cons.objects) == [(0, 1), (1, 0)]
     assert all(m.match_confidence > 0.99 for m in cons.objects)
     # identical colours: the table distance decides, and the match is flagged as unsure
     same = np.stack([red, red])
-    cost = cost_matrix(a, b, same, same, np.array([[0.2, 0.2], [0.8, 0.2]]),
-                       np.array([[0.8, 0.2], [0.2, 0.2]]))
+    cost = cost_matrix(
+        a, b, same, same, np.array([[0.2, 0.2], [0.8, 0.2]]), np.array([[0.8, 0.2], [0.2, 0.2]])
+    )
     cons = reconcile(a, b, cost)
     assert sorted((m.initial, m.target) for m in cons.objects) == [(0, 1), (1, 0)]
     assert all(m.match_confidence < 0.7 for m in cons.objects)
+
+
+def test_colour_descriptor_ignores_a_light_change_but_not_another_colour() -> None:
+    from vision.appearance import colour_distance, descriptors
+
+    img = np.full((80, 120, 3), (90, 120, 100), np.uint8)  # the table
+    img[20:40, 20:40] = (40, 40, 200)  # a red cup
+    img[20:40, 70:90] = (40, 60, 190)  # a slightly different red cup
+    dets = [det("paper-cup", 0.9, (30, 30)), det("paper-cup", 0.9, (80, 30))]
+    darker = (img.astype(float) * [0.85, 0.9, 0.88]).round().astype(np.uint8)  # gain, tint
+    a, b = descriptors(img, dets), descriptors(darker, dets)
+    cost = colour_distance(a, b)
+    assert cost[0, 0] < 0.3 and cost[1, 1] < 0.3
+    assert cost[0, 1] > 1.0 and cost[1, 0] > 1.0
+
+
+def test_mirrored_reading_is_averaged_back() -> None:
+    from vision.pipeline import merge_readings, mirror
+
+    cat = default_catalogue()
+    direct = [det("bowl", 0.8, (50.0, 40.0)), det("fork", 0.6, (10.0, 10.0))]
+    # the mirrored image of width 101 sees the bowl at x = 100 - 52 (2 px off) and no fork
+    seen = [mirror(det("bowl", 0.9, (48.0, 40.0)), 101)]
+    merged = merge_readings(direct, seen, cat)
+    bowl = next(d for d in merged if d.cls == "bowl")
+    assert np.allclose(bowl.point, (51.0, 40.0)) and abs(bowl.score - 0.85) < 1e-9
+    fork = next(d for d in merged if d.cls == "fork")
+    assert abs(fork.score - 0.3) < 1e-9
+
+
+def test_a_group_confused_in_one_image_is_paired_on_all_classes() -> None:
+    # the box is read as a bowl in the initial image (another group), as a box in the
+    # target; each detection also carries the heat of the other groups' classes
+    a = [
+        Detection(
+            "bowl",
+            0.7,
+            {"bowl": 0.7},
+            (50, 50),
+            (0, 0, 99, 99),
+            (0, 0, 99, 99),
+            {"box": 0.5, "fork": 0.01},
+            (),
+        )
+    ]
+    b = [
+        Detection(
+            "box",
+            0.9,
+            {"box": 0.9},
+            (80, 50),
+            (30, 0, 129, 99),
+            (30, 0, 129, 99),
+            {"bowl": 0.2},
+            (),
+        )
+    ]
+    cons = reconcile(a, b, cost_matrix(a, b))
+    assert len(cons.objects) == 1 and cons.objects[0].cls == "box"
+    # but a fork and a bowl (what a fork lying in a bowl leaves) stay apart
+    c = [
+        Detection(
+            "fork",
+            0.8,
+            {"fork": 0.8},
+            (50, 50),
+            (40, 0, 60, 99),
+            (40, 0, 60, 99),
+            {"bowl": 0.02},
+            (),
+        )
+    ]
+    assert reconcile(c, a, cost_matrix(c, a)).objects == ()
