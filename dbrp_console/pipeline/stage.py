@@ -31,6 +31,7 @@ from planning.catalogue import Catalogue
 from planning.scene import Scene
 
 DRIFT_TOLERANCE = 0.008  # m an object may move while settling before the layout is redrawn
+SINK_TOLERANCE = 0.015  # m off its rest height (the renderer's limit too)
 TABLE_SKIRT = 0.4  # m of table beyond the edge (as the renderer's), so no view sees past it
 
 
@@ -131,14 +132,15 @@ class StagedSim(SimDriver):
         self.settle(0.6)
         arr = self.read_arrangement()
         for o in self.scene.objects:
-            x, y, _ = arr.positions[o.id]
+            x, y, z = arr.positions[o.id]
             drift = math.hypot(x - poses[o.id].x, y - poses[o.id].y)
+            sink = abs(z - poses[o.id].bottom)  # e.g. a banana caught on a basket's rim
             want = getattr(o, which).on
-            if drift > DRIFT_TOLERANCE or arr.on[o.id] != want:
+            if drift > DRIFT_TOLERANCE or sink > SINK_TOLERANCE or arr.on[o.id] != want:
                 got = arr.on[o.id]
                 raise LayoutRejected(
-                    f"{o.id} moved {drift * 1000:.0f} mm while settling "
-                    f"(on {got or 'the table'}, wanted {want or 'the table'})"
+                    f"{o.id} moved {drift * 1000:.0f} mm and {sink * 1000:.0f} mm up or down "
+                    f"while settling (on {got or 'the table'}, wanted {want or 'the table'})"
                 )
 
     # ------------------------------------------------------------------ camera
