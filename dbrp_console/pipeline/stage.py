@@ -219,7 +219,10 @@ def stage_task(
     target image, stacks off-centre as the renderer puts them), then the start (the
     initial image; stacks centred on their bases, as the planner's scene model has them,
     so that a child riding on its base is held to the base's goal). A layout the physics
-    does not keep is drawn again from the next attempt's seed."""
+    does not keep is drawn again from the next attempt's seed. The start is also laid out
+    square to the table (quarter turns, no few-degree turn): the planner's footprints are
+    axis-aligned and it puts stacks one cell apart, and a 25 cm basket turned by 4 degrees
+    reaches about 1 cm past its footprint into a neighbour the robot places beside it."""
     from dataclasses import replace
 
     from drivers.render import draw_appearance
@@ -231,7 +234,9 @@ def stage_task(
         look = draw_appearance(rng, scene, renderer.catalogue)
         poses = {
             "goal": renderer._poses(scene, "goal", rng, var),
-            "start": renderer._poses(scene, "start", rng, replace(var, offset_prob=0.0)),
+            "start": renderer._poses(
+                scene, "start", rng, replace(var, offset_prob=0.0, yaw_deg=0.0)
+            ),
         }
         try:
             sim = StagedSim(
