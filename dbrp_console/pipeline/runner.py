@@ -255,8 +255,9 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
             t = time.perf_counter()
             look = sim.shoot(staged.rigs["initial"], staged.rng)
             seen = eyes.view(look, cam_i)
-            diffs = compare(seen_table(seen), believed_after(seg.scene, seg.actions, i))
-            trace.looks.append({"step": executed, "differences": [d.message for d in diffs]})
+            found = compare(seen_table(seen), believed_after(seg.scene, seg.actions, i))
+            trace.looks.append({"step": executed, "differences": [d.message for d in found]})
+            diffs = [d for d in found if d.serious]
             if diffs:
                 what = "; ".join(d.message for d in diffs[:4])
                 if replans >= opts.auto_replan:

@@ -47,6 +47,7 @@ class Difference:
     message: str
     believed: str | None = None
     seen: str | None = None
+    serious: bool = True  # False: a class read differently within one stacking group
 
 
 def believed_after(scene: Scene, actions: Iterable[Action], done: int) -> list[TableObject]:
@@ -106,9 +107,17 @@ def compare(
     believed: list[TableObject],
     tolerance: float = POSITION_TOLERANCE,
     radius: float = MATCH_RADIUS,
+    catalogue=None,
 ) -> list[Difference]:
     """Every difference between the ``perceived`` table and the ``believed`` one; empty
-    when they agree (classes, stack positions within ``tolerance`` m, stacking)."""
+    when they agree (classes, stack positions within ``tolerance`` m, stacking). A
+    class read differently within one stacking group (an apple seen as a pear where the
+    apple stands) is not ``serious``: a robot cannot turn one into the other, the object
+    is where it should be and the stacking rules are the same, so it is one of the two
+    readings that is wrong, not the table."""
+    from planning.catalogue import default_catalogue
+
+    cat = catalogue or default_catalogue()
     pairs = _match(believed, perceived, True, radius)
     left_b = [i for i in range(len(believed)) if i not in {i for i, _ in pairs}]
     left_s = [j for j in range(len(perceived)) if j not in {j for _, j in pairs}]
@@ -118,12 +127,17 @@ def compare(
         [believed[i] for i in left_b], [perceived[j] for j in left_s], False, radius
     ):
         b, s = believed[left_b[bi]], perceived[left_s[sj]]
+        try:
+            same = cat.get(b.cls).group == cat.get(s.cls).group
+        except ValueError:
+            same = False
         out.append(
             Difference(
                 "class",
                 f"{b.id}: a {b.cls} was expected at {_at(b.xy)}; a {s.cls} is seen there",
                 b.id,
                 s.id,
+                serious=not same,
             )
         )
     classed_b = {d.believed for d in out}

@@ -69,3 +69,12 @@ def test_believed_after_follows_the_plan():
     end = {o.id: o for o in believed_after(scene, acts, 2)}
     assert end["fork-1"].on == "bowl-1" and end["fork-1"].xy == (0.7, 0.3)
     assert end["bowl-1"].xy == (0.7, 0.3)
+
+
+def test_a_class_read_otherwise_within_its_group_is_not_serious():
+    spoon = compare(
+        seen((3, TableObject("s3", "spoon", (0.30, 0.70), None, (0.15, 0.03)))), BELIEVED
+    )
+    assert [d.serious for d in spoon] == [False]  # fork and spoon: both low-mass
+    bowl = compare(seen((3, TableObject("s3", "bowl", (0.30, 0.70), None, (0.15, 0.15)))), BELIEVED)
+    assert [(d.kind, d.serious) for d in bowl] == [("class", True)]
