@@ -121,7 +121,7 @@ def summary(run: Run) -> dict:
     }
 
 
-def contact_sheet(run: Run, out: Path, width: int = 240) -> Path | None:
+def contact_sheet(run: Run, out: Path, width: int = 150) -> Path | None:
     """One row per failed task: its initial, target and final image, captioned."""
     failed = [r for r in run.rows if not r.get("solved")]
     if not failed:
@@ -163,7 +163,7 @@ def contact_sheet(run: Run, out: Path, width: int = 240) -> Path | None:
             strip, text[:110], (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (0, 0, 0), 1, cv2.LINE_AA
         )
         tiles.append(np.vstack([np.hstack(row), strip]))
-    sheet = np.vstack(tiles)
+    sheet = (np.vstack(tiles) // 8 * 8).astype(np.uint8)  # fewer levels: a smaller PNG
     out.mkdir(parents=True, exist_ok=True)
     name = (
         "contact-"
@@ -178,7 +178,7 @@ def contact_sheet(run: Run, out: Path, width: int = 240) -> Path | None:
         )
         + ".png"
     )
-    if not cv2.imwrite(str(out / name), sheet):
+    if not cv2.imwrite(str(out / name), sheet, [cv2.IMWRITE_PNG_COMPRESSION, 9]):
         raise OSError(f"{out / name}: OpenCV could not write the contact sheet")
     return out / name
 
@@ -257,23 +257,33 @@ def write_report(
         ]
         for k, v in pairs:
             o, c = v["open"], v["closed"]
-            so, sc = sums[id(o)], sums[id(c)]
-            oi = {r["index"]: r for r in o.rows}
+            common = {r["index"] for r in o.rows} & {r["index"] for r in c.rows}
+            oi = {r["index"]: r for r in o.rows if r["index"] in common}
+            ci = {r["index"]: r for r in c.rows if r["index"] in common}
             extra = [
-                (r.get("actions_executed") or 0) - (oi[r["index"]].get("actions_executed") or 0)
-                for r in c.rows
-                if r["index"] in oi
+                (ci[i].get("actions_executed") or 0) - (oi[i].get("actions_executed") or 0)
+                for i in common
             ]
-            stops = sum((r.get("cause") or {}).get("stage") == "verify" for r in c.rows) + sum(
-                bool(r.get("stopped") and "closed loop" in r["stopped"])
-                for r in c.rows
-                if r.get("solved")
-            )
+            stops = sum(str(r.get("stopped") or "").startswith("closed loop") for r in ci.values())
+
+            def count(rows: dict, key: str) -> int:
+                return sum(bool(r.get(key)) for r in rows.values())
+
+            def incidents(rows: dict) -> int:
+                return sum(
+                    any(
+                        f["kind"] in ("collision", "stack fallen")
+                        for f in r.get("execution_faults", [])
+                    )
+                    for r in rows.values()
+                )
+
             lines.append(
-                f"| {k[0]} objects, jitter {k[1]}, seed {k[2]} | {so['solved']}/{so['tasks']} | "
-                f"{sc['solved']}/{sc['tasks']} | {_f(_mean(extra), 2)} | {sc['replans']} | "
-                f"{stops} | {so['incidents']} / {sc['incidents']} | "
-                f"{so['silent']} / {sc['silent']} |"
+                f"| {k[0]} objects, jitter {k[1]}, seed {k[2]}: {len(common)} tasks | "
+                f"{count(oi, 'solved')}/{len(common)} | {count(ci, 'solved')}/{len(common)} | "
+                f"{_f(_mean(extra), 2)} | {sum(r.get('replans', 0) or 0 for r in ci.values())} | "
+                f"{stops} | {incidents(oi)} / {incidents(ci)} | "
+                f"{count(oi, 'silent')} / {count(ci, 'silent')} |"
             )
     lines += ["", "## Failures", ""]
     causes: Counter = Counter()

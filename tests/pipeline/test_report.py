@@ -63,10 +63,10 @@ def test_report_tables_and_contact_sheet(tmp_path):
     assert "| 5 objects, jitter both, vision, open loop | `abababab" in text
     assert "**1/2**" in text and "**2/2**" in text and "18/20 real tasks" in text
     # open and closed loop side by side: 1/2 vs 2/2, one extra action per task on average
-    assert "| 5 objects, jitter both, seed 3 | 1/2 | 2/2 | 1.00 | 1 |" in text
+    assert "| 5 objects, jitter both, seed 3: 2 tasks | 1/2 | 2/2 | 1.00 | 1 |" in text
     assert "| task-0001 | perception: count | missed mug-1" in text
     sheet = tmp_path / "docs" / "contact-5-both-open-vision.png"
     img = cv2.imread(str(sheet))
-    assert img is not None and img.shape[1] == 3 * 240  # initial, target, final
+    assert img is not None and img.shape[1] == 3 * 150  # initial, target, final
     # executed = planned counts solved tasks without a replan
     assert "| 1/1 |" in text
