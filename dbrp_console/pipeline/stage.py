@@ -24,6 +24,7 @@ import pybullet as p
 
 from drivers.base import Step
 from drivers.render import KitchenRenderer, Variation
+from drivers.render_look import finish_image
 from drivers.sim import SimDriver
 from drivers.sim_bodies import create_body, hex_rgba
 from planning.camera import PinholeCamera, from_gl_matrices
@@ -167,7 +168,7 @@ class StagedSim(SimDriver):
         seg = np.asarray(seg, dtype=np.int64).reshape(h, w)
         body = np.where(seg >= 0, seg & ((1 << 24) - 1), -1)
         bgr = np.ascontiguousarray(img[:, :, 2::-1])
-        return self.renderer._finish(
+        return finish_image(
             bgr, body == self.table, rig.camera, self.look, rig.gain, rig.noise, rng
         )
 

@@ -9,8 +9,6 @@ from __future__ import annotations
 import asyncio
 import json
 
-import pytest
-
 from dbrp_console.app import ConsoleApp
 from dbrp_console.cli import main as dbrp
 from dbrp_console.review import format_review, read_recording, session_recordings
@@ -72,12 +70,6 @@ def test_vision_run_on_the_demo_reaches_the_true_goal_and_reads_back(tmp_path, c
     assert "goal reached" in stages[6]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="with the weights shipped at vision 35a8b23 the basket's target is perceived 5.3 mm "
-    "off, which the task's 1 cm grid rounds to a whole cell: the goal check finds it 10.0 mm "
-    "away (tolerance 10 mm). Strict: remove this mark once the final weights pass it.",
-)
 def test_vision_run_on_a_seeded_task_with_stacks(tmp_path, capsys):
     task = buffer_task(6)  # five objects, a stack at the start and two in the goal
     path = tmp_path / "task.scene.json"
