@@ -24,18 +24,23 @@ from rich.progress import (
 )
 
 
-class BenchProgress:
-    """Callable as ``on_row(row, done, total)``; use it as a context manager around the run."""
+class RowProgress:
+    """A live bar over finished rows, callable as ``on_row(row, done, total)``; use it as a
+    context manager around the run. A subclass names its ``label`` and ``counts`` column
+    and turns each row into the bar's fields in :meth:`fields`."""
+
+    label = "rows"
+    counts = "solved {task.fields[solved]} |"
 
     def __init__(self, stream: TextIO | None = None, every_s: float = 30.0) -> None:
         self.console = Console(file=stream, stderr=stream is None, highlight=False)
         if not self.console.is_terminal:
             self.console.width = 200  # a log line is not cut at a guessed 80 columns
         self.progress = Progress(
-            TextColumn("bench"),
+            TextColumn(self.label),
             BarColumn(bar_width=28),
             MofNCompleteColumn(),
-            TextColumn("solved {task.fields[solved]} failed {task.fields[failed]} |"),
+            TextColumn(self.counts),
             TimeElapsedColumn(),
             TextColumn("elapsed, eta"),
             TimeRemainingColumn(),
@@ -44,10 +49,9 @@ class BenchProgress:
         )
         self.every_s = every_s
         self.task: TaskID | None = None
-        self.solved = self.failed = 0
         self._last_line = time.monotonic()
 
-    def __enter__(self) -> BenchProgress:
+    def __enter__(self) -> RowProgress:
         self.progress.start()
         return self
 
@@ -59,15 +63,33 @@ class BenchProgress:
     ) -> None:
         self.progress.stop()  # on a file this prints the last state once
 
+    def fields(self, row: dict) -> dict[str, object]:
+        """The bar's fields after ``row`` (the counts so far and the ``last`` text)."""
+        raise NotImplementedError
+
     def __call__(self, row: dict, done: int, total: int) -> None:
-        self.solved += row.get("solved") == "1"
-        self.failed += row.get("status") in ("invalid", "error")
-        last = f"| {row.get('planner')} n={row.get('n')} {row.get('status')}"
-        fields = {"solved": self.solved, "failed": self.failed, "last": last}
+        fields = self.fields(row)
         if self.task is None:
-            self.task = self.progress.add_task("bench", total=total, **fields)
+            self.task = self.progress.add_task(self.label, total=total, **fields)
         self.progress.update(self.task, completed=done, **fields)
         now = time.monotonic()
         if not self.console.is_terminal and done < total and now - self._last_line >= self.every_s:
             self._last_line = now
             self.console.print(self.progress.make_tasks_table(self.progress.tasks))
+
+
+class BenchProgress(RowProgress):
+    """``dbrp bench``: solved and failed runs, the last run's planner, n and status."""
+
+    label = "bench"
+    counts = "solved {task.fields[solved]} failed {task.fields[failed]} |"
+
+    def __init__(self, stream: TextIO | None = None, every_s: float = 30.0) -> None:
+        super().__init__(stream, every_s)
+        self.solved = self.failed = 0
+
+    def fields(self, row: dict) -> dict[str, object]:
+        self.solved += row.get("solved") == "1"
+        self.failed += row.get("status") in ("invalid", "error")
+        last = f"| {row.get('planner')} n={row.get('n')} {row.get('status')}"
+        return {"solved": self.solved, "failed": self.failed, "last": last}
