@@ -159,7 +159,8 @@ class CaptureFlow:
             images[which] = cam.grab()
             oracle = self.config.perception == "oracle"
             self.host.editor.capture_image(which, images[which], cam.boxes() if oracle else (), pin)
-            dets[which] = cam.detections()
+            if oracle:  # ground truth is read for the named oracle only, never for perception
+                dets[which] = cam.detections()
         task = scene or true_task(drv)
         if self.config.perception == "oracle":
             if task is None:
