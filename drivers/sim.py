@@ -72,6 +72,7 @@ class SimDriver(Driver):
     """The PyBullet stand-in: a simulated table, objects and delta-like gripper."""
 
     name = "sim"
+    default_time_step: float = 1.0 / 240.0  # s per physics tick when the caller names none
 
     def __init__(
         self,
@@ -79,13 +80,14 @@ class SimDriver(Driver):
         gui: bool = False,
         catalogue: Catalogue | None = None,
         profile: RobotProfile | str | None = None,
-        time_step: float = 1.0 / 240.0,
+        time_step: float | None = None,
         real_time: bool | None = None,
     ) -> None:
         self.scene = scene
         self.catalogue = catalogue or default_catalogue()
         self.profile = profile if isinstance(profile, RobotProfile) else load_profile(profile)
         self.table_size = (scene.grid[0] * scene.resolution, scene.grid[1] * scene.resolution)
+        time_step = time_step or self.default_time_step
         self.dt = time_step
         self.real_time = gui if real_time is None else real_time
         self.client = p.connect(p.GUI if gui else p.DIRECT)

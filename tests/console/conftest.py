@@ -28,6 +28,16 @@ SETTINGS = PlanSettings(budget=BUDGET)
 GENEROUS = 120.0  # s: the budget, not the clock, ends these plans
 
 
+@pytest.fixture(autouse=True)
+def standin_at_120_hz(monkeypatch):
+    """The console's tests are about the console, so the stand-in runs its physics at 120 Hz,
+    half the ticks of its default 240 Hz (which tests/drivers covers); the pipeline
+    benchmark's reports ran at 120 Hz too (``--sim-hz``)."""
+    from drivers.sim import SimDriver
+
+    monkeypatch.setattr(SimDriver, "default_time_step", 1.0 / 120.0)
+
+
 @pytest.fixture
 def demo_scene():
     return load_scene(DEMO)

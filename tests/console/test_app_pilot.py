@@ -8,6 +8,8 @@ from __future__ import annotations
 import asyncio
 import threading
 
+from textual.widgets import Input
+
 from dbrp_console.app import ConsoleApp
 from dbrp_console.review import read_recording, session_recordings
 from dbrp_console.session import ConnectConfig, Session
@@ -41,9 +43,13 @@ async def running(pilot, session, timeout: float = 5.0) -> None:
 
 
 async def command(pilot, line: str) -> None:
+    """Type a command line as the operator does: ``:`` focuses the command input (the
+    binding under test), the line goes in whole (Textual tests its Input's typing; a key
+    press per character cost the suite seconds), Enter submits it."""
     await pilot.press("colon")
-    for ch in line:
-        await pilot.press(ch if ch != " " else "space")
+    box = pilot.app.screen.query_one("#command", Input)
+    assert box.has_focus, "':' did not focus the command line"
+    box.value = line
     await pilot.press("enter", "escape")  # escape: back from the command line to the table
     await pilot.pause()
 
@@ -64,10 +70,7 @@ async def _test_workflow_abort_resume_finish(tmp_path, budget_planner):
     robots: list[SimDriver] = []
 
     def standin(cfg, scene):
-        # 120 Hz physics, half the ticks of the default 240 Hz: this test is about the console
-        # (capture, correct, plan, step, abort, resume, finish, goal check); the stand-in's
-        # physics at its default rate is tested in tests/drivers
-        robots.append(SimDriver(scene, time_step=1.0 / 120.0))
+        robots.append(SimDriver(scene))  # at 120 Hz (conftest: standin_at_120_hz)
         return robots[-1]
 
     app = ConsoleApp(session, driver_factory=standin)

@@ -23,8 +23,9 @@ BUDGET = 300  # A* expansions per plan: repeatable, a few seconds at most
 
 
 def small_options(**kw) -> RunOptions:
-    """Tasks of 5 objects planned with a budget (the tests' standard run)."""
-    base = RunOptions(objects=5, seed=0, budget=BUDGET, time_limit=60.0)
+    """Tasks of 5 objects planned with a budget (the tests' standard run), the stand-in's
+    physics at 120 Hz as in the benchmark's reports (its 240 Hz default: tests/drivers)."""
+    base = RunOptions(objects=5, seed=0, budget=BUDGET, time_limit=60.0, sim_hz=120)
     return replace(base, **kw)
 
 
