@@ -16,6 +16,7 @@ from textual.binding import Binding
 from textual.command import DiscoveryHit, Hit, Hits, Provider
 from textual.theme import Theme
 
+from dbrp_console.commands.live import add_viewer_options, viewer_options
 from dbrp_console.robot import capture_standin, open_robot
 from dbrp_console.screens.base import StageScreen
 from dbrp_console.screens.capture import CaptureScreen
@@ -244,9 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--port", metavar="URL")
     p.add_argument("--profile", metavar="FILE")
     p.add_argument("--scene", metavar="FILE", help="task scene (default: the bundled demo scene)")
-    p.add_argument(
-        "--connect", metavar="URL", help="also stream the recording to a running Rerun viewer"
-    )
+    add_viewer_options(p)
     p.add_argument(
         "--perception",
         choices=("vision", "oracle"),
@@ -259,14 +258,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def make_session(args) -> Session:
+    viewer = viewer_options(args)
     if args.resume:
-        return Session.resume(args.resume, connect_viewer=args.connect)
+        return Session.resume(args.resume, **viewer)
     scene = args.scene or str(bundled_file("demo.scene.json"))
     config = ConnectConfig.for_driver(args.driver, scene, args.port, args.profile)
     config.perception, config.weights = args.perception, args.weights
     config.camera_file = args.camera_file
     root = args.session_dir or default_session_dir()
-    return Session.create(root, config, connect_viewer=args.connect)
+    return Session.create(root, config, **viewer)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -38,6 +38,8 @@ class RunOptions:
     camera_file: str | None = None
     verify_steps: bool = False
     auto_replan: int = 0  # replans from the seen table allowed without asking
+    viewer_port: int | None = None  # spawn (or use) the local Rerun viewer on this port
+    camera: str | None = None  # OpenCV device index, stream URL or video file
 
     def plan_settings(self) -> PlanSettings:
         return PlanSettings(self.planner, self.time_limit, self.seed, self.budget)
@@ -51,6 +53,8 @@ class RunOptions:
         )
         if self.images:
             cfg.camera, cfg.images, cfg.camera_file = "files", list(self.images), self.camera_file
+        elif self.camera:
+            cfg.camera, cfg.device, cfg.camera_file = "opencv", self.camera, self.camera_file
         return cfg
 
 
@@ -71,14 +75,18 @@ def run_headless(opts: RunOptions, out: TextIO | None = None, driver: Driver | N
         except SceneError as exc:
             _err(str(exc))
             return EXIT_BAD_INPUT
-    elif opts.driver == "sim" or not opts.images:
-        _err("--scene: give the task scene file (or --images INITIAL TARGET --camera-file FILE)")
+    elif opts.driver == "sim" or not (opts.images or opts.camera):
+        _err(
+            "--scene: give the task scene file (or --images INITIAL TARGET / --camera DEVICE, "
+            "with --camera-file FILE)"
+        )
         return EXIT_BAD_INPUT
     try:
         session = Session.create(
             opts.session_dir or default_session_dir(),
             opts.connect_config(),
             connect_viewer=opts.connect,
+            viewer_port=opts.viewer_port,
             planning=opts.plan_settings(),
         )
     except (SessionError, SessionFileError) as exc:

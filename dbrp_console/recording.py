@@ -19,6 +19,13 @@ Layout of entities (read back by :mod:`dbrp_console.review`):
   (an unexpected failure the console caught and kept running after).
 
 Timelines: ``step`` (0 before execution, k while executing step k) and ``wall``.
+
+Live view (docs/architecture.md, "Live view"): besides its ``.rrd`` file a recorder can
+stream to a Rerun viewer, either one it spawns (or finds already listening) on
+``127.0.0.1:PORT`` (``--viewer``) or a running one at a URL (``--connect URL``); the
+project's blueprint goes with it. Every part of a session (a resume writes
+``recording.partN.rrd``) keeps the session's one recording id, so a viewer shows the
+parts as one recording.
 """
 
 from __future__ import annotations
@@ -56,6 +63,7 @@ EVENT_KINDS = (
 APP_ID = "dbrp-console"
 VIEWER_SCHEMES = ("rerun", "rerun+http", "rerun+https")
 VIEWER_EXAMPLE = "rerun+http://127.0.0.1:9876/proxy"
+VIEWER_PORT = 9876  # where ``--viewer`` spawns (or finds) the local viewer
 
 
 class ViewerURLError(ValueError):
@@ -76,6 +84,26 @@ def check_viewer_url(url: str) -> None:
         raise ViewerURLError(f"{url!r}: no host (e.g. {VIEWER_EXAMPLE})")
     if parts.path.rstrip("/") != "/proxy" or parts.query or parts.fragment:
         raise ViewerURLError(f"{url!r}: the path must be /proxy (e.g. {VIEWER_EXAMPLE})")
+
+
+def viewer_url(port: int) -> str:
+    """The proxy address of a viewer listening on this machine's ``port``."""
+    return f"rerun+http://127.0.0.1:{port}/proxy"
+
+
+def launch_viewer(port: int) -> None:
+    """Spawn the Rerun viewer listening on ``port`` (Rerun's own ``spawn``: a viewer
+    already listening there is used as it is). A failure is a :class:`ViewerURLError`
+    saying what to do instead."""
+    if not 0 < port < 65536:
+        raise ViewerURLError(f"--viewer-port: {port} is not a TCP port (1-65535)")
+    try:
+        rr.spawn(port=port, connect=False, hide_welcome_screen=True)
+    except Exception as exc:  # noqa: BLE001 - rerun raises assorted types (no binary, no display)
+        raise ViewerURLError(
+            f"cannot start the Rerun viewer on port {port} ({exc}); start one yourself "
+            f"(rerun --port {port}) and give --connect {viewer_url(port)}"
+        ) from None
 
 
 def default_blueprint() -> rrb.Blueprint:
@@ -102,7 +130,9 @@ def default_blueprint() -> rrb.Blueprint:
 
 
 class Recorder:
-    """Thin, thread-safe wrapper over one ``RecordingStream`` writing to ``path``."""
+    """Thin, thread-safe wrapper over one ``RecordingStream`` writing to ``path`` and,
+    when asked, streaming to a viewer: ``connect`` (a running viewer's URL) or
+    ``viewer_port`` (spawn one there with :func:`launch_viewer`, or use the one there)."""
 
     def __init__(
         self,
@@ -110,21 +140,32 @@ class Recorder:
         recording_id: str,
         connect: str | None = None,
         catalogue: Catalogue | None = None,
+        viewer_port: int | None = None,
     ) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.catalogue = catalogue or default_catalogue()
         self._lock = threading.Lock()
         self.step = 0
+        self.recording_id = recording_id
         self.rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
         sinks: list = [rr.FileSink(str(self.path))]
+        if connect and viewer_port is not None:
+            raise ViewerURLError("give either --viewer or --connect URL, not both")
+        if viewer_port is not None:
+            launch_viewer(viewer_port)
+            connect = viewer_url(viewer_port)
+        self.viewer = connect  # where the live view goes (None: the file only)
         if connect:
             check_viewer_url(connect)
             try:
                 sinks.append(rr.GrpcSink(connect))
             except RuntimeError as exc:  # rerun's own check of the address
                 raise ViewerURLError(f"{connect!r}: {exc}") from None
-        self.rec.set_sinks(*sinks, default_blueprint=default_blueprint())
+        blueprint = default_blueprint()
+        self.rec.set_sinks(*sinks, default_blueprint=blueprint)
+        if connect:  # a viewer opened earlier shows the project's layout at once
+            self.rec.send_blueprint(blueprint, make_active=True, make_default=True)
         self.rec.log("table", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
 
     # ------------------------------------------------------------------ basics

@@ -2,7 +2,11 @@
 step: what was planned, sent, answered and decided, with images and costs.
 
 Works on a file still being written or cut short by a crash (the reader falls
-back to a whole-file scan when the footer is missing).
+back to a whole-file scan when the footer is missing). A resumed session has several
+parts (``recording.rrd``, ``recording.partN.rrd``) under one recording id: they are read
+and told as one session, and ``rerun PART...`` opens them as one recording. A file a
+viewer saved (``rerun URL --save FILE``) may hold other stores too: only the console's
+(application id ``dbrp-console``) is read.
 """
 
 from __future__ import annotations
@@ -61,6 +65,7 @@ class Review:
     incumbents: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))
     positions: int = 0
     entities: set[str] = field(default_factory=set)
+    recording_ids: list[str] = field(default_factory=list)  # one per part, in order
 
     def by_step(self) -> dict[int, list[Event]]:
         out: dict[int, list[Event]] = defaultdict(list)
@@ -91,9 +96,12 @@ def read_recording(paths: list[str | Path]) -> Review:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                chunks = list(rc.RrdReader(p).stream())
+                reader = rc.RrdReader(p)
+                store = _console_store(reader)
+                chunks = list(reader.stream(store=store))
         except Exception as exc:  # noqa: BLE001 - rerun raises assorted types for bad files
             raise ReviewError(f"{p}: not a readable Rerun recording ({exc})") from None
+        review.recording_ids.append(store.recording_id if store is not None else "?")
         for ch in chunks:
             ent = ch.entity_path
             review.entities.add(ent)
@@ -129,6 +137,15 @@ def read_recording(paths: list[str | Path]) -> Review:
                 review.positions += rb.num_rows
     review.events.sort(key=lambda e: (e.step, e.wall_ns))
     return review
+
+
+def _console_store(reader):
+    """The console's recording store in a file (the first, if none is the console's)."""
+    from dbrp_console.recording import APP_ID
+
+    stores = reader.recordings()
+    ours = [s for s in stores if s.application_id == APP_ID]
+    return (ours or stores or [None])[0]
 
 
 def session_recordings(target: str | Path) -> list[Path]:
@@ -173,8 +190,19 @@ def stage_lines(review: Review) -> list[str]:
 
 def format_review(review: Review) -> str:
     kinds = ", ".join(f"{k} {v}" for k, v in sorted(review.kinds().items()))
-    lines = [
-        f"recording: {', '.join(review.files)}",
+    ids = list(dict.fromkeys(review.recording_ids))
+    if len(review.files) > 1:
+        one = len(ids) == 1
+        head = (
+            f"recording: {len(review.files)} parts of one session (recording id {ids[0]}): "
+            if one
+            else f"recording: {len(review.files)} files of DIFFERENT recordings "
+            f"({', '.join(ids)}): "
+        )
+        lines = [head + ", ".join(review.files)]
+    else:
+        lines = [f"recording: {', '.join(review.files)}"]
+    lines += [
         f"events: {len(review.events)} ({kinds}); "
         f"images: {sum(len(v) for v in review.images.values())}; "
         f"robot positions: {review.positions}",
@@ -203,5 +231,8 @@ def format_review(review: Review) -> str:
             mark = "!" if e.level in ("WARN", "ERROR") else " "
             lines.append(f" {mark} {e.kind:<10} {e.text}")
     lines.append("")
-    lines.append("open in the Rerun viewer: rerun " + " ".join(review.files))
+    opener = "open in the Rerun viewer: rerun " + " ".join(review.files)
+    if len(review.files) > 1 and len(ids) == 1:
+        opener += "  (one recording id: the viewer joins the parts into one recording)"
+    lines.append(opener)
     return "\n".join(lines)

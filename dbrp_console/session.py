@@ -66,7 +66,10 @@ class Session:
         connect_viewer: str | None = None,
         planning: PlanSettings | None = None,
         state: SessionState | None = None,
+        viewer_port: int | None = None,
     ) -> None:
+        """``connect_viewer`` (a running viewer's URL) or ``viewer_port`` (spawn the
+        viewer there, or use the one listening there) adds a live view to the file."""
         if connect_viewer:
             try:
                 check_viewer_url(connect_viewer)
@@ -83,6 +86,7 @@ class Session:
         self.loop = ClosedLoop(self)
         self.goal_result: tuple[bool, str] | None = None
         self._connect_viewer = connect_viewer
+        self._viewer_port = viewer_port
 
     # ------------------------------------------------------------ the data, read-only views
     config = property(lambda self: self.state.config)
@@ -147,10 +151,14 @@ class Session:
     def _open_recorder(self) -> None:
         try:
             self.recorder = Recorder(
-                self.store.next_recording(), self.state.recording_id, self._connect_viewer
+                self.store.next_recording(),
+                self.state.recording_id,
+                self._connect_viewer,
+                viewer_port=self._viewer_port,
             )
         except ViewerURLError as exc:
-            raise SessionError(f"--connect: {exc}") from None
+            flag = "--viewer" if self._viewer_port is not None else "--connect"
+            raise SessionError(f"{flag}: {exc}") from None
 
     def close(self) -> None:
         self.executor.detach()

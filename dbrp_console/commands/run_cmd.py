@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import sys
 
+from dbrp_console.commands.live import add_viewer_options
 from dbrp_console.headless import EXIT_BAD_INPUT, RunOptions, run_headless
 from drivers.registry import driver_names
 from planning import DEFAULT_PLANNER, PLANNERS
@@ -45,7 +46,15 @@ def register(sub) -> None:
         metavar=("INITIAL", "TARGET"),
         help="perceive these two image files instead of the stand-in camera (with --camera-file)",
     )
-    p.add_argument("--camera-file", metavar="FILE", help="the images' camera (dbrp-camera/1)")
+    p.add_argument(
+        "--camera",
+        metavar="DEVICE",
+        help="capture with an OpenCV camera: a device index, stream URL or video file. The "
+        "first capture is the target, the second the start (a video file: its next frame each "
+        "time; a device: after you arrange the table and press Enter). No --scene needed: the "
+        "table comes from the robot profile",
+    )
+    p.add_argument("--camera-file", metavar="FILE", help="the camera's calibration (dbrp-camera/1)")
     p.add_argument(
         "--verify-steps",
         action="store_true",
@@ -71,7 +80,7 @@ def register(sub) -> None:
     p.add_argument(
         "--session-dir", metavar="DIR", help="session folder (default sessions/DATE-TIME)"
     )
-    p.add_argument("--connect", metavar="URL", help="also stream to a running Rerun viewer")
+    add_viewer_options(p)
     p.add_argument(
         "--yes", action="store_true", help="confirm that the robot may move without asking"
     )
@@ -102,8 +111,21 @@ def run(args) -> int:
             f"dbrp run: --auto-replan: must be 0 or more, got {args.auto_replan}", file=sys.stderr
         )
         return EXIT_BAD_INPUT
-    if args.scene is None and not args.images:
-        print("dbrp run: --scene FILE is needed (or --images with --camera-file)", file=sys.stderr)
+    if args.images and args.camera:
+        print("dbrp run: give --images or --camera, not both", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.camera and not args.camera_file:
+        print(
+            "dbrp run: --camera needs --camera-file FILE (dbrp-camera/1; dbrp calibrate makes "
+            "one, and the console's Calibrate step)",
+            file=sys.stderr,
+        )
+        return EXIT_BAD_INPUT
+    if args.scene is None and not (args.images or args.camera):
+        print(
+            "dbrp run: --scene FILE is needed (or --images / --camera with --camera-file)",
+            file=sys.stderr,
+        )
         return EXIT_BAD_INPUT
     return run_headless(
         RunOptions(
@@ -116,6 +138,8 @@ def run(args) -> int:
             seed=args.seed,
             session_dir=args.session_dir,
             connect=args.connect,
+            viewer_port=args.viewer_port if args.viewer else None,
+            camera=args.camera,
             budget=args.budget,
             perception=args.perception,
             weights=args.weights,
