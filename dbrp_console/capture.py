@@ -80,6 +80,22 @@ def frame_of(scene: Scene | None) -> Frame:
     )
 
 
+def profile_frame(driver: Driver | None, profile: str | None) -> Frame:
+    """The table of the robot profile: the connected driver's own, else the file the
+    config names (default: the bundled one); a bad profile is a :class:`SessionError`
+    naming the file and the field."""
+    from drivers.profile import ProfileError, RobotProfile, load_profile
+
+    prof = getattr(driver, "profile", None)
+    if not isinstance(prof, RobotProfile):
+        try:
+            prof = load_profile(profile)
+        except ProfileError as exc:
+            raise SessionError(f"robot profile: {exc}") from None
+    t = prof.table
+    return Frame(f"{prof.name} table", t.size, t.resolution, t.mode, t.home, t.pick_place_cost)
+
+
 def true_task(driver: Driver | None) -> Scene | None:
     """The scene a stand-in driver laid out (its true task), None for a real robot."""
     scene = getattr(driver, "scene", None)
@@ -226,13 +242,17 @@ class CaptureFlow:
             self._opencv_cam.close()
 
     def _task_frame(self) -> Frame:
-        """The task's table where one is known (the stand-in's, or the config's scene)."""
+        """The task's table where one is known (the stand-in's, or the config's scene);
+        with no task scene, the robot profile's ``[table]`` (a session from the robot
+        alone)."""
         scene = true_task(self.host.driver)
         if scene is None and self.config.task:
             try:
                 scene = load_scene(self.config.task)
             except SceneError:
                 scene = None
+        if scene is None:
+            return profile_frame(self.host.driver, self.config.profile)
         return frame_of(scene)
 
     def _require_vision(self, where: str) -> None:

@@ -6,8 +6,10 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TextIO
 
+from dbrp_console.devices import preflight
 from dbrp_console.model import ConnectConfig
 from dbrp_console.perception import PerceptionError, weights_label
 from dbrp_console.robot import open_robot
@@ -112,7 +114,14 @@ def run_headless(opts: RunOptions, out: TextIO | None = None, driver: Driver | N
 def _run(
     session: Session, opts: RunOptions, scene: Scene | None, out: TextIO, driver: Driver | None
 ) -> int:
-    perceives = opts.driver == "sim" or bool(opts.images)
+    perceives = opts.driver == "sim" or bool(opts.images) or bool(opts.camera)
+    try:  # profile, port, camera and camera file, before anything moves
+        for line in preflight(session.config):
+            print(f"check: {line}", file=out)
+    except SessionError as exc:
+        session.recorder.event("error", f"connect: {exc}", level="ERROR")
+        _err(str(exc))
+        return EXIT_BAD_INPUT
     if perceives:  # weights and camera file checked before the robot moves
         session.capture.check_inputs()
         if opts.perception == "vision":
@@ -127,6 +136,8 @@ def _run(
     if opts.images:
         said = session.capture_files(*opts.images)
         print(f"capture: {opts.images[0]}, {opts.images[1]} ({opts.camera_file}); {said}", file=out)
+    elif opts.camera:
+        _capture_camera(session, opts, out)
     elif opts.driver == "sim":
         said = session.capture_standin(scene)
         print(f"capture: both arrangements from the stand-in camera; {said}", file=out)
@@ -206,6 +217,24 @@ def _run(
     all_done = all(s.status is StepStatus.DONE for s in session.segment.steps)
     goal_ok = summary.goal_reached is not False
     return EXIT_OK if all_done and goal_ok else EXIT_FAILED
+
+
+def _capture_camera(session: Session, opts: RunOptions, out: TextIO) -> None:
+    """The OpenCV camera, as an operator uses it: arrange the target, capture; arrange
+    the start, capture (the robot works from it). A video file gives its next frame at
+    each capture (frame 1 the target, frame 2 the start); a live device waits for Enter
+    when a terminal is attached."""
+    is_file = Path(str(opts.camera)).is_file()
+    live = not is_file and sys.stdin.isatty()
+    said = ""
+    for k, (which, what) in enumerate((("target", "TARGET"), ("initial", "START")), start=1):
+        if live:
+            print(f"arrange the {what} arrangement, then press Enter", file=out)
+            input()
+        said = session.capture_opencv(which)
+        where = f"frame {k} of {opts.camera}" if is_file else f"camera {opts.camera}"
+        print(f"capture: {which} ({what.lower()} arrangement) from {where}", file=out)
+    print(f"capture: both arrangements captured; {said}", file=out)
 
 
 def _print_perception(session: Session, out: TextIO) -> None:

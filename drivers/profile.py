@@ -114,6 +114,52 @@ class Dialect:
         return getattr(self, which).split()[0].upper()
 
 
+TABLE_MODES = ("stationary", "mobile")
+
+
+@dataclass(frozen=True)
+class TableSettings:
+    """The table the robot works on, for a session with no task scene (docs/architecture.md,
+    "A session from the robot alone"): size (m), planner resolution (m), the cost model's
+    mode, the arm's home on the table (m; None: the mode's default) and the cost of one
+    pick-and-place."""
+
+    size: tuple[float, float] = (1.0, 1.0)
+    resolution: float = 0.01
+    mode: str = "stationary"
+    home: tuple[float, float] | None = None
+    pick_place_cost: float = 0.2
+
+
+def _table(sec: dict, src: str) -> TableSettings:
+    if not sec:
+        return TableSettings()
+    known = {"size", "resolution", "mode", "home", "pick_place_cost"}
+    for key in sec:
+        if key not in known:
+            raise ProfileError(f"{src}: table.{key}: unknown field (known: {', '.join(known)})")
+    size = _vec(sec, "table", "size", 2, src) if "size" in sec else (1.0, 1.0)
+    if min(size) <= 0:
+        raise ProfileError(f"{src}: table.size: must be positive, got {list(size)}")
+    res = _num(sec, "table", "resolution", src, default=0.01, positive=True)
+    if res > min(size):
+        raise ProfileError(f"{src}: table.resolution: {res} m is larger than the table {size}")
+    mode = sec.get("mode", "stationary")
+    if mode not in TABLE_MODES:
+        raise ProfileError(f"{src}: table.mode: expected one of {TABLE_MODES}, got {mode!r}")
+    home = None
+    if "home" in sec:
+        home = _vec(sec, "table", "home", 2, src)
+        if not (0 <= home[0] <= size[0] and 0 <= home[1] <= size[1]):
+            raise ProfileError(f"{src}: table.home: {list(home)} is off the table {list(size)} m")
+    cost = sec.get("pick_place_cost", 0.2)
+    if isinstance(cost, bool) or not isinstance(cost, int | float) or not cost >= 0:
+        raise ProfileError(f"{src}: table.pick_place_cost: expected a number >= 0, got {cost!r}")
+    return TableSettings(
+        (size[0], size[1]), res, mode, None if home is None else (home[0], home[1]), float(cost)
+    )
+
+
 @dataclass(frozen=True)
 class RobotProfile:
     name: str
@@ -128,6 +174,7 @@ class RobotProfile:
     link: LinkSettings = field(default_factory=LinkSettings)
     dialect: Dialect = field(default_factory=Dialect)
     source: str = "<memory>"
+    table: TableSettings = field(default_factory=TableSettings)
 
 
 def _section(data: dict, name: str, src: str, required: bool = True) -> dict:
@@ -197,6 +244,7 @@ def profile_from_dict(data: dict, src: str = "<profile>") -> RobotProfile:
     grip = _section(data, "gripper", src)
     link = _section(data, "link", src, required=False)
     dia = _section(data, "dialect", src, required=False)
+    table = _table(_section(data, "table", src, required=False), src)
     url = port.get("url")
     if not isinstance(url, str) or not url:
         raise ProfileError(f"{src}: port.url: expected a pyserial URL string")
@@ -260,6 +308,7 @@ def profile_from_dict(data: dict, src: str = "<profile>") -> RobotProfile:
         link=links,
         dialect=_dialect(dia, src),
         source=src,
+        table=table,
     )
 
 
