@@ -16,9 +16,12 @@ from textual.binding import Binding
 from textual.command import DiscoveryHit, Hit, Hits, Provider
 from textual.theme import Theme
 
+from dbrp_console.calibration import CalibrationStep
 from dbrp_console.commands.live import add_viewer_options, viewer_options
+from dbrp_console.devices import preflight
 from dbrp_console.robot import capture_standin, open_robot
 from dbrp_console.screens.base import StageScreen
+from dbrp_console.screens.calibrate import CalibrateScreen
 from dbrp_console.screens.capture import CaptureScreen
 from dbrp_console.screens.connect import ConnectScreen
 from dbrp_console.screens.correct import CorrectScreen
@@ -59,6 +62,7 @@ PALETTE = [  # (title, help, screen mode or None, action on that screen)
     ("Go to Plan", "choose a planner and plan", "plan", None),
     ("Go to Execute", "step, run, pause, abort", "execute", None),
     ("Go to Finish", "summary and goal check", "finish", None),
+    ("Go to Calibrate", "the camera file: image, points or board, error", "calibrate", None),
     ("Connect and home the robot", "", "connect", "connect"),
     ("Grab both arrangements from the stand-in", "", "capture", "grab"),
     ("Confirm the corrected scene", "", "correct", "confirm"),
@@ -117,6 +121,7 @@ class ConsoleApp(App):
         "plan": PlanScreen,
         "execute": ExecuteScreen,
         "finish": FinishScreen,
+        "calibrate": CalibrateScreen,
     }
     BINDINGS = [
         Binding("f1", "help", "help"),
@@ -126,6 +131,7 @@ class ConsoleApp(App):
         Binding("f5", "goto('plan')", "plan", show=False),
         Binding("f6", "goto('execute')", "execute", show=False),
         Binding("f7", "goto('finish')", "finish", show=False),
+        Binding("f8", "goto('calibrate')", "calibrate", show=False),
         Binding("ctrl+q", "quit_console", "quit", priority=True),
     ]
 
@@ -141,6 +147,7 @@ class ConsoleApp(App):
         self.robot_busy = False
         self.plan_choice: tuple[str, float] | None = None  # set by the Plan screen
         self._start = start
+        self.calibration = CalibrationStep(session)  # the Calibrate step's image and result
         session.listeners.append(self._on_session)
 
     def on_mount(self) -> None:
@@ -161,8 +168,12 @@ class ConsoleApp(App):
         self.goto(mode)
 
     def resume_stage(self) -> str:
-        """Where to go once connected: the stage the session had reached."""
+        """Where to go once connected: the stage the session had reached (first the
+        Calibrate step when an OpenCV camera has no camera file yet)."""
         st = self.session.stage
+        cfg = self.session.config
+        if st in ("connect", "capture") and cfg.camera == "opencv" and not cfg.camera_file:
+            return "calibrate"
         return "capture" if st == "connect" else st
 
     def action_help(self) -> None:
@@ -204,14 +215,18 @@ class ConsoleApp(App):
         except SceneError as exc:
             raise SessionError(f"task scene: {exc}") from None
 
-    def connect_robot(self) -> None:
-        """Build the driver for the session's config and connect + home it (worker thread).
-        On a resumed stand-in session the stand-in lays out the believed arrangement."""
+    def connect_robot(self) -> list[str]:
+        """Check the connection's inputs (profile, port, camera, camera file: a fault is
+        named), build the driver for the session's config and connect + home it (worker
+        thread); returns what was checked. On a resumed stand-in session the stand-in
+        lays out the believed arrangement."""
         s = self.session
+        checked = preflight(s.config)
         scene = s.current_start_scene() if s.scene is not None else None
         if scene is None and s.config.task:
             scene = self.task_scene()
         s.attach_driver(self.driver_factory(s.config, scene))
+        return checked
 
     def capture_standin(self) -> str:
         return capture_standin(self.session, self.task_scene())
@@ -244,7 +259,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--driver", choices=driver_names(), default="sim")
     p.add_argument("--port", metavar="URL")
     p.add_argument("--profile", metavar="FILE")
-    p.add_argument("--scene", metavar="FILE", help="task scene (default: the bundled demo scene)")
+    p.add_argument(
+        "--scene",
+        metavar="FILE",
+        help="task scene (the stand-in's default: the bundled demo scene; a robot needs "
+        "none: its table comes from the profile, the objects from the camera)",
+    )
+    p.add_argument(
+        "--camera",
+        metavar="DEVICE",
+        help="OpenCV camera: device index, stream URL or video file (each capture takes its "
+        "current frame; a video file its next one)",
+    )
     add_viewer_options(p)
     p.add_argument(
         "--perception",
@@ -261,10 +287,14 @@ def make_session(args) -> Session:
     viewer = viewer_options(args)
     if args.resume:
         return Session.resume(args.resume, **viewer)
-    scene = args.scene or str(bundled_file("demo.scene.json"))
+    scene = args.scene
+    if scene is None and args.driver == "sim":
+        scene = str(bundled_file("demo.scene.json"))
     config = ConnectConfig.for_driver(args.driver, scene, args.port, args.profile)
     config.perception, config.weights = args.perception, args.weights
     config.camera_file = args.camera_file
+    if args.camera:
+        config.camera, config.device = "opencv", args.camera
     root = args.session_dir or default_session_dir()
     return Session.create(root, config, **viewer)
 

@@ -14,8 +14,8 @@ Layout of entities (read back by :mod:`dbrp_console.review`):
 - ``robot/position`` the arm over time;
 - ``planner/incumbent``, ``planner/expansions`` planner progress scalars;
 - ``events/<kind>`` one text line per thing that happened, kind in
-  capture, perception, correction, plan, sent, reply, step, verify, decision, finish,
-  error
+  calibration, capture, perception, correction, plan, sent, reply, step, verify,
+  decision, finish, error
   (an unexpected failure the console caught and kept running after).
 
 Timelines: ``step`` (0 before execution, k while executing step k) and ``wall``.
@@ -48,6 +48,7 @@ if TYPE_CHECKING:
     from vision.perceived import PerceivedScene
 
 EVENT_KINDS = (
+    "calibration",
     "capture",
     "perception",
     "correction",

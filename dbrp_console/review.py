@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 ORDER = {
+    "calibration": -1,
     "capture": 0,
     "perception": 1,
     "correction": 2,

@@ -1,4 +1,9 @@
-"""1. Connect: driver, robot profile, camera source; robot state; connect and home."""
+"""1. Connect: driver, robot profile, camera source; robot state; connect and home.
+
+The serial ports pyserial lists and the cameras OpenCV can open are found in a worker
+(``r`` looks again) and offered in two lists that fill the port and device fields; the
+profile, port, camera and camera file are checked before connecting
+(:func:`dbrp_console.devices.preflight`), a fault named with its field."""
 
 from __future__ import annotations
 
@@ -8,6 +13,7 @@ from textual.containers import Grid, Horizontal
 from textual.widgets import Button, Input, Label, Select, Static
 
 from dbrp_console.camera import CAMERA_KINDS
+from dbrp_console.devices import PortInfo, opencv_cameras, serial_ports
 from dbrp_console.robot import driver_labels
 from dbrp_console.screens.base import FAILED, StageScreen
 from dbrp_console.screens.messages import WorkerDone
@@ -17,7 +23,7 @@ CAMERA_LABELS = {"stand-in": "stand-in camera", "files": "image files", "opencv"
 
 class ConnectScreen(StageScreen):
     stage = "connect"
-    BINDINGS = [("c", "connect", "connect+home")]
+    BINDINGS = [("c", "connect", "connect+home"), ("r", "scan", "find ports/cameras")]
 
     def body(self) -> ComposeResult:
         cfg = self.app.session.config
@@ -30,28 +36,90 @@ class ConnectScreen(StageScreen):
                 allow_blank=False,
                 id="driver",
             )
-            yield Label("port URL")
-            yield Input(cfg.port or "", placeholder="/dev/ttyUSB0 or socket://host:port", id="port")
             yield Label("profile")
             yield Input(cfg.profile or "", placeholder="default: bundled delta.toml", id="profile")
+            yield Label("port URL")
+            yield Input(cfg.port or "", placeholder="/dev/ttyUSB0, socket://host:port", id="port")
+            yield Label("found")
+            yield Select([], prompt="serial ports found", id="found-ports")
             yield Label("camera")
-            with Horizontal(id="camera-row"):
-                yield Select(
-                    [(CAMERA_LABELS[k], k) for k in CAMERA_KINDS],
-                    value=cfg.camera,
-                    allow_blank=False,
-                    id="camera",
-                )
-                yield Input(
-                    cfg.device or "",
-                    placeholder="OpenCV: device index, URL or video file",
-                    id="device",
-                )
+            yield Select(
+                [(CAMERA_LABELS[k], k) for k in CAMERA_KINDS],
+                value=cfg.camera,
+                allow_blank=False,
+                id="camera",
+            )
+            yield Label("device")
+            yield Input(cfg.device or "", placeholder="index, URL or video file", id="device")
+            yield Label("found")
+            yield Select([], prompt="cameras found", id="found-cameras")
+            yield Label("cam file")
+            yield Input(
+                cfg.camera_file or "", placeholder="none: Calibrate makes one", id="camera-file"
+            )
             yield Label("task scene")
-            yield Input(cfg.task or "", placeholder="scene the stand-in lays out", id="task")
+            yield Input(
+                cfg.task or "",
+                placeholder="scene the stand-in lays out (a robot needs none: the profile's table)",
+                id="task",
+            )
         with Horizontal(classes="buttons"):
             yield Button("Connect and home (c)", id="connect", variant="primary")
+            yield Static("r: find serial ports and cameras", id="found")
         yield Static("", id="robot-state")
+
+    def on_mount(self) -> None:
+        super().on_mount()
+        if self.session.config.driver != "sim":  # the stand-in needs no port or camera
+            self.action_scan()
+
+    def action_scan(self) -> None:
+        self.query_one("#found", Static).update("looking for serial ports and cameras…")
+        self.scan_worker()
+
+    @work(thread=True, exclusive=True, group="scan")
+    def scan_worker(self) -> None:
+        """pyserial's port listing and the OpenCV indices that give a frame (a worker:
+        opening cameras takes a moment)."""
+        try:
+            ports, cams = serial_ports(), opencv_cameras()
+        except Exception as exc:  # noqa: BLE001 - a listing fault is shown, never fatal
+            self.post_message(WorkerDone(self._found_failed, f"{type(exc).__name__}: {exc}"))
+            return
+        self.post_message(WorkerDone(self._found, ports, cams))
+
+    found_ports: list[PortInfo] | None = None  # None: not looked yet
+    found_cameras: list[int] | None = None
+
+    def _found(self, ports: list[PortInfo], cams: list[int]) -> None:
+        self.found_ports, self.found_cameras = ports, cams
+        self.query_one("#found-ports", Select).set_options(
+            [
+                (f"{p.device} ({p.description})" if p.description else p.device, p.device)
+                for p in ports
+            ]
+        )
+        self.query_one("#found-cameras", Select).set_options(
+            [(f"camera {i}", str(i)) for i in cams]
+        )
+        self.query_one("#found", Static).update(
+            f"ports: {', '.join(p.device for p in ports) or 'none'}; "
+            f"cameras: {', '.join(map(str, cams)) or 'none'} (r: again)"
+        )
+
+    def _found_failed(self, why: str) -> None:
+        self.query_one("#found", Static).update(f"could not list ports and cameras: {why}")
+
+    def on_select_changed(self, event: Select.Changed) -> None:
+        if event.value is Select.BLANK:
+            return
+        if event.select.id == "driver" and event.value != "sim" and self.found_ports is None:
+            self.action_scan()
+        elif event.select.id == "found-ports":
+            self.query_one("#port", Input).value = str(event.value)
+        elif event.select.id == "found-cameras":
+            self.query_one("#device", Input).value = str(event.value)
+            self.query_one("#camera", Select).value = "opencv"
 
     def refresh_view(self) -> None:
         s = self.session
@@ -78,6 +146,7 @@ class ConnectScreen(StageScreen):
         cfg.port = self.query_one("#port", Input).value.strip() or None
         cfg.profile = self.query_one("#profile", Input).value.strip() or None
         cfg.task = self.query_one("#task", Input).value.strip() or None
+        cfg.camera_file = self.query_one("#camera-file", Input).value.strip() or None
         if self.session.driver is not None:
             self.say("already connected")
             return
@@ -86,15 +155,17 @@ class ConnectScreen(StageScreen):
 
     @work(thread=True, exclusive=True, group="robot")
     def connect_worker(self) -> None:
-        if (
-            self.guarded("connect", self.app.connect_robot, hint="; fix it and connect again (c)")
-            is FAILED
-        ):
+        checked = self.guarded(
+            "connect", self.app.connect_robot, hint="; fix it and connect again (c)"
+        )
+        if checked is FAILED:
             self.changed()
             return
-        self.post_message(WorkerDone(self._connected))
+        self.post_message(WorkerDone(self._connected, checked or []))
 
-    def _connected(self) -> None:
+    def _connected(self, checked: list[str]) -> None:
         self.sync()
+        for line in checked:
+            self.app.notify(line, timeout=6)
         self.say("connected and homed; F3 or n for Capture")
         self.app.goto(self.app.resume_stage())

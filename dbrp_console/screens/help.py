@@ -11,8 +11,9 @@ from dbrp_console.editcmd import HELP as EDIT_HELP
 
 HELP_TEXT = f"""[b]DBRP operator console[/b]  (Esc closes this help)
 
-[b]Everywhere[/b]  F1 help · F2-F7 screens · ctrl+p palette · ctrl+q quit
-[b]Connect[/b]     c connect and home the robot
+[b]Everywhere[/b]  F1 help · F2-F8 screens · ctrl+p palette · ctrl+q quit
+[b]Connect[/b]     c connect and home the robot · r find ports, cameras
+[b]Calibrate[/b]   g grab · o image file · c calibrate (points or board)
 [b]Capture[/b]     g grab from the stand-in · l load scene file · i image files
 [b]Correct[/b]     t initial/target · enter edit the cell · : command line
             x delete object · c confirm the scene
@@ -26,7 +27,8 @@ HELP_TEXT = f"""[b]DBRP operator console[/b]  (Esc closes this help)
 Every confirmed change is saved in the session folder.
 Continue a session:  dbrp-console --resume DIR   (done steps never re-run)
 Review it:           dbrp review DIR
-Rerun viewer:        rerun DIR/recording.rrd
+Rerun viewer:        rerun DIR/recording.rrd [DIR/recording.partN.rrd ...]
+Live view:           dbrp-console --viewer  (or --connect URL)
 """
 
 
