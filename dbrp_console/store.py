@@ -14,7 +14,9 @@ DIR/plans/P.N.plan.json    every plan planner P made (N = 1, 2, ...), none overw
 DIR/images/W.png           camera captures (W = initial, target, after-step-K)
 DIR/images/W.camera.json   the camera of each capture (dbrp-camera/1)
 DIR/perception.json        what perception found (dbrp-perception/1), or the oracle's label
-DIR/recording.rrd          the Rerun recording (recording.partN.rrd after a resume)
+DIR/camera.json            the camera file the Calibrate step made (the config names it)
+DIR/recording.rrd          the Rerun recording (recording.partN.rrd after a resume; every
+                           part under the session's one recording id)
 ```
 """
 

@@ -126,3 +126,64 @@ def test_bad_profile_port_camera_and_camera_file_are_named(tmp_path, table_video
     assert f"camera file {broken}" in err
     err = _bad(["--driver", "emulator", "--camera", str(video)], capsys)
     assert "--camera needs --camera-file FILE" in err
+
+
+@pytest.mark.slow  # about 5 s: the console's screens, perception and the emulator
+def test_console_session_from_a_video_camera(tmp_path, table_video):
+    """The same session through the TUI (``dbrp-console --driver emulator --camera VIDEO
+    --camera-file CAM``): connect, g (target), g (start), confirm, plan, execute, finish."""
+    import asyncio
+
+    from dbrp_console.app import ConsoleApp, build_parser, make_session
+    from dbrp_console.session import PlanSettings
+
+    video, camera = table_video
+    args = build_parser().parse_args(
+        ["--driver", "emulator", "--camera", str(video), "--camera-file", str(camera)]
+        + ["--session-dir", str(tmp_path / "tui")]
+    )
+    s = make_session(args)
+    s.planner.settings = PlanSettings(budget=BUDGET)
+    app = ConsoleApp(s, driver_factory=lambda cfg, scene: EmulatedDeltaDriver(time_scale=0.01))
+    asyncio.run(_console_flow(app))
+    assert [st.status.value for st in s.segment.steps] == ["done"] * 5
+    assert s.scene is not None and s.scene.name == "delta-1m table"
+    assert s.goal_result == (True, "believed arrangement matches the target")
+    s.close()
+
+
+async def _console_flow(app) -> None:
+    s = app.session
+
+    def msg() -> str:
+        return str(app.screen.query_one("#message").render())
+
+    async def until(cond, what: str) -> None:
+        for _ in range(2000):  # polls of 10 ms: the worker threads, never a plan's clock
+            await pilot.pause(0.01)
+            if cond():
+                return
+        raise AssertionError(f"{what}: mode {app.current_mode}, message {msg()!r}")
+
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.press("c")
+        await until(lambda: app.current_mode == "capture", "connect")
+        await pilot.press("g")
+        await until(lambda: "target image captured" in msg(), "grab the target")
+        await pilot.press("g")
+        await until(lambda: "perceived 6 objects" in msg(), "grab the start")
+        await pilot.press("n")
+        await until(lambda: app.current_mode == "correct", "go to correct")
+        await pilot.press("c")
+        await until(lambda: s.scene is not None, "confirm")
+        app.goto("plan")
+        await pilot.pause()
+        await pilot.press("p")
+        await until(lambda: "strap+ds" in s.plans, "plan")
+        await pilot.pause(0.1)
+        await pilot.press("x")
+        await until(lambda: app.current_mode == "execute", "execute")
+        await pilot.press("r")
+        await until(lambda: s.current_step() is None and s.running is None, "run")
+        app.goto("finish")
+        await until(lambda: s.goal_result is not None, "finish")
