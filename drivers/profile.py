@@ -134,7 +134,7 @@ class TableSettings:
 def _table(sec: dict, src: str) -> TableSettings:
     if not sec:
         return TableSettings()
-    known = {"size", "resolution", "mode", "home", "pick_place_cost"}
+    known = ("size", "resolution", "mode", "home", "pick_place_cost")
     for key in sec:
         if key not in known:
             raise ProfileError(f"{src}: table.{key}: unknown field (known: {', '.join(known)})")
