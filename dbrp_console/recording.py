@@ -92,19 +92,48 @@ def viewer_url(port: int) -> str:
     return f"rerun+http://127.0.0.1:{port}/proxy"
 
 
-def launch_viewer(port: int) -> None:
+def launch_viewer(port: int, recording: rr.RecordingStream) -> None:
     """Spawn the Rerun viewer listening on ``port`` (Rerun's own ``spawn``: a viewer
-    already listening there is used as it is). A failure is a :class:`ViewerURLError`
-    saying what to do instead."""
+    already listening there is used as it is), the binary the ``rerun-sdk`` package ships
+    when there is one, else ``rerun`` on the PATH. A viewer that does not come up (no
+    binary, no display) is a :class:`ViewerURLError` saying what to do instead."""
     if not 0 < port < 65536:
         raise ViewerURLError(f"--viewer-port: {port} is not a TCP port (1-65535)")
+    instead = f"start one yourself (rerun --port {port}) and give --connect {viewer_url(port)}"
     try:
-        rr.spawn(port=port, connect=False, hide_welcome_screen=True)
-    except Exception as exc:  # noqa: BLE001 - rerun raises assorted types (no binary, no display)
+        rr.spawn(
+            port=port,
+            connect=False,
+            hide_welcome_screen=True,
+            executable_path=_bundled_viewer(),
+            recording=recording,
+        )
+    except Exception as exc:  # noqa: BLE001 - rerun raises assorted types (no binary, ...)
+        why = str(exc).strip().splitlines()[0]
         raise ViewerURLError(
-            f"cannot start the Rerun viewer on port {port} ({exc}); start one yourself "
-            f"(rerun --port {port}) and give --connect {viewer_url(port)}"
+            f"cannot start the Rerun viewer on port {port} ({why}); {instead}"
         ) from None
+    if not _listening(port):
+        raise ViewerURLError(
+            f"the Rerun viewer did not come up on port {port} (no display here?); {instead}"
+        )
+
+
+def _bundled_viewer() -> str | None:
+    try:
+        import rerun_cli
+    except ImportError:
+        return None
+    exe = Path(rerun_cli.__file__).parent / "rerun"
+    return str(exe) if exe.is_file() else None
+
+
+def _listening(port: int) -> bool:
+    import socket
+
+    with socket.socket() as sock:
+        sock.settimeout(1.0)
+        return sock.connect_ex(("127.0.0.1", port)) == 0
 
 
 def default_blueprint() -> rrb.Blueprint:
@@ -154,7 +183,7 @@ class Recorder:
         if connect and viewer_port is not None:
             raise ViewerURLError("give either --viewer or --connect URL, not both")
         if viewer_port is not None:
-            launch_viewer(viewer_port)
+            launch_viewer(viewer_port, self.rec)
             connect = viewer_url(viewer_port)
         self.viewer = connect  # where the live view goes (None: the file only)
         if connect:

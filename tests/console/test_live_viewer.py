@@ -29,7 +29,7 @@ from dbrp_console.commands.live import viewer_options
 from dbrp_console.headless import RunOptions, run_headless
 from dbrp_console.recording import APP_ID
 from dbrp_console.review import format_review, read_recording, session_recordings
-from dbrp_console.session import ConnectConfig, Session
+from dbrp_console.session import ConnectConfig, Session, SessionError
 from tests.console.conftest import BUDGET, DEMO, SETTINGS
 from tests.console.fakes import FakeDriver
 
@@ -165,7 +165,7 @@ def test_viewer_flag_spawns_on_its_port_and_streams_there(tmp_path, monkeypatch)
     port = _free_port()
     servers: list = []
 
-    def launch(p: int) -> None:
+    def launch(p: int, rec) -> None:
         srv = rr.RecordingStream("dbrp-test-viewer")
         srv.serve_grpc(grpc_port=p, server_memory_limit="64MiB")
         servers.append((p, srv))
@@ -186,6 +186,14 @@ def test_viewer_flag_spawns_on_its_port_and_streams_there(tmp_path, monkeypatch)
 
 
 _IMAGES = {"/camera/target/image", "/camera/target/detections"}  # a scene-file run has none
+
+
+def test_a_viewer_that_never_comes_up_is_named(tmp_path, monkeypatch):
+    """No display (or no binary): ``spawn`` returns, nothing listens; the session says so."""
+    port = _free_port()
+    monkeypatch.setattr(recording.rr, "spawn", lambda **kw: None)
+    with pytest.raises(SessionError, match=f"did not come up on port {port}"):
+        Session.create(tmp_path / "n", ConnectConfig(), viewer_port=port)
 
 
 def test_viewer_and_connect_refused_together_and_a_bad_port_is_named(tmp_path, capsys):
