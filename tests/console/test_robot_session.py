@@ -11,17 +11,14 @@ import io
 import json
 from pathlib import Path
 
-import cv2
 import pytest
 
 from dbrp_console.cli import main as dbrp
 from dbrp_console.headless import RunOptions, run_headless
 from dbrp_console.review import format_review, read_recording, session_recordings
 from drivers.delta import EmulatedDeltaDriver
-from drivers.sim import SimDriver
-from planning.camera import save_camera
-from planning.scene_io import load_scene
 from tests.console.conftest import BUDGET, DEMO
+from tools.table_video import render_video
 
 ROOT = Path(__file__).resolve().parents[2]
 PROFILE = ROOT / "scenes" / "robots" / "delta.toml"
@@ -29,25 +26,9 @@ PROFILE = ROOT / "scenes" / "robots" / "delta.toml"
 
 @pytest.fixture(scope="module")
 def table_video(tmp_path_factory) -> tuple[Path, Path]:
-    """A two-frame lossless video (FFV1) of the demo: the goal, then the start, rendered
-    by the stand-in's camera, and that camera's file."""
-    d = tmp_path_factory.mktemp("video")
-    drv = SimDriver(load_scene(DEMO))
-    try:
-        frames = []
-        for which in ("goal", "start"):
-            drv.layout(which)
-            frames.append(drv.camera.grab())
-        cam = drv.camera.pinhole()
-    finally:
-        drv.close()
-    h, w = frames[0].shape[:2]
-    video = d / "table.avi"
-    out = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"FFV1"), 1, (w, h))
-    for f in frames:
-        out.write(f)
-    out.release()
-    return video, save_camera(cam, d / "camera.json")
+    """A two-frame lossless video of the demo (the goal, then the start, rendered by the
+    stand-in's camera: ``tools.table_video``) and that camera's file."""
+    return render_video(DEMO, tmp_path_factory.mktemp("video") / "table.avi")
 
 
 def test_emulator_session_from_a_video_camera_and_the_profile(tmp_path, table_video):
