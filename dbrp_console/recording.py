@@ -14,11 +14,18 @@ Layout of entities (read back by :mod:`dbrp_console.review`):
 - ``robot/position`` the arm over time;
 - ``planner/incumbent``, ``planner/expansions`` planner progress scalars;
 - ``events/<kind>`` one text line per thing that happened, kind in
-  capture, perception, correction, plan, sent, reply, step, verify, decision, finish,
-  error
+  calibration, capture, perception, correction, plan, sent, reply, step, verify,
+  decision, finish, error
   (an unexpected failure the console caught and kept running after).
 
 Timelines: ``step`` (0 before execution, k while executing step k) and ``wall``.
+
+Live view (docs/architecture.md, "Live view"): besides its ``.rrd`` file a recorder can
+stream to a Rerun viewer, either one it spawns (or finds already listening) on
+``127.0.0.1:PORT`` (``--viewer``) or a running one at a URL (``--connect URL``); the
+project's blueprint goes with it. Every part of a session (a resume writes
+``recording.partN.rrd``) keeps the session's one recording id, so a viewer shows the
+parts as one recording.
 """
 
 from __future__ import annotations
@@ -41,6 +48,7 @@ if TYPE_CHECKING:
     from vision.perceived import PerceivedScene
 
 EVENT_KINDS = (
+    "calibration",
     "capture",
     "perception",
     "correction",
@@ -56,6 +64,7 @@ EVENT_KINDS = (
 APP_ID = "dbrp-console"
 VIEWER_SCHEMES = ("rerun", "rerun+http", "rerun+https")
 VIEWER_EXAMPLE = "rerun+http://127.0.0.1:9876/proxy"
+VIEWER_PORT = 9876  # where ``--viewer`` spawns (or finds) the local viewer
 
 
 class ViewerURLError(ValueError):
@@ -76,6 +85,55 @@ def check_viewer_url(url: str) -> None:
         raise ViewerURLError(f"{url!r}: no host (e.g. {VIEWER_EXAMPLE})")
     if parts.path.rstrip("/") != "/proxy" or parts.query or parts.fragment:
         raise ViewerURLError(f"{url!r}: the path must be /proxy (e.g. {VIEWER_EXAMPLE})")
+
+
+def viewer_url(port: int) -> str:
+    """The proxy address of a viewer listening on this machine's ``port``."""
+    return f"rerun+http://127.0.0.1:{port}/proxy"
+
+
+def launch_viewer(port: int, recording: rr.RecordingStream) -> None:
+    """Spawn the Rerun viewer listening on ``port`` (Rerun's own ``spawn``: a viewer
+    already listening there is used as it is), the binary the ``rerun-sdk`` package ships
+    when there is one, else ``rerun`` on the PATH. A viewer that does not come up (no
+    binary, no display) is a :class:`ViewerURLError` saying what to do instead."""
+    if not 0 < port < 65536:
+        raise ViewerURLError(f"--viewer-port: {port} is not a TCP port (1-65535)")
+    instead = f"start one yourself (rerun --port {port}) and give --connect {viewer_url(port)}"
+    try:
+        rr.spawn(
+            port=port,
+            connect=False,
+            hide_welcome_screen=True,
+            executable_path=_bundled_viewer(),
+            recording=recording,
+        )
+    except Exception as exc:  # noqa: BLE001 - rerun raises assorted types (no binary, ...)
+        why = str(exc).strip().splitlines()[0]
+        raise ViewerURLError(
+            f"cannot start the Rerun viewer on port {port} ({why}); {instead}"
+        ) from None
+    if not _listening(port):
+        raise ViewerURLError(
+            f"the Rerun viewer did not come up on port {port} (no display here?); {instead}"
+        )
+
+
+def _bundled_viewer() -> str | None:
+    try:
+        import rerun_cli
+    except ImportError:
+        return None
+    exe = Path(rerun_cli.__file__).parent / "rerun"
+    return str(exe) if exe.is_file() else None
+
+
+def _listening(port: int) -> bool:
+    import socket
+
+    with socket.socket() as sock:
+        sock.settimeout(1.0)
+        return sock.connect_ex(("127.0.0.1", port)) == 0
 
 
 def default_blueprint() -> rrb.Blueprint:
@@ -102,7 +160,9 @@ def default_blueprint() -> rrb.Blueprint:
 
 
 class Recorder:
-    """Thin, thread-safe wrapper over one ``RecordingStream`` writing to ``path``."""
+    """Thin, thread-safe wrapper over one ``RecordingStream`` writing to ``path`` and,
+    when asked, streaming to a viewer: ``connect`` (a running viewer's URL) or
+    ``viewer_port`` (spawn one there with :func:`launch_viewer`, or use the one there)."""
 
     def __init__(
         self,
@@ -110,21 +170,32 @@ class Recorder:
         recording_id: str,
         connect: str | None = None,
         catalogue: Catalogue | None = None,
+        viewer_port: int | None = None,
     ) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.catalogue = catalogue or default_catalogue()
         self._lock = threading.Lock()
         self.step = 0
+        self.recording_id = recording_id
         self.rec = rr.RecordingStream(APP_ID, recording_id=recording_id)
         sinks: list = [rr.FileSink(str(self.path))]
+        if connect and viewer_port is not None:
+            raise ViewerURLError("give either --viewer or --connect URL, not both")
+        if viewer_port is not None:
+            launch_viewer(viewer_port, self.rec)
+            connect = viewer_url(viewer_port)
+        self.viewer = connect  # where the live view goes (None: the file only)
         if connect:
             check_viewer_url(connect)
             try:
                 sinks.append(rr.GrpcSink(connect))
             except RuntimeError as exc:  # rerun's own check of the address
                 raise ViewerURLError(f"{connect!r}: {exc}") from None
-        self.rec.set_sinks(*sinks, default_blueprint=default_blueprint())
+        blueprint = default_blueprint()
+        self.rec.set_sinks(*sinks, default_blueprint=blueprint)
+        if connect:  # a viewer opened earlier shows the project's layout at once
+            self.rec.send_blueprint(blueprint, make_active=True, make_default=True)
         self.rec.log("table", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
 
     # ------------------------------------------------------------------ basics
