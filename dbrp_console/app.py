@@ -29,6 +29,7 @@ from dbrp_console.screens.messages import SessionChanged
 from dbrp_console.screens.plan import PlanScreen
 from dbrp_console.session import ConnectConfig, Session, SessionError, default_session_dir
 from dbrp_console.store import SessionFileError
+from dbrp_console.widgets.imagepair import prepare_terminal
 from drivers.base import Driver
 from drivers.registry import driver_names
 from planning.resources import bundled_file
@@ -276,6 +277,7 @@ def main(argv: list[str] | None = None) -> int:
     except (SessionFileError, SceneError, SessionError, OSError) as exc:
         print(f"dbrp-console: {exc}", file=sys.stderr)
         return 2
+    prepare_terminal()  # ask what the terminal can draw before the app takes it over
     ConsoleApp(session).run()
     return 0
 

@@ -1,7 +1,9 @@
 """2. Capture: images of the target and the initial arrangement with their cameras, and
 the objects in them, by perception (the default) or the explicitly named ORACLE (the
 stand-in's ground truth). The screen only gathers the choices and shows the outcome:
-the work is the session's (:mod:`dbrp_console.capture`)."""
+the work is the session's (:mod:`dbrp_console.capture`). Once images are in, the two
+images are shown side by side with each object's box, letter, class and confidence
+(:mod:`dbrp_console.widgets.imagepair`); f shows the input fields again."""
 
 from __future__ import annotations
 
@@ -11,10 +13,12 @@ from textual.containers import Horizontal
 from textual.widgets import Button, Input, Select, Static
 
 from dbrp_console.camera import CameraError
+from dbrp_console.imagemarks import capture_views
 from dbrp_console.perception import PerceptionError
 from dbrp_console.screens.base import FAILED, StageScreen
 from dbrp_console.screens.messages import WorkerDone
 from dbrp_console.session import SessionError
+from dbrp_console.widgets.imagepair import ImagePair, ImagePanel
 
 PERCEPTION_LABELS = [
     ("vision (the detector)", "vision"),
@@ -30,7 +34,12 @@ class CaptureScreen(StageScreen):
         ("l", "load_scene", "load scene"),
         ("i", "load_images", "load images"),
         ("n", "next", "next"),
+        ("f", "form", "inputs"),
     ]
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.form_shown: bool | None = None  # None: shown until images are in
 
     def body(self) -> ComposeResult:
         cfg = self.app.session.config
@@ -39,20 +48,21 @@ class CaptureScreen(StageScreen):
             yield Button("Grab (g)", id="grab", variant="primary")
             yield Button("Load scene (l)", id="load_scene")
             yield Button("Load images (i)", id="load_images")
-        with Horizontal(classes="capture-row"):
+        with Horizontal(classes="capture-row form"):
             yield Select(
                 PERCEPTION_LABELS, value=cfg.perception, allow_blank=False, id="perception"
             )
             yield Input(
                 cfg.weights or "", placeholder="weights file (empty: shipped)", id="weights"
             )
-        yield Input(cfg.task or "", placeholder="scene file", id="scene-path")
-        with Horizontal(classes="capture-row"):
+        yield Input(cfg.task or "", placeholder="scene file", id="scene-path", classes="form")
+        with Horizontal(classes="capture-row form"):
             yield Input(
                 " ".join(cfg.images), id="image-paths", placeholder="initial.png target.png"
             )
             yield Input(cfg.camera_file or "", id="camera-file", placeholder="camera.json")
         yield Static("", id="capture-state")
+        yield ImagePair(id="capture-images")
 
     def refresh_view(self) -> None:
         s = self.session
@@ -88,6 +98,25 @@ class CaptureScreen(StageScreen):
         else:
             lines.append("objects: none yet")
         self.query_one("#capture-state", Static).update("\n".join(lines))
+        views = capture_views(s.store.root, s.images, s.state.cameras, s.state.perception, s.draft)
+        self.query_one(ImagePair).show(views, {})
+        self.set_class(bool(views), "has-images")
+        self.set_class(self.form_shown if self.form_shown is not None else not views, "form-shown")
+
+    def action_form(self) -> None:
+        """Show or hide the input fields (hidden once images are in, to make room)."""
+        self.form_shown = not self.has_class("form-shown")
+        self.set_class(self.form_shown, "form-shown")
+
+    def on_image_panel_picked(self, event: ImagePanel.Picked) -> None:
+        d = self.session.draft
+        if d is None:
+            return
+        o = next((x for x in d.arrangement(event.view) if x.id == event.oid), None)
+        if o is not None:
+            conf = "" if o.confidence is None else f", confidence {o.confidence:.2f}"
+            on = f", on {o.on}" if o.on else ""
+            self.say(f"{event.view} {o.id}: {o.cls} at ({o.x:.2f}, {o.y:.2f}){on}{conf}")
 
     def _read_choices(self) -> None:
         cfg = self.session.config

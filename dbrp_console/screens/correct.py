@@ -1,7 +1,10 @@
 """3. Correct: the object table of each arrangement, pairing, stack relations and the
 map; every change validated at once, with the reasons shown. Perceived objects show
 their confidence; those with a low class score, match or relation confidence come first,
-flagged with why (``Draft.flagged``)."""
+flagged with why (``Draft.flagged``). Below, the two camera images with each object's
+box, letter and confidence (:mod:`dbrp_console.widgets.imagepair`): the selected row is
+picked out on both images and the map, a click on an image (or ``[`` / ``]``) selects
+that object's row; a matched pair has one letter on both images."""
 
 from __future__ import annotations
 
@@ -12,10 +15,12 @@ from textual.widgets import DataTable, Input, Static
 
 from dbrp_console.draft import DraftError
 from dbrp_console.editcmd import HELP, apply_command
-from dbrp_console.mapview import MapItem, keys_for, render_map
+from dbrp_console.imagemarks import View, capture_views, pair_keys
+from dbrp_console.mapview import MapItem, render_map
 from dbrp_console.screens.base import StageScreen
 from dbrp_console.screens.dialogs import AskValue
 from dbrp_console.session import SessionError
+from dbrp_console.widgets.imagepair import ImagePair, ImagePanel
 
 # the key letter is the object's letter on the map; "on" shows the base's letter
 COLUMNS = [
@@ -39,12 +44,15 @@ class CorrectScreen(StageScreen):
         ("x", "delete", "delete"),
         ("c", "confirm", "confirm scene"),
         ("escape", "leave_command", "table"),
+        ("left_square_bracket", "step_image(-1)", "prev on image"),
+        ("right_square_bracket", "step_image(1)", "next on image"),
     ]
 
     def __init__(self) -> None:
         super().__init__()
         self.which = "initial"
         self.order: list[str] = []  # object ids in the order the table shows them
+        self.views: list[View] = []  # the camera images with their marks
 
     def body(self) -> ComposeResult:
         with Horizontal(id="correct-top"):
@@ -52,6 +60,7 @@ class CorrectScreen(StageScreen):
                 yield Static("", id="which")
                 yield DataTable(id="objects", cursor_type="cell", zebra_stripes=True)
             yield Static("", id="map")
+        yield ImagePair(id="correct-images")
         yield Static("", id="problems")
         yield Input(
             placeholder="command, e.g. class bowl-1 mug | on spoon-1 bowl-1  (: to focus)",
@@ -73,7 +82,7 @@ class CorrectScreen(StageScreen):
         rows = d.flagged(self.which)  # low-confidence objects, matches, relations first
         objs = [o for o, _ in rows]
         self.order = [o.id for o in objs]
-        keys = keys_for([o.id for o in d.arrangement(self.which)])
+        keys = self._keys()
         back = {t: i for i, t in d.pairs.items()}
         row, col = table.cursor_coordinate
         table.clear()
@@ -111,10 +120,11 @@ class CorrectScreen(StageScreen):
                 f"(t: show {other})",
             )
         )
-        sel = objs[min(table.cursor_row, len(objs) - 1)].id if objs else None
-        items = [MapItem(o.id, o.cls, o.x, o.y, o.w, o.h, o.on) for o in objs]
-        m = render_map(items, d.table, 18, 12, keys, frozenset([sel]) if sel else frozenset())
-        self.query_one("#map", Static).update(m)
+        s = self.session
+        self.views = capture_views(s.store.root, s.images, s.state.cameras, s.state.perception, d)
+        self.set_class(bool(self.views), "has-images")
+        self._redraw_map_only()
+        self.call_after_refresh(self._redraw_map_only)  # the map's size after the layout
         problems = d.problems()
         box = self.query_one("#problems", Static)
         if problems:
@@ -130,20 +140,59 @@ class CorrectScreen(StageScreen):
     def on_data_table_cell_highlighted(self) -> None:
         self._redraw_map_only()
 
+    def _keys(self) -> dict[str, str]:
+        """Map letters of the shown arrangement (a match has one letter in both)."""
+        ki, kt = pair_keys(self.session.draft)
+        return ki if self.which == "initial" else kt
+
     def _redraw_map_only(self) -> None:
+        """The map and the images with the selected row's object (and its pair) picked out."""
         d = self.session.draft
         if d is None:
             return
         objs = d.arrangement(self.which)
-        if not objs:
-            return
-        table = self.query_one(DataTable)
-        keys = keys_for([o.id for o in objs])
-        sel = self._row_id(table.cursor_row)
+        sel = self._row_id(self.query_one(DataTable).cursor_row) if objs else None
         items = [MapItem(o.id, o.cls, o.x, o.y, o.w, o.h, o.on) for o in objs]
-        self.query_one("#map", Static).update(
-            render_map(items, d.table, 18, 12, keys, frozenset([sel]))
+        box = self.query_one("#map", Static)
+        cols = max(12, min(40, box.size.width - 3)) if box.size.width else 18
+        rows = max(5, min(12, box.size.height - 2)) if box.size.height else 12
+        hi = frozenset([sel]) if sel else frozenset()
+        box.update(render_map(items, d.table, cols, rows, self._keys(), hi))
+        other = "target" if self.which == "initial" else "initial"
+        mate = None
+        if sel is not None:
+            back = {t: i for i, t in d.pairs.items()}
+            mate = d.pairs.get(sel) if self.which == "initial" else back.get(sel)
+        self.query_one(ImagePair).show(
+            self.views, {self.which: hi, other: frozenset([mate]) if mate else frozenset()}
         )
+
+    def on_resize(self) -> None:
+        self.call_after_refresh(self._redraw_map_only)
+
+    def on_image_panel_picked(self, event: ImagePanel.Picked) -> None:
+        """A click on an object in an image selects its row (in that image's arrangement)."""
+        self.select_object(event.view, event.oid)
+
+    def select_object(self, which: str, oid: str) -> None:
+        if which != self.which:
+            self.which = which
+            self.refresh_view()
+        if oid in self.order:
+            self.query_one(DataTable).move_cursor(row=self.order.index(oid))
+            self._redraw_map_only()
+
+    def action_step_image(self, step: int) -> None:
+        """Select the next (or previous) object on the shown arrangement's image, left to
+        right, then top to bottom."""
+        view = next((v for v in self.views if v.name == self.which), None)
+        if view is None or not view.marks:
+            self.say("no image with objects for this arrangement", True)
+            return
+        ids = view.order()
+        sel = self.selected()
+        k = ids.index(sel[0]) + step if sel and sel[0] in ids else (0 if step > 0 else -1)
+        self.select_object(self.which, ids[k % len(ids)])
 
     # ------------------------------------------------------------------ actions
 

@@ -1,0 +1,1 @@
+"""Textual widgets the console screens share (one job each)."""
