@@ -30,6 +30,7 @@ from vision.geometry import heights
 Box = tuple[float, float, float, float]
 BGR = tuple[int, int, int]
 HIGHLIGHT: BGR = (255, 255, 255)
+OUTLINE: BGR = (20, 20, 20)
 
 
 @dataclass(frozen=True)
@@ -294,9 +295,9 @@ def draw_view(
     labels: bool = True,
 ) -> np.ndarray:
     """The view's image resized to ``size`` (w, h) pixels, with each mark's box (one
-    pixel wide where small, so it stays a line in half-blocks), a line from a stacked
-    object to its base, and, with ``labels``, each label in pixels. Highlighted objects
-    get a white double box."""
+    pixel wide where small, so it stays a line in half-blocks) ringed in black (white for a
+    highlighted object), a line from a stacked object to its base, and, with ``labels``,
+    each label in pixels."""
     hi = set(highlight)
     ih, iw = view.image.shape[:2]
     w, h = size
@@ -315,7 +316,9 @@ def draw_view(
             c1 = (int((b[0] + b[2]) / 2 * sx), int((b[1] + b[3]) / 2 * sy))
             cv2.line(canvas, c0, c1, m.colour, thick)
         text = m.label() if labels else ""
-        if m.id in hi:
-            draw_box(canvas, (x0 - thick, y0 - thick, x1 + thick, y1 + thick), HIGHLIGHT, "", thick)
+        # a dark line outside the coloured one: the box shows on the table and on an object
+        # of its own colour alike; a highlighted object gets a white frame outside that
+        ring = HIGHLIGHT if m.id in hi else OUTLINE
+        draw_box(canvas, (x0 - thick, y0 - thick, x1 + thick, y1 + thick), ring, "", thick)
         draw_box(canvas, (x0, y0, x1, y1), m.colour, text, thick, 0.35 if w < 500 else 0.45)
     return canvas

@@ -145,3 +145,33 @@ def items_from_scene(
         )
         for o in scene.objects
     ]
+
+
+def before_after(
+    scene: Scene, actions: list, k: int, cols: int = 16, rows: int = 5, title: str = ""
+) -> Text:
+    """The arrangement before and after action ``k`` of ``actions`` from ``scene``'s
+    start, the moved object highlighted: the one drawing the Plan and Execute screens
+    share (``title`` names the action, e.g. ``step 3``; default ``k + 1``)."""
+    from planning.scene import resolve_positions
+    from planning.validate import replay
+
+    k = max(0, min(k, len(actions) - 1))
+    rp = replay(scene, actions[: k + 1], require_goal=False)
+    if k == 0:
+        pos_b = resolve_positions(scene, "start")
+        bas_b = {o.id: o.start.on for o in scene.objects}
+    else:
+        pos_b, bas_b = rp.positions[k - 1], rp.bases[k - 1]
+    keys = keys_for(scene.ids)
+    table = (scene.grid[0] * scene.resolution, scene.grid[1] * scene.resolution)
+    mover = frozenset([actions[k].object])
+    name = title or f"{k + 1}"
+    before = render_map(items_from_scene(scene, pos_b, bas_b), table, cols, rows, keys, mover)
+    after = render_map(
+        items_from_scene(scene, rp.positions[k], rp.bases[k]), table, cols, rows, keys, mover
+    )
+    out = Text(f"before {name}", style="bold")
+    out.append("\n").append_text(before).append("\n")
+    out.append(f"after {name}", style="bold").append("\n").append_text(after)
+    return out

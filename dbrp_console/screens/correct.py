@@ -154,8 +154,9 @@ class CorrectScreen(StageScreen):
         sel = self._row_id(self.query_one(DataTable).cursor_row) if objs else None
         items = [MapItem(o.id, o.cls, o.x, o.y, o.w, o.h, o.on) for o in objs]
         box = self.query_one("#map", Static)
-        cols = max(12, min(40, box.size.width - 3)) if box.size.width else 18
-        rows = max(5, min(12, box.size.height - 2)) if box.size.height else 12
+        room = self.query_one("#correct-top").size.height  # the map's own height is its text's
+        cols = max(12, min(40, box.size.width - 2)) if box.size.width else 18
+        rows = max(4, min(12, room - 2)) if room else 12
         hi = frozenset([sel]) if sel else frozenset()
         box.update(render_map(items, d.table, cols, rows, self._keys(), hi))
         other = "target" if self.which == "initial" else "initial"

@@ -1,20 +1,25 @@
 """5. Execute: step, run, pause, abort (driver.stop() from the UI thread while the step
 runs in a worker); each step's state; retry, skip or replan after a failure or abort, and
 release (open the gripper) when an abort left something held. The UI thread never talks
-to the robot: the position shown is the last one the driver reported."""
+to the robot: the position shown is the last one the driver reported. Beside the steps,
+the map before and after the selected step (the Plan screen's drawing); under them the
+last camera image taken after a step (looking after steps, v), so the operator sees the
+table itself, not only the believed state."""
 
 from __future__ import annotations
 
 from rich.text import Text
 from textual import work
 from textual.app import ComposeResult
-from textual.containers import Horizontal
+from textual.containers import Horizontal, Vertical
 from textual.widgets import DataTable, Static
 
-from dbrp_console.mapview import items_from_scene, keys_for, legend, render_map
+from dbrp_console.imagemarks import View, latest_step_image, read_image
+from dbrp_console.mapview import before_after, items_from_scene, keys_for, legend
 from dbrp_console.screens.base import FAILED, StageScreen
 from dbrp_console.screens.messages import Notice, WorkerDone
 from dbrp_console.session import SessionError
+from dbrp_console.widgets.imagepair import ImagePanel
 from drivers.base import StepStatus
 from planning.scene import resolve_positions
 
@@ -50,7 +55,9 @@ class ExecuteScreen(StageScreen):
 
     def body(self) -> ComposeResult:
         with Horizontal(id="exec-main"):
-            yield DataTable(id="steps", cursor_type="row")
+            with Vertical(id="exec-left"):
+                yield DataTable(id="steps", cursor_type="row")
+                yield ImagePanel("no camera image after a step yet", id="exec-camera")
             yield Static("", id="believed")
         yield Static("", id="look-line")
         yield Static("", id="robot-line")
@@ -81,17 +88,8 @@ class ExecuteScreen(StageScreen):
         cur = s.current_step()
         if cur is not None:
             t.move_cursor(row=cur.index)
-        scene = s.believed_scene()
-        pos = resolve_positions(scene, "start")
-        bases = {o.id: o.start.on for o in scene.objects}
-        table = (scene.grid[0] * scene.resolution, scene.grid[1] * scene.resolution)
-        hi = frozenset([cur.action.object]) if cur else frozenset()
-        m = Text("believed now", style="bold")
-        items = items_from_scene(scene, pos, bases)
-        keys = keys_for(scene.ids)
-        m.append("\n").append_text(render_map(items, table, 20, 9, keys, hi))
-        m.append("\n").append_text(legend(items, keys, 23))
-        self.query_one("#believed", Static).update(m)
+        self.draw_step(cur.index if cur is not None else len(seg.steps) - 1)
+        self.show_camera()
         look = self.query_one("#look-line", Static)
         diffs = s.loop.differences
         if diffs:
@@ -116,6 +114,38 @@ class ExecuteScreen(StageScreen):
             + ("   REPLANNING" if self.replanning else "")
             + (f"   HOLDING {held} (o releases)" if held else "")
         )
+
+    def draw_step(self, index: int) -> None:
+        """The map before and after step ``index`` of the segment, and the legend."""
+        s = self.session
+        seg = s.segment
+        box = self.query_one("#believed", Static)
+        if seg is None or not seg.steps:
+            return
+        st = seg.steps[max(0, min(index, len(seg.steps) - 1))]
+        actions = [x.action for x in seg.steps]
+        m = before_after(seg.scene, actions, st.index, 20, 5, f"step {s.step_number(st)}")
+        scene = seg.scene
+        items = items_from_scene(scene, resolve_positions(scene, "start"), {})
+        m.append("\n").append_text(legend(items, keys_for(scene.ids), 23))
+        box.update(m)
+
+    def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
+        if event.data_table.id == "steps" and event.row_key.value is not None:
+            self.draw_step(int(event.row_key.value))
+
+    def show_camera(self) -> None:
+        """The last image taken after a step, if looking after steps took one."""
+        s = self.session
+        name = latest_step_image(s.store.root, s.images)
+        img = read_image(s.store.root / s.images[name]) if name else None
+        panel = self.query_one("#exec-camera", ImagePanel)
+        self.set_class(img is not None, "has-camera")
+        if img is None or name is None:
+            panel.show(None)
+            return
+        step = name.removeprefix("after-step-")
+        panel.show(View(name, img, (), f"CAMERA after step {step} (what the look saw)"))
 
     # ------------------------------------------------------------------ actions
 

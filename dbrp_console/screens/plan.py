@@ -14,7 +14,7 @@ from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Button, DataTable, Input, Label, ProgressBar, Select, Static
 
-from dbrp_console.mapview import items_from_scene, keys_for, legend, render_map
+from dbrp_console.mapview import before_after, items_from_scene, keys_for, legend
 from dbrp_console.screens.base import FAILED, StageScreen
 from dbrp_console.screens.messages import PlanFinished, PlanProgress
 from dbrp_console.session import SessionError
@@ -140,23 +140,7 @@ class PlanScreen(StageScreen):
         pl = s.plans[self.shown]
         if not pl.actions:
             return
-        k = max(0, min(k, len(pl.actions) - 1))
-        rp = replay(scene, pl.actions, require_goal=False)
-        start_pos = resolve_positions(scene, "start")
-        start_bases = {o.id: o.start.on for o in scene.objects}
-        pos_b, bas_b = (
-            (start_pos, start_bases) if k == 0 else (rp.positions[k - 1], rp.bases[k - 1])
-        )
-        keys = keys_for(scene.ids)
-        table = (scene.grid[0] * scene.resolution, scene.grid[1] * scene.resolution)
-        mover = frozenset([pl.actions[k].object])
-        before = render_map(items_from_scene(scene, pos_b, bas_b), table, 16, 5, keys, mover)
-        after = render_map(
-            items_from_scene(scene, rp.positions[k], rp.bases[k]), table, 16, 5, keys, mover
-        )
-        out = Text(f"before {k + 1}", style="bold")
-        out.append("\n").append_text(before).append("\n")
-        out.append(f"after {k + 1}", style="bold").append("\n").append_text(after)
+        out = before_after(scene, pl.actions, k)
         self.query_one("#before-after", Static).update(out)
 
     def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
