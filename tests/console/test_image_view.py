@@ -16,7 +16,6 @@ from dbrp_console.imagemarks import (
     Mark,
     View,
     capture_views,
-    draft_marks,
     draw_view,
     latest_step_image,
     pair_keys,
