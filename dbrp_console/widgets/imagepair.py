@@ -124,20 +124,21 @@ def place_labels(
         c = min(w - 1, max(0, int(m.box[0] * sx)))
         top = min(rows - 1, int(m.box[1] * sy) // 2)
         bottom = min(rows - 1, int(m.box[3] * sy) // 2 + 1)
-        room = min(w - c, max(int((m.box[2] - m.box[0]) * sx), 10))
+        room = min(w, max(int((m.box[2] - m.box[0]) * sx), 10))
         texts = dict.fromkeys([m.label(room), m.label(len(m.key) + 6), m.label(len(m.key) + 2)])
         spot = None
         for text in texts:
+            at = max(0, min(c, w - len(text)))  # moved left where the image ends
             for r in dict.fromkeys([max(0, top - 1), top, bottom]):
-                cells = {(r, c + k) for k in range(-1, len(text) + 1)}
+                cells = {(r, at + k) for k in range(-1, len(text) + 1)}
                 if not cells & taken:
-                    spot = (r, text)
+                    spot = (r, at, text)
                     break
             if spot:
                 break
-        r, text = spot or (top, m.key)
-        taken |= {(r, c + k) for k in range(len(text))}
-        out.append((r, c, text[: w - c], m))
+        r, at, text = spot or (top, c, m.key)
+        taken |= {(r, at + k) for k in range(len(text))}
+        out.append((r, at, text[: w - at], m))
     return out
 
 

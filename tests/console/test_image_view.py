@@ -7,6 +7,7 @@ imaging.py) through a real camera model; plans use an expansion budget and a see
 from __future__ import annotations
 
 import asyncio
+import sys
 
 import numpy as np
 import pytest
@@ -260,8 +261,10 @@ def test_snapshot_correct_with_images(snap_compare, session):
 
 
 def test_snapshot_correct_with_images_large(snap_compare, session):
-    """At 120x40 the images are big enough to read the labels of every object."""
-    assert snap_compare(make_app(session, "correct"), terminal_size=(120, 40))
+    """At 120x40 the labels of every object read; the target's spoon, put in the bowl by
+    the operator, is drawn where the draft says (projected), with a line to its base."""
+    session.edit("set_on", "target", "spoon-1", "bowl-1")
+    assert snap_compare(make_app(session, "correct"), terminal_size=(120, 40), press=["t"])
 
 
 def test_snapshot_execute_with_camera_image(snap_compare, session):
@@ -280,3 +283,37 @@ def test_snapshot_execute_with_camera_image(snap_compare, session):
     s.editor.capture_image("after-step-1", paint(cam, seen), (), cam)
     assert footprint_box(cam, seen[0])[0] >= 0
     assert snap_compare(make_app(s, "execute"), terminal_size=SIZE)
+
+
+@pytest.mark.skipif(
+    bool(sys.__stdout__ and sys.__stdout__.isatty()),
+    reason="importing textual-image queries a real terminal (and would change later tests)",
+)
+@pytest.mark.filterwarnings("ignore:Image.Image.getdata:DeprecationWarning")
+def test_graphics_path_sizes_the_image_and_maps_clicks(session, monkeypatch):
+    """Where the terminal speaks a graphics protocol the panel hands textual-image a
+    picture drawn (labels in pixels) at the cells' pixel size; clicks still find objects.
+    Here textual-image renders it with its own fallback (no terminal in a test)."""
+    import dbrp_console.widgets.imagepair as ip
+
+    monkeypatch.setattr(ip, "renderer", lambda: "tgp")
+    asyncio.run(_graphics(session))
+
+
+async def _graphics(session):
+    from textual_image._terminal import get_cell_size
+
+    app = make_app(session, "capture")
+    async with app.run_test(size=(100, 40)) as pilot:
+        await pilot.pause()
+        panel = app.screen.query_one("#image-initial", ImagePanel)
+        assert panel.mode == "tgp"
+        body = panel.query_one(".body")
+        cw, ch = get_cell_size()
+        cols, rows = panel.image_cells()
+        assert body.image is not None and 0 < cols <= panel.size.width
+        assert abs(body.image.width - cols * cw) <= cw and abs(body.image.height - rows * ch) <= ch
+        x, y = panel_click_offset(app, "initial", "box-1")
+        await pilot.click("#image-initial", offset=(x, y))
+        await pilot.pause()
+        assert "initial box-1: box" in str(app.screen.query_one("#message").render())
