@@ -14,7 +14,13 @@ from textual.app import ComposeResult
 from textual.containers import Horizontal, Vertical
 from textual.widgets import DataTable, Static
 
-from dbrp_console.imagemarks import View, latest_step_image, read_image
+from dbrp_console.imagemarks import (
+    View,
+    latest_step_image,
+    project_marks,
+    read_camera,
+    read_image,
+)
 from dbrp_console.mapview import before_after, items_from_scene, keys_for, legend
 from dbrp_console.screens.base import FAILED, StageScreen
 from dbrp_console.screens.messages import Notice, WorkerDone
@@ -144,8 +150,25 @@ class ExecuteScreen(StageScreen):
         if img is None or name is None:
             panel.show(None)
             return
-        step = name.removeprefix("after-step-")
-        panel.show(View(name, img, (), f"CAMERA after step {step} (what the look saw)"))
+        step = int(name.removeprefix("after-step-"))
+        marks, how = self._believed_marks(name, step)
+        panel.show(View(name, img, marks, f"CAMERA after step {step}{how}"))
+
+    def _believed_marks(self, name: str, step: int) -> tuple[tuple, str]:
+        """Boxes where the belief puts each object, when the image was taken after the
+        last step done (so the belief and the picture are of the same moment)."""
+        s = self.session
+        seg = s.segment
+        done = [s.step_number(x) for x in seg.steps if x.status is StepStatus.DONE] if seg else []
+        cam_file = s.state.cameras.get(name)
+        cam = read_camera(s.store.root / cam_file) if cam_file else None
+        if cam is None or not done or max(done) != step:
+            return (), ""
+        scene = s.believed_scene()
+        bases = {o.id: o.start.on for o in scene.objects}
+        items = items_from_scene(scene, resolve_positions(scene, "start"), bases)
+        marks = tuple(project_marks(items, cam, keys_for(scene.ids)))
+        return marks, " · boxes: where the belief puts them"
 
     # ------------------------------------------------------------------ actions
 

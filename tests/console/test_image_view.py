@@ -33,7 +33,7 @@ from dbrp_console.widgets.imagepair import (
 )
 from tests.console.conftest import DEMO, SETTINGS
 from tests.console.fakes import FakeDriver
-from tests.console.imaging import camera, capture_painted, footprint_box, paint
+from tests.console.imaging import camera, capture_painted, paint
 
 SIZE = (80, 24)
 
@@ -267,22 +267,45 @@ def test_snapshot_correct_with_images_large(snap_compare, session):
     assert snap_compare(make_app(session, "correct"), terminal_size=(120, 40), press=["t"])
 
 
-def test_snapshot_execute_with_camera_image(snap_compare, session):
-    s = session
+def one_step_and_a_look(s: Session, name: str = "after-step-1") -> None:
+    """Plan (budget, seed), run the first step, store a painted look at the belief."""
+    from dbrp_console.draft import Draft
+
     s.confirm_scene()
     s.plan("strap+ds", 5.0, seed=0)
     for p in s.plans.values():
         p.seconds = 0.5  # planner time varies run to run; the snapshot must not
     s.choose_plan("strap+ds")
     s.execute_next()
-    believed = s.believed_scene()
-    from dbrp_console.draft import Draft
-
-    seen = Draft.from_scene(believed).initial
+    seen = Draft.from_scene(s.believed_scene()).initial
     cam = camera()
-    s.editor.capture_image("after-step-1", paint(cam, seen), (), cam)
-    assert footprint_box(cam, seen[0])[0] >= 0
-    assert snap_compare(make_app(s, "execute"), terminal_size=SIZE)
+    s.editor.capture_image(name, paint(cam, seen), (), cam)
+
+
+def test_snapshot_execute_with_camera_image(snap_compare, session):
+    one_step_and_a_look(session)
+    assert snap_compare(make_app(session, "execute"), terminal_size=SIZE)
+
+
+@pytest.mark.parametrize(("name", "marked"), [("after-step-1", True), ("after-step-3", False)])
+def test_execute_boxes_the_belief_only_on_the_latest_look(session, name, marked):
+    one_step_and_a_look(session, name)
+    asyncio.run(_execute_camera(session, name, marked))
+
+
+async def _execute_camera(session, name, marked):
+    app = make_app(session, "execute")
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert app.screen.has_class("has-camera")
+        panel = app.screen.query_one("#exec-camera", ImagePanel)
+        assert panel.view.name == name
+        assert bool(panel.view.marks) is marked
+        assert ("belief" in panel.view.caption) is marked
+        if marked:  # the moved apple's box is where step 1 put it
+            apple = next(m for m in panel.view.marks if m.id == "apple-1")
+            u, v = camera().project(np.array([[0.25, 0.5, 0.0]]))[0]
+            assert apple.box[0] <= u <= apple.box[2] and apple.box[1] <= v <= apple.box[3]
 
 
 @pytest.mark.skipif(
