@@ -273,11 +273,15 @@ def make_session(args) -> Session:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        prepare_terminal()  # ask what the terminal can draw before the app takes it over
+    except ValueError as exc:  # a bad $DBRP_IMAGES
+        print(f"dbrp-console: {exc}", file=sys.stderr)
+        return 2
+    try:
         session = make_session(args)
     except (SessionFileError, SceneError, SessionError, OSError) as exc:
         print(f"dbrp-console: {exc}", file=sys.stderr)
         return 2
-    prepare_terminal()  # ask what the terminal can draw before the app takes it over
     ConsoleApp(session).run()
     return 0
 

@@ -14,13 +14,16 @@ HELP_TEXT = f"""[b]DBRP operator console[/b]  (Esc closes this help)
 [b]Everywhere[/b]  F1 help · F2-F7 screens · ctrl+p palette · ctrl+q quit
 [b]Connect[/b]     c connect and home the robot
 [b]Capture[/b]     g grab from the stand-in · l load scene file · i image files
+            f input fields · a click on an image: what the object is
 [b]Correct[/b]     t initial/target · enter edit the cell · : command line
             x delete object · c confirm the scene
+            [ ] or a click on an image: select that object's row
             {EDIT_HELP}
 [b]Plan[/b]        p plan · s stop (keeps the best) · o next planner · x execute
             up/down: an action, and the maps before and after it
 [b]Execute[/b]     s step · r run · space pause · a or esc ABORT (stops now)
             t retry · k skip · o release · l replan (believed arrangement)
+            up/down: a step, and the maps before and after it
 [b]Finish[/b]      summary, goal check, where the recording is
 
 Every confirmed change is saved in the session folder.

@@ -340,3 +340,13 @@ async def _graphics(session):
         await pilot.click("#image-initial", offset=(x, y))
         await pilot.pause()
         assert "initial box-1: box" in str(app.screen.query_one("#message").render())
+
+
+def test_a_bad_renderer_name_is_refused_before_a_session_is_made(tmp_path, monkeypatch, capsys):
+    from dbrp_console.app import main
+
+    set_renderer(None)
+    monkeypatch.setenv("DBRP_IMAGES", "sixels")
+    assert main(["--session-dir", str(tmp_path / "s")]) == 2
+    assert "DBRP_IMAGES='sixels': expected one of auto, halfcell" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
