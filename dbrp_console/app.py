@@ -33,6 +33,7 @@ from dbrp_console.screens.messages import SessionChanged
 from dbrp_console.screens.plan import PlanScreen
 from dbrp_console.session import ConnectConfig, Session, SessionError, default_session_dir
 from dbrp_console.store import SessionFileError
+from dbrp_console.widgets.imagepair import prepare_terminal
 from drivers.base import Driver
 from drivers.registry import driver_names
 from planning.resources import bundled_file
@@ -301,6 +302,11 @@ def make_session(args) -> Session:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    try:
+        prepare_terminal()  # ask what the terminal can draw before the app takes it over
+    except ValueError as exc:  # a bad $DBRP_IMAGES
+        print(f"dbrp-console: {exc}", file=sys.stderr)
+        return 2
     try:
         session = make_session(args)
     except (SessionFileError, SceneError, SessionError, OSError) as exc:

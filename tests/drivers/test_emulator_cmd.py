@@ -56,12 +56,16 @@ def test_emulator_process_on_tcp_with_faults():
     assert rep.status is StepStatus.DONE, rep.message
 
 
-def test_bad_options_are_named():
+def test_bad_options_are_named(capsys):
+    """In-process (the same ``main`` the process runs): each bad option exits 2 naming it,
+    before any port opens."""
+    from dbrp_console.cli import main
+
     for args, msg in (
         (["--drop-ack", "1.5"], "--drop-ack"),
         (["--profile", "/nope.toml"], "/nope.toml"),
         (["--time-scale", "0"], "--time-scale"),
     ):
-        proc = _start(*args)
-        out, err = proc.communicate(timeout=20)
-        assert proc.returncode == 2 and msg in err and "Traceback" not in err
+        code = main(["emulator", *args])
+        err = capsys.readouterr().err
+        assert code == 2 and msg in err and "Traceback" not in err, (args, err)
