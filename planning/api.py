@@ -14,6 +14,7 @@ from planning.feasibility import infeasibility_reason
 from planning.mcts import mcts_solve
 from planning.plan import Action, Plan, PlanResult, Progress
 from planning.problem import Problem, compile_problem
+from planning.prune import prune_wasted
 from planning.refine import refine as refine_plan
 from planning.scene import Scene, validate_scene
 from planning.simulate import simulate_valid
@@ -140,8 +141,9 @@ def plan(
         if after < before - 1e-12:
             final_t = time.perf_counter() - t0
             history.append((final_t, after))
-    actions = to_actions(p, acts)
-    # independent check: a planner bug must never reach the robot
+    # no returned plan holds a wasted action (planning/prune.py); its replays are also the
+    # independent check that a planner bug never reaches the robot
+    actions, pruned = prune_wasted(scene, to_actions(p, acts), stacking, catalogue)
     cost = replay(scene, actions, stacking=stacking, catalogue=catalogue).cost
     secs = time.perf_counter() - t0
     pl = Plan(
@@ -153,7 +155,12 @@ def plan(
         seed,
         time_limit,
         secs,
-        stats={"expansions": expansions, "buffers": buffers, "refined": refine},
+        stats={
+            "expansions": expansions,
+            "buffers": buffers,
+            "refined": refine,
+            "pruned": pruned,
+        },
     )
     if on_progress:
         on_progress(Progress(secs, expansions, cost, None, "done"))

@@ -89,3 +89,34 @@ def test_dbrp_validate_prints_the_warning_and_exits_0(tmp_path, capsys):
     assert main(["validate", str(scene_file), str(plan_file)]) == 0
     out = capsys.readouterr().out
     assert out.startswith("valid:") and "warning: action 2: no-op" in out
+
+
+def test_prune_removes_every_wasted_action_and_keeps_the_plan_valid():
+    from planning.prune import prune_wasted
+
+    s = scene()
+    # a merge (apple's first move) and a no-op (bowl put back), then the good plan's moves
+    acts = (
+        [Action("move", "apple", to=(1, 0)), Action("move", "bowl", to=(1, 2))]
+        + GOOD[1:]
+        + GOOD[:1]
+    )
+    before = replay(s, acts, check_waste=True)
+    assert len(before.warnings) == 2
+    pruned, removed = prune_wasted(s, acts)
+    after = replay(s, pruned, check_waste=True)
+    assert removed == 2 and after.warnings == [] and after.cost < before.cost
+    assert sorted(pruned, key=lambda a: a.object) == sorted(GOOD, key=lambda a: a.object)
+    # a plan with nothing wasted comes back as it was
+    assert prune_wasted(s, GOOD) == (GOOD, 0)
+    # and the cap on rounds is honoured
+    assert prune_wasted(s, acts, max_rounds=1)[1] == 1
+
+
+def test_planning_returns_plans_without_wasted_actions():
+    import planning
+
+    s = scene()
+    res = planning.plan(s, seed=0, budget=200, time_limit=60.0)
+    assert res.plan is not None and "pruned" in res.plan.stats
+    assert replay(s, res.plan.actions, check_waste=True).warnings == []
