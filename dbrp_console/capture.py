@@ -84,10 +84,10 @@ def profile_frame(driver: Driver | None, profile: str | None) -> Frame:
     """The table of the robot profile: the connected driver's own, else the file the
     config names (default: the bundled one); a bad profile is a :class:`SessionError`
     naming the file and the field."""
-    from drivers.profile import ProfileError, RobotProfile, load_profile
+    from drivers.profile import ProfileError, load_profile
 
-    prof = getattr(driver, "profile", None)
-    if not isinstance(prof, RobotProfile):
+    prof = driver.profile if driver is not None else None
+    if prof is None:
         try:
             prof = load_profile(profile)
         except ProfileError as exc:
@@ -98,8 +98,7 @@ def profile_frame(driver: Driver | None, profile: str | None) -> Frame:
 
 def true_task(driver: Driver | None) -> Scene | None:
     """The scene a stand-in driver laid out (its true task), None for a real robot."""
-    scene = getattr(driver, "scene", None)
-    return scene if isinstance(scene, Scene) else None
+    return driver.true_scene() if driver is not None else None
 
 
 class CaptureFlow:
@@ -347,8 +346,7 @@ class CaptureFlow:
 
 
 def _pinhole(cam: StandInCamera) -> PinholeCamera | None:
-    make = getattr(cam.cam, "pinhole", None)
-    return make() if callable(make) else None
+    return cam.cam.pinhole()
 
 
 def _check_size(img: np.ndarray, cam: PinholeCamera, image: str, camera_file: str) -> None:

@@ -27,6 +27,7 @@ from drivers.base import (
 from planning.validate import PlanError, replay
 
 if TYPE_CHECKING:
+    from dbrp_console.closedloop import ClosedLoop
     from dbrp_console.recording import Recorder
 
 
@@ -35,6 +36,7 @@ class Host(Protocol):
 
     state: SessionState
     recorder: Recorder
+    loop: ClosedLoop  # the closed loop's look after each step
 
     def save(self) -> None: ...
 
@@ -215,8 +217,8 @@ class Executor:
     def _look(self, st: StepState) -> None:
         """The closed loop's look after a done step (when it is on); a look that fails
         stops the session just as a difference does."""
-        loop = getattr(self.host, "loop", None)
-        if loop is None or not loop.enabled:
+        loop = self.host.loop
+        if not loop.enabled:
             return
         number = self.state.step_number(st)
         try:

@@ -3,8 +3,8 @@
 Modelled on python-can's ``BusABC``: :class:`Driver` is an abstract base class whose
 core operations (``connect``, ``home``, ``execute``, ``stop``, ``close``, ``position``)
 every driver must implement, and whose capabilities (workspace check, gripper state,
-release, goal check, layout, camera) have documented defaults that a driver overrides
-where it can do better. The console calls only what this class declares
+release, goal check, layout, camera, true scene, profile) have documented defaults that a
+driver overrides where it can do better. The console calls only what this class declares
 (``docs/architecture.md``, Interfaces). Drivers are chosen by name through the
 registry in :mod:`drivers.registry`.
 """
@@ -18,6 +18,8 @@ from enum import Enum
 from typing import TYPE_CHECKING, Any, Protocol
 
 if TYPE_CHECKING:
+    from drivers.profile import RobotProfile
+    from planning.camera import PinholeCamera
     from planning.scene import Scene
 
 
@@ -126,6 +128,10 @@ class DriverCamera(Protocol):
         ``box_px`` and ``confidence`` (the stand-in knows the truth; a camera may not)."""
         ...
 
+    def pinhole(self) -> PinholeCamera:
+        """The camera model of the images :meth:`grab` returns (intrinsics and pose)."""
+        ...
+
 
 class DriverError(RuntimeError):
     """A driver could not do what was asked; the message says what and why."""
@@ -144,6 +150,7 @@ class Driver(ABC):
     """
 
     name: str = "?"
+    profile: RobotProfile | None = None  # the robot profile it moves by; None: it has none
 
     # ------------------------------------------------------------ core operations
     @abstractmethod
@@ -194,6 +201,11 @@ class Driver(ABC):
         """Put the scene's ``"start"`` or ``"goal"`` arrangement on the table (a stand-in
         can; a real robot cannot). Default: not supported."""
         raise NotSupportedError(f"driver {self.name} cannot lay out a scene")
+
+    def true_scene(self) -> Scene | None:
+        """The scene a stand-in laid out: its ground truth, which only the explicitly
+        named oracle perception reads. Default: None (a real robot has no ground truth)."""
+        return None
 
     @property
     def camera(self) -> DriverCamera | None:

@@ -62,6 +62,7 @@ class DeltaSerialDriver(Driver):
     """The delta robot over a serial link (G-code)."""
 
     name = "serial"
+    profile: RobotProfile  # always loaded (the bundled one by default)
 
     def __init__(
         self,

@@ -30,48 +30,23 @@ from drivers.profile import RobotProfile, load_profile
 from drivers.program import Op, step_program
 from drivers.sim_bodies import create_body
 from drivers.sim_camera import SimCamera
-from drivers.sim_goal import (  # re-exported
-    Arrangement,
-    GoalReport,
-    ObjectCheck,
-    check_goal,
-    read_arrangement,
-)
-from drivers.sim_motion import (  # the constants re-exported
-    GRASP_FORCE,
-    GRIP_MARGIN,
-    GRIP_Z_TOLERANCE,
-    Xyz,
-    at_grip_point,
-    attach,
-    follow,
-    trapezoid,
-)
-from drivers.sim_world import OPEN_GAP, GripperVisual, build_table
+from drivers.sim_goal import Arrangement, GoalReport, check_goal, read_arrangement
+from drivers.sim_motion import GRIP_MARGIN, Xyz, at_grip_point, attach, follow, trapezoid
+from drivers.sim_world import OPEN_GAP, GripperVisual, RestWatch, build_table
 from drivers.workspace import check_steps
 from planning.catalogue import Catalogue, default_catalogue
 from planning.scene import Scene, resolve_positions
 
 PLACE_TOLERANCE = 0.015  # m: a placed object further than this from its place point fails
-REST_SPEED = 1e-3  # m/s, rad/s: a body slower than this (every component) is at rest
-REST_CHECK_TICKS = 12  # physics ticks between two looks at whether the world is at rest
 
-__all__ = [
-    "GRASP_FORCE",
-    "GRIP_MARGIN",
-    "GRIP_Z_TOLERANCE",
-    "PLACE_TOLERANCE",
-    "Arrangement",
-    "GoalReport",
-    "ObjectCheck",
-    "SimDriver",
-]
+__all__ = ["PLACE_TOLERANCE", "Arrangement", "GoalReport", "SimDriver"]
 
 
 class SimDriver(Driver):
     """The PyBullet stand-in: a simulated table, objects and delta-like gripper."""
 
     name = "sim"
+    profile: RobotProfile  # always loaded (the bundled one by default)
     default_time_step: float = 1.0 / 240.0  # s per physics tick when the caller names none
 
     def __init__(
@@ -105,9 +80,7 @@ class SimDriver(Driver):
         self._picked: str | None = None  # what the last step's grip took hold of
         self._stop = threading.Event()
         self._camera: SimCamera | None = None
-        self._resting = False  # every body at rest and nothing held: ticks need no physics
-        self._quiet_looks = 0  # consecutive looks that found every body at rest
-        self._since_look = 0
+        self._rest = RestWatch(self.client)  # at rest and nothing held: ticks skip physics
         home = self.profile.calibration.to_table(*self.profile.motion.home)
         self.home_xyz: Xyz = (self.table_size[0] / 2, self.table_size[1] / 2, min(home[2], 0.45))
         self.effector: Xyz = self.home_xyz
@@ -128,7 +101,7 @@ class SimDriver(Driver):
 
     def _remove_objects(self) -> None:
         self._release()
-        self._disturb()
+        self._rest.disturb()
         for b in self.bodies.values():
             p.removeBody(b, physicsClientId=self.client)
         self.bodies.clear()
@@ -154,42 +127,21 @@ class SimDriver(Driver):
     def settle(self, seconds: float) -> None:
         """Let the physics run for ``seconds``, or less once every body has come to rest
         (it always looks again first, so bodies moved from outside do settle)."""
-        self._disturb()
+        self._rest.disturb()
         for _ in range(int(seconds / self.dt)):
-            if self._resting and not self.real_time:
+            if self._rest.resting and not self.real_time:
                 return
             self._tick()
 
-    def _disturb(self) -> None:
-        """Something changed (a grip, a release, a new layout): step the physics again."""
-        self._resting = False
-        self._quiet_looks = 0
-        self._since_look = 0
-
     def _tick(self) -> None:
-        """One physics tick. While nothing is held and every body has been at rest for two
-        looks in a row, the world cannot change, so the tick skips the physics (an empty
-        move then costs no solver time); a grip or release wakes it (``_disturb``)."""
-        if not self._resting or self._grasp is not None:
+        """One physics tick; skipped while nothing is held and the world is at rest (an
+        empty move then costs no solver time; a grip or release wakes it)."""
+        if not self._rest.resting or self._grasp is not None:
             p.stepSimulation(physicsClientId=self.client)
             if self._grasp is None:
-                self._look_for_rest()
+                self._rest.ticked(self.bodies.values())
         if self.real_time:
             time.sleep(self.dt)
-
-    def _look_for_rest(self) -> None:
-        self._since_look += 1
-        if self._since_look < REST_CHECK_TICKS:
-            return
-        self._since_look = 0
-        still = all(
-            max(map(abs, (*lin, *ang))) < REST_SPEED
-            for lin, ang in (
-                p.getBaseVelocity(b, physicsClientId=self.client) for b in self.bodies.values()
-            )
-        )
-        self._quiet_looks = self._quiet_looks + 1 if still else 0
-        self._resting = self._quiet_looks >= 2
 
     # ------------------------------------------------------------------ Driver protocol
     def connect(self) -> None:
@@ -223,6 +175,10 @@ class SimDriver(Driver):
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+    def true_scene(self) -> Scene:
+        """The task the stand-in lays out: its ground truth (the oracle's)."""
+        return self.scene
 
     def check_steps(self, steps: list[Step]) -> None:
         """Same reachability check as the delta (the stand-in moves like it)."""
@@ -386,7 +342,7 @@ class SimDriver(Driver):
             )
         picked = found[0]
         self._grasp = attach(self.client, self.bodies[picked], self.effector)
-        self._disturb()
+        self._rest.disturb()
         self.holding = picked
         self._picked = picked
         self._gripper.gap = step.grip_width or 0.05
@@ -395,7 +351,7 @@ class SimDriver(Driver):
     def _release(self) -> None:
         if self._grasp is not None:
             p.removeConstraint(self._grasp, physicsClientId=self.client)
-            self._disturb()
+            self._rest.disturb()
         self._grasp = None
         self.holding = None
         self._gripper.gap = OPEN_GAP

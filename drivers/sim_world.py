@@ -6,6 +6,8 @@ constraint (``drivers.sim_motion``).
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import pybullet as p
 
 OPEN_GAP = 0.12  # m between the fingers when the gripper is open
@@ -78,3 +80,39 @@ class GripperVisual:
         for b in moved:
             p.resetBasePositionAndOrientation(b, PARKED, (0, 0, 0, 1), physicsClientId=self.client)
         return moved
+
+
+REST_SPEED = 1e-3  # m/s, rad/s: a body slower than this (every component) is at rest
+REST_CHECK_TICKS = 12  # physics ticks between two looks at whether the world is at rest
+
+
+class RestWatch:
+    """Whether every body of the world has come to rest, so that a tick with nothing held
+    can skip the physics (it cannot change a world at rest). Looked at every
+    :data:`REST_CHECK_TICKS` ticks; two quiet looks in a row mean at rest. Counted in
+    ticks, not time, so a run is the same on any machine."""
+
+    def __init__(self, client: int) -> None:
+        self.client = client
+        self.resting = False
+        self._quiet_looks = 0
+        self._since_look = 0
+
+    def disturb(self) -> None:
+        """Something changed (a grip, a release, a layout, a body moved from outside)."""
+        self.resting = False
+        self._quiet_looks = 0
+        self._since_look = 0
+
+    def ticked(self, bodies: Iterable[int]) -> None:
+        """One physics tick ran with nothing held: look at the bodies when it is time."""
+        self._since_look += 1
+        if self._since_look < REST_CHECK_TICKS:
+            return
+        self._since_look = 0
+        still = all(
+            max(map(abs, (*lin, *ang))) < REST_SPEED
+            for lin, ang in (p.getBaseVelocity(b, physicsClientId=self.client) for b in bodies)
+        )
+        self._quiet_looks = self._quiet_looks + 1 if still else 0
+        self.resting = self._quiet_looks >= 2
