@@ -31,8 +31,8 @@ from dbrp_console.screens.finish import FinishScreen
 from dbrp_console.screens.help import HelpScreen
 from dbrp_console.screens.messages import SessionChanged
 from dbrp_console.screens.plan import PlanScreen
-from dbrp_console.session import ConnectConfig, Session, SessionError, default_session_dir
-from dbrp_console.store import SessionFileError
+from dbrp_console.session import ConnectConfig, Session, SessionError
+from dbrp_console.store import SessionFileError, default_session_dir
 from dbrp_console.widgets.imagepair import prepare_terminal
 from drivers.base import Driver
 from drivers.registry import driver_names

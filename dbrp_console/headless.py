@@ -13,8 +13,8 @@ from dbrp_console.devices import preflight
 from dbrp_console.model import ConnectConfig
 from dbrp_console.perception import PerceptionError, weights_label
 from dbrp_console.robot import open_robot
-from dbrp_console.session import PlanSettings, Session, SessionError, default_session_dir
-from dbrp_console.store import SessionFileError
+from dbrp_console.session import PlanSettings, Session, SessionError
+from dbrp_console.store import SessionFileError, default_session_dir
 from drivers.base import Driver, StepStatus
 from planning.scene import Scene, SceneError
 from planning.scene_io import load_scene

@@ -179,6 +179,29 @@ class SessionState:
             return None
         return next((s for s in seg.steps if not s.status.final), None)
 
+    def summary(self, recordings: list[str], goal: tuple[bool, str] | None) -> Summary:
+        """Actions and costs planned and executed (each segment's done actions plus its
+        return home, by the same replay as planning), replans, and the goal check."""
+        steps = [s for seg in self.segments for s in seg.steps]
+        first = self.segments[0] if self.segments else None
+        executed = sum(
+            replay(sg.scene, self.done_actions(sg), require_goal=False).cost
+            for sg in self.segments
+            if self.done_actions(sg)
+        )
+        return Summary(
+            actions_planned=len(first.plan.actions) if first else 0,
+            actions_done=sum(s.status is StepStatus.DONE for s in steps),
+            actions_skipped=sum(s.status is StepStatus.SKIPPED for s in steps),
+            cost_planned=replay(first.scene, first.plan.actions).cost if first else 0.0,
+            cost_executed=executed,
+            seconds=time.time() - self.started,
+            replans=max(0, len(self.segments) - 1),
+            recording=recordings,
+            goal_reached=None if goal is None else goal[0],
+            goal_message="" if goal is None else goal[1],
+        )
+
     def step_number(self, st: StepState) -> int:
         """1-based number of a step across all segments (the recording's ``step`` timeline)."""
         n = 0

@@ -11,18 +11,18 @@ a plan). Every confirmed change is written to the folder at once and recorded to
 from __future__ import annotations
 
 import contextlib
-import time
 import traceback
 from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from dbrp_console.capture import CaptureFlow, true_task
+from dbrp_console.capture import CaptureFlow
 from dbrp_console.closedloop import ClosedLoop
 from dbrp_console.draft import Draft
 from dbrp_console.editing import DraftEditor
 from dbrp_console.executor import Executor
+from dbrp_console.goal import check_goal
 from dbrp_console.model import (
     STAGES,
     ConnectConfig,
@@ -35,12 +35,12 @@ from dbrp_console.model import (
     Summary,
 )
 from dbrp_console.planner import PlannerFn, SessionPlanner, arm_paths
-from dbrp_console.recording import Recorder, ViewerURLError, check_viewer_url
+from dbrp_console.recording import Recorder
 from dbrp_console.store import SessionStore
-from drivers.base import Driver, StepStatus
+from dbrp_console.viewer import ViewerURLError, check_viewer_url
+from drivers.base import Driver
 from planning.plan import Action, PlanResult, Progress
 from planning.scene import Scene
-from planning.validate import PlanError, replay
 
 __all__ = [
     "STAGES",
@@ -51,7 +51,6 @@ __all__ = [
     "SessionError",
     "StepState",
     "Summary",
-    "new_session",
 ]
 
 
@@ -269,24 +268,14 @@ class Session:
     ) -> PlanResult:
         """Plan from the believed arrangement and make that the new segment (blocking;
         no step may start until it is done)."""
-        ex = self.executor
-        with ex.lock:
-            ex.refuse_busy()
+
+        def believed() -> Scene:
             if self.segment is None:
                 raise SessionError("nothing executed yet: plan instead")
-            ex.replanning = True
-        planner = planner or self.planner.settings.planner
-        try:
-            self.decide(f"replan from the believed arrangement with {planner}")
-            result = self.planner.plan(
-                planner, time_limit, seed, on_progress, self.believed_scene(), should_stop
-            )
-            if result.plan is not None:
-                with ex.lock:
-                    self.planner.choose(planner)
-        finally:
-            ex.replanning = False
-        return result
+            return self.believed_scene()
+
+        args = (planner, time_limit, seed, on_progress, should_stop)
+        return self._replan(believed, "the believed arrangement", {}, *args, seen=False)
 
     def replan_from_seen(
         self,
@@ -298,23 +287,42 @@ class Session:
     ) -> PlanResult:
         """After the camera saw a difference: plan from the seen table (goals kept) and
         make that the new segment (blocking)."""
+        args = (planner, time_limit, seed, on_progress, should_stop)
+        diffs = {"differences": self.loop.differences}
+        return self._replan(
+            self.loop.seen_scene, "the table the camera sees", diffs, *args, seen=True
+        )
+
+    def _replan(
+        self,
+        start: Callable[[], Scene],
+        what: str,
+        data: dict[str, Any],
+        planner: str | None,
+        time_limit: float | None,
+        seed: int | None,
+        on_progress: Callable[[Progress], None] | None,
+        should_stop: Callable[[], bool] | None,
+        seen: bool,
+    ) -> PlanResult:
+        """Plan from ``start()`` (read under the executor's lock, with a busy robot refused)
+        and make the plan the new segment; steps are held off until it is done. A plan
+        from what the camera saw (``seen``) settles the difference it saw."""
         ex = self.executor
         with ex.lock:
             ex.refuse_busy()
-            scene = self.loop.seen_scene()
+            scene = start()
             ex.replanning = True
         planner = planner or self.planner.settings.planner
         try:
-            self.decide(
-                f"replan from the table the camera sees with {planner}",
-                differences=self.loop.differences,
-            )
+            self.decide(f"replan from {what} with {planner}", **data)
             result = self.planner.plan(planner, time_limit, seed, on_progress, scene, should_stop)
             if result.plan is not None:
                 with ex.lock:
                     self.planner.choose(planner, scene)
-                    self.state.mismatch = []
-                    self.save()
+                    if seen:
+                        self.state.mismatch = []
+                        self.save()
         finally:
             ex.replanning = False
         return result
@@ -351,25 +359,11 @@ class Session:
     # ------------------------------------------------------------ 6. finish
 
     def check_goal(self) -> tuple[bool, str]:
-        """The believed arrangement against the goal, and the driver's own check of the
-        table where it can make one (the stand-in reads its physics back) against the
-        true task where the driver has one (the stand-in's own scene): a perceived
-        scene checked against itself would hide the perception's errors."""
+        """The goal check (:func:`dbrp_console.goal.check_goal`), kept and recorded."""
         seg = self.segment
         if seg is None:
             return False, "nothing was executed"
-        try:
-            replay(seg.scene, self.done_actions(seg), require_goal=True)
-            ok, msg = True, "believed arrangement matches the target"
-        except PlanError as exc:
-            ok, msg = False, f"believed arrangement: {exc.reason}"
-        drv = self.driver
-        truth = true_task(drv) or self.scene
-        got = drv.check_goal(truth) if drv is not None and truth is not None else None
-        if got is not None:
-            ok = ok and got.ok
-            against = "the true task" if truth is not self.scene else "the confirmed scene"
-            msg = f"{msg}; {drv.name} table: {got.message} (checked against {against})"
+        ok, msg = check_goal(seg, self.done_actions(seg), self.driver, self.scene)
         self.goal_result = (ok, msg)
         self.recorder.event(
             "finish",
@@ -379,28 +373,8 @@ class Session:
         return ok, msg
 
     def summary(self) -> Summary:
-        steps = [s for seg in self.segments for s in seg.steps]
-        first = self.segments[0] if self.segments else None
-        planned = replay(first.scene, first.plan.actions).cost if first else 0.0
-        # each segment's executed actions plus its return home, by the same replay as planning
-        executed = sum(
-            replay(sg.scene, self.done_actions(sg), require_goal=False).cost
-            for sg in self.segments
-            if self.done_actions(sg)
-        )
-        gr = self.goal_result
-        return Summary(
-            actions_planned=len(first.plan.actions) if first else 0,
-            actions_done=sum(s.status is StepStatus.DONE for s in steps),
-            actions_skipped=sum(s.status is StepStatus.SKIPPED for s in steps),
-            cost_planned=planned,
-            cost_executed=executed,
-            seconds=time.time() - self.state.started,
-            replans=max(0, len(self.segments) - 1),
-            recording=[str(p) for p in self.store.recordings()],
-            goal_reached=None if gr is None else gr[0],
-            goal_message="" if gr is None else gr[1],
-        )
+        recordings = [str(p) for p in self.store.recordings()]
+        return self.state.summary(recordings, self.goal_result)
 
     def finish(self) -> Summary:
         self.recorder.set_step(sum(len(sg.steps) for sg in self.segments) + 1)
@@ -412,23 +386,3 @@ class Session:
         self.state.stage = "finish"
         self.save()
         return s
-
-
-def default_session_dir() -> Path:
-    return Path("sessions") / time.strftime("%Y%m%d-%H%M%S")
-
-
-def new_session(
-    driver: str,
-    task: str | None,
-    port: str | None = None,
-    profile: str | None = None,
-    session_dir: str | Path | None = None,
-    connect: str | None = None,
-    **kw: Any,
-) -> Session:
-    """A new session folder (default ``sessions/DATE-TIME``) for this driver and task."""
-    root = Path(session_dir) if session_dir else default_session_dir()
-    return Session.create(
-        root, ConnectConfig.for_driver(driver, task, port, profile), connect_viewer=connect, **kw
-    )

@@ -23,6 +23,7 @@ DIR/recording.rrd          the Rerun recording (recording.partN.rrd after a resu
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import asdict
 from pathlib import Path
 
@@ -245,3 +246,8 @@ class SessionStore:
             for st, a in zip(seg["steps"], plan.actions)
         ]
         return Segment(scene, plan, steps)
+
+
+def default_session_dir() -> Path:
+    """Where a session goes when the operator names no folder: ``sessions/DATE-TIME``."""
+    return Path("sessions") / time.strftime("%Y%m%d-%H%M%S")

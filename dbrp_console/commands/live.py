@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from dbrp_console.recording import VIEWER_EXAMPLE, VIEWER_PORT
+from dbrp_console.viewer import VIEWER_EXAMPLE, VIEWER_PORT
 
 
 def add_viewer_options(p: argparse.ArgumentParser) -> None:
