@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import json
 
 from planning.api import from_actions, plan
 from planning.freespace import occupancy, summed_area, valid_centres
 from planning.generate import GenerateConfig, generate_scenes
 from planning.problem import Problem, compile_problem
 from planning.scene import Placement, Scene, SceneObject
+from planning.scene_io import scene_to_dict
 from planning.state import (
     Act,
     State,
@@ -52,9 +54,23 @@ def successors(p: Problem, s: State):
                 yield Act("stack", i, on=j)
 
 
-def optimal_costs(p: Problem) -> dict[tuple, float]:
-    """h*(s) for every state reachable from the start: reverse Dijkstra over the full graph.
-    States are numbered as they are found, so the search hashes each state key once."""
+_TABLES: dict[tuple, dict] = {}  # one exhaustive search per problem per test process
+
+
+def optimal_costs(p: Problem) -> dict[tuple, tuple[State, float]]:
+    """h*(s) for every state reachable from the start (see :func:`_optimal_costs`), searched
+    once per problem in a test process: the heuristic's and the bound's tests check
+    against the same tables (tests/planning/conftest.py keeps them on one worker). The
+    table is shared: callers read it, never change it."""
+    key = (json.dumps(scene_to_dict(p.scene), sort_keys=True), p.stacking, p.c_pp, p.nu)
+    if key not in _TABLES:
+        _TABLES[key] = _optimal_costs(p)
+    return _TABLES[key]
+
+
+def _optimal_costs(p: Problem) -> dict[tuple, tuple[State, float]]:
+    """Reverse Dijkstra over the full graph of states reachable from the start. States
+    are numbered as they are found, so the search hashes each state key once."""
     start = initial_state(p)
     ids: dict[tuple, int] = {start.key: 0}
     states = [start]
