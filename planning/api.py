@@ -5,12 +5,15 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
 from planning.astar import SearchConfig, astar
 from planning.catalogue import Catalogue, default_catalogue
 from planning.feasibility import infeasibility_reason
+from planning.goal_choice import rank_assignments
+from planning.interchange import describe, moved, relabel
 from planning.mcts import mcts_solve
 from planning.plan import Action, Plan, PlanResult, Progress
 from planning.problem import Problem, compile_problem
@@ -20,6 +23,7 @@ from planning.simulate import simulate_valid
 from planning.state import Act, initial_state, is_goal
 from planning.validate import replay
 
+ASSIGNMENTS_PLANNED = 2  # with interchangeable groups: how many assignments are planned
 PLANNERS = ("mcts", "mcts+ss", "mcts+ds", "strap", "strap+ss", "strap+ds")
 DEFAULT_PLANNER = "strap+ds"
 
@@ -61,7 +65,7 @@ def from_actions(p: Problem, actions: list[Action]) -> list[Act]:
     return out
 
 
-def plan(
+def _plan_fixed(
     scene: Scene,
     planner: str = DEFAULT_PLANNER,
     time_limit: float = 10.0,
@@ -74,13 +78,7 @@ def plan(
     should_stop: Callable[[], bool] | None = None,
     config: SearchConfig | None = None,
 ) -> PlanResult:
-    """Plan ``scene`` with the named planner.
-
-    ``time_limit`` bounds the wall time (refinement included); ``budget`` bounds A*
-    expansions or MCTS iterations, which with a fixed ``seed`` makes a run
-    repeatable. ``should_stop`` lets a caller (the console) end the search early;
-    the incumbent is returned.
-    """
+    """Plan ``scene`` (its goals as written) with the named planner."""
     stacking = stacking_of(planner)
     if not math.isfinite(time_limit) or time_limit <= 0:
         raise PlannerError(f"time limit must be a positive number of seconds, got {time_limit}")
@@ -158,3 +156,119 @@ def plan(
     if on_progress:
         on_progress(Progress(secs, expansions, cost, None, "done"))
     return PlanResult(pl, True, secs, expansions, first_t, final_t, "", history)
+
+
+def plan(
+    scene: Scene,
+    planner: str = DEFAULT_PLANNER,
+    time_limit: float = 10.0,
+    seed: int = 0,
+    on_progress: Callable[[Progress], None] | None = None,
+    budget: int | None = None,
+    buffers: int = 4,
+    refine: bool = True,
+    catalogue: Catalogue | None = None,
+    should_stop: Callable[[], bool] | None = None,
+    config: SearchConfig | None = None,
+    assignments: int = ASSIGNMENTS_PLANNED,
+) -> PlanResult:
+    """Plan ``scene`` with the named planner.
+
+    ``time_limit`` bounds the wall time (refinement included); ``budget`` bounds A*
+    expansions or MCTS iterations, which with a fixed ``seed`` makes a run
+    repeatable. ``should_stop`` lets a caller (the console) end the search early;
+    the incumbent is returned.
+
+    With interchangeable groups (``scene.interchangeable``) the planner also chooses
+    which object fills which goal: the ``assignments`` best-ranked assignments
+    (:func:`planning.goal_choice.rank_assignments`) are planned in turn, each with an
+    equal share of the time and of the budget, and the cheapest plan is kept. The plan
+    is on the scene's own ids; ``plan.stats["assignment"]`` holds the slots filled by
+    another object than their own (``{slot: object}``).
+    """
+    if not scene.interchangeable:
+        return _plan_fixed(
+            scene,
+            planner,
+            time_limit,
+            seed,
+            on_progress,
+            budget,
+            buffers,
+            refine,
+            catalogue,
+            should_stop,
+            config,
+        )
+    stacking = stacking_of(planner)
+    if assignments < 1:
+        raise PlannerError(f"assignments must be at least 1, got {assignments}")
+    if not math.isfinite(time_limit) or time_limit <= 0:
+        raise PlannerError(f"time limit must be a positive number of seconds, got {time_limit}")
+    catalogue = catalogue or default_catalogue()
+    validate_scene(scene, catalogue)
+    t0 = time.perf_counter()
+    cands = rank_assignments(scene, stacking, catalogue)[:assignments]
+    best: PlanResult | None = None
+    last: PlanResult | None = None
+    spent = 0
+    history: list[tuple[float, float]] = []
+    for k, cand in enumerate(cands):
+        if k and should_stop is not None and should_stop():
+            break
+        left = len(cands) - k
+        offset = time.perf_counter() - t0
+        share_t = max(1e-3, (time_limit - offset) / left)
+        share_b = None if budget is None else max(1, (budget - spent) // left)
+        floor = best.plan.cost if best is not None and best.plan is not None else None
+
+        def progress(
+            pr: Progress, offset: float = offset, floor: float | None = floor, spent: int = spent
+        ) -> None:
+            inc = pr.incumbent_cost
+            if floor is not None:
+                inc = floor if inc is None else min(inc, floor)
+            assert on_progress is not None
+            on_progress(
+                Progress(
+                    offset + pr.elapsed, spent + pr.expansions, inc, pr.best_open_f, pr.message
+                )
+            )
+
+        res = _plan_fixed(
+            relabel(scene, cand.sigma),
+            planner,
+            share_t,
+            seed,
+            progress if on_progress is not None else None,
+            share_b,
+            buffers,
+            refine,
+            catalogue,
+            should_stop,
+            config,
+        )
+        spent += res.expansions
+        history += [(offset + t, c) for t, c in res.history]
+        last = res
+        if res.plan is not None and (floor is None or res.plan.cost < floor - 1e-12):
+            best = res
+    secs = time.perf_counter() - t0
+    if best is None or best.plan is None:
+        assert last is not None
+        return replace(last, seconds=secs, expansions=spent)
+    pl = best.plan
+    # the independent check on the scene with its groups: which assignment it reached
+    rep = replay(scene, pl.actions, stacking=stacking, catalogue=catalogue)
+    assert rep.assignment is not None
+    pl.cost = rep.cost
+    pl.time_limit = time_limit
+    pl.seconds = secs
+    pl.stats = {
+        **pl.stats,
+        "expansions": spent,
+        "assignment": moved(rep.assignment),
+        "assignments_planned": len(cands),
+    }
+    msg = describe(rep.assignment)
+    return replace(best, seconds=secs, expansions=spent, message=msg, history=history)

@@ -97,6 +97,22 @@ precedence it keeps only that two objects in each other's ``pred`` cannot both b
 D. So its optimum (and the MILP solver's dual bound, with a time limit) is below
 the DP's.
 
+**Interchangeable groups** (:func:`bound_over_assignments`). A bound for one fixed
+assignment is no bound when the plan may end in another. Every valid plan for a scene
+with groups ends in the goal of some assignment ``sigma`` (that is what the validator
+accepts), so it is a valid plan for the fixed-goal scene ``relabel(scene, sigma)`` and
+costs at least ``LB(sigma)``, the bound above for that scene; hence at least
+``min_sigma LB(sigma)``. The minimum is taken lazily: assignments in increasing order
+of ``h_sigma(s0) <= LB(sigma)``; once ``h`` of the next one is no smaller than the best
+``LB`` so far, no later one can be smaller, and after :data:`MAX_BOUNDED` evaluations
+the value is ``min(best LB so far, h of the next)``, below every remaining ``LB``.
+Beyond :data:`planning.goal_choice.MAX_ENUMERATED` assignments the bound is
+``c_pp * m``, ``m`` the objects that are off their goal under every assignment (an
+object outside the groups whose goal names no group member, or a member that stands
+on none of its group's slots' table cells or plain bases): each owns an action (fact
+1 below, for every ``sigma``). Tests check it against exhaustive search over every
+assignment on tiny scenes, with a goal stack on an interchangeable base.
+
 The test suite checks ``bound <= optimum`` against exhaustive search on tiny
 scenes in both metrics (stacking that beats every flat plan, start and goal
 stacks) and ``bound >= h(s0)``.
@@ -113,9 +129,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planning.catalogue import Catalogue
 from planning.heuristic import Heuristic
-from planning.problem import Problem
-from planning.scene import footprint_bounds
+from planning.problem import Problem, compile_problem
+from planning.scene import Scene, footprint_bounds
 from planning.state import State, initial_state, remaining
 
 MAX_EXACT = 10  # objects that must move: 3^n states, about 1 s at n = 10
@@ -123,6 +140,7 @@ MILP_TIME_LIMIT = 10.0  # seconds for the assignment relaxation beyond MAX_EXACT
 # beyond this the MILP (3n+1 nodes, ~9n^2 arcs) is slow (HiGHS took ~50 s at n = 30 on
 # this machine, time limit or not) and was below h(s0) on the scenes tried: h(s0) alone
 MAX_ASSIGNMENT = 20
+MAX_BOUNDED = 24  # interchangeable groups: exact bounds computed, the rest by h(s0)
 
 
 @dataclass(frozen=True)
@@ -130,8 +148,9 @@ class Bound:
     """A lower bound on the optimal cost, and how it was found."""
 
     value: float
-    method: str  # "dp" | "assignment" | "heuristic" | "goal"
-    heuristic: float  # h(s0), never above ``value``
+    method: str  # "dp" | "assignment" | "heuristic" | "goal" | "count"
+    heuristic: float  # h(s0), never above ``value`` (with groups: of the best assignment)
+    assignments: int = 1  # with interchangeable groups: how many assignments were bounded
 
 
 @dataclass(frozen=True)
@@ -355,3 +374,72 @@ def lower_bound(
     if value < h:
         return Bound(h, "heuristic", h)
     return Bound(value, method, h)
+
+
+def bound_over_assignments(
+    scene: Scene,
+    stacking: str = "ds",
+    catalogue: Catalogue | None = None,
+    paper_metric: bool = False,
+    max_exact: int = MAX_EXACT,
+    time_limit: float = MILP_TIME_LIMIT,
+    max_bounded: int = MAX_BOUNDED,
+) -> Bound:
+    """A lower bound on every valid plan of ``scene``, whatever assignment of its
+    interchangeable groups the plan ends in (the scene's own bound without groups);
+    the proof is the module docstring's "Interchangeable groups"."""
+    from planning.goal_choice import MAX_ENUMERATED, relabel_problem
+    from planning.interchange import assignments, count_assignments
+
+    p = compile_problem(scene, stacking, catalogue, paper_metric=paper_metric)
+    if not scene.interchangeable:
+        return lower_bound(p, max_exact, time_limit)
+    if count_assignments(scene) > MAX_ENUMERATED:
+        return _count_bound(p)
+    probs = [relabel_problem(p, sigma) for sigma in assignments(scene)]
+    hs = [Heuristic(q)(initial_state(q)) for q in probs]
+    order = sorted(range(len(probs)), key=lambda k: hs[k])
+    best: Bound | None = None
+    done = 0
+    for k in order:
+        if best is not None and hs[k] >= best.value:
+            break  # LB >= h >= best for this one and every later one
+        if done == max_bounded:
+            assert best is not None
+            value = min(best.value, hs[k])
+            return Bound(
+                value,
+                best.method if value == best.value else "heuristic",
+                min(best.heuristic, hs[k]),
+                done,
+            )
+        b = lower_bound(probs[k], max_exact, time_limit)
+        done += 1
+        if best is None or b.value < best.value:
+            best = b
+    assert best is not None
+    return Bound(best.value, best.method, best.heuristic, done)
+
+
+def _count_bound(p: Problem) -> Bound:
+    """``c_pp`` per object off its goal under every assignment (too many to enumerate)."""
+    scene = p.scene
+    members = {oid for g in scene.interchangeable for oid in g}
+    objs = {o.id: o for o in scene.objects}
+    must = 0
+    for o in scene.objects:
+        if o.id in members:
+            group = next(g for g in scene.interchangeable if o.id in g)
+            fits = False
+            for slot in group:
+                g = objs[slot].goal
+                if g.on is None:
+                    fits |= o.start.on is None and o.start.at == g.at
+                else:  # a base in a group may be filled by anyone: assume it fits
+                    fits |= g.on in members or o.start.on == g.on
+            must += not fits
+        elif o.goal.on is None:
+            must += not (o.start.on is None and o.start.at == o.goal.at)
+        elif o.goal.on not in members:
+            must += o.start.on != o.goal.on
+    return Bound(p.c_pp * must, "count", 0.0, 0)

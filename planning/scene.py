@@ -62,6 +62,9 @@ class Scene:
     home: tuple[int, int] | None = None
     pick_place_cost: float = 0.2
     metadata: dict = field(default_factory=dict, compare=False)
+    # groups of identical objects whose goals may be filled in any order
+    # (planning/interchange.py; docs/architecture.md "Interchangeable objects")
+    interchangeable: tuple[tuple[str, ...], ...] = ()
 
     def __post_init__(self) -> None:
         if self.home is None:
@@ -230,6 +233,41 @@ def check_arrangement(scene: Scene, which: str, catalogue: Catalogue) -> list[st
     return problems
 
 
+def group_faults(scene: Scene) -> list[str]:
+    """Every fault of ``scene.interchangeable``, each naming the group and the object."""
+    problems: list[str] = []
+    by_id = {o.id: o for o in scene.objects}
+    owner: dict[str, int] = {}
+    for g, group in enumerate(scene.interchangeable):
+        where = f"interchangeable[{g}]"
+        if len(group) < 2:
+            problems.append(f"{where}: a group needs at least two object ids, got {list(group)}")
+        first = None
+        for oid in group:
+            if oid not in by_id:
+                problems.append(f"{where}: unknown object {oid!r}")
+                continue
+            if oid in owner:
+                again = "twice in this group" if owner[oid] == g else f"also in [{owner[oid]}]"
+                problems.append(f"{where}: object {oid!r} is {again}")
+                continue
+            owner[oid] = g
+            o = by_id[oid]
+            if first is None:
+                first = o
+            elif o.cls != first.cls:
+                problems.append(
+                    f"{where}: object {oid!r} is a {o.cls}, {first.id!r} a {first.cls} "
+                    "(only objects of one class are interchangeable)"
+                )
+            elif o.size != first.size:
+                problems.append(
+                    f"{where}: object {oid!r} has footprint {o.size} cells, {first.id!r} "
+                    f"{first.size} (a turned duplicate is not interchangeable)"
+                )
+    return problems
+
+
 def check_scene(scene: Scene, catalogue: Catalogue | None = None) -> list[str]:
     """Every fault in a scene, each named by object and field; empty when valid."""
     catalogue = catalogue or default_catalogue()
@@ -256,6 +294,7 @@ def check_scene(scene: Scene, catalogue: Catalogue | None = None) -> list[str]:
         return problems
     problems += check_arrangement(scene, "start", catalogue)
     problems += check_arrangement(scene, "goal", catalogue)
+    problems += group_faults(scene)
     return problems
 
 

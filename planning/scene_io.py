@@ -142,6 +142,7 @@ def _from_dbrp(data: dict, catalogue: Catalogue, source: str) -> Scene:
         objects.append(SceneObject(id=oid, cls=cls, size=size, start=start, goal=goal))
     if problems:
         raise SceneError(problems, source=source)
+    groups = _groups(data.get("interchangeable"), source)
     meta = {"explicit_home": home is not None}
     return Scene(
         name=str(data.get("name", Path(source).stem)),
@@ -152,7 +153,26 @@ def _from_dbrp(data: dict, catalogue: Catalogue, source: str) -> Scene:
         home=home,
         pick_place_cost=cpp,
         metadata=meta,
+        interchangeable=groups,
     )
+
+
+def _groups(raw: object, source: str) -> tuple[tuple[str, ...], ...]:
+    """The optional ``"interchangeable": [[ID, ID, ...], ...]`` field (absent: none);
+    what the ids must be is checked with the scene (:func:`planning.scene.group_faults`)."""
+    if raw is None:
+        return ()
+    shape = 'interchangeable: expected a list of groups of object ids, e.g. [["fork-1", "fork-2"]]'
+    if not isinstance(raw, list):
+        raise SceneError(f"{shape}, got {type(raw).__name__}", source=source)
+    out = []
+    for g, group in enumerate(raw):
+        if not isinstance(group, list) or not all(isinstance(i, str) for i in group):
+            raise SceneError(
+                f"interchangeable[{g}]: expected a list of object ids, got {group!r}", source=source
+            )
+        out.append(tuple(group))
+    return tuple(out)
 
 
 def _placement(p, where: str, res: float) -> Placement:
@@ -285,7 +305,7 @@ def scene_to_dict(scene: Scene) -> dict:
         assert p.at is not None  # a placement is on an object or at a cell
         return {"at": [m(p.at[0]), m(p.at[1])]}
 
-    return {
+    out: dict[str, object] = {
         "format": SCENE_FORMAT,
         "name": scene.name,
         "table": {"size": [m(scene.grid[0]), m(scene.grid[1])], "resolution": res},
@@ -305,6 +325,9 @@ def scene_to_dict(scene: Scene) -> dict:
             for o in scene.objects
         ],
     }
+    if scene.interchangeable:  # optional: old readers and files are unchanged without it
+        out["interchangeable"] = [list(g) for g in scene.interchangeable]
+    return out
 
 
 def save_scene(scene: Scene, path: str | os.PathLike) -> None:

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 from planning.catalogue import Catalogue, default_catalogue
 from planning.cost import make_metric, normaliser
+from planning.interchange import Assignment, reached_assignment, relabel
 from planning.plan import Action
 from planning.scene import Scene, footprint_bounds, resolve_positions
 
@@ -45,6 +46,8 @@ class Replay:
     bases: list[dict[str, str | None]]
     noops: list[int] = field(default_factory=list)  # actions that leave their object as it was
     warnings: list[PlanWarning] = field(default_factory=list)  # filled by check_waste
+    # with interchangeable groups: the assignment the plan ends in (slot -> object)
+    assignment: Assignment | None = None
 
 
 def replay(
@@ -168,26 +171,53 @@ def replay(
         positions.append({oid: where(oid) for oid in objs})
         bases.append(dict(base))
     total += nu * metric.d(arm, scene.home_cell)
+    reached: Assignment | None = None
     if require_goal:
-        for ob in scene.objects:
-            g = ob.goal
-            if g.on is not None:
-                if base[ob.id] != g.on:
-                    raise PlanError(
-                        None,
-                        f"{ob.id!r} should stand on {g.on!r} but "
-                        f"{'stands on ' + repr(base[ob.id]) if base[ob.id] else 'is on the table'}",
-                    )
-                continue
-            assert g.at is not None  # a placement is on an object or at a cell
-            goal_at = (g.at[0], g.at[1])
-            if base[ob.id] is not None or table_pos[ob.id] != goal_at:
-                now = f"on {base[ob.id]!r}" if base[ob.id] else f"at {table_pos[ob.id]}"
-                raise PlanError(None, f"{ob.id!r} should be at {goal_at} but is {now}")
-    rep = Replay(cost=total, action_costs=costs, positions=positions, bases=bases, noops=noops)
+        goal_scene = scene
+        if scene.interchangeable:
+            reached = reached_assignment(scene, base, table_pos)
+            # none reached: report against the goal as written, object by object
+            goal_scene = relabel(scene, reached) if reached is not None else scene
+        try:
+            _check_goal(goal_scene, base, table_pos)
+        except PlanError as exc:
+            if scene.interchangeable:
+                raise PlanError(
+                    None, f"{exc.reason} (nor is any assignment of the interchangeable groups met)"
+                ) from None
+            raise
+    rep = Replay(
+        cost=total,
+        action_costs=costs,
+        positions=positions,
+        bases=bases,
+        noops=noops,
+        assignment=reached,
+    )
     if check_waste:
         rep.warnings = wasted_actions(scene, actions, rep, stacking, paper_metric, catalogue)
     return rep
+
+
+def _check_goal(
+    scene: Scene, base: dict[str, str | None], table_pos: dict[str, tuple[int, int]]
+) -> None:
+    """Raise :class:`PlanError` (at the end of the plan) for the first object off its goal."""
+    for ob in scene.objects:
+        g = ob.goal
+        if g.on is not None:
+            if base[ob.id] != g.on:
+                raise PlanError(
+                    None,
+                    f"{ob.id!r} should stand on {g.on!r} but "
+                    f"{'stands on ' + repr(base[ob.id]) if base[ob.id] else 'is on the table'}",
+                )
+            continue
+        assert g.at is not None  # a placement is on an object or at a cell
+        goal_at = (g.at[0], g.at[1])
+        if base[ob.id] is not None or table_pos[ob.id] != goal_at:
+            now = f"on {base[ob.id]!r}" if base[ob.id] else f"at {table_pos[ob.id]}"
+            raise PlanError(None, f"{ob.id!r} should be at {goal_at} but is {now}")
 
 
 def wasted_actions(

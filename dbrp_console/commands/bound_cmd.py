@@ -5,8 +5,7 @@ from __future__ import annotations
 import json
 
 from dbrp_console.commands.common import InputError, add_catalogue_arg, fail, load_inputs
-from planning.bound import lower_bound
-from planning.problem import compile_problem
+from planning.bound import bound_over_assignments
 
 
 def register(sub) -> None:
@@ -32,8 +31,7 @@ def run(args) -> int:
         cat, scene, _ = load_inputs(args)
     except InputError as exc:
         return fail(str(exc))
-    p = compile_problem(scene, "ds", catalogue=cat, paper_metric=args.paper_metric)
-    b = lower_bound(p)
+    b = bound_over_assignments(scene, "ds", catalogue=cat, paper_metric=args.paper_metric)
     if args.json:
         print(json.dumps({"bound": round(b.value, 9), "method": b.method}))
         return 0
@@ -44,5 +42,10 @@ def run(args) -> int:
         f"lower bound {b.value:.6f} ({b.method}; {scene.mode}, {metric}; "
         f"the heuristic at the start gives {b.heuristic:.6f})"
     )
+    if scene.interchangeable:
+        print(
+            f"interchangeable groups: the least over their assignments ({b.assignments} bounded "
+            "exactly, the others by the heuristic)"
+        )
     print("every valid plan, with or without stacking, costs at least this")
     return 0

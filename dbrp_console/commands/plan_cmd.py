@@ -10,6 +10,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from dbrp_console.commands.common import InputError, add_catalogue_arg, fail, load_inputs
+from planning.interchange import describe
 from planning import DEFAULT_PLANNER, PLANNERS, PlannerError, plan, save_plan
 from planning.plan import plan_to_dict
 from planning.validate import replay
@@ -103,6 +104,8 @@ def run(args) -> int:
         running += c
         print(f"  {k:3d}. {a.describe(scene):44s} {c:8.4f}  {running:9.4f}")
     print(f"       {'return home':44s} {pl.cost - running:8.4f}  {pl.cost:9.4f}")
+    if rep.assignment is not None:  # interchangeable groups: the goals it chose
+        print(f"assignment: {describe(rep.assignment)}")
     if args.output:
         print(f"plan written to {args.output}")
     return 0

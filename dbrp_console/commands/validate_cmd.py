@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dbrp_console.commands.common import InputError, add_catalogue_arg, fail, load_inputs
 from planning.api import PLANNERS, stacking_of
+from planning.interchange import describe
 from planning.validate import PlanError, replay
 
 
@@ -54,6 +55,8 @@ def run(args) -> int:
         f"valid: {len(pl.actions)} actions, cost {rep.cost:.6f} "
         f"({scene.mode}, {metric}, rules {stacking})"
     )
+    if rep.assignment is not None:  # interchangeable groups: which goal each one took
+        print(f"assignment reached: {describe(rep.assignment)}")
     if pl.cost and abs(pl.cost - rep.cost) > 1e-6 and not args.paper_metric:
         print(f"note: the plan file says cost {pl.cost:.6f}")
     for w in rep.warnings:  # valid, but not good: the exit status stays 0
