@@ -10,8 +10,8 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from dbrp_console.commands.common import InputError, add_catalogue_arg, fail, load_inputs
-from planning.interchange import describe
 from planning import DEFAULT_PLANNER, PLANNERS, PlannerError, plan, save_plan
+from planning.interchange import describe
 from planning.plan import plan_to_dict
 from planning.validate import replay
 
