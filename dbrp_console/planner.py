@@ -4,14 +4,21 @@ whole of it passes the driver's workspace check."""
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Callable
+from dataclasses import replace
 from typing import TYPE_CHECKING, Protocol
 
 from dbrp_console.model import PlanSettings, Segment, SessionError, SessionState, StepState
 from drivers.base import DriverError
+from planning.bound import Bound, bound_over_assignments
+from planning.interchange import duplicate_groups
 from planning.plan import Action, Plan, PlanResult, Progress
 from planning.scene import Scene, SceneError, resolve_positions
 from planning.validate import PlanError, replay
+
+# the console's bound: at most this many assignments bounded exactly (the rest by h(s0))
+CONSOLE_BOUNDED = 4
 
 if TYPE_CHECKING:
     from dbrp_console.executor import Executor
@@ -41,6 +48,8 @@ class SessionPlanner:
         self.host = host
         self.settings = settings
         self.planner_fn = planner_fn  # None: planning.plan
+        self._bounds: dict[Scene, Bound] = {}  # lower bounds by start scene (with groups)
+        self._bounds_lock = threading.Lock()
 
     def _fn(self) -> PlannerFn:
         if self.planner_fn is not None:
@@ -107,6 +116,53 @@ class SessionPlanner:
         )
         host.save()
         return result
+
+    def known_bound(self, scene: Scene | None) -> Bound | None:
+        """The lower bound already computed for ``scene`` (never computes: for the UI)."""
+        with self._bounds_lock:
+            return self._bounds.get(scene) if scene is not None else None
+
+    def lower_bound(self, scene: Scene | None = None) -> Bound:
+        """A proven lower bound on every plan from ``scene`` (default: where a new plan
+        starts), over every assignment of its interchangeable groups; computed once per
+        scene (blocking, up to seconds: the TUI calls it from a worker) and recorded."""
+        scene = scene or self.host.state.current_start_scene()
+        if scene is None:
+            raise SessionError("confirm the scene before asking for a bound")
+        got = self.known_bound(scene)
+        if got is not None:
+            return got
+        b = bound_over_assignments(scene, max_bounded=CONSOLE_BOUNDED)
+        with self._bounds_lock:
+            self._bounds[scene] = b
+        self.host.recorder.event(
+            "plan", f"lower bound {b.value:.3f} ({b.method})", bound=b.value, method=b.method
+        )
+        return b
+
+    def set_interchangeable(self, on: bool) -> tuple[tuple[str, ...], ...]:
+        """Treat the confirmed scene's look-alike duplicates (same class and footprint) as
+        interchangeable, or not; saved with the scene and recorded. Refused once
+        execution began (the segments' goals are fixed)."""
+        state = self.host.state
+        if state.scene is None:
+            raise SessionError("confirm the scene first")
+        if state.segments:
+            raise SessionError(
+                "execution has begun: the goals are fixed; choose this before executing"
+            )
+        groups = duplicate_groups(state.scene) if on else ()
+        if on and not groups:
+            raise SessionError("the scene has no look-alike duplicates (same class and size)")
+        state.scene = replace(state.scene, interchangeable=groups)
+        self.host.store.save_scene(state.scene)
+        what = "; ".join("/".join(g) for g in groups)
+        self.host.decide(
+            f"duplicates interchangeable: {what}" if on else "duplicates keep their own goals",
+            groups=[list(g) for g in groups],
+        )
+        self.host.save()
+        return groups
 
     def check_reach(self, planner: str, scene: Scene, plan: Plan) -> None:
         """Every point and segment of the plan against the driver's workspace, before
@@ -185,3 +241,25 @@ def arm_paths(scene: Scene, actions: list[Action]) -> list[list[tuple[float, flo
         )
         arm, before = place, rp.positions[k]
     return out
+
+
+def gap_line(cost: float, bound: Bound | None) -> str:
+    """``at most 12.3 % above optimal (bound: dp)``: how far a plan of ``cost`` can be
+    from the optimum, by the proven lower bound; empty while none is known."""
+    if bound is None:
+        return ""
+    if bound.value <= 1e-12:
+        return f"gap unknown (bound {bound.value:.3f}: {bound.method})"
+    pct = max(0.0, (cost - bound.value) / bound.value * 100.0)
+    return f"at most {pct:.1f} % above optimal (bound: {bound.method})"
+
+
+def duplicates_line(scene: Scene | None) -> str:
+    """What the Plan screen says about look-alike duplicates: the offer, or the state."""
+    if scene is None:
+        return ""
+    if scene.interchangeable:
+        return "duplicates interchangeable (i: off)"
+    if duplicate_groups(scene):
+        return "i: duplicates interchangeable?"
+    return ""

@@ -38,6 +38,7 @@ from dbrp_console.planner import PlannerFn, SessionPlanner, arm_paths
 from dbrp_console.recording import Recorder, ViewerURLError, check_viewer_url
 from dbrp_console.store import SessionStore
 from drivers.base import Driver, StepStatus
+from planning.bound import Bound
 from planning.plan import Action, PlanResult, Progress
 from planning.scene import Scene
 from planning.validate import PlanError, replay
@@ -243,6 +244,16 @@ class Session:
     ) -> PlanResult:
         """Run one planner (blocking; see :meth:`SessionPlanner.plan`)."""
         return self.planner.plan(planner, time_limit, seed, on_progress, scene, should_stop)
+
+    def lower_bound(self, scene: Scene | None = None) -> Bound:
+        """A proven lower bound on every plan from ``scene`` (see
+        :meth:`SessionPlanner.lower_bound`; blocking, computed once per scene)."""
+        return self.planner.lower_bound(scene)
+
+    def set_interchangeable(self, on: bool) -> tuple[tuple[str, ...], ...]:
+        """Treat look-alike duplicates as interchangeable (or not) when planning."""
+        with self.executor.lock:
+            return self.planner.set_interchangeable(on)
 
     def choose_plan(self, planner: str) -> Segment:
         """Execute this planner's plan (from the believed arrangement), once the whole of

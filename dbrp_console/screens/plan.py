@@ -11,12 +11,14 @@ import threading
 from rich.text import Text
 from textual import work
 from textual.app import ComposeResult
+from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.widgets import Button, DataTable, Input, Label, ProgressBar, Select, Static
 
 from dbrp_console.mapview import items_from_scene, keys_for, legend, render_map
+from dbrp_console.planner import duplicates_line, gap_line
 from dbrp_console.screens.base import FAILED, StageScreen
-from dbrp_console.screens.messages import PlanFinished, PlanProgress
+from dbrp_console.screens.messages import PlanFinished, PlanProgress, WorkerDone
 from dbrp_console.session import SessionError
 from planning import PLANNERS
 from planning.plan import Progress
@@ -45,6 +47,7 @@ class PlanScreen(StageScreen):
         ("v", "compare", "compare"),
         ("x", "execute", "execute plan"),
         ("n", "next", "next"),
+        Binding("i", "interchangeable", "duplicates", show=False),  # offered in #plan-gap
     ]
 
     def __init__(self) -> None:
@@ -65,6 +68,7 @@ class PlanScreen(StageScreen):
         with Horizontal(id="plan-progress"):
             yield ProgressBar(total=100, show_eta=False, id="bar")
             yield Label("", id="incumbent")
+            yield Label("", id="plan-gap")
         with Horizontal(id="plan-main"):
             with Vertical(id="plan-left"):
                 yield DataTable(id="compare", cursor_type="row")
@@ -101,6 +105,52 @@ class PlanScreen(StageScreen):
             self.shown = next(reversed(s.plans))
         self.show_plan()
         self.show_other()
+        self.show_gap()
+
+    def show_gap(self) -> None:
+        """The gap of the shown plan by the lower bound (computed by a worker after each
+        plan, never here) and the offer to treat look-alike duplicates as interchangeable."""
+        scene = self.session.current_start_scene()
+        parts = [duplicates_line(scene)]
+        if scene is not None and self.shown in self.session.plans:
+            bound = self.session.planner.known_bound(scene)
+            try:
+                cost = replay(scene, self.session.plans[self.shown].actions).cost
+                parts.insert(0, gap_line(cost, bound))
+            except PlanError:
+                pass  # a stale plan has no gap
+        text = "  ".join(p for p in parts if p)
+        label = self.query_one("#plan-gap", Label)
+        label.update(text)
+        label.display = bool(text)
+        self.query_one("#bar", ProgressBar).styles.width = 20 if text else 40  # room for it
+
+    @work(thread=True, exclusive=True, group="bound")
+    def bound_worker(self) -> None:
+        """The lower bound of the current start scene, off the UI thread (up to seconds)."""
+        got = self.guarded("lower bound", lambda: self.session.lower_bound())
+        if got is not FAILED:
+            self.post_message(WorkerDone(self.show_gap))
+
+    def action_interchangeable(self) -> None:
+        """Toggle: the confirmed scene's look-alike duplicates interchangeable or not."""
+        scene = self.session.scene
+        on = scene is not None and not scene.interchangeable
+        try:
+            groups = self.session.set_interchangeable(on)
+        except SessionError as exc:
+            self.say(str(exc), True)
+            return
+        if on:
+            what = "; ".join(" / ".join(g) for g in groups)
+            self.say(
+                f"interchangeable: {what}; p plans with them (the planner picks who goes where)"
+            )
+        else:
+            self.say("duplicates keep their own goals; p plans again")
+        self.show_gap()
+        if self.session.plans:
+            self.bound_worker()
 
     def show_plan(self) -> None:
         s = self.session
@@ -294,6 +344,7 @@ class PlanScreen(StageScreen):
         self.shown = planner
         self.query_one("#incumbent", Label).update(f"cost {result.plan.cost:.3f}")
         self.refresh_view()
+        self.bound_worker()
         stopped = " (stopped: best so far)" if self._stop.is_set() else ""
         self.say(
             f"{planner}: {len(result.plan.actions)} actions, cost {result.plan.cost:.3f} in "
