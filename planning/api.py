@@ -249,15 +249,27 @@ def plan(
             config,
         )
         spent += res.expansions
-        history += [(offset + t, c) for t, c in res.history]
+        # the incumbent over all assignments: only what beats the best so far
+        history += [(offset + t, c) for t, c in res.history if floor is None or c < floor]
         last = res
         if res.plan is not None and (floor is None or res.plan.cost < floor - 1e-12):
-            best = res
+            best = replace(
+                res,
+                first_solution_seconds=None
+                if res.first_solution_seconds is None
+                else offset + res.first_solution_seconds,
+                final_cost_seconds=None
+                if res.final_cost_seconds is None
+                else offset + res.final_cost_seconds,
+            )
     secs = time.perf_counter() - t0
     if best is None or best.plan is None:
         assert last is not None
         return replace(last, seconds=secs, expansions=spent)
+    if history:  # the first solution of any assignment
+        best = replace(best, first_solution_seconds=history[0][0])
     pl = best.plan
+    assert pl is not None
     # the independent check on the scene with its groups: which assignment it reached
     rep = replay(scene, pl.actions, stacking=stacking, catalogue=catalogue)
     assert rep.assignment is not None
