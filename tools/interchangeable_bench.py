@@ -201,10 +201,14 @@ stationary, seed 0), the first scenes with a duplicate class. Kitchen scenes:
 """
 
 NOTES = """
-Where it does not help: a scene whose duplicates already go to their nearest goals, and
-(rarely) a scene where planning two assignments on half the budget each finds a dearer
-plan than one assignment on the whole budget: the second assignment is a hedge against
-a wrong ranking, paid for with search.
+Why a scene can come out dearer: the ranking is by the greedy completion's cost, and the
+full search may do better on an assignment the greedy ranks low (kitchen-0: the identity
+ranks last of 8, greedy 9.20 against 8.27 for the first, yet the search finds 8.19 for
+it), and the budget is split between the assignments planned. One assignment on the
+whole budget is cheaper per plan but gains less (-3.8 % against -4.2 % on n = 6); three
+gain nothing over two. A one-off check ranking by the lower bound of each assignment
+instead of the greedy cost (first 15 scenes of n = 6, one assignment planned) changed
+the summed cost from 97.95 to 97.89: no better, so the greedy ranking stays.
 """
 
 
