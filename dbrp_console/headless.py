@@ -38,6 +38,7 @@ class RunOptions:
     camera_file: str | None = None
     verify_steps: bool = False
     auto_replan: int = 0  # replans from the seen table allowed without asking
+    interchangeable: bool = False  # look-alike duplicates may fill each other's goals
 
     def plan_settings(self) -> PlanSettings:
         return PlanSettings(self.planner, self.time_limit, self.seed, self.budget)
@@ -137,6 +138,12 @@ def _run(
         return EXIT_FAILED
     session.decide("scene confirmed without review (--yes)")
     session.confirm_scene()
+    if opts.interchangeable:
+        try:
+            groups = session.set_interchangeable(True)
+            print("interchangeable: " + "; ".join(" / ".join(g) for g in groups), file=out)
+        except SessionError as exc:  # no duplicates: plan the goals as they are
+            print(f"interchangeable: none ({exc})", file=out)
     result = session.plan()
     if result.plan is None:
         _err(f"no plan from {opts.planner}: {result.message}")

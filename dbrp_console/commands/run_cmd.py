@@ -69,6 +69,11 @@ def register(sub) -> None:
         "same plan every run, whatever the machine's speed); the time limit still applies",
     )
     p.add_argument(
+        "--interchangeable",
+        action="store_true",
+        help="let look-alike duplicates (same class and size) fill each other's goals",
+    )
+    p.add_argument(
         "--session-dir", metavar="DIR", help="session folder (default sessions/DATE-TIME)"
     )
     p.add_argument("--connect", metavar="URL", help="also stream to a running Rerun viewer")
@@ -123,5 +128,6 @@ def run(args) -> int:
             camera_file=args.camera_file,
             verify_steps=args.verify_steps,
             auto_replan=args.auto_replan,
+            interchangeable=args.interchangeable,
         )
     )

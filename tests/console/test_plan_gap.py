@@ -4,14 +4,18 @@ offer to treat look-alike duplicates as interchangeable (recorded in the session
 from __future__ import annotations
 
 import asyncio
+import io
 import json
 
 import pytest
 
 from dbrp_console.app import ConsoleApp
+from dbrp_console.headless import RunOptions, run_headless
 from dbrp_console.planner import duplicates_line, gap_line
 from dbrp_console.session import ConnectConfig, Session, SessionError
 from planning.bound import Bound
+from planning.plan import load_plan
+from planning.scene_io import load_scene
 from planning.validate import replay
 from tests.console.conftest import DEMO
 from tests.console.fakes import FakeDriver
@@ -118,3 +122,21 @@ async def _screen(tmp_path, apples, budget_planner):
         b = session.planner.known_bound(session.state.scene)
         assert pct == pytest.approx((cost - b.value) / b.value * 100, abs=0.06)
     session.close()
+
+
+def test_headless_run_with_interchangeable_duplicates(tmp_path, apples):
+    out = io.StringIO()
+    opts = RunOptions(
+        driver="serial",
+        port="fake",
+        scene=str(apples),
+        session_dir=str(tmp_path / "run"),
+        budget=200,
+        interchangeable=True,
+    )
+    assert run_headless(opts, out, driver=FakeDriver()) == 0, out.getvalue()
+    text = out.getvalue()
+    assert "interchangeable: apple-1 / apple-2" in text and "goal: reached" in text
+    scene = load_scene(tmp_path / "run" / "segment-0.scene.json")
+    plan = load_plan(tmp_path / "run" / "segment-0.plan.json", scene)
+    assert replay(scene, plan.actions).assignment["apple-1"] == "apple-2"
