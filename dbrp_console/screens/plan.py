@@ -216,6 +216,7 @@ class PlanScreen(StageScreen):
             self.shown = event.row_key.value
             self.show_plan()
             self.show_other()
+            self.show_gap()
 
     # ------------------------------------------------------------------ side by side
 
