@@ -209,6 +209,10 @@ whole budget is cheaper per plan but gains less (-3.8 % against -4.2 % on n = 6)
 gain nothing over two. A one-off check ranking by the lower bound of each assignment
 instead of the greedy cost (first 15 scenes of n = 6, one assignment planned) changed
 the summed cost from 97.95 to 97.89: no better, so the greedy ranking stays.
+Always planning the identity as the second assignment (when the ranking leaves it out)
+was also tried once (same scenes, budget and seed): mean 6.414 instead of 6.406 on n = 6
+(dearer scenes 1 instead of 2) and 5.810 instead of 5.800 on the kitchen scenes (0
+instead of 1); a little safer, a little dearer on average, so not the default.
 """
 
 
