@@ -17,7 +17,6 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from planning.catalogue import Catalogue
 from planning.greedy import greedy_complete
@@ -67,6 +66,8 @@ def relabel_problem(p: Problem, sigma: Assignment) -> Problem:
 def hungarian(p: Problem) -> Assignment:
     """Per group, the assignment of objects to slots that minimises the summed distance
     from each object's start cell to its slot's final cell (as written)."""
+    from scipy.optimize import linear_sum_assignment  # only here: import planning stays light
+
     scene = p.scene
     idx = {oid: i for i, oid in enumerate(scene.ids)}
     sigma = identity(scene)

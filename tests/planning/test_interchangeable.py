@@ -266,3 +266,18 @@ def test_goal_positions_of_a_relabelled_stack_follow_their_base():
 def test_already_there_under_another_assignment_is_an_empty_plan():
     res = plan(scene_of("swap"), budget=20, seed=0, time_limit=60)
     assert res.plan.actions == [] and "apple-1 in apple-2's place" in res.message
+
+
+def test_benchmark_table_counts_cheaper_same_and_dearer():
+    """The report's arithmetic (tools/interchangeable_bench.py), on made-up rows."""
+    from tools.interchangeable_bench import Row, Setting, table
+
+    rows = [
+        Row("a", 6, 2, 10.0, {2: 9.0}, (1.0, {2: 2.0}), (8.0, 7.0)),
+        Row("b", 6, 2, 10.0, {2: 10.0}, (1.0, {2: 2.0}), (8.0, 8.0)),
+        Row("c", 6, 2, 10.0, {2: 10.5}, (1.0, {2: 2.0}), (8.0, 8.0)),
+    ]
+    lines, dearer = table("t", Setting("t", 50, True, True), rows)
+    assert "| 10.000 | **9.833** | -1.7% | -10.0% | 1 / 1 / 1 | 1.0 / 2.0 |" in lines[0]
+    assert "| 8.000 | **7.667** | -4.2% |" in lines[1]
+    assert dearer == ["t: c 10.000 -> 10.500"]
