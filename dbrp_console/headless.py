@@ -42,6 +42,7 @@ class RunOptions:
     auto_replan: int = 0  # replans from the seen table allowed without asking
     viewer_port: int | None = None  # spawn (or use) the local Rerun viewer on this port
     camera: str | None = None  # OpenCV device index, stream URL or video file
+    interchangeable: bool = False  # look-alike duplicates may fill each other's goals
 
     def plan_settings(self) -> PlanSettings:
         return PlanSettings(self.planner, self.time_limit, self.seed, self.budget)
@@ -156,6 +157,12 @@ def _run(
         return EXIT_FAILED
     session.decide("scene confirmed without review (--yes)")
     session.confirm_scene()
+    if opts.interchangeable:
+        try:
+            groups = session.set_interchangeable(True)
+            print("interchangeable: " + "; ".join(" / ".join(g) for g in groups), file=out)
+        except SessionError as exc:  # no duplicates: plan the goals as they are
+            print(f"interchangeable: none ({exc})", file=out)
     result = session.plan()
     if result.plan is None:
         _err(f"no plan from {opts.planner}: {result.message}")

@@ -97,6 +97,9 @@ precedence it keeps only that two objects in each other's ``pred`` cannot both b
 D. So its optimum (and the MILP solver's dual bound, with a time limit) is below
 the DP's.
 
+**Interchangeable groups**: :mod:`planning.bound_groups` takes the least bound over
+the assignments.
+
 The test suite checks ``bound <= optimum`` against exhaustive search on tiny
 scenes in both metrics (stacking that beats every flat plan, start and goal
 stacks) and ``bound >= h(s0)``.
@@ -130,8 +133,9 @@ class Bound:
     """A lower bound on the optimal cost, and how it was found."""
 
     value: float
-    method: str  # "dp" | "assignment" | "heuristic" | "goal"
-    heuristic: float  # h(s0), never above ``value``
+    method: str  # "dp" | "assignment" | "heuristic" | "goal" | "count"
+    heuristic: float  # h(s0), never above ``value`` (with groups: of the best assignment)
+    assignments: int = 1  # with interchangeable groups: how many assignments were bounded
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,8 @@ from dbrp_console.session import ConnectConfig, Session, SessionError
 from tests.console.conftest import BUDGET, DEMO, SETTINGS
 from tests.console.fakes import FakeDriver
 
+pytestmark = pytest.mark.xdist_group("rerun-viewer")  # one viewer process at a time
+
 RERUN = Path(rerun_cli.__file__).parent / "rerun"
 WAIT = 30.0  # s for the server's client to hand over what it received (I/O, not planning)
 SEEN = {"/camera/target/image", "/camera/target/detections", "/plan/path", "/events/step"}
@@ -49,7 +51,10 @@ def _received(url: str, out: Path, want: set[str], steps: int) -> tuple[dict, li
     console's store in OUT holds every entity in ``want`` and ``steps`` step reports.
     Returns ({entity: rows}, the step and decision texts) and fails when it never does."""
     proc = subprocess.Popen(
-        [str(RERUN), url, "--save", str(out)],
+        # its own free port: the viewer binary also listens for SDKs (default 9876), and
+        # two viewers of parallel tests must not collide there
+        [str(RERUN), url, "--save", str(out), "--port", str(_free_port())],
+        stdin=subprocess.DEVNULL,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
