@@ -30,7 +30,13 @@ def fit_fusion(perceiver: Perceiver, ds: Dataset, limit: int | None = None) -> d
     """Per-class point weights (0..1) and the errors before and after, from ``ds``."""
     side = dict(perceiver.p.sidecar)
     side["position_fusion"] = {"weights": {c: 1.0 for c in perceiver.p.classes}}
-    point_only = Perceiver(replace(perceiver.p, sidecar=side), perceiver.cat, perceiver.settings)
+    # the raw point readings: no blend and no outline (vision.refine places containers
+    # after the blend, so the blend is fitted without it)
+    point_only = Perceiver(
+        replace(perceiver.p, sidecar=side),
+        perceiver.cat,
+        replace(perceiver.settings, refine=False),
+    )
     readings: dict[str, list[tuple[np.ndarray, np.ndarray, np.ndarray]]] = defaultdict(list)
     n = len(ds) if limit is None else min(limit, len(ds))
     for k in range(n):

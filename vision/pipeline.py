@@ -27,6 +27,7 @@ from vision.geometry import (
 )
 from vision.perceived import ObjectView, PerceivedObject, PerceivedScene
 from vision.preprocess import prepare
+from vision.refine import EdgeImage, outline_shape, refine_position
 from vision.relation import boxes_overlap, crop_pair, relation_probabilities
 from vision.rules import Stacking, enforce
 from vision.weights import Perception, load_weights
@@ -43,6 +44,7 @@ class Settings:
     candidate: float = 0.08
     keep: float = 0.3
     flip: bool = True  # also run the mirrored image and average (test-time augmentation)
+    refine: bool = True  # table-level containers placed by their outline (vision.refine)
 
 
 class Perceiver:
@@ -142,6 +144,43 @@ class Perceiver:
         table = {pair: probs[k] for k, pair in enumerate(pairs)}
         return enforce(classes, table, self.cat), table
 
+    def positions(
+        self,
+        image: np.ndarray,
+        camera: PinholeCamera,
+        dets: list[Detection],
+        classes: list[str],
+        on: list[int | None],
+        sizes: list[tuple[float, float]] | None = None,
+    ) -> tuple[np.ndarray, list[float], list[tuple[float, float]]]:
+        """Table positions ``(N, 2)``, top heights and footprints of one image's objects:
+        the centre point at the object's own height and the full box's fit, blended by
+        the weights' per-class ``position_fusion``; then a table-level box, basket, pot
+        or bowl is placed by its outline (:mod:`vision.refine`). ``sizes`` (the turned
+        footprints) are read from this image's boxes unless given."""
+        bottoms, tops = heights(classes, on, self.cat)
+        pts = np.array([x.point for x in dets]).reshape(-1, 2)
+        xy = table_positions(camera, pts, tops)
+        if sizes is None:
+            sizes = [
+                footprint_on_table(camera, x.box_full, tops[i], self.cat.get(classes[i]).footprint)
+                for i, x in enumerate(dets)
+            ]
+        fusion = self.p.sidecar.get("position_fusion", {}).get("weights", {})
+        edges: EdgeImage | None = None
+        for i, x in enumerate(dets):
+            w = float(fusion.get(classes[i], DEFAULT_POINT_WEIGHT))
+            if w < 1.0:
+                bxy = position_from_box(camera, x.box_full, sizes[i], bottoms[i], tops[i], xy[i])
+                xy[i] = w * xy[i] + (1 - w) * bxy
+            shape = outline_shape(self.cat.get(classes[i]))
+            if self.settings.refine and shape is not None and on[i] is None:
+                edges = edges or EdgeImage.of(image)
+                r = refine_position(edges, camera, shape, xy[i], sizes[i], bottoms[i], tops[i])
+                if r.accepted:
+                    xy[i] = r.xy
+        return xy, tops, sizes
+
     def _as_voted(self, d: Detection, cls: str, groups: list[str]) -> Detection:
         """A detection whose group the vote overruled, re-read from the voted group's map."""
         g = self.cat.get(cls).group
@@ -175,23 +214,10 @@ class Perceiver:
         stackings = [self.relations(img, d, classes)[0] for img, d in zip(images, per_view)]
         t3 = time.perf_counter()
         views: list[list[ObjectView]] = []
-        sizes: list[tuple[float, float]] = []
-        fusion = self.p.sidecar.get("position_fusion", {}).get("weights", {})
-        for k, (cam, d, st) in enumerate(zip(cameras, per_view, stackings)):
+        sizes: list[tuple[float, float]] = []  # read in the initial image, kept for both
+        for img, cam, d, st in zip(images, cameras, per_view, stackings):
             on = list(st.on)
-            bottoms, tops = heights(classes, on, self.cat)
-            pts = np.array([x.point for x in d]).reshape(-1, 2)
-            xy = table_positions(cam, pts, tops)
-            if k == 0:
-                sizes = [
-                    footprint_on_table(cam, x.box_full, tops[i], self.cat.get(classes[i]).footprint)
-                    for i, x in enumerate(d)
-                ]
-            for i, x in enumerate(d):
-                w = float(fusion.get(classes[i], DEFAULT_POINT_WEIGHT))
-                if w < 1.0:
-                    bxy = position_from_box(cam, x.box_full, sizes[i], bottoms[i], tops[i], xy[i])
-                    xy[i] = w * xy[i] + (1 - w) * bxy
+            xy, tops, sizes = self.positions(img, cam, d, classes, on, sizes or None)
             vs = []
             for i, x in enumerate(d):
                 r = root_of(on, i)

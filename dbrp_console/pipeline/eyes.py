@@ -80,16 +80,9 @@ class VisionEyes:
 
     def view(self, image: np.ndarray, camera: PinholeCamera) -> list[SeenObject]:
         """One image on its own: detections above the Perceiver's keep threshold, their
-        stacking by the relation network with the catalogue's rules, table positions at
-        each object's own height."""
-        from vision.geometry import (
-            footprint_on_table,
-            heights,
-            position_from_box,
-            root_of,
-            table_positions,
-        )
-        from vision.pipeline import DEFAULT_POINT_WEIGHT
+        stacking by the relation network with the catalogue's rules, table positions as
+        ``Perceiver.positions`` reads them for a pair."""
+        from vision.geometry import root_of
 
         per = self.perceiver
         dets = [d for d in per.detect([image])[0] if d.score >= per.settings.keep]
@@ -97,20 +90,8 @@ class VisionEyes:
         ids = class_ids(classes)
         stacking, _ = per.relations(image, dets, classes)
         on = list(stacking.on)
-        bottoms, tops = heights(classes, on, per.cat)
-        pts = np.array([d.point for d in dets], float).reshape(-1, 2)
-        xy = table_positions(camera, pts, tops)
-        sizes = [
-            footprint_on_table(camera, d.box_full, tops[i], per.cat.get(d.cls).footprint)
-            for i, d in enumerate(dets)
-        ]
-        # the weights' own blend of the centre point and the full box, as for a pair
-        fusion = per.p.sidecar.get("position_fusion", {}).get("weights", {})
-        for i, d in enumerate(dets):
-            w = float(fusion.get(classes[i], DEFAULT_POINT_WEIGHT))
-            if w < 1.0:
-                bxy = position_from_box(camera, d.box_full, sizes[i], bottoms[i], tops[i], xy[i])
-                xy[i] = w * xy[i] + (1 - w) * bxy
+        # the same positions as each image of a pair (fused readings, outlines)
+        xy, _, sizes = per.positions(image, camera, dets, classes, on)
         out = []
         for i, d in enumerate(dets):
             r = root_of(on, i)
