@@ -121,8 +121,57 @@ def summary(run: Run) -> dict:
     }
 
 
-def contact_sheet(run: Run, out: Path, width: int = 150) -> Path | None:
-    """One row per failed task: its initial, target and final image, captioned."""
+FONT = cv2.FONT_HERSHEY_SIMPLEX
+TITLE_SCALE = 0.45
+CAPTION_SCALE = 0.42
+CAPTION_LINES = 4  # a longer cause is cut at the last line's end, with an ellipsis
+LINE_PX = 16
+
+
+def _title(img: np.ndarray, text: str) -> None:
+    """White text on a dark band across the top of a tile (readable on any table; an
+    outline drawn under the text blurred into a second, offset title)."""
+    band = img[:20].astype(np.float32)
+    img[:20] = (band * 0.35).astype(np.uint8)
+    cv2.putText(img, text, (5, 14), FONT, TITLE_SCALE, (255, 255, 255), 1, cv2.LINE_AA)
+
+
+def wrap(text: str, width_px: int, scale: float = CAPTION_SCALE) -> list[str]:
+    """``text`` in lines that fit ``width_px`` at ``scale`` (broken at spaces, a word
+    longer than a line broken where it must), at most :data:`CAPTION_LINES`."""
+
+    def fits(s: str) -> bool:
+        return cv2.getTextSize(s, FONT, scale, 1)[0][0] <= width_px
+
+    lines: list[str] = []
+    line = ""
+    for word in text.split():
+        cand = f"{line} {word}" if line else word
+        if fits(cand):
+            line = cand
+            continue
+        if line:
+            lines.append(line)
+        while not fits(word):
+            cut = len(word) - 1
+            while cut > 1 and not fits(word[:cut]):
+                cut -= 1
+            lines.append(word[:cut])
+            word = word[cut:]
+        line = word
+    if line:
+        lines.append(line)
+    if len(lines) > CAPTION_LINES:
+        last = lines[CAPTION_LINES - 1]
+        while last and not fits(last + " ..."):
+            last = last[:-1]
+        lines = lines[: CAPTION_LINES - 1] + [last + " ..."]
+    return lines
+
+
+def contact_sheet(run: Run, out: Path, width: int = 200) -> Path | None:
+    """One row per failed task: its initial, target and final image, titled, and the
+    first cause below them in full (wrapped to the row's width)."""
     failed = [r for r in run.rows if not r.get("solved")]
     if not failed:
         return None
@@ -135,33 +184,15 @@ def contact_sheet(run: Run, out: Path, width: int = 150) -> Path | None:
             if img is None:
                 img = np.full((width, width, 3), 40, np.uint8)
             img = cv2.resize(img, (width, width), interpolation=cv2.INTER_AREA)
-            cv2.putText(
-                img,
-                f"{r['name']} {name}",
-                (6, 18),
-                cv2.FONT_HERSHEY_SIMPLEX,
-                0.5,
-                (255, 255, 255),
-                2,
-                cv2.LINE_AA,
-            )
-            cv2.putText(
-                img,
-                f"{r['name']} {name}",
-                (6, 18),
-                cv2.FONT_HERSHEY_SIMPLEX,
-                0.5,
-                (0, 0, 0),
-                1,
-                cv2.LINE_AA,
-            )
+            _title(img, f"{r['name']} {name}")
             row.append(img)
         cause = r.get("cause") or {}
-        strip = np.full((26, width * 3, 3), 255, np.uint8)
         text = f"{cause.get('stage', '?')}: {cause.get('kind', '?')}: {cause.get('message', '')}"
-        cv2.putText(
-            strip, text[:110], (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (0, 0, 0), 1, cv2.LINE_AA
-        )
+        lines = wrap(text, width * 3 - 12)
+        strip = np.full((8 + LINE_PX * len(lines), width * 3, 3), 255, np.uint8)
+        for k, line in enumerate(lines):
+            y = 4 + LINE_PX * k + 12
+            cv2.putText(strip, line, (6, y), FONT, CAPTION_SCALE, (0, 0, 0), 1, cv2.LINE_AA)
         tiles.append(np.vstack([np.hstack(row), strip]))
     sheet = (np.vstack(tiles) // 8 * 8).astype(np.uint8)  # fewer levels: a smaller PNG
     out.mkdir(parents=True, exist_ok=True)

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 
 from dbrp_console.pipeline.artifacts import task_dir
-from dbrp_console.pipeline.report import write_report
+from dbrp_console.pipeline.report import CAPTION_LINES, FONT, wrap, write_report
 
 
 def _run(folder, closed: bool, rows: list[dict]) -> None:
@@ -67,6 +67,16 @@ def test_report_tables_and_contact_sheet(tmp_path):
     assert "| task-0001 | perception: count | missed mug-1" in text
     sheet = tmp_path / "docs" / "contact-5-both-open-vision.png"
     img = cv2.imread(str(sheet))
-    assert img is not None and img.shape[1] == 3 * 150  # initial, target, final
+    assert img is not None and img.shape[1] == 3 * 200  # initial, target, final
     # executed = planned counts solved tasks without a replan
     assert "| 1/1 |" in text
+
+
+def test_a_long_cause_is_wrapped_to_the_sheet_not_cut_off():
+    text = "perception: count: perceived 6 objects, the table has 5; extra spoon-2 (on bowl-1) " * 2
+    lines = wrap(text, 588)
+    assert 1 < len(lines) <= CAPTION_LINES
+    assert all(cv2.getTextSize(s, FONT, 0.42, 1)[0][0] <= 588 for s in lines)
+    assert " ".join(lines).split() == text.split()  # every word, none lost
+    long = wrap("x" * 400 + " tail " * 200, 588)
+    assert len(long) == CAPTION_LINES and long[-1].endswith("...")
