@@ -99,6 +99,9 @@ def _record(path: Path, row: dict, trace, images: dict) -> None:
             if look["differences"]:
                 rec.set_step(look["step"])
                 rec.event("decision", "closed loop: " + "; ".join(look["differences"]), "WARN")
+            if "confirmed" in look:
+                kept = "; ".join(look["confirmed"]) or "none: the run goes on"
+                rec.event("decision", f"closed loop, second look confirms: {kept}", "WARN")
         if "final" in images:
             rec.jpeg("final", images["final"])
         outcome = "solved" if row.get("solved") else "not solved"

@@ -44,7 +44,9 @@ class Eyes(Protocol):
         camera_target: PinholeCamera,
     ) -> PerceivedScene: ...
 
-    def view(self, image: np.ndarray, camera: PinholeCamera) -> list[SeenObject]: ...
+    def view(
+        self, image: np.ndarray, camera: PinholeCamera, keep: float | None = None
+    ) -> list[SeenObject]: ...
 
 
 def class_ids(classes: list[str]) -> list[str]:
@@ -78,14 +80,18 @@ class VisionEyes:
     def pair(self, initial, target, camera_initial, camera_target) -> PerceivedScene:
         return self.perceiver.perceive(initial, target, camera_initial, camera_target)
 
-    def view(self, image: np.ndarray, camera: PinholeCamera) -> list[SeenObject]:
-        """One image on its own: detections above the Perceiver's keep threshold, their
+    def view(
+        self, image: np.ndarray, camera: PinholeCamera, keep: float | None = None
+    ) -> list[SeenObject]:
+        """One image on its own: detections scoring ``keep`` or more (default: the
+        Perceiver's keep threshold; the closed loop's second look asks for less), their
         stacking by the relation network with the catalogue's rules, table positions as
         ``Perceiver.positions`` reads them for a pair."""
         from vision.geometry import root_of
 
         per = self.perceiver
-        dets = [d for d in per.detect([image])[0] if d.score >= per.settings.keep]
+        keep = per.settings.keep if keep is None else keep
+        dets = [d for d in per.detect([image])[0] if d.score >= keep]
         classes = [d.cls for d in dets]
         ids = class_ids(classes)
         stacking, _ = per.relations(image, dets, classes)

@@ -68,7 +68,7 @@ class OracleEyes:
             )
         return PerceivedScene(objs, {"total": 0.0}, [], (0, 0))
 
-    def view(self, image, camera) -> list[SeenObject]:
+    def view(self, image, camera, keep: float | None = None) -> list[SeenObject]:
         scene = self.sim.scene
         return [
             SeenObject(oid, scene.obj(oid).cls, xy, root_xy, on, size_m(scene, oid), 1.0)

@@ -20,7 +20,7 @@ from dbrp_console.pipeline.classify import Fault, first_cause, perception_faults
 from dbrp_console.pipeline.monitor import executed_cost, step_faults
 from dbrp_console.pipeline.stage import StagedTask, stage_task
 from dbrp_console.pipeline.tasks import TaskSpec, draw_task_scene, task_seed
-from dbrp_console.pipeline.verify import believed_after, compare, seen_table
+from dbrp_console.pipeline.verify import believed_after, compare, confirmed, seen_table
 from drivers.base import DriverError, StepStatus
 from drivers.render import KitchenRenderer, variation
 from drivers.steps import plan_to_steps
@@ -78,6 +78,9 @@ class TaskTrace:
     step_log: list[dict] = field(default_factory=list)
     final: np.ndarray | None = None
     looks: list[dict] = field(default_factory=list)
+
+
+SECOND_LOOK_KEEP = 0.2  # detection score a second look accepts (a pair's keep: 0.3)
 
 
 class _Stop(Exception):
@@ -254,10 +257,19 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
                 continue
             t = time.perf_counter()
             look = sim.shoot(staged.rigs["initial"], staged.rng)
-            seen = eyes.view(look, cam_i)
-            found = compare(seen_table(seen), believed_after(seg.scene, seg.actions, i))
-            trace.looks.append({"step": executed, "differences": [d.message for d in found]})
+            believed = believed_after(seg.scene, seg.actions, i)
+            found = compare(seen_table(eyes.view(look, cam_i)), believed)
+            record = {"step": executed, "differences": [d.message for d in found]}
             diffs = [d for d in found if d.serious]
+            if diffs:
+                # look again, more willing to see what is faint, before calling the table
+                # different: only what both looks find counts
+                again = sim.shoot(staged.rigs["initial"], staged.rng)
+                found2 = compare(seen_table(eyes.view(again, cam_i, SECOND_LOOK_KEEP)), believed)
+                diffs = confirmed(diffs, [d for d in found2 if d.serious])
+                record["second_look"] = [d.message for d in found2]
+                record["confirmed"] = [d.message for d in diffs]
+            trace.looks.append(record)
             if diffs:
                 what = "; ".join(d.message for d in diffs[:4])
                 if replans >= opts.auto_replan:

@@ -48,6 +48,8 @@ class Difference:
     believed: str | None = None
     seen: str | None = None
     serious: bool = True  # False: a class read differently within one stacking group
+    cls: str | None = None  # an unexpected object's class, and where it is seen (m)
+    at: tuple[float, float] | None = None
 
 
 def believed_after(scene: Scene, actions: Iterable[Action], done: int) -> list[TableObject]:
@@ -157,6 +159,8 @@ def compare(
                     f"a {s.cls} is seen at {_at(s.xy)} where nothing should be",
                     None,
                     s.id,
+                    cls=s.cls,
+                    at=s.xy,
                 )
             )
     to_seen = {believed[i].id: perceived[j].id for i, j in pairs}
@@ -181,4 +185,30 @@ def compare(
             out.append(
                 Difference("stacking", f"{b.id}: should stand {where}, is seen {got}", b.id, s.id)
             )
+    return out
+
+
+def confirmed(
+    first: list[Difference], second: list[Difference], radius: float = MATCH_RADIUS
+) -> list[Difference]:
+    """The differences of a first look that a second look finds again: the same kind
+    for the same believed object, or an unexpected object of the same class within
+    ``radius`` of the first. A single view misses a thin fork beside a pot now and then;
+    stopping (or replanning from a reading as unsure) on that alone stops runs whose
+    table is as planned (docs/architecture.md, "Pipeline benchmark")."""
+    again = {(d.kind, d.believed) for d in second if d.kind != "unexpected"}
+    extra = [d for d in second if d.kind == "unexpected"]
+    out = []
+    for d in first:
+        if d.kind != "unexpected":
+            if (d.kind, d.believed) in again:
+                out.append(d)
+        elif any(
+            e.cls == d.cls
+            and d.at is not None
+            and e.at is not None
+            and math.dist(d.at, e.at) <= radius
+            for e in extra
+        ):
+            out.append(d)
     return out

@@ -78,3 +78,22 @@ def test_a_class_read_otherwise_within_its_group_is_not_serious():
     assert [d.serious for d in spoon] == [False]  # fork and spoon: both low-mass
     bowl = compare(seen((3, TableObject("s3", "bowl", (0.30, 0.70), None, (0.15, 0.15)))), BELIEVED)
     assert [(d.kind, d.serious) for d in bowl] == [("class", True)]
+
+
+def test_only_differences_a_second_look_finds_again_are_confirmed():
+    from dbrp_console.pipeline.verify import confirmed
+
+    extra = TableObject("s9", "mug", (0.8, 0.2), None, (0.09, 0.09))
+    first = compare(seen((3, None)) + [extra], BELIEVED)  # fork-2 missed, a mug extra
+    assert sorted(d.kind for d in first) == ["missing", "unexpected"]
+    # the second look sees the fork (a faint one the first dropped) and the mug again
+    moved_mug = TableObject("t9", "mug", (0.82, 0.21), None, (0.09, 0.09))
+    second = compare(seen() + [moved_mug], BELIEVED)
+    assert [d.kind for d in confirmed(first, second)] == ["unexpected"]
+    # a mug seen elsewhere, or an apple where the mug was, does not confirm it
+    far = TableObject("t9", "mug", (0.5, 0.9), None, (0.09, 0.09))
+    assert confirmed(first, compare(seen() + [far], BELIEVED)) == []
+    apple = TableObject("t9", "apple", (0.8, 0.2), None, (0.07, 0.07))
+    assert confirmed(first, compare(seen() + [apple], BELIEVED)) == []
+    # the fork missed twice is confirmed
+    assert [d.believed for d in confirmed(first, compare(seen((3, None)), BELIEVED))] == ["fork-2"]
