@@ -3,7 +3,9 @@ two images (the renderer colours each instance from its class's palette).
 
 The descriptor is the mean colour of the object's own pixels (the inner part of its
 visible box, without the pixels of smaller detections inside it, i.e. what stands on
-it, and without table-coloured pixels) divided by the table's colour, in log units.
+it, without table-coloured pixels and without pixels of the colour just around the
+box, i.e. what it lies on: a thin fork's box is mostly the lid of the box under it)
+divided by the table's colour, in log units.
 Both images of a pair show the same table, so dividing by it cancels most of what the
 light changes between them (gain, tint); what is left is the object's own colour.
 """
@@ -42,6 +44,38 @@ def _region(d: Detection, shrink: float, w: int, h: int) -> tuple[int, int, int,
     return c0, c1, r0, r1
 
 
+RING_PX = 3  # width of the ring around a box whose colour is the object's surround
+# (share of the box cut from each side, leave out what stands on it, leave out the
+# surround's colour): tried in order until enough of the object's own pixels are left
+ATTEMPTS = (
+    (SHRINK, True, True),
+    (0.05, True, True),
+    (SHRINK, True, False),
+    (0.05, True, False),
+    (SHRINK, False, False),
+)
+
+
+def surround_colour(bgr: np.ndarray, box, table: np.ndarray) -> np.ndarray:
+    """The median colour (log ratio to the table) of a thin ring just outside ``box``:
+    what the object stands on or lies in (a box's lid under a fork, a pot's inside
+    around an apple), the table where it stands alone."""
+    h, w = bgr.shape[:2]
+    x0, y0, x1, y1 = (int(round(v)) for v in box)
+    a0, b0 = max(0, x0 - RING_PX), max(0, y0 - RING_PX)
+    a1, b1 = min(w, x1 + RING_PX + 1), min(h, y1 + RING_PX + 1)
+    parts = [
+        bgr[b0 : max(b0, y0), a0:a1],
+        bgr[min(b1, y1 + 1) : b1, a0:a1],
+        bgr[max(b0, y0) : min(b1, y1 + 1), a0 : max(a0, x0)],
+        bgr[max(b0, y0) : min(b1, y1 + 1), min(a1, x1 + 1) : a1],
+    ]
+    px = np.concatenate([p.reshape(-1, 3) for p in parts])
+    if len(px) == 0:
+        return np.zeros(3, np.float32)
+    return np.log((np.median(px, axis=0).astype(np.float32) + 1.0) / table)
+
+
 def descriptors(bgr: np.ndarray, dets: list[Detection]) -> np.ndarray:
     """``(N, 3)`` log colour ratios (object over table, per BGR channel). The inner
     part of the box is tried first; where what stands on the object covers it (a bowl
@@ -53,13 +87,16 @@ def descriptors(bgr: np.ndarray, dets: list[Detection]) -> np.ndarray:
     covers = [o for o in dets if o.score >= OCCLUDER_SCORE]
     for k, d in enumerate(dets):
         area = (d.box_visible[2] - d.box_visible[0]) * (d.box_visible[3] - d.box_visible[1])
+        around = surround_colour(bgr, d.box_visible, table)
         chosen = None
-        for shrink, exclude in ((SHRINK, True), (0.05, True), (SHRINK, False)):
+        for shrink, exclude, surround in ATTEMPTS:
             c0, c1, r0, r1 = _region(d, shrink, w, h)
             if c1 <= c0 or r1 <= r0:
                 continue
             patch = np.log((bgr[r0:r1, c0:c1].astype(np.float32) + 1.0) / table)
             sel = np.abs(patch).max(axis=2) > TABLE_LOG
+            if surround:
+                sel &= np.abs(patch - around).max(axis=2) > TABLE_LOG
             if exclude:
                 for o in covers:
                     if o is d:
