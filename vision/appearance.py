@@ -33,6 +33,7 @@ def table_colour(img: np.ndarray) -> np.ndarray:
     return np.median(border, axis=0)
 
 
+CLIPPED = 250  # a pixel with a channel this bright has lost its hue to the highlight
 OCCLUDER_SCORE = 0.25  # detections this sure hide what lies under their box
 
 
@@ -93,8 +94,11 @@ def descriptors(bgr: np.ndarray, dets: list[Detection]) -> np.ndarray:
             c0, c1, r0, r1 = _region(d, shrink, w, h)
             if c1 <= c0 or r1 <= r0:
                 continue
-            patch = np.log((bgr[r0:r1, c0:c1].astype(np.float32) + 1.0) / table)
+            raw = bgr[r0:r1, c0:c1]
+            patch = np.log((raw.astype(np.float32) + 1.0) / table)
             sel = np.abs(patch).max(axis=2) > TABLE_LOG
+            if surround:  # clipped highlights say nothing of the hue
+                sel &= raw.max(axis=2) < CLIPPED
             if surround:
                 sel &= np.abs(patch - around).max(axis=2) > TABLE_LOG
             if exclude:
