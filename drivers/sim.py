@@ -92,7 +92,7 @@ class SimDriver(Driver):
         p.setGravity(0, 0, -9.81, physicsClientId=self.client)
         p.setTimeStep(time_step, physicsClientId=self.client)
         p.setPhysicsEngineParameter(numSolverIterations=80, physicsClientId=self.client)
-        self.table = build_table(self.client, self.table_size)
+        self._build_table()
         self._gripper = GripperVisual(self.client)
         self.bodies: dict[str, int] = {}
         self._height: dict[str, float] = {}
@@ -109,6 +109,13 @@ class SimDriver(Driver):
         self.layout("start")
 
     # ------------------------------------------------------------------ world
+
+    def _build_table(self) -> None:
+        """Sets ``self.table``, the table body. A subclass may dress it differently (the
+        pipeline benchmark's staged stand-in gives it the renderer's colour and a skirt
+        beyond its edge, so that a view never sees past it)."""
+        self.table = build_table(self.client, self.table_size)
+
     def _move_gripper(self, xyz: Xyz) -> None:
         self._gripper.move(xyz)
 
