@@ -34,6 +34,7 @@ def table_colour(img: np.ndarray) -> np.ndarray:
 
 
 CLIPPED = 250  # a pixel with a channel this bright has lost its hue to the highlight
+CLIPPED_SHARE = 0.5  # clipped pixels are left out only while they are fewer than this
 OCCLUDER_SCORE = 0.25  # detections this sure hide what lies under their box
 
 
@@ -97,8 +98,11 @@ def descriptors(bgr: np.ndarray, dets: list[Detection]) -> np.ndarray:
             raw = bgr[r0:r1, c0:c1]
             patch = np.log((raw.astype(np.float32) + 1.0) / table)
             sel = np.abs(patch).max(axis=2) > TABLE_LOG
-            if surround:  # clipped highlights say nothing of the hue
-                sel &= raw.max(axis=2) < CLIPPED
+            if surround:  # clipped highlights say nothing of the hue; when most of the
+                # object is clipped (a strong light), what is left is no better
+                unclipped = sel & (raw.max(axis=2) < CLIPPED)
+                if unclipped.sum() >= CLIPPED_SHARE * sel.sum():
+                    sel = unclipped
             if surround:
                 sel &= np.abs(patch - around).max(axis=2) > TABLE_LOG
             if exclude:
