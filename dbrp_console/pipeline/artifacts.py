@@ -70,7 +70,7 @@ def _record(path: Path, row: dict, trace, images: dict) -> None:
             if name != "final":
                 rec.jpeg(name, img)
         ps = trace.perceived
-        if ps is not None and getattr(ps, "objects", None):
+        if ps is not None and ps.objects:
             for which in ("initial", "target"):
                 boxes, labels = [], []
                 for o in ps.objects:

@@ -159,7 +159,7 @@ def run_pipeline(
         make_eyes(opts.perception, weights)  # a bad weights file fails here, not per task
         identity = weights_identity(opts.perception, weights)
     else:
-        identity = {"perception": opts.perception, "eyes": getattr(eyes, "source", "?")}
+        identity = {"perception": opts.perception, "eyes": eyes.source}
     open_run(out, opts, tasks, identity)
     rows_path = out / ROWS_FILE
     done = {r["index"] for r in load_rows(rows_path) if "index" in r}

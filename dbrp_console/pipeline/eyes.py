@@ -9,13 +9,17 @@ each image of a pair is, without the consensus across two images.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from planning.camera import PinholeCamera
 from vision.perceived import PerceivedScene
+
+if TYPE_CHECKING:
+    from dbrp_console.pipeline.stage import StagedTask
 
 
 @dataclass(frozen=True)
@@ -33,9 +37,19 @@ class SeenObject:
     score: float
 
 
-class Eyes(Protocol):
-    """What the runner needs from perception."""
+class Eyes(ABC):
+    """What the runner needs from perception: an image pair read (:meth:`pair`) and one
+    image read on its own (:meth:`view`, the closed loop's look). ``source`` names the
+    perception in a run's identity (``run.json``)."""
 
+    source: str = "?"
+
+    def bind(self, staged: StagedTask) -> None:
+        """Hear of each task before its images are read. Default: nothing (perception
+        reads the images alone); the named oracle keeps the staged table to read."""
+        return None
+
+    @abstractmethod
     def pair(
         self,
         initial: np.ndarray,
@@ -44,6 +58,7 @@ class Eyes(Protocol):
         camera_target: PinholeCamera,
     ) -> PerceivedScene: ...
 
+    @abstractmethod
     def view(
         self, image: np.ndarray, camera: PinholeCamera, keep: float | None = None
     ) -> list[SeenObject]: ...
@@ -59,7 +74,7 @@ def class_ids(classes: list[str]) -> list[str]:
     return out
 
 
-class VisionEyes:
+class VisionEyes(Eyes):
     """The trained networks (``vision.pipeline.Perceiver``) behind the :class:`Eyes` calls."""
 
     def __init__(self, perceiver) -> None:
@@ -74,7 +89,7 @@ class VisionEyes:
 
     @property
     def source(self) -> str:
-        path = getattr(self.perceiver.p, "path", None)
+        path = self.perceiver.p.path
         return str(path) if path else "?"
 
     def pair(self, initial, target, camera_initial, camera_target) -> PerceivedScene:

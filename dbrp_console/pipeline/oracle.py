@@ -8,7 +8,7 @@ images.
 
 from __future__ import annotations
 
-from dbrp_console.pipeline.eyes import SeenObject
+from dbrp_console.pipeline.eyes import Eyes, SeenObject
 from drivers.heights import size_m
 from planning.scene import resolve_positions
 from vision.perceived import ObjectView, PerceivedObject, PerceivedScene
@@ -16,7 +16,7 @@ from vision.perceived import ObjectView, PerceivedObject, PerceivedScene
 SOURCE = "oracle (the stand-in's ground truth, not perception)"
 
 
-class OracleEyes:
+class OracleEyes(Eyes):
     """Reads the bound stand-in's table (initial / current) and the true goal (target)."""
 
     source = SOURCE

@@ -28,6 +28,7 @@ from planning.api import plan as run_planner
 from planning.plan import Action
 from planning.scene import Scene, SceneError
 from planning.validate import PlanError
+from vision.perceived import PerceivedScene
 
 
 @dataclass(frozen=True)
@@ -72,7 +73,7 @@ class TaskTrace:
     """Everything a task produced, for the files, the recording and the contact sheet."""
 
     staged: StagedTask | None = None
-    perceived: object = None  # vision.perceived.PerceivedScene
+    perceived: PerceivedScene | None = None
     perceived_scene: Scene | None = None
     segments: list[Segment] = field(default_factory=list)
     step_log: list[dict] = field(default_factory=list)
@@ -184,8 +185,7 @@ def run_task(
 def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> dict:
     truth, sim = staged.scene, staged.sim
     cam_i, cam_t = staged.rigs["initial"].camera, staged.rigs["target"].camera
-    if hasattr(eyes, "bind"):
-        eyes.bind(staged)
+    eyes.bind(staged)
     t = time.perf_counter()
     perceived = eyes.pair(staged.images["initial"], staged.images["target"], cam_i, cam_t)
     pscene = _to_scene(perceived, truth, spec.name + "-perceived")
