@@ -24,26 +24,35 @@ COMMAND_MODULES = [
     "calibrate_cmd",
 ]
 
+# the subcommand each module registers: ``dbrp plan ...`` imports plan_cmd alone, so a
+# quick plan does not pay for the robot, viewer and vision imports (about 3 s)
+COMMAND_OF_MODULE = {name: name.removesuffix("_cmd") for name in COMMAND_MODULES}
+
 EXIT_OK = 0
 EXIT_FAILED = 1
 EXIT_BAD_INPUT = 2
 EXIT_NO_PLAN = 3
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The full parser, or (``only``: a subcommand's name) one with that subcommand alone;
+    an unknown ``only`` gives the full parser, so argparse's own message lists them all."""
+    modules = [m for m in COMMAND_MODULES if COMMAND_OF_MODULE[m] == only] or COMMAND_MODULES
     parser = argparse.ArgumentParser(
         prog="dbrp", description="Tabletop rearrangement with dynamic buffers"
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    for name in COMMAND_MODULES:
+    for name in modules:
         importlib.import_module(f"dbrp_console.commands.{name}").register(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args_in = sys.argv[1:] if argv is None else argv
+    first = args_in[0] if args_in and not args_in[0].startswith("-") else None
+    parser = build_parser(only=first)
+    args = parser.parse_args(args_in)
     try:
         return int(args.handler(args) or 0)
     except KeyboardInterrupt:

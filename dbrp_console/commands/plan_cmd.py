@@ -5,14 +5,15 @@ from __future__ import annotations
 import contextlib
 import json
 import sys
-
-from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from typing import TYPE_CHECKING
 
 from dbrp_console.commands.common import InputError, add_catalogue_arg, fail, load_inputs
 from planning import DEFAULT_PLANNER, PLANNERS, PlannerError, plan, save_plan
 from planning.plan import plan_to_dict
 from planning.validate import replay
+
+if TYPE_CHECKING:
+    from rich.progress import Progress
 
 EXIT_NO_PLAN = 3
 
@@ -110,7 +111,11 @@ def run(args) -> int:
 
 def _planning_bar() -> Progress:
     """Time used against the limit, expansions and the incumbent's cost, on stderr
-    (``rich.progress``; shown only on a terminal)."""
+    (``rich.progress``; shown only on a terminal, and imported only then: a piped
+    ``dbrp plan`` prints its plan sooner)."""
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
     return Progress(
         TextColumn("  planning"),
         BarColumn(bar_width=24),
