@@ -78,8 +78,17 @@ class RingMetric(Metric):
         return pos
 
     def d(self, a, b) -> float:
-        diff = abs(self.index(a) - self.index(b)) % self.P
-        return min(diff, self.P - diff)
+        # the hottest call of the mobile planner: the cached indices read inline
+        cache = self._cache
+        ia = cache.get(a)
+        if ia is None:
+            ia = self.index(a)
+        ib = cache.get(b)
+        if ib is None:
+            ib = self.index(b)
+        P = self.P
+        diff = abs(ia - ib) % P
+        return diff if diff <= P - diff else P - diff
 
     def d_many(self, a, pts: np.ndarray) -> np.ndarray:
         ia = self.index((int(a[0]), int(a[1])))

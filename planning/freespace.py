@@ -54,7 +54,9 @@ def fits_among(grid: tuple[int, int], pos, below, ext, i: int, centre) -> bool:
     overlapping no other table-level stack. The same answer as :func:`is_free` on
     ``occupancy(..., exclude=i)``, by rectangle tests instead of a grid: one placement
     query costs O(n), not O(H W)."""
-    sx, sy = int(ext[i][0]), int(ext[i][1])
+    if isinstance(ext, np.ndarray):
+        ext = ext.tolist()  # one conversion beats two numpy scalar reads per object
+    sx, sy = ext[i]
     x0, y0 = centre[0] - sx // 2, centre[1] - sy // 2
     if x0 < 0 or y0 < 0 or x0 + sx > grid[0] or y0 + sy > grid[1]:
         return False
@@ -62,7 +64,7 @@ def fits_among(grid: tuple[int, int], pos, below, ext, i: int, centre) -> bool:
     for k, (q, b) in enumerate(zip(pos, below)):
         if b != -1 or k == i:
             continue
-        kx, ky = int(ext[k][0]), int(ext[k][1])
+        kx, ky = ext[k]
         kx0, ky0 = q[0] - kx // 2, q[1] - ky // 2
         if kx0 < x1 and x0 < kx0 + kx and ky0 < y1 and y0 < ky0 + ky:
             return False

@@ -41,6 +41,11 @@ class Problem:
     def mode(self) -> str:
         return self.scene.mode
 
+    def __post_init__(self) -> None:
+        # ``p.d`` runs on every transition: bind the metric's own method once, instead of
+        # a call through this class per distance
+        object.__setattr__(self, "d", self.metric.d)
+
     def d(self, a: tuple[int, int], b: tuple[int, int]) -> float:
         return self.metric.d(a, b)
 

@@ -41,10 +41,10 @@ def place_of(states: list[State], acts: list[Act], k: int) -> tuple[int, int]:
 
 
 def legal(p: Problem, s: State, a: Act) -> bool:
-    above = s.above()
     if a.kind == "stack":
-        return a.on is not None and may_stack(p, s, a.obj, a.on, above)
-    if not may_pick(p, s, a.obj, above) or a.to is None:
+        return a.on is not None and may_stack(p, s, a.obj, a.on, s.above())
+    # dynamic stacking may pick anything: no need for the ``above`` list then
+    if a.to is None or (p.stacking != "ds" and not may_pick(p, s, a.obj, s.above())):
         return False
     return fits_among(p.grid, s.pos, s.below, extents_of(p, s), a.obj, a.to)
 

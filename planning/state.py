@@ -62,15 +62,27 @@ def remaining(p: Problem, s: State) -> list[int]:
 
 
 def is_goal(p: Problem, s: State) -> bool:
-    return all(at_goal(p, s, i) for i in range(p.n))
+    """Every object at its goal (:func:`at_goal` for all, in one pass: a table goal has a
+    cell and ``goal_below == -1``, a stacked goal no cell)."""
+    if s.below != p.goal_below:
+        return False
+    pos = s.pos
+    for i, g in enumerate(p.goal_pos):  # noqa: SIM110 (a generator is slower here)
+        if g is not None and pos[i] != g:
+            return False
+    return True
 
 
 def carried_by(s: State, i: int) -> list[int]:
-    """``i`` and everything stacked above it, bottom first."""
-    above = s.above()
+    """``i`` and everything stacked above it, bottom first. The object on ``k`` is the
+    one whose ``below`` is ``k`` (at most one), found by the tuple's own C search: this
+    runs on every transition, and building the whole ``above`` list cost more."""
+    below = s.below
     out = [i]
-    while above[out[-1]] != -1:
-        out.append(above[out[-1]])
+    k = i
+    while k in below:
+        k = below.index(k)
+        out.append(k)
     return out
 
 
@@ -159,11 +171,11 @@ def apply(p: Problem, s: State, a: Act) -> tuple[State, float]:
         place = s.pos[a.on]
         below = list(s.below)
         below[a.obj] = a.on
-    moved = carried_by(s, a.obj)
     pos = list(s.pos)
-    for k in moved:
+    for k in carried_by(s, a.obj):
         pos[k] = place
-    cost = p.nu * (p.d(s.arm, pick) + p.d(pick, place)) + p.c_pp
+    d = p.d
+    cost = p.nu * (d(s.arm, pick) + d(pick, place)) + p.c_pp
     return State(pos=tuple(pos), below=tuple(below), arm=place), cost
 
 
