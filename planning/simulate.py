@@ -90,11 +90,39 @@ def suffix_cost(
     not below ``bound``."""
     head = sum(trace.costs[:frm])
     s = trace.states[frm]
-    c = head
-    for a in acts[frm:]:  # cost only: transitions without the occupancy checks
-        s, step = apply(p, s, a)
-        c += step
-    if c + return_cost(p, s) >= bound:
+    c = _cost_only(p, s, acts, frm, head)
+    if c is None or c >= bound:
         return None
     tail = simulate(p, acts[frm:], trace.states[frm])
     return None if tail is None else head + tail.total
+
+
+def _cost_only(p: Problem, s: State, acts: list[Act], frm: int, head: float) -> float | None:
+    """``head`` plus the cost of ``acts[frm:]`` from ``s`` and the return home, without
+    the legality tests and without building states: the same sums in the same order as
+    :func:`planning.state.apply`, on mutable lists (the pre-check that refinement runs on
+    thousands of candidates, most of them costlier). ``None`` when an action would put
+    a stack on itself (only an illegal plan does that; its replay would never end)."""
+    pos, below, arm = list(s.pos), list(s.below), s.arm
+    d, nu, c_pp, n = p.d, p.nu, p.c_pp, p.n
+    c = head
+    for a in acts[frm:]:
+        i = a.obj
+        pick = pos[i]
+        on = -1 if a.kind == "move" or a.on is None else a.on
+        to = a.to if on == -1 else pos[on]
+        if to is None:
+            return None  # a move without its cell: not a plan
+        place = to
+        k, moved = i, [i]
+        while k in below:
+            k = below.index(k)
+            moved.append(k)
+            if len(moved) > n:
+                return None
+        below[i] = on
+        for k in moved:
+            pos[k] = place
+        c += nu * (d(arm, pick) + d(pick, place)) + c_pp
+        arm = place
+    return c + p.nu * d(arm, p.home)
