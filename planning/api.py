@@ -116,7 +116,7 @@ def plan(
             history.append((first_t, simulate_valid(p, acts).total))
     else:
         cfg.n_buf, cfg.budget = buffers, budget
-        sr = astar(p, rng, time_limit * search_share, cfg, on_progress, should_stop)
+        sr = astar(p, rng, time_limit * search_share, cfg, on_progress, should_stop, time_limit)
         acts, expansions = sr.actions, sr.expansions
         first_t, final_t, history = (
             sr.first_solution_seconds,

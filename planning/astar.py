@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from planning.carry import improve_by_carrying
+from planning.dense import park_search
 from planning.expansion import FreeSpace, expand
 from planning.greedy import greedy_complete
 from planning.heuristic import Heuristic
@@ -87,6 +88,8 @@ class SearchConfig:
         0.1  # candidates up to this much costlier than the incumbent get refined too
     )
     progress_every: float = 0.25
+    park_expansions: int = 200  # parking search (planning.dense) while there is no plan (0: off)
+    park_share: float = 1.0  # of the remaining search time, at most, for one parking search
     attempt_share: float = 0.15  # most of the wall time goal attempts may take once a plan exists
     lns_share: float = 0.7  # most of the wall time incumbent improvement may take
     refine_share: float = (
@@ -103,10 +106,14 @@ def astar(
     config: SearchConfig | None = None,
     on_progress: Callable[[Progress], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
+    no_plan_limit: float | None = None,
 ) -> SearchResult:
+    """``time_limit`` bounds the search; while it has no plan at all it may go on up to
+    ``no_plan_limit`` (the caller's refinement share: nothing to refine without a plan)."""
     cfg = config or SearchConfig()
     t0 = time.perf_counter()
     deadline = t0 + time_limit
+    no_plan_deadline = t0 + max(time_limit, no_plan_limit or 0.0)
     h = Heuristic(p)
     start = initial_state(p)
     counter = itertools.count()
@@ -178,7 +185,9 @@ def astar(
 
     while open_heap:
         now = time.perf_counter()
-        if now > deadline or (cfg.budget is not None and expansions >= cfg.budget):
+        if now > (deadline if inc_cost is not None else no_plan_deadline) or (
+            cfg.budget is not None and expansions >= cfg.budget
+        ):
             break
         if should_stop is not None and should_stop():
             break
@@ -213,7 +222,17 @@ def astar(
         ):
             ta = time.perf_counter()
             _goal_attempt(
-                p, node, rng, cfg, deadline, offer, open_heap, best_g, h, counter, inc_cost
+                p,
+                node,
+                rng,
+                cfg,
+                deadline if inc_cost is not None else no_plan_deadline,
+                offer,
+                open_heap,
+                best_g,
+                h,
+                counter,
+                inc_cost,
             )
             attempt_time += time.perf_counter() - ta
         lns_due = not timed or lns_time <= cfg.lns_share * (now - t0)
@@ -288,6 +307,17 @@ def _goal_attempt(
     tails: list[list[Act]] = []
     for k in range(cfg.greedy_tries):
         tail = greedy_complete(p, s, rng, noise=0.0 if k == 0 else cfg.greedy_noise)
+        if tail is not None:
+            tails.append(tail)
+        elif inc_cost is None and cfg.park_expansions:
+            break  # no plan yet: the parking search below is the better second try
+    if not tails and inc_cost is None and cfg.park_expansions:
+        # no plan yet and the greedy is stuck: a dense scene, most likely; the parking
+        # search (planning.dense) finds a first plan there in tens of milliseconds
+        now = time.perf_counter()
+        timed = cfg.budget is None  # under a budget: the node cap alone, repeatable
+        park_end = now + cfg.park_share * max(0.0, deadline - now) if timed else None
+        tail = park_search(p, s, max_expansions=cfg.park_expansions, deadline=park_end)
         if tail is not None:
             tails.append(tail)
     if not tails:
