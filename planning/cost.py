@@ -55,6 +55,7 @@ class RingMetric(Metric):
     def __post_init__(self) -> None:
         self.P = 2 * (self.H - 1) + 2 * (self.W - 1)
         self._cache: dict[tuple[int, int], float] = {}
+        self._table: np.ndarray | None = None
 
     def edge(self, x: int, y: int) -> int:
         """Nearest edge: 0 is ``x = 0``, 1 ``y = W-1``, 2 ``x = H-1``, 3 ``y = 0`` (ties in
@@ -97,6 +98,20 @@ class RingMetric(Metric):
         return np.minimum(diff, self.P - diff)
 
     def index_many(self, pts: np.ndarray) -> np.ndarray:
+        """Ring positions of an ``(m, 2)`` array of cells: a lookup in the table of every
+        cell's position, computed once per metric (the planners ask this for every free
+        cell of a state, many times per plan)."""
+        table = self._table
+        if table is None:
+            xs, ys = np.meshgrid(np.arange(self.H), np.arange(self.W), indexing="ij")
+            table = self._positions(np.stack([xs.ravel(), ys.ravel()], axis=1))
+            table = self._table = table.reshape(self.H, self.W)
+        pts = np.asarray(pts)
+        if pts.size and (pts.min() < 0 or pts[:, 0].max() >= self.H or pts[:, 1].max() >= self.W):
+            return self._positions(pts)  # off the table: the formula, never a wrapped index
+        return table[pts[:, 0], pts[:, 1]]
+
+    def _positions(self, pts: np.ndarray) -> np.ndarray:
         x = pts[:, 0].astype(float)
         y = pts[:, 1].astype(float)
         H, W = self.H, self.W
