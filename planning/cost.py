@@ -44,6 +44,9 @@ class EuclideanMetric(Metric):
         return np.hypot(diff[:, 0], diff[:, 1])
 
 
+_RING_TABLES: dict[tuple[type, int, int], np.ndarray] = {}
+
+
 @dataclass
 class RingMetric(Metric):
     """Mobile-base travel along the table's perimeter ring."""
@@ -103,9 +106,14 @@ class RingMetric(Metric):
         cell of a state, many times per plan)."""
         table = self._table
         if table is None:
-            xs, ys = np.meshgrid(np.arange(self.H), np.arange(self.W), indexing="ij")
-            table = self._positions(np.stack([xs.ravel(), ys.ravel()], axis=1))
-            table = self._table = table.reshape(self.H, self.W)
+            key = (type(self), self.H, self.W)
+            table = _RING_TABLES.get(key)
+            if table is None:  # once per table size and numbering in a process
+                xs, ys = np.meshgrid(np.arange(self.H), np.arange(self.W), indexing="ij")
+                table = self._positions(np.stack([xs.ravel(), ys.ravel()], axis=1))
+                table = _RING_TABLES[key] = table.reshape(self.H, self.W)
+                table.flags.writeable = False
+            self._table = table
         pts = np.asarray(pts)
         if pts.size and (pts.min() < 0 or pts[:, 0].max() >= self.H or pts[:, 1].max() >= self.W):
             return self._positions(pts)  # off the table: the formula, never a wrapped index
