@@ -8,6 +8,10 @@ from collections.abc import Callable
 
 import numpy as np
 
+# numpy.random loads on first use (about 40 ms): import it with the planner, so that the
+# first run in a process does not spend a third of a 0.1 s limit importing it
+import numpy.random  # noqa: F401
+
 from planning.astar import SearchConfig, astar
 from planning.catalogue import Catalogue, default_catalogue
 from planning.feasibility import infeasibility_reason
