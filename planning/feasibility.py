@@ -20,6 +20,27 @@ axis at ``m = lo + (H - s)//2`` into two halves, each narrower than ``s``.
 Every object therefore keeps its quadrant forever; if a goal lies in another
 quadrant than the start, the scene has no plan. Five of the paper's forty
 phi = 0.5, n = 4 scenes are of this kind (their ``d = 35`` on a 100 x 100 table).
+
+**The corridor invariant.** Take objects that never stand on another (as above)
+on an ``H x W`` table, with footprints ``a_i x b_i`` (``a`` across the table's
+short axis, of length ``H``; ``b`` along its long axis, of length ``W``), where
+every pair has ``a_i + a_j > H`` and the free length along the table is less than
+every object: ``W - sum(b) < min(b)``.
+
+1. Two disjoint footprints are apart on some axis. Apart across the table would
+   need ``x0_j >= x0_i + a_i`` and ``x0_j + a_j <= H``, so ``a_i + a_j <= H``:
+   impossible. So in every valid arrangement the objects' intervals along the
+   table are pairwise disjoint: the objects stand in a row, in some order.
+2. A move lifts one object ``i``; the others keep their intervals, which leave
+   ``W - sum_{j != i} b_j`` free, split into gaps between neighbours. The gap ``i``
+   came from holds at least ``b_i``, so all the other gaps together hold at most
+   ``W - sum(b) < b_i``. By 1 the placed ``i`` lies inside one gap, hence inside
+   its own: the move keeps the order of the row.
+
+So the order along the table never changes; a goal in another order has no
+plan. The paper's phi = 0.5, 100 x 200, n = 3 scenes 2, 8 and 9 (three 57-cell
+squares; 57 + 57 > 100 and 200 - 171 < 57) are of this kind: every planner of
+the authors failed on them, and so did ours.
 """
 
 from __future__ import annotations
@@ -29,7 +50,45 @@ from planning.problem import Problem
 
 def infeasibility_reason(p: Problem) -> str | None:
     """A proof sketch naming the object, when the scene provably has no plan."""
-    return _quadrant_certificate(p)
+    return _quadrant_certificate(p) or _corridor_certificate(p)
+
+
+def _never_stacked(p: Problem) -> bool:
+    """Every object on the table at start and goal, and no object may stand on another."""
+    if any(b != -1 for b in p.start_below) or any(b != -1 for b in p.goal_below):
+        return False
+    return p.stacking == "ns" or not p.can_stack.any()
+
+
+def _corridor_certificate(p: Problem) -> str | None:
+    if p.n < 2 or not _never_stacked(p):
+        return None
+    H, W = p.grid
+    for across in (0, 1):  # the axis of the table's width: x (rows) or y (columns)
+        along = 1 - across
+        width, length = (H, W) if across == 0 else (W, H)
+        a = [int(sz[across]) for sz in p.sizes]
+        b = [int(sz[along]) for sz in p.sizes]
+        if any(a[i] + a[j] <= width for i in range(p.n) for j in range(i + 1, p.n)):
+            continue
+        if length - sum(b) >= min(b):
+            continue
+
+        def row(cells) -> list[int]:
+            return sorted(range(p.n), key=lambda i: cells[i][along])
+
+        start, goal = row(p.start_pos), row(p.goal_pos)
+        if start != goal:
+            ids = p.scene.ids
+            k = next(i for i in range(p.n) if start[i] != goal[i])
+            return (
+                f"provably infeasible: the objects stand in a row along the {length}-cell "
+                f"axis and can never pass each other (no two fit side by side across the "
+                f"{width} cells, and the free length {length - sum(b)} is shorter than any "
+                f"object), but the goal puts {ids[goal[k]]!r} where {ids[start[k]]!r} is "
+                f"(see planning/feasibility.py)"
+            )
+    return None
 
 
 def _quadrant_certificate(p: Problem) -> str | None:

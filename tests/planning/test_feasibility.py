@@ -61,3 +61,42 @@ def test_paper_dense_scenes():
     # scene 20 needs the knife stacked out of the way first
     r = plan(load_scene(f"{N4}#20"), "strap+ds", time_limit=30, budget=20, seed=0)
     assert r.solved
+
+
+def three_in_a_row(goals):
+    """Three 2 x 2 fruit on a 3 x 7 table: no two fit side by side (2 + 2 > 3) and the
+    free length 7 - 6 = 1 is shorter than any of them."""
+    starts = [(1, 1), (1, 3), (1, 5)]
+    classes = ["apple", "pear", "banana"]
+    objs = [obj(f"o{k}", classes[k], starts[k], goals[k], size=(2, 2)) for k in range(3)]
+    return tiny_scene(objs, grid=(3, 7))
+
+
+def test_corridor_certificate_matches_exhaustive_search():
+    swapped = three_in_a_row([(1, 3), (1, 1), (1, 5)])  # o0 and o1 trade places in the row
+    p = compile_problem(swapped, "ds")
+    reason = infeasibility_reason(p)
+    assert reason is not None and "row" in reason
+    assert not reachable_goal(p)
+    kept = three_in_a_row([(2, 1), (2, 3), (1, 6)])  # every object moves, the order stays
+    p = compile_problem(kept, "ds")
+    assert infeasibility_reason(p) is None
+    assert reachable_goal(p)
+
+
+def test_corridor_certificate_needs_its_conditions():
+    # a wider table: two objects fit side by side, so they can pass each other
+    objs = [
+        obj(f"o{k}", c, s, g, size=(2, 2))
+        for k, (c, s, g) in enumerate(
+            [("apple", (1, 1), (1, 3)), ("pear", (1, 3), (1, 1)), ("banana", (1, 5), (1, 5))]
+        )
+    ]
+    p = compile_problem(tiny_scene(objs, grid=(4, 7)), "ds")
+    assert infeasibility_reason(p) is None
+    assert reachable_goal(p)
+    # a fruit that may stand on a box leaves the row: no certificate
+    scene = three_in_a_row([(1, 3), (1, 1), (1, 5)])
+    objs = list(scene.objects)
+    objs[2] = obj("o2", "box", (1, 5), (1, 5), size=(2, 2))
+    assert infeasibility_reason(compile_problem(tiny_scene(objs, grid=(3, 7)), "ds")) is None
