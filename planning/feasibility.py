@@ -60,6 +60,11 @@ def _never_stacked(p: Problem) -> bool:
     return p.stacking == "ns" or not p.can_stack.any()
 
 
+def _row(cells, axis: int) -> list[int]:
+    """Object indices in the order of their centres along ``axis``."""
+    return sorted(range(len(cells)), key=lambda i: cells[i][axis])
+
+
 def _corridor_certificate(p: Problem) -> str | None:
     if p.n < 2 or not _never_stacked(p):
         return None
@@ -73,11 +78,8 @@ def _corridor_certificate(p: Problem) -> str | None:
             continue
         if length - sum(b) >= min(b):
             continue
-
-        def row(cells) -> list[int]:
-            return sorted(range(p.n), key=lambda i: cells[i][along])
-
-        start, goal = row(p.start_pos), row(p.goal_pos)
+        start = _row(p.start_pos, along)
+        goal = _row(p.goal_pos, along)
         if start != goal:
             ids = p.scene.ids
             k = next(i for i in range(p.n) if start[i] != goal[i])
