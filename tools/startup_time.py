@@ -4,6 +4,7 @@ waits for), over repeated fresh processes.
 Usage: ``python -m tools.startup_time [--repeat 10] [--time-limit 0.1] [SCENE]``; prints
 the median, minimum and maximum, and the planner's own seconds for comparison. The clock
 starts just before the process is spawned and stops when its first stdout line arrives.
+Run it from the root of the checkout to measure (that tree is put first on the path).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from pathlib import Path
 
 def first_line_seconds(scene: str, time_limit: float) -> tuple[float, str]:
     """(seconds to the first line of stdout, that line) for one fresh ``dbrp plan``."""
-    root = Path(__file__).resolve().parent.parent
+    root = Path.cwd()  # the checkout under test: run this from its root
     env = dict(os.environ, PYTHONPATH=str(root))
     cmd = [sys.executable, "-m", "dbrp_console.cli", "plan", scene, "--time-limit", str(time_limit)]
     t0 = time.perf_counter()
