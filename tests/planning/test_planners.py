@@ -61,7 +61,7 @@ def test_refinement_never_costlier_or_invalid():
         assert t is not None and t.total <= raw.plan.cost + 1e-12
 
 
-def test_unsolvable_scene_reports_no_plan():
+def test_unsolvable_scene_reports_no_plan(monkeypatch):
     # two boxes must swap on a table with no room for a buffer, and nothing stacks on a box
     objs = [
         obj("box-a", "box", (1, 1), (1, 4), size=(3, 3)),
@@ -69,6 +69,11 @@ def test_unsolvable_scene_reports_no_plan():
     ]
     scene = tiny_scene(objs, grid=(3, 6))
     r = plan(scene, "strap+ds", time_limit=1.0, seed=0)
+    # the corridor certificate (planning/feasibility.py) proves it before any search
+    assert not r.solved and r.plan is None and r.message.startswith("provably infeasible")
+    # without the proof the search itself runs dry and says so
+    monkeypatch.setattr("planning.api.infeasibility_reason", lambda p: None)
+    r = plan(scene, "strap+ds", time_limit=1.0, seed=0, budget=50)
     assert not r.solved and r.plan is None and "no plan" in r.message
 
 
