@@ -38,7 +38,16 @@ def insertion_candidates(
     ``k``, where ``o`` acts again later (so the extra stop is a buffer, left again).
     A generator: a caller with a deadline may stop it between any two plans."""
     states = trace.states
-    free = [FreeSpace(p, s) for s in states]  # masks are computed lazily, per object
+    built: dict[int, FreeSpace] = {}
+
+    def free_at(t: int) -> FreeSpace:
+        """State ``t``'s free space, built on first use (masks lazily, per object): a
+        caller that stops the generator early pays only for the states it reached."""
+        fs = built.get(t)
+        if fs is None:
+            fs = built[t] = FreeSpace(p, states[t])
+        return fs
+
     cells = _cells(p.grid)
     for k in range(len(acts)):
         nxt = acts[k]
@@ -48,9 +57,9 @@ def insertion_candidates(
             i = next((t for t in range(k + 1, len(acts)) if acts[t].obj == o), None)
             if i is None:
                 continue
-            mask = free[k].mask(o).copy()
+            mask = free_at(k).mask(o).copy()
             for t in range(k + 1, i + 1):
-                mask &= free[t].mask(o)
+                mask &= free_at(t).mask(o)
                 if not mask.any():
                     break
             if mask.any():
