@@ -90,7 +90,10 @@ def table(ours, theirs) -> tuple[str, dict]:
         allk = [k for k in theirs if k[0] == round(phi, 2) and k[1] == SETTINGS[si][2]]
         allk = [k for k in allk if k[2] == SETTINGS[si][3]]
         a_full = _ops({k: theirs[k] for k in allk}, phi)
-        lines.append(f"| {label} | " + " | ".join(cells) + f" | {a_full:.2f} |")
+        if not curve and a_full is None:
+            continue  # a setting neither we nor the authors ran
+        full_text = "—" if a_full is None else f"{a_full:.2f}"
+        lines.append(f"| {label} | " + " | ".join(cells) + f" | {full_text} |")
         curves[si] = curve
     return "\n".join(lines), curves
 
