@@ -9,6 +9,10 @@ from dataclasses import replace
 
 import numpy as np
 
+# numpy.random loads on first use (about 40 ms): import it with the planner, so that the
+# first run in a process does not spend a third of a 0.1 s limit importing it
+import numpy.random  # noqa: F401
+
 from planning.astar import SearchConfig, astar
 from planning.catalogue import Catalogue, default_catalogue
 from planning.feasibility import infeasibility_reason
@@ -114,7 +118,7 @@ def _plan_fixed(
             history.append((first_t, simulate_valid(p, acts).total))
     else:
         cfg.n_buf, cfg.budget = buffers, budget
-        sr = astar(p, rng, time_limit * search_share, cfg, on_progress, should_stop)
+        sr = astar(p, rng, time_limit * search_share, cfg, on_progress, should_stop, time_limit)
         acts, expansions = sr.actions, sr.expansions
         first_t, final_t, history = (
             sr.first_solution_seconds,

@@ -44,6 +44,9 @@ class EuclideanMetric(Metric):
         return np.hypot(diff[:, 0], diff[:, 1])
 
 
+_RING_TABLES: dict[tuple[type, int, int], np.ndarray] = {}
+
+
 @dataclass
 class RingMetric(Metric):
     """Mobile-base travel along the table's perimeter ring."""
@@ -55,6 +58,7 @@ class RingMetric(Metric):
     def __post_init__(self) -> None:
         self.P = 2 * (self.H - 1) + 2 * (self.W - 1)
         self._cache: dict[tuple[int, int], float] = {}
+        self._table: np.ndarray | None = None
 
     def edge(self, x: int, y: int) -> int:
         """Nearest edge: 0 is ``x = 0``, 1 ``y = W-1``, 2 ``x = H-1``, 3 ``y = 0`` (ties in
@@ -78,8 +82,17 @@ class RingMetric(Metric):
         return pos
 
     def d(self, a, b) -> float:
-        diff = abs(self.index(a) - self.index(b)) % self.P
-        return min(diff, self.P - diff)
+        # the hottest call of the mobile planner: the cached indices read inline
+        cache = self._cache
+        ia = cache.get(a)
+        if ia is None:
+            ia = self.index(a)
+        ib = cache.get(b)
+        if ib is None:
+            ib = self.index(b)
+        P = self.P
+        diff = abs(ia - ib) % P
+        return diff if diff <= P - diff else P - diff
 
     def d_many(self, a, pts: np.ndarray) -> np.ndarray:
         ia = self.index((int(a[0]), int(a[1])))
@@ -88,6 +101,25 @@ class RingMetric(Metric):
         return np.minimum(diff, self.P - diff)
 
     def index_many(self, pts: np.ndarray) -> np.ndarray:
+        """Ring positions of an ``(m, 2)`` array of cells: a lookup in the table of every
+        cell's position, computed once per metric (the planners ask this for every free
+        cell of a state, many times per plan)."""
+        table = self._table
+        if table is None:
+            key = (type(self), self.H, self.W)
+            table = _RING_TABLES.get(key)
+            if table is None:  # once per table size and numbering in a process
+                xs, ys = np.meshgrid(np.arange(self.H), np.arange(self.W), indexing="ij")
+                table = self._positions(np.stack([xs.ravel(), ys.ravel()], axis=1))
+                table = _RING_TABLES[key] = table.reshape(self.H, self.W)
+                table.flags.writeable = False
+            self._table = table
+        pts = np.asarray(pts)
+        if pts.size and (pts.min() < 0 or pts[:, 0].max() >= self.H or pts[:, 1].max() >= self.W):
+            return self._positions(pts)  # off the table: the formula, never a wrapped index
+        return table[pts[:, 0], pts[:, 1]]
+
+    def _positions(self, pts: np.ndarray) -> np.ndarray:
         x = pts[:, 0].astype(float)
         y = pts[:, 1].astype(float)
         H, W = self.H, self.W
