@@ -5,10 +5,11 @@
 #   bash benchmarks/anytime/campaign.sh sample5 OTHER_RUNS_DIR
 #   bash benchmarks/anytime/campaign.sh sample30 OTHER_RUNS_DIR
 # (the 0.1 s rows apart, so that `dbrp bench report` sees one time limit per folder).
-# The authors' files are given by path; nothing in the product reads them.
+# The authors' files are given by path (PAPER_SCENES: their scenes folder); nothing in the
+# product reads them. PYTHON: the interpreter with the project's dependencies.
 set -euo pipefail
-S=/work/shared/benchmarks/paper/scenes
-DBRP="env PYTHONPATH=$PWD /work/main/.venv/bin/python -m dbrp_console.cli"
+S=${PAPER_SCENES:?set PAPER_SCENES to the paper scenes folder (benchmarks/paper/scenes)}
+DBRP="env PYTHONPATH=$PWD ${PYTHON:-python} -m dbrp_console.cli"
 files() { for n in 4 5 6 7 8; do echo $S/$1/n$n.jsonl; done; }
 ALL="$(files phi_0.2/g100.100) $(files phi_0.2/g101.201) $(files phi_0.5/g100.100)"
 sample() { for f in $ALL; do for k in "$@"; do echo "$f#$k"; done; done; }
