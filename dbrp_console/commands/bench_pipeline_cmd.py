@@ -101,7 +101,7 @@ def _run(args: argparse.Namespace, command: str) -> int:
     from planning.api import PLANNERS
 
     if not args.out:
-        return _err("--out: give the folder for the task rows (e.g. /work/data/pipeline-10)")
+        return _err("--out: give the folder for the task rows (e.g. runs/pipeline-10)")
     if len(args.seed) != 1:
         return _err(f"--seed: give one seed, got {len(args.seed)}")
     if args.planner not in PLANNERS:
