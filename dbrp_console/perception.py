@@ -131,11 +131,12 @@ def look(perceiver: Perceiver, image: np.ndarray, camera: PinholeCamera) -> list
     rules, table positions at each object's own height; a stacked object stands where
     its stack's bottom does."""
     from vision.geometry import footprint_on_table, heights, root_of, table_positions
+    from vision.perceived import class_ids
 
     per = perceiver
     dets = [d for d in per.detect([image])[0] if d.score >= per.settings.keep]
     classes = [d.cls for d in dets]
-    ids = _ids(classes)
+    ids = class_ids(classes)
     stacking, _ = per.relations(image, dets, classes)
     on = list(stacking.on)
     _, tops = heights(classes, on, per.cat)
@@ -156,14 +157,4 @@ def look(perceiver: Perceiver, image: np.ndarray, camera: PinholeCamera) -> list
                 {c: float(v) for c, v in d.probabilities().items()},
             )
         )
-    return out
-
-
-def _ids(classes: list[str]) -> list[str]:
-    """``CLASS-K`` ids numbered per class from 1 (as the Perceiver numbers them)."""
-    count: dict[str, int] = {}
-    out = []
-    for c in classes:
-        count[c] = count.get(c, 0) + 1
-        out.append(f"{c}-{count[c]}")
     return out

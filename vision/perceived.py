@@ -105,3 +105,13 @@ class PerceivedScene:
             mode=mode,
             metadata={"perception": True},
         )
+
+
+def class_ids(classes: list[str]) -> list[str]:
+    """``CLASS-K`` ids, numbered per class from 1 in the order given."""
+    count: dict[str, int] = {}
+    out = []
+    for c in classes:
+        count[c] = count.get(c, 0) + 1
+        out.append(f"{c}-{count[c]}")
+    return out

@@ -25,7 +25,7 @@ from vision.geometry import (
     root_of,
     table_positions,
 )
-from vision.perceived import ObjectView, PerceivedObject, PerceivedScene
+from vision.perceived import ObjectView, PerceivedObject, PerceivedScene, class_ids
 from vision.preprocess import prepare
 from vision.refine import EdgeImage, outline_shape, refine_position
 from vision.relation import boxes_overlap, crop_pair, relation_probabilities
@@ -205,7 +205,7 @@ class Perceiver:
         cons = self.match(images, cameras, dets)
         t2 = time.perf_counter()
         classes = [m.cls for m in cons.objects]
-        ids = _ids(classes)
+        ids = class_ids(classes)
         groups = list(self.p.groups)
         per_view: list[list[Detection]] = [
             [self._as_voted(dets[0][m.initial], m.cls, groups) for m in cons.objects],
@@ -351,13 +351,3 @@ def _average(d: Detection, e: Detection) -> Detection:
         others,
         by_group,
     )
-
-
-def _ids(classes: list[str]) -> list[str]:
-    """``CLASS-K`` ids, numbered per class from 1 in the order given."""
-    count: dict[str, int] = {}
-    out = []
-    for c in classes:
-        count[c] = count.get(c, 0) + 1
-        out.append(f"{c}-{count[c]}")
-    return out

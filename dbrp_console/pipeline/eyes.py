@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from planning.camera import PinholeCamera
-from vision.perceived import PerceivedScene
+from vision.perceived import PerceivedScene, class_ids
 
 if TYPE_CHECKING:
     from dbrp_console.pipeline.stage import StagedTask
@@ -62,16 +62,6 @@ class Eyes(ABC):
     def view(
         self, image: np.ndarray, camera: PinholeCamera, keep: float | None = None
     ) -> list[SeenObject]: ...
-
-
-def class_ids(classes: list[str]) -> list[str]:
-    """``CLASS-K`` ids, numbered per class from 1 in the order given (as the Perceiver)."""
-    count: dict[str, int] = {}
-    out = []
-    for c in classes:
-        count[c] = count.get(c, 0) + 1
-        out.append(f"{c}-{count[c]}")
-    return out
 
 
 class VisionEyes(Eyes):
