@@ -72,9 +72,12 @@ def believed_table(scene: Scene) -> list[TableObject]:
     ]
 
 
-def _match(
+def match_objects(
     a: list[TableObject], b: list[TableObject], same_class: bool, radius: float
 ) -> list[tuple[int, int]]:
+    """Index pairs ``(i, j)`` of ``a`` and ``b`` matched by position (Hungarian), no pair
+    further apart than ``radius`` m; with ``same_class`` only where ``b[j]`` could be
+    ``a[i]``'s class (:meth:`TableObject.could_be`)."""
     if not a or not b:
         return []
     big = 1e6
@@ -90,7 +93,8 @@ def _match(
     return [(int(i), int(j)) for i, j in zip(rows, cols) if cost[i, j] < big]
 
 
-def _at(xy: tuple[float, float]) -> str:
+def at_m(xy: tuple[float, float]) -> str:
+    """A table point as the differences name it, ``(x, y)`` in metres."""
     return f"({xy[0]:.3f}, {xy[1]:.3f})"
 
 
@@ -102,25 +106,27 @@ def compare(
 ) -> list[Difference]:
     """Every difference between the ``seen`` table and the ``believed`` one; empty when
     they agree (classes, stack positions within ``tolerance`` m, stacking)."""
-    pairs = _match(believed, seen, True, radius)
+    pairs = match_objects(believed, seen, True, radius)
     left_b = [i for i in range(len(believed)) if i not in {i for i, _ in pairs}]
     left_s = [j for j in range(len(seen)) if j not in {j for _, j in pairs}]
     out: list[Difference] = []
-    for bi, sj in _match([believed[i] for i in left_b], [seen[j] for j in left_s], False, radius):
+    for bi, sj in match_objects(
+        [believed[i] for i in left_b], [seen[j] for j in left_s], False, radius
+    ):
         b, s = believed[left_b[bi]], seen[left_s[sj]]
-        msg = f"{b.id}: a {b.cls} was expected at {_at(b.xy)}; a {s.cls} is seen there"
+        msg = f"{b.id}: a {b.cls} was expected at {at_m(b.xy)}; a {s.cls} is seen there"
         out.append(Difference("class", msg, b.id, s.id))
     classed_b = {d.believed for d in out}
     classed_s = {d.seen for d in out}
     for i in left_b:
         b = believed[i]
         if b.id not in classed_b:
-            msg = f"{b.id}: not seen near {_at(b.xy)} where it should be"
+            msg = f"{b.id}: not seen near {at_m(b.xy)} where it should be"
             out.append(Difference("missing", msg, b.id))
     for j in left_s:
         s = seen[j]
         if s.id not in classed_s:
-            msg = f"a {s.cls} is seen at {_at(s.xy)} where nothing should be"
+            msg = f"a {s.cls} is seen at {at_m(s.xy)} where nothing should be"
             out.append(Difference("unexpected", msg, None, s.id))
     to_seen = {believed[i].id: seen[j].id for i, j in pairs}
     to_believed = {seen[j].id: believed[i].id for i, j in pairs}
@@ -129,7 +135,8 @@ def compare(
         d = math.dist(b.xy, s.xy)
         if d > tolerance:
             msg = (
-                f"{b.id}: seen at {_at(s.xy)}, {d * 100:.1f} cm from {_at(b.xy)} where it should be"
+                f"{b.id}: seen at {at_m(s.xy)}, {d * 100:.1f} cm from {at_m(b.xy)} "
+                "where it should be"
             )
             out.append(Difference("moved", msg, b.id, s.id))
         want = to_seen.get(b.on, "?") if b.on is not None else None
@@ -150,7 +157,7 @@ def far_matches(
     the seen table); None when the objects differ (a replan cannot say which is which)."""
     if len(seen) != len(believed):
         return None
-    pairs = _match(believed, seen, True, math.inf)
+    pairs = match_objects(believed, seen, True, math.inf)
     if len(pairs) != len(believed):
         return None
     return {believed[i].id: seen[j] for i, j in pairs}

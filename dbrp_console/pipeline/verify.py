@@ -14,28 +14,16 @@ import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-import numpy as np
-from scipy.optimize import linear_sum_assignment
-
+from dbrp_console.lookcheck import (  # the console's closed loop: the same objects and matching
+    MATCH_RADIUS,
+    POSITION_TOLERANCE,
+    TableObject,
+    at_m,
+    match_objects,
+)
 from planning.plan import Action
 from planning.scene import Scene
 from planning.validate import replay
-
-POSITION_TOLERANCE = 0.015  # m: perception's own error stays well inside this
-MATCH_RADIUS = 0.06  # m: further apart than this, two objects are not the same one
-KINDS = ("missing", "unexpected", "class", "moved", "stacking")
-
-
-@dataclass(frozen=True)
-class TableObject:
-    """One object on the table: class, where its stack stands (m), what it stands on
-    (another object's id in the same list, or None) and its footprint (m)."""
-
-    id: str
-    cls: str
-    xy: tuple[float, float]
-    on: str | None = None
-    size: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -82,28 +70,6 @@ def seen_table(seen) -> list[TableObject]:
     return [TableObject(s.id, s.cls, tuple(s.scene_xy), s.on, tuple(s.size)) for s in seen]
 
 
-def _match(
-    a: list[TableObject], b: list[TableObject], same_class: bool, radius: float
-) -> list[tuple[int, int]]:
-    if not a or not b:
-        return []
-    big = 1e6
-    cost = np.full((len(a), len(b)), big)
-    for i, x in enumerate(a):
-        for j, y in enumerate(b):
-            if same_class and x.cls != y.cls:
-                continue
-            d = math.dist(x.xy, y.xy)
-            if d <= radius:
-                cost[i, j] = d
-    rows, cols = linear_sum_assignment(cost)
-    return [(int(i), int(j)) for i, j in zip(rows, cols) if cost[i, j] < big]
-
-
-def _at(xy: tuple[float, float]) -> str:
-    return f"({xy[0]:.3f}, {xy[1]:.3f})"
-
-
 def compare(
     perceived: list[TableObject],
     believed: list[TableObject],
@@ -120,12 +86,12 @@ def compare(
     from planning.catalogue import default_catalogue
 
     cat = catalogue or default_catalogue()
-    pairs = _match(believed, perceived, True, radius)
+    pairs = match_objects(believed, perceived, True, radius)
     left_b = [i for i in range(len(believed)) if i not in {i for i, _ in pairs}]
     left_s = [j for j in range(len(perceived)) if j not in {j for _, j in pairs}]
     out: list[Difference] = []
     # a seen object of another class where a believed one should be
-    for bi, sj in _match(
+    for bi, sj in match_objects(
         [believed[i] for i in left_b], [perceived[j] for j in left_s], False, radius
     ):
         b, s = believed[left_b[bi]], perceived[left_s[sj]]
@@ -136,7 +102,7 @@ def compare(
         out.append(
             Difference(
                 "class",
-                f"{b.id}: a {b.cls} was expected at {_at(b.xy)}; a {s.cls} is seen there",
+                f"{b.id}: a {b.cls} was expected at {at_m(b.xy)}; a {s.cls} is seen there",
                 b.id,
                 s.id,
                 serious=not same,
@@ -148,7 +114,9 @@ def compare(
         b = believed[i]
         if b.id not in classed_b:
             out.append(
-                Difference("missing", f"{b.id}: not seen near {_at(b.xy)} where it should be", b.id)
+                Difference(
+                    "missing", f"{b.id}: not seen near {at_m(b.xy)} where it should be", b.id
+                )
             )
     for j in left_s:
         s = perceived[j]
@@ -156,7 +124,7 @@ def compare(
             out.append(
                 Difference(
                     "unexpected",
-                    f"a {s.cls} is seen at {_at(s.xy)} where nothing should be",
+                    f"a {s.cls} is seen at {at_m(s.xy)} where nothing should be",
                     None,
                     s.id,
                     cls=s.cls,
@@ -171,8 +139,8 @@ def compare(
             out.append(
                 Difference(
                     "moved",
-                    f"{b.id}: seen at {_at(s.xy)}, {d * 100:.1f} cm from where it should be "
-                    f"{_at(b.xy)}",
+                    f"{b.id}: seen at {at_m(s.xy)}, {d * 100:.1f} cm from where it should be "
+                    f"{at_m(b.xy)}",
                     b.id,
                     s.id,
                 )
