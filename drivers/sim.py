@@ -31,7 +31,15 @@ from drivers.program import Op, step_program
 from drivers.sim_bodies import create_body
 from drivers.sim_camera import SimCamera
 from drivers.sim_goal import Arrangement, GoalReport, check_goal, read_arrangement
-from drivers.sim_motion import GRIP_MARGIN, Xyz, at_grip_point, attach, follow, trapezoid
+from drivers.sim_motion import (
+    GRIP_MARGIN,
+    Xyz,
+    at_grip_point,
+    attach,
+    follow,
+    square_in_jaws,
+    trapezoid,
+)
 from drivers.sim_world import OPEN_GAP, GripperVisual, RestWatch, build_table
 from drivers.workspace import check_steps
 from planning.catalogue import Catalogue, default_catalogue
@@ -348,6 +356,10 @@ class SimDriver(Driver):
                 + hint
             )
         picked = found[0]
+        riders = [self.bodies[o] for o in self.read_arrangement().riders(picked)]
+        square_in_jaws(
+            self.client, self.bodies[picked], riders, self.effector, size_m(self.scene, picked)
+        )
         self._grasp = attach(self.client, self.bodies[picked], self.effector)
         self._rest.disturb()
         self.holding = picked

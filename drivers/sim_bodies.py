@@ -41,6 +41,11 @@ MASS = {
     "box": 0.5,
 }
 FRICTION = 1.0
+# m: the collision shapes stop this far inside the footprint on every side (the looks do
+# not): two objects the plan puts flush against each other then really stand apart,
+# instead of touching within the physics' contact margin, so one lowered next to the
+# other does not catch on its rim or handle and tip over
+COLLISION_INSET = 0.002
 
 
 def _shade(rgba: Rgba, f: float) -> Rgba:
@@ -109,21 +114,29 @@ def create_body(
     turned by ``yaw`` (radians) about ``z``, in ``colour`` (default: the class colour).
     ``size`` is the footprint before the turn. The first part is the base link (offset
     inside its shape frame), the others are fixed links, so each part keeps its own
-    colour."""
+    colour. Collision shapes are those of the footprint less :data:`COLLISION_INSET`."""
     parts = parts_for(cls, size)
+    inner = parts_for(cls, (size[0] - 2 * COLLISION_INSET, size[1] - 2 * COLLISION_INSET))
+    if [q.kind for q in inner] != [q.kind for q in parts]:
+        inner = parts
     base = colour or hex_rgba(cls.colour)
     col_ids, vis_ids = [], []
-    for k, part in enumerate(parts):
-        args = _shape_args(part)
-        vis = dict(args)
+    for k, (part, solid) in enumerate(zip(parts, inner, strict=True)):
+        vis = _shape_args(part)
         if "height" in vis:
             vis["length"] = vis.pop("height")
-        frame_c, frame_v = {}, {}
+        frame_v = {}
         if k == 0:
-            frame_c = {"collisionFramePosition": part.pos, "collisionFrameOrientation": part.orn}
+            frame_c = {"collisionFramePosition": solid.pos, "collisionFrameOrientation": solid.orn}
             frame_v = {"visualFramePosition": part.pos, "visualFrameOrientation": part.orn}
+        else:  # a link sits at the visual part's frame: the solid one relative to it
+            inv = p.invertTransform(part.pos, part.orn)
+            at, turn = p.multiplyTransforms(inv[0], inv[1], solid.pos, solid.orn)
+            frame_c = {"collisionFramePosition": at, "collisionFrameOrientation": turn}
         if part.collide or k == 0:
-            col_ids.append(p.createCollisionShape(**args, **frame_c, physicsClientId=client))
+            col_ids.append(
+                p.createCollisionShape(**_shape_args(solid), **frame_c, physicsClientId=client)
+            )
         else:
             col_ids.append(-1)
         rgba = part.colour or _shade(base, part.shade)

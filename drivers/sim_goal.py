@@ -25,6 +25,19 @@ class Arrangement:
     positions: dict[str, Xyz]
     on: dict[str, str | None]
 
+    def riders(self, base: str) -> list[str]:
+        """The objects standing on ``base``, directly or on one another."""
+        out = []
+        for oid in self.on:
+            seen: set[str] = set()
+            cur = self.on[oid]
+            while cur is not None and cur not in seen and cur != base:
+                seen.add(cur)
+                cur = self.on.get(cur)
+            if cur == base and oid != base:
+                out.append(oid)
+        return out
+
 
 @dataclass
 class ObjectCheck:

@@ -102,3 +102,38 @@ def follow(client: int, grasp: int, effector: Xyz) -> None:
     p.changeConstraint(
         grasp, jointChildPivot=effector, maxForce=GRASP_FORCE, physicsClientId=client
     )
+
+
+def square_in_jaws(
+    client: int,
+    body: int,
+    riders: list[int],
+    effector: Xyz,
+    size: tuple[float, float],
+) -> None:
+    """What parallel jaws do to an object as they close on it: they turn it square to
+    themselves (its nearest quarter turn) and push it until it is centred between them
+    along the closing axis (across the footprint's narrow side; x for a square one). The
+    object and what stands on it (``riders``) move as one rigid stack.
+
+    So a placed object keeps to its footprint (a turned one would stick out of it by up
+    to ``size * sin(turn)`` and push a neighbour standing flush), and a pick point that
+    perception put off the object's centre across the jaws costs nothing, as on a real
+    gripper; along the jaws the offset stays and is carried to the place point."""
+    pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=client)
+    yaw = p.getEulerFromQuaternion(orn)[2]
+    turn = round(yaw / (math.pi / 2)) * (math.pi / 2) - yaw
+    if size[0] <= size[1]:
+        shift = (effector[0] - pos[0], 0.0)
+    else:
+        shift = (0.0, effector[1] - pos[1])
+    c, s = math.cos(turn), math.sin(turn)
+    for b in (body, *riders):
+        bp, bo = p.getBasePositionAndOrientation(b, physicsClientId=client)
+        dx, dy = bp[0] - pos[0], bp[1] - pos[1]
+        x = pos[0] + c * dx - s * dy + shift[0]
+        y = pos[1] + s * dx + c * dy + shift[1]
+        roll, pitch, byaw = p.getEulerFromQuaternion(bo)
+        q = p.getQuaternionFromEuler((roll, pitch, byaw + turn))
+        p.resetBasePositionAndOrientation(b, (x, y, bp[2]), q, physicsClientId=client)
+        p.resetBaseVelocity(b, (0, 0, 0), (0, 0, 0), physicsClientId=client)
