@@ -304,11 +304,16 @@ def _goal_attempt(
     inc_cost,
 ) -> None:
     s = node.state
+    prefix = node.path()
     tails: list[list[Act]] = []
     for k in range(cfg.greedy_tries):
         tail = greedy_complete(p, s, rng, noise=0.0 if k == 0 else cfg.greedy_noise)
         if tail is not None:
             tails.append(tail)
+            # offered at once, not after the other tries: the first plan of a large scene
+            # comes one greedy completion earlier (the tries use no incumbent, so a run
+            # under a budget makes the same decisions either way)
+            offer(prefix + tail, time.perf_counter())
         elif inc_cost is None and cfg.park_expansions:
             break  # no plan yet: the parking search below is the better second try
     if not tails and inc_cost is None and cfg.park_expansions:
@@ -320,6 +325,7 @@ def _goal_attempt(
         tail = park_search(p, s, max_expansions=cfg.park_expansions, deadline=park_end)
         if tail is not None:
             tails.append(tail)
+            offer(prefix + tail, time.perf_counter())
     if not tails:
         # MCTS as the fallback: a fifth of the remaining time while there is no plan
         # yet, a short bounded try once there is one (it then only adds diversity)
@@ -332,9 +338,7 @@ def _goal_attempt(
         )
         if res.actions is not None:
             tails.append(res.actions)
-    prefix = node.path()
-    for tail in tails:
-        offer(prefix + tail, time.perf_counter())
+            offer(prefix + res.actions, time.perf_counter())
     if tails:
         # push the first successor of the (first) attempt so the search can follow it
         a = tails[0][0] if tails[0] else None

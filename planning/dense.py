@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from planning.expansion import FreeSpace, _cells, valid_bases
+from planning.expansion import FreeSpace, _cells, is_valid_base, valid_bases
 from planning.freespace import fits_among
 from planning.problem import Problem
 from planning.state import Act, State, apply, at_goal, extents_of
@@ -63,7 +63,7 @@ def successors(p: Problem, s: State) -> list[Act]:
             if gb == -1 and goal is not None and fs.free(k, goal):
                 out.append(Act("move", k, to=goal))
                 continue
-            if gb != -1 and gb in valid_bases(p, s, k, above):
+            if gb != -1 and is_valid_base(p, s, k, gb, above):
                 out.append(Act("stack", k, on=gb))
                 continue
         out.extend(Act("move", k, to=q) for q in parking_cells(p, fs, k))

@@ -14,7 +14,7 @@ import numpy as np
 
 from planning.freespace import occupancy, summed_area
 from planning.problem import Problem
-from planning.state import Act, State, extents_of, stack_fits
+from planning.state import Act, State, extents_of, stack_fits_many
 
 
 class FreeSpace:
@@ -190,11 +190,7 @@ def valid_bases(p: Problem, s: State, i: int, above: list[int]) -> list[int]:
         return []
     if p.stacking == "ss" and above[i] != -1:
         return []
-    own = set()
-    k = above[i]
-    while k != -1:
-        own.add(k)
-        k = above[k]
+    own = _own_stack(i, above)
     row = p.can_stack[i]
     out = [
         j
@@ -202,9 +198,31 @@ def valid_bases(p: Problem, s: State, i: int, above: list[int]) -> list[int]:
         if row[j] and above[j] == -1 and j != i and j not in own and s.below[i] != j
     ]
     if out and p.wide_children:
-        ext = extents_of(p, s)
-        out = [j for j in out if stack_fits(p, s, i, j, ext)]
+        fits = stack_fits_many(p, s, i, out, extents_of(p, s))
+        out = [j for j, ok in zip(out, fits) if ok]
     return out
+
+
+def is_valid_base(p: Problem, s: State, i: int, j: int, above: list[int]) -> bool:
+    """``j in valid_bases(p, s, i, above)``, without testing every other base (the
+    greedy and the rollouts ask this of the goal base alone, once per object)."""
+    if p.stacking == "ns" or (p.stacking == "ss" and above[i] != -1):
+        return False
+    if not (0 <= j < p.n) or j == i or not p.can_stack[i, j] or above[j] != -1:
+        return False
+    if s.below[i] == j or j in _own_stack(i, above):
+        return False
+    return not p.wide_children or stack_fits_many(p, s, i, [j])[0]
+
+
+def _own_stack(i: int, above: list[int]) -> set[int]:
+    """The objects standing (directly or not) on ``i``."""
+    own = set()
+    k = above[i]
+    while k != -1:
+        own.add(k)
+        k = above[k]
+    return own
 
 
 def expand(

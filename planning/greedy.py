@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from planning.expansion import FreeSpace, _cells, valid_bases
+from planning.expansion import FreeSpace, _cells, is_valid_base, valid_bases
 from planning.mcts import _footprints_overlap, topmost
 from planning.problem import Problem
 from planning.state import Act, State, apply, at_goal
@@ -97,7 +97,7 @@ def goal_actions(p: Problem, s: State, fs: FreeSpace, above: list[int]) -> list[
             assert goal is not None  # goal_below == -1: the goal is a table cell
             if fs.free(k, goal):
                 out.append((d(s.arm, pk) + d(pk, goal), Act("move", k, to=goal)))
-        elif gb in valid_bases(p, s, k, above):
+        elif is_valid_base(p, s, k, gb, above):
             out.append((d(s.arm, pk) + d(pk, s.pos[gb]), Act("stack", k, on=gb)))
     return out
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from planning.expansion import FreeSpace, valid_bases
+from planning.expansion import FreeSpace, is_valid_base, valid_bases
 from planning.problem import Problem
 from planning.state import Act, State, apply, at_goal
 
@@ -62,7 +62,7 @@ def labbe_action(
             return None
         b = blockers[int(rng.integers(len(blockers)))]
         return _clear(p, s, b, rng, fs, above)
-    if gb in valid_bases(p, s, k, above):
+    if is_valid_base(p, s, k, gb, above):
         return Act("stack", k, on=gb)
     if above[gb] != -1:
         return _clear(p, s, topmost(s, gb, above), rng, fs, above)
@@ -81,7 +81,7 @@ def _clear(
     gb, goal = p.goal_below[b], p.goal_pos[b]
     if gb == -1 and goal is not None and fs.free(b, goal):
         return Act("move", b, to=goal)
-    if gb != -1 and gb in valid_bases(p, s, b, above):
+    if gb != -1 and is_valid_base(p, s, b, gb, above):
         return Act("stack", b, on=gb)
     if p.stacking != "ns" and rng.random() < 0.5:
         bases = valid_bases(p, s, b, above)

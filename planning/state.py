@@ -126,24 +126,55 @@ def stack_fits(p: Problem, s: State, i: int, j: int, extents: np.ndarray | None 
     """Whether the stack under ``j`` still has room on the table once ``i``'s stack is put
     on it (a wider child makes the stack's footprint grow). Always true when ``i``'s
     stack is no wider than ``j``'s root stack."""
+    return stack_fits_many(p, s, i, [j], extents)[0]
+
+
+def stack_fits_many(
+    p: Problem, s: State, i: int, bases: list[int], extents: np.ndarray | None = None
+) -> list[bool]:
+    """:func:`stack_fits` for several bases of one object at once: the grown footprint at
+    the base's root must lie inside the table and overlap no other table-level stack
+    (``i``'s own stack leaves its place). Rectangle tests on the roots' footprints, set
+    up once per call, instead of an occupancy grid per base: the same answer as
+    :func:`planning.freespace.is_free` on that grid (every footprint lies on the table),
+    at a few microseconds per base instead of tens."""
     if not p.wide_children:
-        return True
+        return [True] * len(bases)
     ext = extents_of(p, s) if extents is None else extents
-    r = root_of(s, j)
-    grown = np.maximum(ext[r], ext[i])
-    if (grown <= ext[r]).all():
-        return True
-    below = list(s.below)
-    below[i] = -2  # i's stack leaves its place (not on the table, not on anything)
-    others = [k for k in range(p.n) if k != r]
-    occ = np.zeros(p.grid, dtype=np.int16)
-    for k in others:
-        if below[k] != -1:
+    out: list[bool] = []
+    rects = None
+    for j in bases:
+        r = root_of(s, j)
+        grown = np.maximum(ext[r], ext[i])
+        if (grown <= ext[r]).all():
+            out.append(True)
             continue
-        sx, sy = ext[k]
-        x0, y0 = s.pos[k][0] - sx // 2, s.pos[k][1] - sy // 2
-        occ[max(x0, 0) : x0 + sx, max(y0, 0) : y0 + sy] += 1
-    return is_free(occ, s.pos[r], grown)
+        if rects is None:
+            rects = _root_rects(s, i, ext)
+        roots, x0, x1, y0, y1 = rects
+        sx, sy = int(grown[0]), int(grown[1])
+        wx0, wy0 = s.pos[r][0] - sx // 2, s.pos[r][1] - sy // 2
+        wx1, wy1 = wx0 + sx, wy0 + sy
+        if wx0 < 0 or wy0 < 0 or wx1 > p.grid[0] or wy1 > p.grid[1]:
+            out.append(False)
+            continue
+        hit = (x0 < wx1) & (wx0 < x1) & (y0 < wy1) & (wy0 < y1) & (roots != r)
+        out.append(not bool(hit.any()))
+    return out
+
+
+def _root_rects(s: State, i: int, ext: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Indices and footprint rectangles (``x0, x1, y0, y1``, half-open) of the stacks
+    standing on the table, ``i``'s own stack left out."""
+    roots = np.array([k for k, b in enumerate(s.below) if b == -1 and k != i], dtype=int)
+    if roots.size == 0:
+        z = np.zeros(0, dtype=int)
+        return roots, z, z, z, z
+    pos = np.array(s.pos, dtype=int)[roots]
+    e = np.asarray(ext, dtype=int)[roots]
+    x0 = pos[:, 0] - e[:, 0] // 2
+    y0 = pos[:, 1] - e[:, 1] // 2
+    return roots, x0, x0 + e[:, 0], y0, y0 + e[:, 1]
 
 
 def may_move(
