@@ -103,9 +103,11 @@ def write_report(
     title: str | None = None,
     figures: bool = True,
     command: str = "",
+    bounds: bool = True,
 ) -> Path:
-    """Write ``report.md`` (and the PNGs) under ``out_dir``; return the Markdown path."""
-    rep = load_report(run_dirs, paper_results)
+    """Write ``report.md`` (and the PNGs) under ``out_dir``; return the Markdown path.
+    ``bounds``: the per-scene lower bounds (cached in each run folder) in the tables."""
+    rep = load_report(run_dirs, paper_results, bounds)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figs: list[str] = []

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planning.bench.bounds import BoundKey, SceneBound, ensure_bounds
 from planning.bench.metrics import compare, esc
 from planning.bench.runs_io import HISTORY_FILE, RUNS_FILE, BenchError, read_histories, read_runs
 from planning.paper_results import OURS_TO_ALG, PaperRun, load_paper_runs, parse_grid
@@ -51,6 +52,12 @@ class Report:
     runs: list[Run]
     paper: list[PaperRun] = field(default_factory=list)  # restricted to our scenes and planners
     histories: list[dict] = field(default_factory=list)
+    bounds: dict[BoundKey, SceneBound] = field(default_factory=dict)  # (scene, mode) -> bound
+
+    def bound_of(self, r: Run) -> SceneBound | None:
+        """The lower bound of ``r``'s scene (``None``: not computed or not computable)."""
+        b = self.bounds.get((r.scene, r.setting[1]))
+        return b if b is not None and b.bound is not None else None
 
     @property
     def settings(self) -> list[Setting]:
@@ -101,21 +108,30 @@ def typed_run(row: dict, where: str) -> Run:
 
 
 def load_report(
-    run_dirs: Sequence[str | os.PathLike], paper_results: str | os.PathLike | None = None
+    run_dirs: Sequence[str | os.PathLike],
+    paper_results: str | os.PathLike | None = None,
+    bounds: bool = True,
 ) -> Report:
     """Our runs from each folder's ``runs.csv`` (the last row of a repeated run wins) plus the
-    authors' rows for the same scenes and planners."""
+    authors' rows for the same scenes and planners, and (``bounds``) each scene's lower
+    bound from the folder's cache, computed and cached where missing
+    (:func:`planning.bench.bounds.ensure_bounds`)."""
     by_key: dict[tuple, Run] = {}
     histories: list[dict] = []
+    scene_bounds: dict[BoundKey, SceneBound] = {}
     for d in run_dirs:
         p = Path(d)
         path = p / RUNS_FILE if p.is_dir() else p
         if not path.exists():
             raise BenchError(f"{path}: no such file (give the folder `dbrp bench --out` wrote)")
+        bound_keys: list[BoundKey] = []
         for k, row in enumerate(read_runs(path), start=2):
             r = typed_run(row, f"{path}: line {k}")
             by_key[(r.scene, r.planner, r.seed, r.time_limit, r.setting[1])] = r
+            bound_keys.append((r.scene, r.setting[1]))
         histories += read_histories(path.parent / HISTORY_FILE)
+        if bounds:
+            scene_bounds.update(ensure_bounds(path.parent, bound_keys))
     runs = list(by_key.values())
     if not runs:
         raise BenchError(f"no runs in {', '.join(map(str, run_dirs))}")
@@ -128,7 +144,7 @@ def load_report(
             for pr in load_paper_runs(paper_results)
             if pr.alg in algs and (pr.phi, pr.mode, pr.grid, pr.n, pr.scene_id) in keys
         ]
-    return Report(runs, paper, histories)
+    return Report(runs, paper, histories, scene_bounds)
 
 
 def esc_table(costs: dict[int, list[float]], totals: dict[int, int]) -> dict[int, float | None]:

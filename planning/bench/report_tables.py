@@ -7,6 +7,7 @@ from __future__ import annotations
 from planning.bench.metrics import ops, ops_range, pir
 from planning.bench.report_data import (
     Report,
+    Run,
     Setting,
     mean_of,
     our_esc,
@@ -180,11 +181,16 @@ def wtl_markdown(rep: Report, s: Setting) -> list[str]:
 def scaling_markdown(rep: Report, s: Setting) -> list[str]:
     lines = [
         "Per n: mean cost (true metric), actions and times over solved runs; "
-        "seconds over all runs.",
+        "seconds over all runs. *bound*: the mean lower bound on the optimal cost of the "
+        "solved runs' scenes (`planning.bound`, once per scene, cached in the run folder's "
+        "`bounds.jsonl`) and how it was found (`dp` exact relaxation, `assignment` MILP, "
+        "`heuristic` the admissible heuristic at the start, beyond 20 objects); "
+        "*bound / cost*: its mean per run (1 = proven optimal; a plan is at most "
+        "cost / bound − 1 above the optimum).",
         "",
         "| planner | n | solved | mean cost | mean actions | mean s | first plan s "
-        "| final cost s | invalid / errors |",
-        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "| final cost s | bound (method) | bound / cost | invalid / errors |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|",
     ]
     for p in rep.planners(s):
         for n in rep.ns(s):
@@ -198,6 +204,19 @@ def scaling_markdown(rep: Report, s: Setting) -> list[str]:
                 f"{_num(mean_of(r.actions for r in ok), 1)} | "
                 f"{_num(mean_of(r.seconds for r in rs))} | "
                 f"{_num(mean_of(r.first_s for r in ok))} | "
-                f"{_num(mean_of(r.final_s for r in ok))} | {bad} |"
+                f"{_num(mean_of(r.final_s for r in ok))} | {_bound_cells(rep, ok)} | {bad} |"
             )
     return lines + [""]
+
+
+def _bound_cells(rep: Report, ok: list[Run]) -> str:
+    """``bound (method) | bound / cost`` over the solved runs whose scene has a bound; a
+    count in brackets when only some of them have one."""
+    pairs = [(r, b) for r in ok if (b := rep.bound_of(r)) is not None and r.cost]
+    if not pairs:
+        return "— | —"
+    methods = ", ".join(sorted({b.method for _, b in pairs}))
+    some = "" if len(pairs) == len(ok) else f" [{len(pairs)}/{len(ok)}]"
+    mean_b = mean_of(b.bound for _, b in pairs)
+    ratio = mean_of(b.bound / r.cost for r, b in pairs if b.bound is not None and r.cost)
+    return f"{_num(mean_b)} ({methods}){some} | {_num(ratio, 3)}"

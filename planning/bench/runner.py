@@ -20,6 +20,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from planning.api import plan, stacking_of
+from planning.bench.bounds import ensure_bounds
 from planning.bench.campaign import (  # re-exported: the runner's public names
     Campaign,
     RunSpec,
@@ -298,9 +299,12 @@ def run_bench(
     planner_fn: PlannerFn | None = None,
     on_row: RowCallback | None = None,
     max_tasks_per_child: int = 10,
+    bounds: bool = True,
 ) -> BenchSummary:
     """Run (or resume) a campaign into ``out_dir``. ``on_row(row, done, total)`` hears of each
-    finished run (the console draws its progress bar from it; the library draws nothing)."""
+    finished run (the console draws its progress bar from it; the library draws nothing).
+    ``bounds``: then the lower bound of every scene in ``runs.csv`` not yet in the folder's
+    ``bounds.jsonl`` is computed once and cached there (:mod:`planning.bench.bounds`)."""
     if not math.isfinite(time_limit) or time_limit <= 0:
         raise BenchError(f"--time-limit must be a positive number of seconds, got {time_limit}")
     out = Path(out_dir)
@@ -325,6 +329,8 @@ def run_bench(
             failed += oc.row["status"] in ("invalid", "error")
             if on_row is not None:
                 on_row(oc.row, finished, len(camp.specs))
+    if bounds:
+        ensure_bounds(out, [(r["scene"], r["mode"]) for r in read_runs(out / RUNS_FILE)])
     return BenchSummary(str(out), len(camp.specs), camp.done, solved, failed)
 
 
