@@ -17,7 +17,7 @@ from planning.freespace import occupancy, summed_area, valid_centres
 from planning.insertion import improve_by_inserting
 from planning.order import best_order
 from planning.problem import Problem
-from planning.simulate import place_of, simulate
+from planning.simulate import place_of, simulate, simulate_valid, suffix_cost
 from planning.state import Act, State, extents_of, initial_state
 
 EPS = 1e-9
@@ -148,11 +148,18 @@ def reorder(
     two_opt: bool = True,
 ) -> list[Act]:
     """Reorder the sequence (the order is a tour of the arm): relocate single actions
-    and pairs (or-opt), reverse segments (2-opt); keep strictly cheaper valid orders."""
+    and pairs (or-opt), reverse segments (2-opt); keep strictly cheaper valid orders.
+
+    A candidate equals the plan up to its first changed position, so it is replayed
+    from there (:func:`planning.simulate.suffix_cost`: the states before it are the
+    plan's), and its cost is summed first without the legality tests: a candidate that
+    is not cheaper (most of them) is dropped without them. The same decisions as a
+    full replay per candidate (tested)."""
     start = start or initial_state(p)
-    best = _cost(p, acts, start)
-    if best is None:
+    trace = simulate(p, acts, start)
+    if trace is None:
         return acts
+    best = trace.total
     for _ in range(max_passes):
         improved = False
         # or-opt: relocate blocks of one or two consecutive actions
@@ -167,20 +174,22 @@ def reorder(
                     if deadline is not None and time.perf_counter() > deadline:
                         return acts
                     cand = rest[:j] + block + rest[j:]
-                    c = _cost(p, cand, start)
-                    if c is not None and c < best - EPS:
+                    c = suffix_cost(p, trace, cand, min(i, j), bound=best - EPS)
+                    if c is not None:
                         best, choice = c, cand
                 if choice is not None:
                     acts, improved = choice, True
+                    trace = simulate_valid(p, acts, start)
         # 2-opt: reverse a segment of the arm's tour
         for i in range(len(acts) - 1 if two_opt else 0):
             for j in range(i + 2, len(acts) + 1):
                 if deadline is not None and time.perf_counter() > deadline:
                     return acts
                 cand = acts[:i] + acts[i:j][::-1] + acts[j:]
-                c = _cost(p, cand, start)
-                if c is not None and c < best - EPS:
+                c = suffix_cost(p, trace, cand, i, bound=best - EPS)
+                if c is not None:
                     acts, best, improved = cand, c, True
+                    trace = simulate_valid(p, acts, start)
         if not improved:
             break
     return acts
