@@ -33,7 +33,8 @@ def prune(
 ) -> list[Act]:
     """Redundancy pruning: merge consecutive actions on one object into the last, drop
     actions that change nothing, then drop any single action whose removal keeps the
-    plan valid and makes it cheaper; repeat until nothing changes."""
+    plan valid and makes it cheaper; repeat until nothing changes. The same decisions as
+    a full replay per candidate (tested)."""
     start = start or initial_state(p)
     best = _cost(p, acts, start)
     if best is None:
@@ -49,6 +50,9 @@ def prune(
     c = _cost(p, merged, start)
     if c is not None and c <= best + EPS:
         acts, best = merged, c
+    # single removals: the candidate equals the plan before k, so it is replayed from k
+    # after the cost-only pre-check (planning.simulate.suffix_cost), as in reorder
+    trace = simulate_valid(p, acts, start)  # acts replays: best is its cost
     changed = True
     while changed:
         changed = False
@@ -56,9 +60,10 @@ def prune(
             if deadline is not None and time.perf_counter() > deadline:
                 return acts
             cand = acts[:k] + acts[k + 1 :]
-            c = _cost(p, cand, start)
-            if c is not None and c < best - EPS:
+            c = suffix_cost(p, trace, cand, k, bound=best - EPS)
+            if c is not None:
                 acts, best, changed = cand, c, True
+                trace = simulate_valid(p, acts, start)
                 break
     return acts
 

@@ -8,7 +8,7 @@ import pytest
 from planning.generate import GenerateConfig, generate_scene
 from planning.greedy import greedy_complete
 from planning.problem import Problem, compile_problem
-from planning.refine import EPS, reorder
+from planning.refine import EPS, prune, reorder
 from planning.simulate import simulate, suffix_cost
 from planning.state import Act, initial_state
 
@@ -106,3 +106,37 @@ def test_reorder_returns_the_plans_of_the_full_replay(widths, two_opt):
         assert got == want
         changed += got != acts
     assert changed >= 2  # reordering did something on these plans
+
+
+def _reference_prune(p: Problem, acts: list[Act]) -> list[Act]:
+    """The former single-removal loop of prune: a full replay of every candidate (the
+    plans here have no two consecutive actions on one object, so the merge is a no-op)."""
+
+    def cost(a: list[Act]) -> float | None:
+        t = simulate(p, a)
+        return None if t is None else t.total
+
+    best = cost(acts)
+    assert best is not None
+    changed = True
+    while changed:
+        changed = False
+        for k in range(len(acts)):
+            cand = acts[:k] + acts[k + 1 :]
+            c = cost(cand)
+            if c is not None and c < best - EPS:
+                acts, best, changed = cand, c, True
+                break
+    return acts
+
+
+def test_prune_returns_the_plans_of_the_full_replay():
+    changed = 0
+    for p, acts in _plans(10):
+        acts = [a for k, a in enumerate(acts) if k == 0 or acts[k - 1].obj != a.obj]
+        if simulate(p, acts) is None:
+            continue
+        want = _reference_prune(p, acts)
+        assert prune(p, acts) == want
+        changed += want != acts
+    assert changed >= 1
