@@ -6,7 +6,7 @@ validated :class:`~planning.scene.Scene` into that form once per run.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -36,6 +36,9 @@ class Problem:
     stacking: str
     separation: np.ndarray  # (n,) min centre distance to any other footprint it cannot overlap
     wide_children: bool = False  # some object is wider than another on an axis: stacks may grow
+    # stack footprints per ``below`` tuple (planning.state.extents_of), read-only arrays;
+    # not an init field, so ``dataclasses.replace`` starts an empty one
+    extents_cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def mode(self) -> str:

@@ -110,10 +110,25 @@ def may_stack(p: Problem, s: State, i: int, j: int, above: list[int] | None = No
     return may_pick(p, s, i, above) and stack_fits(p, s, i, j)
 
 
+EXTENTS_CACHED = 20_000  # footprint arrays kept per problem (about 2 KB each at n = 100)
+
+
 def extents_of(p: Problem, s: State) -> np.ndarray:
     """Stack footprints of ``s`` (:func:`planning.freespace.chain_extents`); when every
-    object has one size they are just the sizes, and nothing is computed."""
-    return chain_extents(s.below, p.sizes) if p.wide_children else p.sizes
+    object has one size they are just the sizes, and nothing is computed. They depend on
+    ``s.below`` alone, which the replays of refinement meet again and again: cached per
+    problem (read-only arrays; the cache is emptied when full)."""
+    if not p.wide_children:
+        return p.sizes
+    cache = p.extents_cache
+    ext = cache.get(s.below)
+    if ext is None:
+        if len(cache) >= EXTENTS_CACHED:
+            cache.clear()
+        ext = chain_extents(s.below, p.sizes)
+        ext.setflags(write=False)
+        cache[s.below] = ext
+    return ext
 
 
 def root_of(s: State, j: int) -> int:
