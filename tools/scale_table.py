@@ -3,7 +3,8 @@
 Per set and n: scenes solved, time to the first plan, the first plan's cost, the final
 cost, final / first, ``strap+ds`` against ``strap`` (no stacking: what dynamic stacking
 buys), the lower bound (``planning.bound_groups``; beyond 20 objects the admissible
-heuristic at the start) and final / bound, expansions and seconds per expansion, and the
+heuristic at the start; once per scene, cached in the run folder's ``bounds.jsonl`` like
+``dbrp bench``'s) and final / bound, expansions and seconds per expansion, and the
 peak memory of the bench's workers when a sampler file is given.
 
     python -m tools.scale_table --runs DIR [--rss FILE] [--out FILE.md]
@@ -21,8 +22,7 @@ import statistics
 from collections import defaultdict
 from pathlib import Path
 
-from planning.bound_groups import bound_over_assignments
-from planning.scene_io import load_scene
+from planning.bench.bounds import ensure_bounds
 
 
 def set_name(scene: str) -> str:
@@ -47,6 +47,8 @@ def main(argv: list[str] | None = None) -> int:
         h = json.loads(line)
         if h["history"]:
             first[(h["scene"], h["planner"])] = (h["history"][0][0], h["history"][0][1])
+    # once per scene, cached beside the runs (planning/bench/bounds.py), as dbrp bench does
+    cached = ensure_bounds(args.runs, [(r["scene"], r["mode"]) for r in rows if r["solved"] == "1"])
     by: dict[tuple[str, int], dict[str, list[dict]]] = defaultdict(lambda: defaultdict(list))
     for r in rows:
         by[(set_name(r["scene"]), int(r["n"]))][r["planner"]].append(r)
@@ -68,10 +70,20 @@ def main(argv: list[str] | None = None) -> int:
         ratio_first = [float(r["cost"]) / first[(r["scene"], "strap+ds")][1] for r in ok]
         both = [r for r in ok if st.get(r["scene"], {}).get("solved") == "1"]
         vs_strap = [float(r["cost"]) / float(st[r["scene"]]["cost"]) for r in both]
-        bounds = [bound_over_assignments(load_scene(r["scene"])) for r in ok]
+        pairs = [
+            (float(r["cost"]), b.bound, b.method)
+            for r in ok
+            if (b := cached[(r["scene"], r["mode"])]).bound is not None
+        ]
         exp = [int(r["expansions"]) for r in ok]
         secs = [float(r["seconds"]) / max(1, int(r["expansions"])) for r in ok]
-        methods = ", ".join(sorted({b.method for b in bounds}))
+        methods = ", ".join(sorted({m for _, _, m in pairs}))
+        bound_cells = (
+            f"| {statistics.mean(b for _, b, _ in pairs):.2f} ({methods}) "
+            f"| {statistics.mean(c / b for c, b, _ in pairs):.2f} "
+            if pairs
+            else "| — | — "
+        )
         st_solved = sum(r["solved"] == "1" for r in st.values())
         out.append(
             f"| {name} | {n} | {len(ok)}/{len(ds)} "
@@ -79,9 +91,8 @@ def main(argv: list[str] | None = None) -> int:
             f"| {statistics.mean(c for _, c in firsts):.2f} | {statistics.mean(fin):.2f} "
             f"| {statistics.mean(ratio_first):.3f} | {st_solved}/{len(st)} "
             + (f"| {statistics.mean(vs_strap):.3f} " if vs_strap else "| — ")
-            + f"| {statistics.mean(b.value for b in bounds):.2f} ({methods}) "
-            f"| {statistics.mean(c / b.value for c, b in zip(fin, bounds, strict=True)):.2f} "
-            f"| {statistics.median(exp):.0f} | {statistics.mean(secs):.2f} |"
+            + bound_cells
+            + f"| {statistics.median(exp):.0f} | {statistics.mean(secs):.2f} |"
         )
     if args.rss and args.rss.is_file():
         samples = (ln.split() for ln in args.rss.read_text().splitlines())
