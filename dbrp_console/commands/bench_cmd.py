@@ -72,6 +72,12 @@ def register(subparsers) -> None:
     g.add_argument("--paper-results", metavar="CSV", default=None, help="the authors' results.csv")
     g.add_argument("--title", default=None)
     g.add_argument("--no-figures", action="store_true")
+    g.add_argument(
+        "--no-bounds",
+        action="store_true",
+        help="run and report: no per-scene lower bounds (else computed once per scene and "
+        "cached in the run folder's bounds.jsonl)",
+    )
     c = p.add_argument_group("paper-check")
     c.add_argument("--results", metavar="CSV", help="the authors' results.csv")
     c.add_argument("--tol", type=float, default=1e-6)
@@ -142,6 +148,7 @@ def _run(args: argparse.Namespace) -> int:
             address=args.address,
             max_tasks_per_child=args.max_tasks_per_child,
             on_row=progress,
+            bounds=not args.no_bounds,
         )
     print(
         f"{s.ran} runs in {time.monotonic() - t0:.1f} s ({s.skipped} already done), "
@@ -156,6 +163,7 @@ def _run(args: argparse.Namespace) -> int:
             args.title,
             not args.no_figures,
             _command_line(),
+            bounds=not args.no_bounds,
         )
         print(f"report: {path}")
     return EXIT_FAILED if s.failed else EXIT_OK
@@ -169,7 +177,13 @@ def _report(args: argparse.Namespace) -> int:
     if not args.out:
         return _err("report: --out: give the report folder (e.g. docs/benchmarks/NAME)")
     path = write_report(
-        args.runs, args.out, args.paper_results, args.title, not args.no_figures, _command_line()
+        args.runs,
+        args.out,
+        args.paper_results,
+        args.title,
+        not args.no_figures,
+        _command_line(),
+        bounds=not args.no_bounds,
     )
     print(f"report: {path}")
     return EXIT_OK

@@ -98,3 +98,17 @@ def test_cache_lines_torn_foreign_or_failed(tmp_path):
 
     ensure_bounds(d, [("a", "mobile")], compute=never)
     assert calls == []
+
+
+def test_cli_no_bounds_writes_no_cache_and_a_report_without_them(tmp_path):
+    from dbrp_console.cli import main
+
+    out, rep = tmp_path / "runs", tmp_path / "rep"
+    args = ["bench", "--scenes", SCENES[0], "--planners", "strap", "--budget", "5"]
+    args += ["--time-limit", "60", "--workers", "0", "--out", str(out)]
+    args += ["--report", str(rep), "--no-figures", "--no-bounds"]
+    assert main(args) == 0
+    assert not (out / BOUNDS_FILE).exists()
+    assert "| — | — |" in (rep / "report.md").read_text()
+    assert main(["bench", "report", "--runs", str(out), "--out", str(rep), "--no-figures"]) == 0
+    assert "(dp) |" in (rep / "report.md").read_text() and (out / BOUNDS_FILE).exists()
