@@ -17,7 +17,14 @@ from planning.freespace import occupancy, summed_area, valid_centres
 from planning.insertion import improve_by_inserting
 from planning.order import best_order
 from planning.problem import Problem
-from planning.simulate import place_of, simulate, simulate_valid, suffix_cost
+from planning.simulate import (
+    Trace,
+    advance_cost,
+    place_of,
+    simulate,
+    simulate_valid,
+    suffix_cost,
+)
 from planning.state import Act, State, extents_of, initial_state
 
 EPS = 1e-9
@@ -143,6 +150,44 @@ def buffer_optimality(
     return acts
 
 
+class _Later:
+    """Or-opt moves of the block at ``i`` to a later place ``j``: the candidate
+    ``rest[:j] + block + rest[j:]`` first differs from the plan at ``i``, but shares
+    ``rest[:j]`` with every later candidate, so the cost-only pre-check of ``rest[i:j]``
+    is run once, extended by one action per ``j``, instead of once per candidate. The
+    same sums in the same order as :func:`planning.simulate.suffix_cost` from ``i``,
+    hence the same decisions; a candidate that passes is replayed with the legality
+    tests from ``i``, as there."""
+
+    def __init__(self, p: Problem, trace: Trace, i: int, rest: list[Act]) -> None:
+        self.p, self.trace, self.i, self.rest = p, trace, i, rest
+        self.head = sum(trace.costs[:i])
+        s = trace.states[i]
+        self.pos, self.below, self.arm, self.c = list(s.pos), list(s.below), s.arm, self.head
+        self.done = i  # rest[i:done] replayed into pos, below, arm, c
+        self.broken = False  # rest[i:done] is no plan: nor is any candidate from here on
+
+    def cost(self, cand: list[Act], block: list[Act], j: int, bound: float) -> float | None:
+        """``suffix_cost(p, trace, cand, i, bound)`` for ``cand = rest[:j] + block +
+        rest[j:]``, ``j > i``, called with increasing ``j``."""
+        p = self.p
+        if self.broken:
+            return None
+        got = advance_cost(p, self.pos, self.below, self.arm, self.c, self.rest, self.done, j)
+        if got is None:
+            self.broken = True
+            return None
+        self.arm, self.c = got
+        self.done = j
+        pos, below = list(self.pos), list(self.below)
+        mid = advance_cost(p, pos, below, self.arm, self.c, block)
+        end = None if mid is None else advance_cost(p, pos, below, mid[0], mid[1], self.rest, j)
+        if end is None or end[1] + p.nu * p.d(end[0], p.home) >= bound:
+            return None
+        tail = simulate(p, cand[self.i :], self.trace.states[self.i])
+        return None if tail is None else self.head + tail.total
+
+
 def reorder(
     p: Problem,
     acts: list[Act],
@@ -173,13 +218,17 @@ def reorder(
                 block = acts[i : i + width]
                 rest = acts[:i] + acts[i + width :]
                 choice = None
+                later = _Later(p, trace, i, rest)
                 for j in range(len(rest) + 1):
                     if j == i:
                         continue
                     if deadline is not None and time.perf_counter() > deadline:
                         return acts
                     cand = rest[:j] + block + rest[j:]
-                    c = suffix_cost(p, trace, cand, min(i, j), bound=best - EPS)
+                    if j < i:
+                        c = suffix_cost(p, trace, cand, j, bound=best - EPS)
+                    else:
+                        c = later.cost(cand, block, j, bound=best - EPS)
                     if c is not None:
                         best, choice = c, cand
                 if choice is not None:

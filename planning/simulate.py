@@ -103,17 +103,36 @@ def _cost_only(p: Problem, s: State, acts: list[Act], frm: int, head: float) -> 
     :func:`planning.state.apply`, on mutable lists (the pre-check that refinement runs on
     thousands of candidates, most of them costlier). ``None`` when an action would put
     a stack on itself (only an illegal plan does that; its replay would never end)."""
-    pos, below, arm = list(s.pos), list(s.below), s.arm
+    pos, below = list(s.pos), list(s.below)
+    got = advance_cost(p, pos, below, s.arm, head, acts, frm)
+    if got is None:
+        return None
+    arm, c = got
+    return c + p.nu * p.d(arm, p.home)
+
+
+def advance_cost(
+    p: Problem,
+    pos: list[tuple[int, int]],
+    below: list[int],
+    arm: tuple[int, int],
+    c: float,
+    acts: list[Act],
+    frm: int = 0,
+    to: int | None = None,
+) -> tuple[tuple[int, int], float] | None:
+    """The cost-only replay of :func:`_cost_only` over ``acts[frm:to]``, on the caller's
+    ``pos`` and ``below`` lists (updated in place): the arm's cell and ``c`` plus the
+    actions' costs, added one by one in order (so a replay cut in two sums bit for bit
+    what one replay sums), or ``None`` as there."""
     d, nu, c_pp, n = p.d, p.nu, p.c_pp, p.n
-    c = head
-    for a in acts[frm:]:
+    for a in acts[frm:to]:
         i = a.obj
         pick = pos[i]
         on = -1 if a.kind == "move" or a.on is None else a.on
-        to = a.to if on == -1 else pos[on]
-        if to is None:
+        place = a.to if on == -1 else pos[on]
+        if place is None:
             return None  # a move without its cell: not a plan
-        place = to
         k, moved = i, [i]
         while k in below:
             k = below.index(k)
@@ -125,4 +144,4 @@ def _cost_only(p: Problem, s: State, acts: list[Act], frm: int, head: float) -> 
             pos[k] = place
         c += nu * (d(arm, pick) + d(pick, place)) + c_pp
         arm = place
-    return c + p.nu * d(arm, p.home)
+    return arm, c

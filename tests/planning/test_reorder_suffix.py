@@ -140,3 +140,26 @@ def test_prune_returns_the_plans_of_the_full_replay():
         assert prune(p, acts) == want
         changed += want != acts
     assert changed >= 1
+
+
+def test_later_moves_share_their_prefix_and_agree_with_suffix_cost_bit_for_bit():
+    from planning.refine import _Later
+
+    seen = {"none": 0, "cost": 0}
+    for p, acts in _plans(8):
+        trace = simulate(p, acts)
+        assert trace is not None
+        for width in (1, 2):
+            for i in range(len(acts) - width + 1):
+                block, rest = acts[i : i + width], acts[:i] + acts[i + width :]
+                later = _Later(p, trace, i, rest)
+                for j in range(i + 1, len(rest) + 1):
+                    cand = rest[:j] + block + rest[j:]
+                    # twice per j (no bound, then the plan's cost): the shared prefix
+                    # must not advance twice
+                    for bound in (float("inf"), trace.total):
+                        want = suffix_cost(p, trace, cand, i, bound=bound)
+                        got = later.cost(cand, block, j, bound)
+                        assert got == want, (i, j, width)
+                        seen["none" if want is None else "cost"] += 1
+    assert seen["none"] > 50 and seen["cost"] > 50, seen
