@@ -356,10 +356,11 @@ class SimDriver(Driver):
                 + hint
             )
         picked = found[0]
-        riders = [self.bodies[o] for o in self.read_arrangement().riders(picked)]
-        square_in_jaws(
-            self.client, self.bodies[picked], riders, self.effector, size_m(self.scene, picked)
-        )
+        arr = self.read_arrangement()
+        if arr.on.get(picked) is None:  # inside a cup, the cup's wall holds it as it is
+            riders = [self.bodies[o] for o in arr.riders(picked)]
+            size = size_m(self.scene, picked)
+            square_in_jaws(self.client, self.bodies[picked], riders, self.effector, size)
         self._grasp = attach(self.client, self.bodies[picked], self.effector)
         self._rest.disturb()
         self.holding = picked

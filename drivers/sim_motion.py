@@ -111,7 +111,8 @@ def square_in_jaws(
     effector: Xyz,
     size: tuple[float, float],
 ) -> None:
-    """What parallel jaws do to an object as they close on it: they turn it square to
+    """What parallel jaws do to an object standing on the table as they close on it (one
+    inside a cup or a bowl is held as it is by the wall): they turn it square to
     themselves (its nearest quarter turn) and push it until it is centred between them
     along the closing axis (across the footprint's narrow side; x for a square one). The
     object and what stands on it (``riders``) move as one rigid stack.
