@@ -13,7 +13,11 @@ from that pairing:
   (a on b, b on a, none) is perceived right (a pair with an undetected member is wrong);
 - matching accuracy: share of true instances whose perceived object in the initial
   image is the same perceived object in the target image; where two instances look
-  identical (same class and colour) either counts, and such cases are counted;
+  identical either counts, and such cases are counted. Two instances of a class look
+  identical when their true colours differ by less than one instance's own colour
+  differs between the two images of a pair (``LOOKALIKE``, measured on validation
+  data); the strict figure, where only exactly equal colours count either way, is
+  reported beside it;
 - scene accuracy: share of pairs perceived exactly: the same objects and classes,
   every match and relation right, every table-level position within 1 cm;
 - seconds per pair: the pipeline's own time (image files already read).
@@ -39,6 +43,11 @@ from vision.preprocess import read_image
 IOU = 0.5
 POSITION_TOLERANCE = 0.01  # m, for scene accuracy
 IDENTICAL = 0.3  # measured colour costs below this (vision.appearance) look identical
+# Labelled colours closer than this (vision.appearance.colour_distance on log RGB, nats)
+# look identical: the median distance between one and the same instance's descriptors in
+# the two images of a pair is 0.63 on the validation data (seed 5, 60 pairs, true boxes;
+# tools/colour_spread.py), i.e. the camera does not resolve a smaller difference.
+LOOKALIKE = 0.6
 JSON_KEYS = (
     "object_f1",
     "class_accuracy",
@@ -67,6 +76,8 @@ class Counts:
     instances: int = 0
     matched_right: int = 0
     identical: int = 0
+    matched_right_strict: int = 0
+    identical_strict: int = 0
     hidden: int = 0
     scenes_right: int = 0
     errors_m: list[float] = field(default_factory=list)
@@ -93,12 +104,18 @@ def _pair_views(ps: PerceivedScene, lab: ImageLabels, view: str) -> dict[int, in
     return {int(r): int(c) for r, c in zip(rows, cols) if iou[r, c] >= IOU}
 
 
-def _twins(rec: PairRecord) -> dict[str, set[str]]:
-    """Instances that look identical to another (same class and colour)."""
+def _twins(rec: PairRecord, strict: bool = False) -> dict[str, set[str]]:
+    """Instances that look identical to another of their class: labelled colours closer
+    than ``LOOKALIKE`` (``strict``: the same colour), else measured descriptors closer
+    than ``IDENTICAL`` (data without colour labels)."""
     objs = rec.initial.objects
     if all(o.colour is not None for o in objs):
-        colour = {o.instance: np.array(o.colour, float) for o in objs}
-        same, measured = 0.5, False
+        if strict:
+            colour = {o.instance: np.array(o.colour, float) for o in objs}
+            same, measured = 0.5, False
+        else:
+            colour = {o.instance: _log_rgb(o.colour) for o in objs if o.colour is not None}
+            same, measured = LOOKALIKE, True
     else:
         img = read_image(rec.initial.image)
         vis = [o for o in objs if o.box_visible is not None]
@@ -117,6 +134,16 @@ def _twins(rec: PairRecord) -> dict[str, set[str]]:
             if _colour_gap(colour[a.instance], colour[b.instance], measured) < same:
                 out[a.instance].add(b.instance)
     return out
+
+
+def _log_rgb(colour: tuple[int, int, int]) -> np.ndarray:
+    """A labelled colour (0-255 channels) in the descriptors' log units."""
+    return np.log(np.array(colour, float) + 1.0)
+
+
+def look_alike(a: tuple[int, int, int], b: tuple[int, int, int]) -> bool:
+    """Whether two labelled colours are closer than the camera resolves (``LOOKALIKE``)."""
+    return _colour_gap(_log_rgb(a), _log_rgb(b), True) < LOOKALIKE
 
 
 def _colour_gap(a: np.ndarray, b: np.ndarray, measured: bool) -> float:
@@ -203,7 +230,9 @@ def score_pair(ps: PerceivedScene, rec: PairRecord, classes: list[str], c: Count
         c.edges_right += sum(1 for k, v in pred_on.items() if v is not None and v == true_on[k])
     # matching
     twins = _twins(rec)
+    exact = _twins(rec, strict=True)
     c.identical += sum(1 for v in twins.values() if v)
+    c.identical_strict += sum(1 for v in exact.values() if v)
     t_of_init = {p: rec.initial.objects[t].instance for p, t in pairing["initial"].items()}
     t_of_targ = {p: rec.target.objects[t].instance for p, t in pairing["target"].items()}
     by_inst = {inst: p for p, inst in t_of_init.items()}
@@ -211,6 +240,8 @@ def score_pair(ps: PerceivedScene, rec: PairRecord, classes: list[str], c: Count
         c.instances += 1
         p = by_inst.get(o.instance)
         got = t_of_targ.get(p) if p is not None else None
+        if got is not None and (got == o.instance or got in exact[o.instance]):
+            c.matched_right_strict += 1
         if got is not None and (got == o.instance or got in twins[o.instance]):
             c.matched_right += 1
         else:
@@ -276,6 +307,8 @@ def summarise(c: Counts, n: int, classes: list[str]) -> dict:
             "stack_edges_right": c.edges_right,
             "instances": c.instances,
             "identical_looking_instances": c.identical,
+            "matching_accuracy_strict": round(c.matched_right_strict / max(1, c.instances), 5),
+            "identical_colour_instances": c.identical_strict,
             "scenes_right": c.scenes_right,
             "seconds_per_pair_p95": round(float(np.percentile(c.seconds, 95)), 4)
             if c.seconds

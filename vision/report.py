@@ -119,7 +119,14 @@ def write_report(
         f"found, {d['stack_edges_perceived']} perceived; relation accuracy counts all "
         f"{d['relation_pairs']} object pairs.",
         f"Matching: {d['instances']} instances; {d['identical_looking_instances']} looked "
-        "identical to another of the pair (same class and colour), where either match counts.",
+        "identical to another of the pair (same class, true colours closer than the camera "
+        "resolves: vision.evaluate.LOOKALIKE), where either match counts"
+        + (
+            f"; strictly (either counts only for the {d['identical_colour_instances']} of "
+            f"exactly the same colour) {d['matching_accuracy_strict']}."
+            if "matching_accuracy_strict" in d
+            else "."
+        ),
         f"Time per pair (mean over pairs, {d.get('threads', '?')} CPU thread(s), image files "
         f"already read): {result['seconds_per_pair']} s, "
         f"95th percentile {d['seconds_per_pair_p95']} s; by stage "
