@@ -93,13 +93,15 @@ def decode(
             }
             best = max(cs, key=cs.__getitem__)
             det = Detection(best, cs[best], cs, pt, full, vis, others, readings)
-            # within a group, two peaks are one object when their boxes overlap heavily
-            # or one's centre lies in the core of the other's box (objects of one group
-            # never stack, so their centres are never that close)
+            # within a group, two peaks are one object when their boxes overlap heavily,
+            # one's centre lies in the core of the other's box, or one box lies mostly in
+            # the other (a knife's handle read apart from its blade): objects of one
+            # group never stack, so they are never that close
             if any(
                 box_iou(det.box_full, o.box_full) > 0.5
                 or _in_core(det.point, o.box_visible)
                 or _in_core(o.point, det.box_visible)
+                or _contained(det.box_full, o.box_full) > CONTAINED
                 for o in group_dets
             ):
                 continue
@@ -134,6 +136,17 @@ def regroup(d: Detection, cls: str, group: int) -> Detection:
         return d
     pt, full, vis = d.by_group[group]
     return Detection(cls, d.score, d.class_scores, pt, full, vis, d.other_scores, d.by_group)
+
+
+CONTAINED = 0.6  # share of the smaller box inside the larger one that makes them one object
+
+
+def _contained(a: Box | np.ndarray, b: Box | np.ndarray) -> float:
+    """The share of the smaller of two boxes that lies inside the other."""
+    ix = max(0.0, min(a[2], b[2]) - max(a[0], b[0]))
+    iy = max(0.0, min(a[3], b[3]) - max(a[1], b[1]))
+    small = min((a[2] - a[0]) * (a[3] - a[1]), (b[2] - b[0]) * (b[3] - b[1]))
+    return ix * iy / small if small > 0 else 0.0
 
 
 def _in_core(p: tuple[float, float], box: Box, share: float = 0.5) -> bool:
