@@ -20,7 +20,13 @@ from dbrp_console.pipeline.classify import Fault, first_cause, perception_faults
 from dbrp_console.pipeline.monitor import executed_cost, step_faults
 from dbrp_console.pipeline.stage import StagedTask, stage_task
 from dbrp_console.pipeline.tasks import TaskSpec, draw_task_scene, task_seed
-from dbrp_console.pipeline.verify import believed_after, compare, confirmed, seen_table
+from dbrp_console.pipeline.verify import (
+    believed_after,
+    compare,
+    confirmed,
+    seen_table,
+    without_unseen,
+)
 from drivers.base import DriverError, StepStatus
 from drivers.render import KitchenRenderer, variation
 from drivers.steps import plan_to_steps
@@ -278,7 +284,9 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
                     secs["verify"] += time.perf_counter() - t
                     break
                 replans += 1
-                perceived2 = eyes.pair(look, staged.images["target"], cam_i, cam_t)
+                perceived2 = without_unseen(
+                    eyes.pair(look, staged.images["target"], cam_i, cam_t), diffs, believed
+                )
                 scene2 = _to_scene(perceived2, truth, f"{spec.name}-replan{replans}")
                 try:
                     seg = _plan(scene2, opts, plan_seed + replans, sim.check_steps, perceived2)

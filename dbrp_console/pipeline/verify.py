@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from dbrp_console.lookcheck import (  # the console's closed loop: the same objects and matching
     MATCH_RADIUS,
@@ -180,3 +180,35 @@ def confirmed(
         ):
             out.append(d)
     return out
+
+
+def without_unseen(
+    perceived, missing: list[Difference], believed: list[TableObject], radius: float = MATCH_RADIUS
+):
+    """A replan's perception (``vision.perceived.PerceivedScene``) less the objects that
+    two looks in a row could not find where the plan put them (confirmed ``missing``
+    differences): the nearest object of that class within ``radius`` of the believed
+    place in the current image, when nothing stands on it. Without this a phantom that
+    the detector saw in both images of the pair (a spoon in a bowl) comes back with the
+    target image at every replan, and the closed loop stops on it again."""
+    gone = {d.believed for d in missing if d.kind == "missing"}
+    bases = {o.view(w).on for o in perceived.objects for w in ("initial", "target")}
+    drop: list = []
+    for b in (b for b in believed if b.id in gone):
+        near = [
+            o
+            for o in perceived.objects
+            if o.cls == b.cls
+            and o not in drop
+            and o.id not in bases
+            and math.dist(o.initial.scene_xy, b.xy) <= radius
+        ]
+        if near:
+            drop.append(min(near, key=lambda o: math.dist(o.initial.scene_xy, b.xy)))
+    if not drop:
+        return perceived
+    return replace(
+        perceived,
+        objects=[o for o in perceived.objects if o not in drop],
+        dropped=[*perceived.dropped, *[("initial", o.cls, o.initial.score) for o in drop]],
+    )

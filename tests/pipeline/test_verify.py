@@ -97,3 +97,45 @@ def test_only_differences_a_second_look_finds_again_are_confirmed():
     assert confirmed(first, compare(seen() + [apple], BELIEVED)) == []
     # the fork missed twice is confirmed
     assert [d.believed for d in confirmed(first, compare(seen((3, None)), BELIEVED))] == ["fork-2"]
+
+
+def _perceived(objs: list[tuple[str, str, tuple[float, float], str | None]]):
+    from vision.perceived import ObjectView, PerceivedObject, PerceivedScene
+
+    def view(xy, on):
+        box = (0.0, 0.0, 1.0, 1.0)
+        return ObjectView(box, box, (0.5, 0.5), xy, xy, on, 0.9, 0.9, 0.0)
+
+    return PerceivedScene(
+        [
+            PerceivedObject(i, c, {c: 1.0}, (0.1, 0.1), view(xy, on), view(xy, on), 0.9)
+            for i, c, xy, on in objs
+        ]
+    )
+
+
+def test_a_replan_leaves_out_what_two_looks_could_not_find():
+    from dbrp_console.pipeline.verify import Difference, without_unseen
+
+    ps = _perceived(
+        [
+            ("bowl-1", "bowl", (0.20, 0.20), None),
+            ("spoon-1", "spoon", (0.21, 0.20), "bowl-1"),  # the phantom in the bowl
+            ("spoon-2", "spoon", (0.70, 0.70), None),
+            ("fork-1", "fork", (0.60, 0.60), None),
+        ]
+    )
+    believed = [
+        TableObject("spoon-9", "spoon", (0.20, 0.20), "bowl-9", (0.15, 0.04)),
+        TableObject("fork-9", "fork", (0.60, 0.60), None, (0.15, 0.03)),
+    ]
+    missing = [Difference("missing", "spoon-9: not seen", "spoon-9")]
+    got = without_unseen(ps, missing, believed)
+    assert [o.id for o in got.objects] == ["bowl-1", "spoon-2", "fork-1"]
+    assert got.dropped == [("initial", "spoon", 0.9)]
+    # a moved object is not dropped, nor one something stands on
+    moved = [Difference("moved", "fork-9: seen 4 cm off", "fork-9", "s3")]
+    assert without_unseen(ps, moved, believed) is ps
+    base = [TableObject("bowl-9", "bowl", (0.20, 0.20), None, (0.12, 0.12))]
+    gone_base = [Difference("missing", "bowl-9: not seen", "bowl-9")]
+    assert without_unseen(ps, gone_base, base) is ps
