@@ -8,8 +8,9 @@ lists must be reconciled into one set:
   infinite between classes that the detector never confused (so, in effect, one
   assignment per group of confusable classes), and otherwise the class disagreement
   (``-log`` of the chance that both detections are of one class), the colour distance
-  (chroma over lightness, both relative to the table) and, as in the paper, the
-  distance between the box centres on the table;
+  (chroma over lightness, both relative to the table), as in the paper the distance
+  between the box centres on the table, and a penalty for pairing a long box with one
+  turned a quarter from it (the robot never turns an object);
 - a paired object exists when the mean of its two detection scores passes the
   threshold (a shared vote: a faint detection in one image is confirmed by a clear one
   in the other), and takes the class with the highest summed score of both images;
@@ -34,6 +35,10 @@ COLOUR_CAP = 8.0  # nats: below UNMATCHED_COST, so one class's last two always p
 COLOUR_WEIGHT = 1.0  # the colour distance is already in nats (vision.appearance)
 DISTANCE_WEIGHT = 0.5  # per metre between box centres on the table
 CLASS_EPS = 1e-3
+# A robot without a wrist never turns an object, so an object lies the same way in both
+# images: two long boxes, one across and one along the image, are not one object
+LONG = 1.6  # a full box this many times longer one way than the other is long
+TURNED_COST = 6.0  # nats for pairing a long box with one turned a quarter from it
 ACROSS_CLASS_COST = -math.log(0.2)  # across groups, the classes must agree this well
 
 
@@ -86,7 +91,22 @@ def cost_matrix(
         cost = cost + np.minimum(COLOUR_WEIGHT * colour_distance(colour_a, colour_b), COLOUR_CAP)
     if xy_a is not None and xy_b is not None and len(dets_a) and len(dets_b):
         cost = cost + DISTANCE_WEIGHT * np.linalg.norm(xy_a[:, None] - xy_b[None], axis=2)
+    if len(dets_a) and len(dets_b):
+        la, lb = _lie(dets_a), _lie(dets_b)
+        cost = cost + TURNED_COST * ((la[:, None] * lb[None, :]) < 0)
     return cost
+
+
+def _lie(dets: list[Detection]) -> np.ndarray:
+    """+1 for a full box long across the image, -1 for one long along it, 0 otherwise."""
+    out = np.zeros(len(dets))
+    for k, d in enumerate(dets):
+        w, h = d.box_full[2] - d.box_full[0], d.box_full[3] - d.box_full[1]
+        if w >= LONG * h:
+            out[k] = 1.0
+        elif h >= LONG * w:
+            out[k] = -1.0
+    return out
 
 
 def reconcile(

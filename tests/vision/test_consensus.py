@@ -179,3 +179,27 @@ def test_a_group_confused_in_one_image_is_paired_on_all_classes() -> None:
         )
     ]
     assert reconcile(c, a, cost_matrix(c, a)).objects == ()
+
+
+def _long(cls: str, at: tuple[float, float], across: bool) -> Detection:
+    """A utensil's detection: a 60 x 10 px box across the image or along it."""
+    hx, hy = (30.0, 5.0) if across else (5.0, 30.0)
+    box = (at[0] - hx, at[1] - hy, at[0] + hx, at[1] + hy)
+    return Detection(cls, 0.9, {cls: 0.9}, at, box, box)
+
+
+def test_a_long_object_is_not_paired_with_one_turned_a_quarter() -> None:
+    """Two spoons moved far apart: by position alone each pairs with the other's new
+    place, but the robot never turns an object, so the one lying across the image stays
+    the one lying across it."""
+    a = [_long("spoon", (100, 100), True), _long("spoon", (300, 100), False)]
+    b = [_long("spoon", (290, 110), True), _long("spoon", (110, 90), False)]
+    xy_a = np.array([[0.1, 0.1], [0.3, 0.1]])
+    xy_b = np.array([[0.29, 0.11], [0.11, 0.09]])
+    cons = reconcile(a, b, cost_matrix(a, b, xy_a=xy_a, xy_b=xy_b))
+    assert sorted((m.initial, m.target) for m in cons.objects) == [(0, 0), (1, 1)]
+    # round boxes say nothing about a turn: there position decides
+    r = [det("bowl", 0.9, (100, 100)), det("bowl", 0.9, (300, 100))]
+    s = [det("bowl", 0.9, (290, 110)), det("bowl", 0.9, (110, 90))]
+    cons = reconcile(r, s, cost_matrix(r, s, xy_a=xy_a, xy_b=xy_b))
+    assert sorted((m.initial, m.target) for m in cons.objects) == [(0, 1), (1, 0)]
