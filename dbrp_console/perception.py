@@ -126,35 +126,10 @@ def timings_line(ps: PerceivedScene) -> str:
 
 
 def look(perceiver: Perceiver, image: np.ndarray, camera: PinholeCamera) -> list[TableObject]:
-    """One image on its own (the closed loop's look after a step): detections above the
-    Perceiver's keep threshold, stacking by its relation network and the catalogue's
-    rules, table positions at each object's own height; a stacked object stands where
-    its stack's bottom does."""
-    from vision.geometry import footprint_on_table, heights, root_of, table_positions
-    from vision.perceived import class_ids
-
-    per = perceiver
-    dets = [d for d in per.detect([image])[0] if d.score >= per.settings.keep]
-    classes = [d.cls for d in dets]
-    ids = class_ids(classes)
-    stacking, _ = per.relations(image, dets, classes)
-    on = list(stacking.on)
-    _, tops = heights(classes, on, per.cat)
-    pts = np.array([d.point for d in dets], float).reshape(-1, 2)
-    xy = table_positions(camera, pts, tops)
-    out = []
-    for i, d in enumerate(dets):
-        r = root_of(on, i)
-        size = footprint_on_table(camera, d.box_full, tops[i], per.cat.get(d.cls).footprint)
-        base = on[i]
-        out.append(
-            TableObject(
-                ids[i],
-                d.cls,
-                (float(xy[r, 0]), float(xy[r, 1])),
-                None if base is None else ids[base],
-                (float(size[0]), float(size[1])),
-                {c: float(v) for c, v in d.probabilities().items()},
-            )
-        )
-    return out
+    """One image on its own (the closed loop's look after a step), read as each image
+    of a pair is (``Perceiver.view``); a stacked object stands where its stack's bottom
+    does."""
+    return [
+        TableObject(s.id, s.cls, s.scene_xy, s.on, s.size, dict(s.class_scores))
+        for s in perceiver.view(image, camera)
+    ]

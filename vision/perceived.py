@@ -17,6 +17,23 @@ Box = tuple[float, float, float, float]
 
 
 @dataclass(frozen=True)
+class SeenObject:
+    """One object in a single image read on its own (the closed loop's look): class,
+    its own footprint centre and its stack's position on the table (m), what it stands
+    on (another ``SeenObject.id`` or None), its footprint (m), detection score and
+    class scores."""
+
+    id: str
+    cls: str
+    xy: tuple[float, float]
+    scene_xy: tuple[float, float]
+    on: str | None
+    size: tuple[float, float]
+    score: float
+    class_scores: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class ObjectView:
     """An object in one image: visible and full box (pixels), the pixel of its top
     centre, its own footprint centre on the table (metres), its position in the scene

@@ -25,7 +25,7 @@ from vision.geometry import (
     root_of,
     table_positions,
 )
-from vision.perceived import ObjectView, PerceivedObject, PerceivedScene, class_ids
+from vision.perceived import ObjectView, PerceivedObject, PerceivedScene, SeenObject, class_ids
 from vision.preprocess import prepare
 from vision.refine import EdgeImage, outline_shape, refine_position
 from vision.relation import boxes_overlap, crop_pair, relation_probabilities
@@ -187,6 +187,37 @@ class Perceiver:
         if self.cat.get(d.cls).group == g:
             return d
         return regroup(d, cls, groups.index(g))
+
+    def view(
+        self, image: np.ndarray, camera: PinholeCamera, keep: float | None = None
+    ) -> list[SeenObject]:
+        """One image on its own (the closed loop's look after a step): detections scoring
+        ``keep`` or more (default: the keep threshold; a second look may ask for less),
+        their stacking by the relation network and the catalogue's rules, and table
+        positions as :meth:`positions` reads them for each image of a pair."""
+        keep = self.settings.keep if keep is None else keep
+        dets = [d for d in self.detect([image])[0] if d.score >= keep]
+        classes = [d.cls for d in dets]
+        ids = class_ids(classes)
+        stacking, _ = self.relations(image, dets, classes)
+        on = list(stacking.on)
+        xy, _, sizes = self.positions(image, camera, dets, classes, on)
+        out = []
+        for i, d in enumerate(dets):
+            r = root_of(on, i)
+            out.append(
+                SeenObject(
+                    ids[i],
+                    d.cls,
+                    (float(xy[i, 0]), float(xy[i, 1])),
+                    (float(xy[r, 0]), float(xy[r, 1])),
+                    None if on[i] is None else ids[on[i]],  # type: ignore[index]
+                    (float(sizes[i][0]), float(sizes[i][1])),
+                    float(d.score),
+                    {c: float(v) for c, v in d.probabilities().items()},
+                )
+            )
+        return out
 
     # ------------------------------------------------------------------ all
     def perceive(
