@@ -12,6 +12,8 @@ light changes between them (gain, tint); what is left is the object's own colour
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from vision.decode import Detection
@@ -78,11 +80,17 @@ def surround_colour(bgr: np.ndarray, box, table: np.ndarray) -> np.ndarray:
     return np.log((np.median(px, axis=0).astype(np.float32) + 1.0) / table)
 
 
-def descriptors(bgr: np.ndarray, dets: list[Detection]) -> np.ndarray:
+def descriptors(
+    bgr: np.ndarray,
+    dets: list[Detection],
+    may_stand_on: Callable[[str, str], bool] | None = None,
+) -> np.ndarray:
     """``(N, 3)`` log colour ratios (object over table, per BGR channel). The inner
     part of the box is tried first; where what stands on the object covers it (a bowl
     in a pot), the whole box less that cover is used, so the pot is described by its
-    rim, not by the bowl."""
+    rim, not by the bowl. A cover is a smaller detection, or, given ``may_stand_on``
+    (child class, base class: the catalogue's rule), any detection that may stand on
+    this one: a knife laid across a paper cup has the larger box, yet hides the cup."""
     table = table_colour(bgr).astype(np.float32) + 1.0
     h, w = bgr.shape[:2]
     out = np.zeros((len(dets), 3), np.float32)
@@ -110,7 +118,8 @@ def descriptors(bgr: np.ndarray, dets: list[Detection]) -> np.ndarray:
                     if o is d:
                         continue
                     ox0, oy0, ox1, oy1 = o.box_visible
-                    if (ox1 - ox0) * (oy1 - oy0) >= area:
+                    smaller = (ox1 - ox0) * (oy1 - oy0) < area
+                    if not smaller and not (may_stand_on and may_stand_on(o.cls, d.cls)):
                         continue
                     a0, a1 = int(max(ox0, c0)) - c0, int(min(ox1 + 1, c1)) - c0
                     b0, b1 = int(max(oy0, r0)) - r0, int(min(oy1 + 1, r1)) - r0

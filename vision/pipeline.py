@@ -106,7 +106,7 @@ class Perceiver:
         cameras: list[PinholeCamera],
         dets: list[list[Detection]],
     ) -> Consensus:
-        colours = [descriptors(img, d) for img, d in zip(images, dets)]
+        colours = [descriptors(img, d, self.cat.can_stack) for img, d in zip(images, dets)]
         xy = [
             table_positions(cam, np.array([x.point for x in d]).reshape(-1, 2), [0.0] * len(d))
             for cam, d in zip(cameras, dets)

@@ -18,7 +18,7 @@ at the starting point and stays within :data:`REACH` of it (``docs/architecture.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import cv2
@@ -30,6 +30,7 @@ from planning.catalogue import ObjectClass
 REACH = 0.012  # m: the search's half width around the fused reading
 SAMPLE_PX = 2.5  # spacing of the outline's samples, pixels
 ROUND_POINTS = 48  # points per circle of a round outline
+AGREE = 0.003  # m: the two means' best fits must lie this close to be trusted
 
 
 def outline_shape(cls: ObjectClass) -> str | None:
@@ -214,11 +215,17 @@ def refine_position(
     top_z: float,
 ) -> Refined:
     """The table position near ``xy`` whose outline fits the image's edges best. The fit
-    of a position is the geometric mean over the outline's sides (square) or eighths
-    (round) of the mean gradient across it, so that every side must lie on an edge: a
-    strong edge inside the object (a bowl's bright inner ring) cannot pull the outline
-    off the others. Not accepted when the best lies at the search's border (the outline
-    found nothing better nearby) or fits no better than the start."""
+    of a position is a mean over the outline's sides (square) or eighths (round) of the
+    mean gradient across each, so that every side must lie on an edge: a strong edge
+    inside the object (a bowl's bright inner ring) or a table tile's edge should not
+    pull the outline off the others. Two such means are searched, the geometric and the
+    harmonic (which punishes one side off its edge harder); where the object's own
+    outline is faint (a grey bowl on grey tiles, a brown box on a brown table), each
+    of them can be led astray by other edges, but seldom to the same place: on seed
+    9001's test pairs the geometric mean put two bowls 1 cm off and the harmonic one
+    two boxes and a bowl, never the same ones. So the result (the harmonic one) is used
+    only where both agree within :data:`AGREE`, where it lies inside the search (the
+    border means nothing better was found nearby) and fits better than the start."""
     xy = np.asarray(xy, float)
     jac = _jacobian(camera, xy, (bottom_z + top_z) / 2)
     outlines: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
@@ -244,32 +251,52 @@ def refine_position(
         {d % DIRECTIONS for d in used},
     )
 
-    def fit(turn_deg: float, shifts: np.ndarray, stride: int) -> np.ndarray:
+    def per_side(turn_deg: float, shifts: np.ndarray, stride: int) -> np.ndarray:
         pts, direction, weights = shape_at(turn_deg)
         pts, direction, weights = pts[::stride], direction[::stride], weights[::stride]
         weights = weights / np.maximum(weights.sum(axis=0), 1.0)
         moved = pts[None] + (shifts @ jac.T)[:, None, :]
-        per = region.read(moved, direction[None]) @ weights  # mean per side / eighth
-        return np.exp(np.log(per + 1.0).mean(axis=1))
+        return region.read(moved, direction[None]) @ weights  # mean per side / eighth
 
-    start = float(fit(0.0, np.zeros((1, 2)), 1)[0])
+    found = [_search(per_side, mean, shape) for mean in (_harmonic, _geometric)]
+    (score, turn, shift), (_, _, other) = found
+    start = float(_harmonic(per_side(0.0, np.zeros((1, 2)), 1))[0])
+    out = xy + shift
+    inside = float(np.abs(shift).max()) < REACH - 0.002
+    agree = float(np.linalg.norm(shift - other)) <= AGREE
+    return Refined(
+        (float(out[0]), float(out[1])),
+        math.radians(turn),
+        score,
+        start,
+        inside and agree and score > start,
+    )
+
+
+def _geometric(per: np.ndarray) -> np.ndarray:
+    return np.exp(np.log(per + 1.0).mean(axis=1))
+
+
+def _harmonic(per: np.ndarray) -> np.ndarray:
+    return 1.0 / (1.0 / (per + 1.0)).mean(axis=1)
+
+
+def _search(
+    per_side: Callable[[float, np.ndarray, int], np.ndarray],
+    mean: Callable[[np.ndarray], np.ndarray],
+    shape: str,
+) -> tuple[float, float, np.ndarray]:
+    """Coarse to fine over :data:`STAGES`: the best fit by ``mean``, its turn (degrees)
+    and its shift from the start (m)."""
     score, turn, shift = -1.0, 0.0, np.zeros(2)
     for half, step, turns, stride in STAGES:
         grid = _grid(half, step) + shift
         best = (-1.0, turn, shift)
         for dt in turns if shape == "square" else (0.0,):
             t = turn + dt
-            s = fit(t, grid, stride)
+            s = mean(per_side(t, grid, stride))
             k = int(np.argmax(s))
             if s[k] > best[0]:
                 best = (float(s[k]), t, grid[k])
         score, turn, shift = best
-    out = xy + shift
-    inside = float(np.abs(shift).max()) < REACH - 0.002
-    return Refined(
-        (float(out[0]), float(out[1])),
-        math.radians(turn),
-        score,
-        start,
-        inside and score > start,
-    )
+    return score, turn, shift

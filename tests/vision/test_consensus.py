@@ -122,6 +122,22 @@ def test_colour_descriptor_ignores_a_light_change_but_not_another_colour() -> No
     assert cost[0, 1] > 1.0 and cost[1, 0] > 1.0
 
 
+def test_a_knife_laid_across_a_cup_is_left_out_of_the_cups_colour() -> None:
+    from vision.appearance import descriptors
+
+    cat = default_catalogue()
+    img = np.full((120, 120, 3), (90, 120, 100), np.uint8)  # the table
+    img[45:65, 45:65] = (60, 110, 170)  # a tan paper cup
+    alone = descriptors(img, [det("paper-cup", 0.9, (55, 55))])[0]
+    img[10:110, 52:58] = (245, 245, 245)  # a white knife across it (the larger box)
+    cup = det("paper-cup", 0.9, (55, 55))
+    knife = Detection("knife", 0.9, {"knife": 0.9}, (55, 60), (52, 10, 58, 110), (52, 10, 58, 110))
+    blind = descriptors(img, [cup, knife])[0]  # a cover must be the smaller box
+    seen = descriptors(img, [cup, knife], cat.can_stack)[0]  # or one that may stand on it
+    assert np.abs(seen - alone).max() < 0.02
+    assert np.abs(blind - alone).max() > 0.2
+
+
 def test_mirrored_reading_is_averaged_back() -> None:
     from vision.pipeline import merge_readings, mirror
 

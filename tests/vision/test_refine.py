@@ -60,3 +60,25 @@ def test_no_outline_nearby_is_not_accepted_and_utensils_are_not_refined() -> Non
     )
     assert not far.accepted
     assert outline_shape(cat.get("fork")) is None and outline_shape(cat.get("mug")) is None
+
+
+def test_a_grey_bowl_on_a_checkered_table_is_not_pulled_onto_the_tiles_edges() -> None:
+    """A rendered bowl (stand-in, cropped from a test pair) whose grey is close to the
+    table's tiles: two eighths of an outline 1 cm off lie on tiles' edges, and that
+    outline must not be taken (either the rim's is found, or none is accepted and the
+    start stands)."""
+    from pathlib import Path
+
+    from planning.camera import load_camera
+
+    data = Path(__file__).parent.parent / "data"
+    img = cv2.imread(str(data / "bowl_on_tiles.png"))
+    cam = load_camera(data / "bowl_on_tiles.camera.json")
+    cls = default_catalogue().get("bowl")
+    truth = np.array([0.67, 0.44])
+    for start in ((0.669, 0.4416), (0.673, 0.436), (0.665, 0.444)):
+        r = refine_position(
+            EdgeImage.of(img), cam, "round", np.array(start), cls.footprint, 0.0, cls.height
+        )
+        if r.accepted:
+            assert np.hypot(*(np.array(r.xy) - truth)) < 0.003, (start, r)
