@@ -1,7 +1,8 @@
 """The pipeline benchmark's report (``docs/benchmarks/pipeline/report.md``): solved
 counts beside the paper's, actions per task, executed cost beside the planner's cost on
-the true scenes, open and closed loop side by side, the failure table with causes, and a
-contact sheet (initial, target, final image) of every failed task.
+the true scenes and a lower bound on their optimum, open and closed loop side by side,
+the failure table with causes, and a contact sheet (initial, target, final image) of
+every failed task.
 """
 
 from __future__ import annotations
@@ -61,6 +62,33 @@ def load_run(path: str | Path) -> Run:
     return Run(path, header, rows)
 
 
+def true_bounds(run: Run) -> dict[int, float]:
+    """Per task index, a lower bound on the optimal cost of its TRUE scene
+    (``tasks/NNNN/scene.json``; :mod:`planning.bench.bounds`, dynamic stacking, the
+    scene's own metric), computed once and cached in the run folder's ``bounds.jsonl``
+    like ``dbrp bench``'s. A task whose scene is missing or unreadable has none."""
+    from planning.bench.bounds import SceneBound, compute_bound, ensure_bounds
+
+    keys: dict[int, tuple[str, str]] = {}
+    for r in run.rows:
+        idx = r.get("index")
+        rel = task_dir(Path("."), int(idx)) / "scene.json" if idx is not None else None
+        if rel is None or not (run.path / rel).exists():
+            continue
+        try:
+            mode = str(json.loads((run.path / rel).read_text())["robot"]["mode"])
+        except (OSError, json.JSONDecodeError, KeyError, TypeError):
+            continue
+        keys[int(idx)] = (rel.as_posix(), mode)
+
+    def compute(scene: str, mode: str) -> SceneBound:
+        got = compute_bound(str(run.path / scene), mode)
+        return SceneBound(scene, mode, got.bound, got.method, got.seconds)
+
+    have = ensure_bounds(run.path, keys.values(), compute)
+    return {i: b.bound for i, k in keys.items() if (b := have[k]).bound is not None}
+
+
 def _mean(xs) -> float | None:
     xs = [x for x in xs if x is not None]
     return statistics.fmean(xs) if xs else None
@@ -90,9 +118,13 @@ def row_cause(row: dict) -> dict | None:
     return got.to_dict() if got else old or None
 
 
-def summary(run: Run) -> dict:
+def summary(run: Run, bounds: dict[int, float] | None = None) -> dict:
+    """The figures of one run; ``bounds`` (task index to the true scene's lower bound,
+    :func:`true_bounds`) add the bound columns."""
     rows = run.rows
     solved = [r for r in rows if r.get("solved")]
+    bounds = bounds or {}
+    with_bound = [r for r in solved if r.get("index") in bounds]
     same = [r for r in solved if not r.get("replans")]
     equal = [
         r
@@ -109,6 +141,13 @@ def summary(run: Run) -> dict:
         "actions_solved": _mean(r.get("actions_executed") for r in solved),
         "cost_executed": _mean(r.get("cost_executed") for r in solved),
         "cost_true": _mean(r.get("cost_true") for r in solved),
+        "bound_true": _mean(bounds[r["index"]] for r in with_bound),
+        "bound_over_true": _mean(
+            bounds[r["index"]] / r["cost_true"] for r in with_bound if r.get("cost_true")
+        ),
+        "bound_over_executed": _mean(
+            bounds[r["index"]] / r["cost_executed"] for r in with_bound if r.get("cost_executed")
+        ),
         "cost_equal": (len(equal), len(same)),
         "replans": sum(r.get("replans", 0) or 0 for r in rows),
         "incidents": sum(
@@ -237,10 +276,10 @@ def write_report(
         "",
         "| run | weights | solved | paper | perception exact | actions/task (planned, "
         "executed) | paper actions | executed cost (solved) | planner on the true scene | "
-        "executed = planned |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "bound on the true scene | bound / cost (true, executed) | executed = planned |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    sums = {id(r): summary(r) for r in loaded}
+    sums = {id(r): summary(r, true_bounds(r)) for r in loaded}
     for r in loaded:
         s = sums[id(r)]
         paper, pa = PAPER.get(r.opts.get("objects"), ("–", None))
@@ -251,14 +290,20 @@ def write_report(
             f"| {r.label} | {weights} | **{s['solved']}/{s['tasks']}** | {paper} | "
             f"{s['perception_ok']}/{s['tasks']} | {_f(s['actions_planned'], 1)}, "
             f"{_f(s['actions_executed'], 1)} | {_f(pa, 1)} | {_f(s['cost_executed'], 3)} | "
-            f"{_f(s['cost_true'], 3)} | {eq[0]}/{eq[1]} |"
+            f"{_f(s['cost_true'], 3)} | {_f(s['bound_true'], 3)} | "
+            f"{_f(s['bound_over_true'], 3)}, {_f(s['bound_over_executed'], 3)} | "
+            f"{eq[0]}/{eq[1]} |"
         )
     lines += [
         "",
         "Executed cost is measured from where the stand-in's arm really gripped and let go "
         '(the cost model of docs/architecture.md); "planner on the true scene" plans the '
         "same task from the true scene with the same planner, seed and limits, so the gap "
-        'between the two columns is what perception\'s errors cost. "executed = planned" '
+        "between the two columns is what perception's errors cost. \"Bound on the true "
+        'scene" is a proven lower bound on the optimal cost of the true task '
+        "(`planning.bound`, dynamic stacking; cached in each run folder's `bounds.jsonl`): "
+        "a plan of cost C is at most C / bound - 1 above the optimum. "
+        '"executed = planned" '
         f"counts solved tasks without a replan whose two costs agree within {COST_TOLERANCE:g}.",
         "",
         "## Seconds per task and stage (mean)",

@@ -80,3 +80,29 @@ def test_a_long_cause_is_wrapped_to_the_sheet_not_cut_off():
     assert " ".join(lines).split() == text.split()  # every word, none lost
     long = wrap("x" * 400 + " tail " * 200, 588)
     assert len(long) == CAPTION_LINES and long[-1].endswith("...")
+
+
+def test_the_bound_on_each_true_scene_is_reported_and_cached(tmp_path):
+    from planning.bound_groups import bound_over_assignments
+    from planning.scene_io import save_scene
+    from tests.pipeline.helpers import task_scene
+
+    _run(tmp_path / "open", False, [_row(0, True, 4), _row(1, True, 4)])
+    scenes = [task_scene(0, k) for k in (0, 1)]
+    for k, sc in enumerate(scenes):
+        save_scene(sc, task_dir(tmp_path / "open", k) / "scene.json")
+    bounds = [bound_over_assignments(sc, "ds").value for sc in scenes]
+    assert all(0 < b < 1e9 for b in bounds)
+    text = write_report([tmp_path / "open"], tmp_path / "docs").read_text()
+    mean = sum(bounds) / 2
+    ratio_true = sum(b / 2.9 for b in bounds) / 2
+    ratio_exec = sum(b / 3.0 for b in bounds) / 2
+    assert f"| 2.900 | {mean:.3f} | {ratio_true:.3f}, {ratio_exec:.3f} |" in text
+    cached = (tmp_path / "open" / "bounds.jsonl").read_text().splitlines()
+    assert [json.loads(x)["scene"] for x in cached] == [
+        "tasks/0000/scene.json",
+        "tasks/0001/scene.json",
+    ]
+    # a second report reads the cache and computes nothing again
+    write_report([tmp_path / "open"], tmp_path / "docs")
+    assert len((tmp_path / "open" / "bounds.jsonl").read_text().splitlines()) == 2
