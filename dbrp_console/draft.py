@@ -202,6 +202,7 @@ class Draft:
             home=home,
             pick_place_cost=self.pick_place_cost,
             metadata={"explicit_home": home is not None},
+            bodies=True,
         )
 
     # ------------------------------------------------------------------ edits

@@ -240,7 +240,9 @@ def buffer_task(seed: int, catalogue: Catalogue | None = None, size: float = 1.0
         )
         objects.append(SceneObject(id=oid, cls=c, size=cells, start=sp, goal=gp))
     n = int(round(size / res))
-    scene = Scene(name=f"buffers-{seed}", grid=(n, n), objects=tuple(objects), resolution=res)
+    scene = Scene(
+        name=f"buffers-{seed}", grid=(n, n), objects=tuple(objects), resolution=res, bodies=True
+    )
     validate(scene, actions, catalogue=cat)
     return BufferTask(scene, actions, feats)
 

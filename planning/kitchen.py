@@ -222,6 +222,7 @@ def draw_kitchen_scene(
             objs,
             resolution=cfg.resolution,
             metadata={"generator": "planning.kitchen", "seed": seed},
+            bodies=True,
         )
         problems = check_scene(scene, cat)
         if problems:  # a drawing bug, not bad luck: say so

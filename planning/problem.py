@@ -89,7 +89,7 @@ def compile_problem(
     ids = scene.ids
     idx = {oid: i for i, oid in enumerate(ids)}
     n = len(ids)
-    sizes = np.array([o.size for o in scene.objects], dtype=int).reshape(n, 2)
+    sizes = np.array([scene.model_size(o) for o in scene.objects], dtype=int).reshape(n, 2)
     can = np.zeros((n, n), dtype=bool)
     for i, a in enumerate(scene.objects):
         for j, b in enumerate(scene.objects):

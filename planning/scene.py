@@ -65,6 +65,15 @@ class Scene:
     # groups of identical objects whose goals may be filled in any order
     # (planning/interchange.py; docs/architecture.md "Interchangeable objects")
     interchangeable: tuple[tuple[str, ...], ...] = ()
+    # the objects are bodies centred on their cells (a scene in metres: a dbrp-scene/1
+    # file, a kitchen draw, perception's reading), not abstract footprints of cells (the
+    # paper's scenes): the model then counts an even footprint one cell wider
+    # (:func:`model_size`; docs/architecture.md, "Units and frames")
+    bodies: bool = False
+
+    def model_size(self, obj: SceneObject) -> tuple[int, int]:
+        """The cells ``obj`` covers in the planner's model (:func:`model_size`)."""
+        return model_size(obj.size) if self.bodies else obj.size
 
     def __post_init__(self) -> None:
         if self.home is None:
@@ -112,6 +121,16 @@ def default_home(grid: tuple[int, int], mode: str) -> tuple[int, int]:
     if mode == "mobile":
         return (0, (w - 1) // 2)
     return ((h - 1) // 2, (w - 1) // 2)
+
+
+def model_size(size: tuple[int, int]) -> tuple[int, int]:
+    """The cells a body of ``size`` cells covers in the planner's model: an even count
+    grows by one. A footprint's cells run from ``centre - size // 2`` for ``size`` cells,
+    so an even one is half a cell off a body centred on the cell: a 4-cell spoon at cell
+    68 is counted on cells 66-69 while it reaches from 66 to 70 (cell centres), and a
+    basket set right beside it in the model lands 5 mm on it. With the extra cell the
+    model covers every cell the body reaches into."""
+    return (size[0] + 1 - size[0] % 2, size[1] + 1 - size[1] % 2)
 
 
 def footprint_bounds(centre: tuple[int, int], size: tuple[int, int]) -> tuple[int, int, int, int]:
@@ -184,7 +203,7 @@ def check_arrangement(scene: Scene, which: str, catalogue: Catalogue) -> list[st
         elif p.at is None:
             problems.append(f"object {o.id!r}: {which} has neither a position nor a base")
         else:
-            x0, x1, y0, y1 = footprint_bounds(p.at, o.size)
+            x0, x1, y0, y1 = footprint_bounds(p.at, scene.model_size(o))
             if x0 < 0 or y0 < 0 or x1 > h - 1 or y1 > w - 1:
                 problems.append(
                     f"object {o.id!r}: footprint off the table in {which} "
@@ -214,10 +233,13 @@ def check_arrangement(scene: Scene, which: str, catalogue: Catalogue) -> list[st
         roots.setdefault(r.id, []).append(o)
     table = []
     for rid, members in roots.items():
-        size = (max(m.size[0] for m in members), max(m.size[1] for m in members))
+        sizes = [scene.model_size(m) for m in members]
+        size = (max(z[0] for z in sizes), max(z[1] for z in sizes))
         at = getattr(by_id[rid], which).at
         b = footprint_bounds(at, size)
-        if size != by_id[rid].size and (b[0] < 0 or b[2] < 0 or b[1] > h - 1 or b[3] > w - 1):
+        if size != scene.model_size(by_id[rid]) and (
+            b[0] < 0 or b[2] < 0 or b[1] > h - 1 or b[3] > w - 1
+        ):
             problems.append(
                 f"object {rid!r}: its stack in {which} reaches off the table "
                 f"(a wider object stands on it)"

@@ -26,6 +26,10 @@ from planning.paper_format import scene_to_paper as scene_to_paper  # re-exporte
 from planning.scene import MODES, Placement, Scene, SceneError, SceneObject, validate_scene
 
 SCENE_FORMAT = "dbrp-scene/1"
+# what an object's cells are: "bodies" (the default) centred on their cells, so an even
+# footprint counts one cell wider in the model (planning.scene.model_size); "cells", an
+# abstract footprint of exactly those cells (the paper's model)
+FOOTPRINTS = ("bodies", "cells")
 
 
 def _num_pair(value, where: str) -> tuple[float, float]:
@@ -89,6 +93,12 @@ def _from_dbrp(data: dict, catalogue: Catalogue, source: str) -> Scene:
     except (SceneError, TypeError, ValueError) as exc:
         raise SceneError(str(exc), source=source) from None
     grid = (int(round(size[0] / res)), int(round(size[1] / res)))
+    footprints = table.get("footprints", "bodies")
+    if footprints not in FOOTPRINTS:
+        raise SceneError(
+            f"table.footprints: expected one of {', '.join(FOOTPRINTS)}, got {footprints!r}",
+            source=source,
+        )
     robot = data.get("robot") or {}
     if not isinstance(robot, dict):
         raise SceneError("robot: expected an object", source=source)
@@ -154,6 +164,7 @@ def _from_dbrp(data: dict, catalogue: Catalogue, source: str) -> Scene:
         pick_place_cost=cpp,
         metadata=meta,
         interchangeable=groups,
+        bodies=footprints == "bodies",
     )
 
 
@@ -305,10 +316,13 @@ def scene_to_dict(scene: Scene) -> dict:
         assert p.at is not None  # a placement is on an object or at a cell
         return {"at": [m(p.at[0]), m(p.at[1])]}
 
+    table: dict[str, object] = {"size": [m(scene.grid[0]), m(scene.grid[1])], "resolution": res}
+    if not scene.bodies:  # abstract cell footprints (a test's, the paper's): say so
+        table["footprints"] = "cells"
     out: dict[str, object] = {
         "format": SCENE_FORMAT,
         "name": scene.name,
-        "table": {"size": [m(scene.grid[0]), m(scene.grid[1])], "resolution": res},
+        "table": table,
         "robot": {
             "mode": scene.mode,
             "home": [m(scene.home_cell[0]), m(scene.home_cell[1])],

@@ -89,8 +89,10 @@ def replay(
         return out
 
     def extent(members: list[str]) -> tuple[int, int]:
-        """Footprint of a stack: the widest of its members on each axis."""
-        return (max(objs[m].size[0] for m in members), max(objs[m].size[1] for m in members))
+        """Footprint of a stack: the widest of its members on each axis, in the model's
+        cells (:meth:`planning.scene.Scene.model_size`)."""
+        sizes = [scene.model_size(objs[m]) for m in members]
+        return (max(z[0] for z in sizes), max(z[1] for z in sizes))
 
     def room(k: int, who: str, at: tuple[int, int], size: tuple[int, int], skip: set[str]) -> None:
         """The stack footprint ``size`` at ``at`` must be on the table and clear of every

@@ -121,6 +121,7 @@ class PerceivedScene:
             resolution=res,
             mode=mode,
             metadata={"perception": True},
+            bodies=True,
         )
 
 

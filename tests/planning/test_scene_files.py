@@ -182,3 +182,62 @@ def test_catalogue_rules_and_override(tmp_path):
     f.write_text(json.dumps(data))
     with pytest.raises(CatalogueError, match="unknown group 'nowhere'"):
         load_catalogue(f)
+
+
+def _spoon_and_basket(footprints: str | None, basket_goal=(0.82, 0.64)) -> dict:
+    """A 4 cm spoon at x = 0.68 m; the basket's goal at x = 0.82 m (25 cells) starts on the
+    cell just past the spoon's 4 cells: there their bodies would overlap by 5 mm."""
+    table: dict = {"size": [1.2, 1.0], "resolution": 0.01}
+    if footprints is not None:
+        table["footprints"] = footprints
+    return {
+        "format": "dbrp-scene/1",
+        "name": "spoon-basket",
+        "table": table,
+        "objects": [
+            {
+                "id": "spoon-1",
+                "class": "spoon",
+                "size": [0.04, 0.15],
+                "start": {"at": [0.68, 0.63]},
+                "goal": {"at": [0.68, 0.63]},
+            },
+            {
+                "id": "basket-1",
+                "class": "basket",
+                "size": [0.25, 0.25],
+                "start": {"at": [0.30, 0.30]},
+                "goal": {"at": list(basket_goal)},
+            },
+        ],
+    }
+
+
+def test_an_even_body_counts_one_cell_wider_and_cell_scenes_keep_their_cells():
+    from planning.plan import Action
+    from planning.problem import compile_problem
+    from planning.validate import PlanError, validate
+
+    # the basket's goal beside the spoon: a fault only where the sizes are bodies
+    with pytest.raises(SceneError, match="'spoon-1' and 'basket-1': overlapping footprints"):
+        scene_from_dict(_spoon_and_basket(None))
+    cells = scene_from_dict(_spoon_and_basket("cells"))
+    assert not cells.bodies
+    # with the goal elsewhere, a plan that sets the basket down there on its way
+    bodies = scene_from_dict(_spoon_and_basket(None, (0.30, 0.62)))
+    assert bodies.bodies
+    assert compile_problem(bodies, "ds").sizes[0].tolist() == [5, 15]
+    assert compile_problem(cells, "ds").sizes[0].tolist() == [4, 15]
+    there = [Action("move", "basket-1", to=(82, 64))]
+    assert validate(cells, there) > 0
+    detour = there + [Action("move", "basket-1", to=(30, 62))]
+    with pytest.raises(PlanError, match="overlap 'spoon-1'"):
+        validate(bodies, detour)
+    # the field round-trips, written only for cell footprints
+    assert "footprints" not in scene_to_dict(bodies)["table"]
+    assert scene_from_dict(scene_to_dict(cells)) == cells
+
+
+def test_an_unknown_footprints_value_is_named():
+    with pytest.raises(SceneError, match="table.footprints: expected one of bodies, cells"):
+        scene_from_dict(_spoon_and_basket("metres"))
