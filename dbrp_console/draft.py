@@ -77,6 +77,9 @@ class Draft:
     initial: list[DraftObject] = field(default_factory=list)
     target: list[DraftObject] = field(default_factory=list)
     pairs: dict[str, str] = field(default_factory=dict)  # initial id -> target id
+    # the objects are bodies centred on their cells (planning.scene.Scene.bodies): true
+    # for every table the console sees; a "cells" scene file opened here keeps its model
+    bodies: bool = True
 
     # ------------------------------------------------------------------ building
 
@@ -94,6 +97,7 @@ class Draft:
             mode=scene.mode,
             home=None if home is None else scene.cell_to_m(home),
             pick_place_cost=scene.pick_place_cost,
+            bodies=scene.bodies,
         )
         for which, attr in (("initial", "start"), ("target", "goal")):
             cells = resolve_positions(scene, attr)
@@ -202,7 +206,7 @@ class Draft:
             home=home,
             pick_place_cost=self.pick_place_cost,
             metadata={"explicit_home": home is not None},
-            bodies=True,
+            bodies=self.bodies,
         )
 
     # ------------------------------------------------------------------ edits

@@ -205,6 +205,8 @@ def generate_scene(
                 "scene_id": index,
                 "explicit_home": False,
             },
+            # catalogue footprints are bodies' (so they load back from a scene file)
+            bodies=cfg.class_sizes,
         )
         try:
             return validate_scene(scene, catalogue)

@@ -43,7 +43,7 @@ def snapshot_scene() -> Scene:
         size = (round(fp[0] * 100), round(fp[1] * 100))
         pl = Placement(on=ON[oid]) if oid in ON else Placement(at=at)
         objs.append(SceneObject(oid, cls, size, pl, pl))
-    return Scene("camera-snapshot", (100, 100), tuple(objs))
+    return Scene("camera-snapshot", (100, 100), tuple(objs), bodies=True)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from planning.catalogue import default_catalogue
 from vision.appearance import colour_distance, descriptors
 from vision.data import ImageLabels, read_pair
 from vision.decode import Detection
@@ -29,7 +30,7 @@ def _descriptors(side: ImageLabels) -> dict[str, tuple[str, np.ndarray]]:
         Detection(o.cls, 1.0, {o.cls: 1.0}, o.top_px, o.box_full, o.box_visible)  # type: ignore[arg-type]
         for o in vis
     ]
-    d = descriptors(read_image(side.image), fake)
+    d = descriptors(read_image(side.image), fake, default_catalogue().can_stack)
     return {o.instance: (o.cls, d[k]) for k, o in enumerate(vis)}
 
 

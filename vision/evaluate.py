@@ -33,6 +33,7 @@ import numpy as np
 import torch
 from scipy.optimize import linear_sum_assignment
 
+from planning.catalogue import default_catalogue
 from vision.appearance import colour_distance, descriptors
 from vision.data import Dataset, ImageLabels, PairRecord
 from vision.decode import Detection, box_iou
@@ -123,7 +124,7 @@ def _twins(rec: PairRecord, strict: bool = False) -> dict[str, set[str]]:
             Detection(o.cls, 1.0, {o.cls: 1.0}, o.top_px, o.box_full, o.box_visible)  # type: ignore[arg-type]
             for o in vis
         ]
-        d = descriptors(img, fake)
+        d = descriptors(img, fake, default_catalogue().can_stack)
         colour = {o.instance: d[k] for k, o in enumerate(vis)}
         same, measured = IDENTICAL, True
     out: dict[str, set[str]] = {o.instance: set() for o in objs}

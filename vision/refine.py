@@ -10,9 +10,10 @@ ones, each turn of a few degrees) is projected with the image's camera, and the 
 whose outline lies best on the image's edges wins: the score is the image gradient
 across the outline (summed over the colour channels, so a brown basket on a brown table
 still shows), averaged along it. A coarse grid of positions and turns first, then a fine
-one around the best. The result is used only when the outline fits clearly better than
-at the starting point and stays within :data:`REACH` of it (``docs/architecture.md``,
-"Perception").
+one around the best, each searched twice: the fit is the harmonic and the geometric mean
+over the outline's sides, and the result (the harmonic one) is used only when both agree,
+fit better than at the starting point and stay within :data:`REACH` of it
+(``docs/architecture.md``, "Perception").
 """
 
 from __future__ import annotations

@@ -28,6 +28,10 @@ from planning.scene import SceneError
 from planning.scene_io import load_scene
 
 BOUNDS_FILE = "bounds.jsonl"
+# the scene model the bounds were computed under; a cached line of another model is
+# stale and computed again. "bodies-1": a scene of bodies counts an even footprint one
+# cell wider (planning.scene.model_size); lines before it carry no model at all
+MODEL = "bodies-1"
 
 BoundKey = tuple[str, str]  # (scene spec as in runs.csv, mode)
 
@@ -41,6 +45,7 @@ class SceneBound:
     bound: float | None
     method: str
     seconds: float = 0.0
+    model: str = MODEL
 
     @property
     def key(self) -> BoundKey:
@@ -60,7 +65,8 @@ def compute_bound(scene: str, mode: str) -> SceneBound:
 
 def read_bounds(run_dir: str | os.PathLike) -> dict[BoundKey, SceneBound]:
     """The cached bounds of a run folder (none when it has no ``bounds.jsonl``); a torn
-    or foreign line is skipped, the last line of a key wins."""
+    or foreign line, or one of another scene model (:data:`MODEL`), is skipped; the last
+    line of a key wins."""
     p = Path(run_dir) / BOUNDS_FILE
     out: dict[BoundKey, SceneBound] = {}
     if not p.exists():
@@ -68,6 +74,8 @@ def read_bounds(run_dir: str | os.PathLike) -> dict[BoundKey, SceneBound]:
     for line in p.read_text().splitlines():
         try:
             d = json.loads(line)
+            if d.get("model") != MODEL:
+                continue
             b = d.get("bound")
             sb = SceneBound(
                 str(d["scene"]),

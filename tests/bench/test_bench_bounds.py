@@ -10,7 +10,13 @@ import bench_toy_planner as toy
 import pytest
 
 import planning.bench.bounds as bounds_mod
-from planning.bench.bounds import BOUNDS_FILE, SceneBound, ensure_bounds, read_bounds
+from planning.bench.bounds import (
+    BOUNDS_FILE,
+    MODEL,
+    SceneBound,
+    ensure_bounds,
+    read_bounds,
+)
 from planning.bench.report import load_report, report_markdown
 from planning.bench.runner import RUNS_FILE, read_runs, run_bench
 from planning.bound_groups import bound_over_assignments
@@ -78,8 +84,11 @@ def test_an_old_run_folder_without_bounds_still_reports(tmp_path, monkeypatch):
 def test_cache_lines_torn_foreign_or_failed(tmp_path):
     d = tmp_path
     good = {"scene": "a", "mode": "mobile", "bound": 1.5, "method": "dp", "seconds": 0.1}
+    good["model"] = MODEL
+    # a line of an older scene model (none named) is stale, as if it were not there
+    stale = {"scene": "s", "mode": "mobile", "bound": 9.0, "method": "dp", "seconds": 0.1}
     (d / BOUNDS_FILE).write_text(
-        json.dumps(good) + "\n" + '{"scene": "b"}\n' + '{"scene": "c", "mo'
+        json.dumps(good) + "\n" + json.dumps(stale) + "\n" + '{"scene": "b"}\n{"scene": "c", "mo'
     )
     assert set(read_bounds(d)) == {("a", "mobile")}
     missing = str(tmp_path / "nope.scene.json")

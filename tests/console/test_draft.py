@@ -13,6 +13,15 @@ def test_scene_round_trips_through_the_draft(demo_scene):
     assert d.to_scene() == demo_scene
 
 
+def test_a_scene_of_cell_footprints_keeps_its_model_through_the_draft(demo_scene):
+    from dataclasses import replace
+
+    assert demo_scene.bodies  # a scene file in metres: bodies
+    cells = replace(demo_scene, bodies=False)
+    back = Draft.from_scene(cells).to_scene()
+    assert not back.bodies and back == cells
+
+
 def test_unknown_class_is_refused_and_names_object_and_field(demo_scene):
     d = Draft.from_scene(demo_scene)
     with pytest.raises(DraftError, match=r"initial object 'mug-1': class: unknown class 'mugg'"):

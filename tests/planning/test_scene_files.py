@@ -184,7 +184,9 @@ def test_catalogue_rules_and_override(tmp_path):
         load_catalogue(f)
 
 
-def _spoon_and_basket(footprints: str | None, basket_goal=(0.82, 0.64)) -> dict:
+def _spoon_and_basket(
+    footprints: str | None, basket_goal: tuple[float, float] = (0.82, 0.64)
+) -> dict:
     """A 4 cm spoon at x = 0.68 m; the basket's goal at x = 0.82 m (25 cells) starts on the
     cell just past the spoon's 4 cells: there their bodies would overlap by 5 mm."""
     table: dict = {"size": [1.2, 1.0], "resolution": 0.01}

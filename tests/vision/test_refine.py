@@ -76,9 +76,13 @@ def test_a_grey_bowl_on_a_checkered_table_is_not_pulled_onto_the_tiles_edges() -
     cam = load_camera(data / "bowl_on_tiles.camera.json")
     cls = default_catalogue().get("bowl")
     truth = np.array([0.67, 0.44])
-    for start in ((0.669, 0.4416), (0.673, 0.436), (0.665, 0.444)):
+    accepted = 0
+    for start in ((0.669, 0.4416), (0.673, 0.436), (0.665, 0.444), (0.671, 0.44)):
         r = refine_position(
             EdgeImage.of(img), cam, "round", np.array(start), cls.footprint, 0.0, cls.height
         )
-        if r.accepted:
-            assert np.hypot(*(np.array(r.xy) - truth)) < 0.003, (start, r)
+        # the fit found is the rim's (the geometric mean alone went 1 cm off from the
+        # first start); where the other mean disagrees it is not used, and the start stands
+        assert np.hypot(*(np.array(r.xy) - truth)) < 0.002, (start, r)
+        accepted += r.accepted
+    assert accepted >= 1
