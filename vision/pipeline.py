@@ -17,7 +17,7 @@ from planning.camera import PinholeCamera
 from planning.catalogue import Catalogue, default_catalogue
 from vision.appearance import descriptors
 from vision.consensus import Consensus, cost_matrix, reconcile
-from vision.decode import Detection, decode, regroup
+from vision.decode import Detection, box_iou, decode, regroup
 from vision.geometry import (
     footprint_on_table,
     heights,
@@ -196,7 +196,7 @@ class Perceiver:
         their stacking by the relation network and the catalogue's rules, and table
         positions as :meth:`positions` reads them for each image of a pair."""
         keep = self.settings.keep if keep is None else keep
-        dets = [d for d in self.detect([image])[0] if d.score >= keep]
+        dets = without_twins([d for d in self.detect([image])[0] if d.score >= keep], self.cat)
         classes = [d.cls for d in dets]
         ids = class_ids(classes)
         stacking, _ = self.relations(image, dets, classes)
@@ -299,6 +299,30 @@ class Perceiver:
             dropped,
             (w, h),
         )
+
+
+TWIN_IOU = 0.5  # full boxes this alike, of classes that cannot stack, are one object
+
+
+def without_twins(dets: list[Detection], cat: Catalogue) -> list[Detection]:
+    """A single image's detections less the weaker of two whose full boxes overlap by
+    :data:`TWIN_IOU` or more although neither class may stand on the other: two such
+    objects cannot lie in one place, so it is one object read twice (a spoon also read
+    as a banana, 0.73 and 0.35, boxes 0.6 alike: the closed loop saw "a banana where
+    nothing should be" after every step of pipeline task 30, 10 objects, seed 12). A pair
+    of images has the consensus filter for this; one image on its own has only this."""
+    kept: list[Detection] = []
+    for d in sorted(dets, key=lambda d: -d.score):
+        if any(
+            box_iou(o.box_full, d.box_full) >= TWIN_IOU
+            and not cat.can_stack(d.cls, o.cls)
+            and not cat.can_stack(o.cls, d.cls)
+            for o in kept
+        ):
+            continue
+        kept.append(d)
+    order = {id(d): k for k, d in enumerate(dets)}
+    return sorted(kept, key=lambda d: order[id(d)])
 
 
 def mirror(d: Detection, width: int) -> Detection:

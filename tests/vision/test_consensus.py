@@ -138,6 +138,23 @@ def test_a_knife_laid_across_a_cup_is_left_out_of_the_cups_colour() -> None:
     assert np.abs(blind - alone).max() > 0.2
 
 
+def test_one_image_drops_a_twin_of_a_class_that_cannot_share_its_place() -> None:
+    from vision.pipeline import without_twins
+
+    cat = default_catalogue()
+    spoon = Detection(
+        "spoon", 0.73, {"spoon": 0.73}, (132, 363), (120, 319, 144, 408), (120, 319, 144, 408)
+    )
+    banana = Detection(
+        "banana", 0.35, {"banana": 0.35}, (132, 366), (115, 314, 149, 418), (115, 314, 149, 418)
+    )
+    fork = det("fork", 0.6, (300, 300))
+    assert without_twins([banana, fork, spoon], cat) == [fork, spoon]  # order kept
+    # a bowl in a pot may share its place: both stay, boxes 0.51 alike
+    bowl, pot = det("bowl", 0.5, (50, 50), half=15), det("pot", 0.9, (50, 50), half=21)
+    assert without_twins([bowl, pot], cat) == [bowl, pot]
+
+
 def test_mirrored_reading_is_averaged_back() -> None:
     from vision.pipeline import merge_readings, mirror
 
