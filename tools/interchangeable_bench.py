@@ -151,6 +151,8 @@ def main(argv: list[str] | None = None) -> int:
             rows.append(run(sc, setting))
             r = rows[-1]
             print(f"{setting.name} {r.scene}: {r.fixed:.3f} -> {r.free}", file=sys.stderr)
+        if not rows:  # a count of 0 leaves the set out
+            continue
         got, worse = table(title, setting, rows)
         lines += got
         dearer += worse
