@@ -35,6 +35,13 @@ COLOUR_CAP = 8.0  # nats: below UNMATCHED_COST, so one class's last two always p
 COLOUR_WEIGHT = 1.0  # the colour distance is already in nats (vision.appearance)
 DISTANCE_WEIGHT = 0.5  # per metre between box centres on the table
 CLASS_EPS = 1e-3
+# The heatmap peaks are flatter than the classes are uncertain: a spoon the detector reads
+# right scores spoon 0.63 and fork 0.36. Normalised as they are, the class term was too
+# weak against the distance: a fork and a spoon that trade bases between the images were
+# paired each with the other, staying put (pipeline task 28, 10 objects, seed 12). Scores
+# raised to this power before normalising: on the validation seeds 5, 7 and 8, powers 3 to
+# 8 gave the same figures, better than 1 and 2 (seed 8: scene accuracy 0.70 -> 0.717).
+CLASS_SHARPNESS = 3.0
 # A robot without a wrist never turns an object, so an object lies the same way in both
 # images: two long boxes, one across and one along the image, are not one object
 LONG = 1.6  # a full box this many times longer one way than the other is long
@@ -63,10 +70,17 @@ class Consensus:
     dropped_target: tuple[int, ...]
 
 
+def _sharpened(d: Detection) -> dict[str, float]:
+    """Class scores raised to :data:`CLASS_SHARPNESS`, normalised to sum to one."""
+    q = {k: v**CLASS_SHARPNESS for k, v in d.class_scores.items()}
+    total = sum(q.values()) or 1.0
+    return {k: v / total for k, v in q.items()}
+
+
 def class_cost(a: Detection, b: Detection) -> float:
     """``-log`` of the chance that two detections are of one class (infinite when no
-    class has a score in both)."""
-    pa, pb = a.probabilities(), b.probabilities()
+    class has a score in both), on the sharpened class scores (:data:`CLASS_SHARPNESS`)."""
+    pa, pb = _sharpened(a), _sharpened(b)
     common = sum(pa[c] * pb[c] for c in pa.keys() & pb.keys())
     if common <= 0:
         return INCOMPATIBLE

@@ -155,6 +155,32 @@ def test_one_image_drops_a_twin_of_a_class_that_cannot_share_its_place() -> None
     assert without_twins([bowl, pot], cat) == [bowl, pot]
 
 
+def test_a_fork_and_a_spoon_that_trade_places_keep_their_classes(monkeypatch) -> None:
+    import vision.consensus as consensus
+
+    # start: spoon at A, fork at B; goal: spoon at B, fork at A (pipeline task 28). The
+    # detector reads each right, but with flat scores (spoon 0.63, fork 0.36)
+    a, b = np.array([0.43, 0.85]), np.array([0.76, 0.71])
+    start = [
+        det("spoon", 0.63, (10, 10), fork=0.36),
+        det("fork", 0.58, (90, 90), spoon=0.19, knife=0.16),
+    ]
+    goal = [det("spoon", 0.6, (90, 90), fork=0.3), det("fork", 0.6, (10, 10), spoon=0.2)]
+    xy_start, xy_goal = np.stack([a, b]), np.stack([b, a])
+    # two grey utensils, each a little tinted by the base it lies on (0.7 nats apart)
+    at_a, at_b = np.array([0.025, 0.0, -0.025]), np.array([0.0, 0.025, -0.025])
+    col_start, col_goal = np.stack([at_a, at_b]), np.stack([at_b, at_a])
+
+    def pairs() -> list[tuple[str, str]]:
+        cost = cost_matrix(start, goal, col_start, col_goal, xy_start, xy_goal)
+        cons = reconcile(start, goal, cost)
+        return sorted((start[m.initial].cls, goal[m.target].cls) for m in cons.objects)
+
+    assert pairs() == [("fork", "fork"), ("spoon", "spoon")]
+    monkeypatch.setattr(consensus, "CLASS_SHARPNESS", 1.0)  # the plain normalised scores
+    assert pairs() == [("fork", "spoon"), ("spoon", "fork")]
+
+
 def test_mirrored_reading_is_averaged_back() -> None:
     from vision.pipeline import merge_readings, mirror
 
