@@ -70,17 +70,10 @@ class Consensus:
     dropped_target: tuple[int, ...]
 
 
-def _sharpened(d: Detection) -> dict[str, float]:
-    """Class scores raised to :data:`CLASS_SHARPNESS`, normalised to sum to one."""
-    q = {k: v**CLASS_SHARPNESS for k, v in d.class_scores.items()}
-    total = sum(q.values()) or 1.0
-    return {k: v / total for k, v in q.items()}
-
-
 def class_cost(a: Detection, b: Detection) -> float:
     """``-log`` of the chance that two detections are of one class (infinite when no
     class has a score in both), on the sharpened class scores (:data:`CLASS_SHARPNESS`)."""
-    pa, pb = _sharpened(a), _sharpened(b)
+    pa, pb = a.probabilities(CLASS_SHARPNESS), b.probabilities(CLASS_SHARPNESS)
     common = sum(pa[c] * pb[c] for c in pa.keys() & pb.keys())
     if common <= 0:
         return INCOMPATIBLE

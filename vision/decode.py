@@ -36,10 +36,11 @@ class Detection:
     other_scores: dict[str, float] = field(default_factory=dict)
     by_group: tuple = ()
 
-    def probabilities(self) -> dict[str, float]:
-        """Class scores normalised to sum to one."""
-        total = sum(self.class_scores.values()) or 1.0
-        return {c: v / total for c, v in self.class_scores.items()}
+    def probabilities(self, sharpness: float = 1.0) -> dict[str, float]:
+        """Class scores raised to ``sharpness`` and normalised to sum to one."""
+        q = {c: v**sharpness for c, v in self.class_scores.items()}
+        total = sum(q.values()) or 1.0
+        return {c: v / total for c, v in q.items()}
 
 
 def box_iou(a: Box | np.ndarray, b: Box | np.ndarray) -> float:
