@@ -35,7 +35,12 @@ def register_perception(vsub) -> None:
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--batch", type=int, default=8)
     t.add_argument("--lr", type=float, help="learning rate (default 2e-3, 5e-4 with --init)")
-    t.add_argument("--input-size", type=int, default=320, help="network input long side, px")
+    t.add_argument(
+        "--input-size",
+        type=int,
+        help="network input long side, px (default 320; with --init, the init's: a new "
+        "size there fine-tunes the networks to the new scale)",
+    )
     t.add_argument("--threads", type=int, default=2)
     t.add_argument(
         "--crop",
@@ -159,11 +164,15 @@ def train_cmd(args) -> int:
         cat = load_catalogue(args.catalogue)
         if args.steps < 1:
             return fail("--steps: must be at least 1")
-        p = (
-            load_weights(args.init, cat)
-            if args.init
-            else new_perception(cat, input_size=args.input_size)
-        )
+        if args.input_size is not None and args.input_size < 32:
+            return fail(f"--input-size: {args.input_size} px is too small (at least 32)")
+        if args.init:
+            p = load_weights(args.init, cat)
+            if args.input_size is not None:
+                p.input_size = args.input_size
+                p.sidecar["input_size"] = args.input_size
+        else:
+            p = new_perception(cat, input_size=args.input_size or 320)
         samples, data_info = _samples(Path(args.data), p.classes, args.limit)
     except _errors() as exc:
         return fail(str(exc))
@@ -188,6 +197,11 @@ def train_cmd(args) -> int:
             "command": "dbrp " + " ".join(sys.argv[1:]),
         },
         "metrics": {},
+        # where the init came from (its data and training, and its own init's): the
+        # whole chain of commands behind fine-tuned weights stays in one sidecar
+        "init_from": (
+            {k: p.sidecar.get(k) for k in ("data", "training", "init_from")} if args.init else None
+        ),
     }
     out = save_weights(p, args.output, extra)
     size = out.stat().st_size
@@ -245,9 +259,12 @@ def _generate_line(seed, count, jitter, root) -> str:
     return f"dbrp vision generate --count {count} --seed {seed}{j} -o {root}"
 
 
-def _commands(side: dict, info, eval_args: str) -> list[str]:
-    """The generate / train / eval commands behind a report, as far as the files say."""
-    out = []
+def _training_lines(side: dict) -> list[str]:
+    """The data and training commands of one sidecar (or its ``init_from``), the
+    commands behind its own init first."""
+    if not side:
+        return []
+    out = _training_lines(side.get("init_from") or {})
     data = side.get("data") or {}
     if data.get("seed") is not None and data.get("format") == "dbrp-vision-data/1":
         out.append("# training data")
@@ -257,6 +274,13 @@ def _commands(side: dict, info, eval_args: str) -> list[str]:
     train = side.get("training") or {}
     if train.get("command"):
         out.append(f"{train['command']}   # {train.get('seconds', {}).get('total', '?')} s")
+    return out
+
+
+def _commands(side: dict, info, eval_args: str) -> list[str]:
+    """The generate / train / eval commands behind a report, as far as the files say
+    (for fine-tuned weights, the commands behind their init first)."""
+    out = _training_lines(side)
     fusion = side.get("position_fusion") or {}
     if fusion.get("data"):
         fd = fusion["data"]

@@ -58,6 +58,31 @@ def test_init_fine_tuning_on_yolo_export(data, tmp_path, capsys) -> None:
     changed = [k for k in before if not torch.equal(before[k], after[k])]
     assert changed, "fine-tuning changed no weight"
     assert tuned.input_size == 96  # the architecture comes from --init
+    assert side["init_from"]["data"] == {"seed": None}  # the init's provenance is kept
+
+
+def test_a_report_lists_the_commands_behind_the_init_first() -> None:
+    from dbrp_console.commands.vision_perception_cmd import _training_lines
+
+    first = {"data": {}, "training": {"command": "dbrp vision train A", "seconds": {"total": 9}}}
+    side = {"training": {"command": "dbrp vision train B --init A"}, "init_from": first}
+    lines = _training_lines(side)
+    assert lines == ["dbrp vision train A   # 9 s", "dbrp vision train B --init A   # ? s"]
+
+
+def test_init_with_a_new_input_size_fine_tunes_to_that_scale(data, tmp_path) -> None:
+    init = save_weights(
+        new_perception(input_size=64, detector_width=8, relation_width=8),
+        tmp_path / "init.pt",
+        {"data": {"seed": None}},
+    )
+    args = ["vision", "train", "--data", str(data), "--init", str(init), "--steps", "2"]
+    args += ["--relation-steps", "1", "--batch", "2", "--threads", "1"]
+    assert main(args + ["--input-size", "80", "-o", str(tmp_path / "big.pt")]) == 0
+    big = load_weights(tmp_path / "big.pt")
+    assert big.input_size == 80 and big.sidecar["input_size"] == 80
+    assert big.sidecar["training"]["init"] == load_weights(init).sidecar["sha256"]
+    assert main(args + ["--input-size", "8", "-o", str(tmp_path / "tiny.pt")]) == 2
 
 
 def test_train_and_eval_from_a_data_folder(data, tmp_path, capsys) -> None:
