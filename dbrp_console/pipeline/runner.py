@@ -21,10 +21,13 @@ from dbrp_console.pipeline.monitor import executed_cost, step_faults
 from dbrp_console.pipeline.stage import StagedTask, stage_task
 from dbrp_console.pipeline.tasks import TaskSpec, draw_task_scene, task_seed
 from dbrp_console.pipeline.verify import (
+    Sighting,
+    as_misses,
     believed_after,
     compare,
     confirmed,
     seen_table,
+    sightings,
     without_unseen,
 )
 from drivers.base import DriverError, StepStatus
@@ -224,6 +227,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
     row["actions_planned"] = len(seg.actions) if seg else 0
     row["cost_planned"] = round(seg.cost, 6) if seg else None
     executed = replans = 0
+    sighted: set[Sighting] = set()  # believed objects a look has seen where they stand
     stopped: str | None = plan_fault.message if plan_fault else None
     secs["execute"] = secs["verify"] = 0.0
     if seg is not None:
@@ -264,7 +268,10 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
             t = time.perf_counter()
             look = sim.shoot(staged.rigs["initial"], staged.rng)
             believed = believed_after(seg.scene, seg.actions, i)
-            found = compare(seen_table(eyes.view(look, cam_i)), believed)
+            found = as_misses(
+                compare(seen_table(eyes.view(look, cam_i)), believed), believed, sighted
+            )
+            sighted |= sightings(believed, found)
             record = {"step": executed, "differences": [d.message for d in found]}
             diffs = [d for d in found if d.serious]
             if diffs:
@@ -298,6 +305,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
                     secs["verify"] += time.perf_counter() - t
                     break
                 trace.segments.append(seg)
+                sighted = set()  # the replan's objects are new ones
                 i = 0
             secs["verify"] += time.perf_counter() - t
         complete = stopped is None

@@ -156,6 +156,42 @@ def compare(
     return out
 
 
+Sighting = tuple[str, tuple[float, float], str | None]
+
+
+def sighting(b: TableObject) -> Sighting:
+    """A believed object at its believed place: id, stack position (mm), base."""
+    return (b.id, (round(b.xy[0], 3), round(b.xy[1], 3)), b.on)
+
+
+def sightings(believed: list[TableObject], found: list[Difference]) -> set[Sighting]:
+    """The believed objects that a look found where the plan put them: those that no
+    difference of the look names."""
+    named = {d.believed for d in found if d.believed is not None}
+    return {sighting(b) for b in believed if b.id not in named}
+
+
+def as_misses(
+    found: list[Difference], believed: list[TableObject], sighted: set[Sighting]
+) -> list[Difference]:
+    """``found`` with every ``missing`` difference made not serious where an earlier look
+    saw that object at this very place on this base (a :func:`sightings` entry): nothing
+    has moved it since, so it is this look that misses it. A spoon set beside a basket
+    was seen there after one step and missed after the next (pipeline task 18 of 10
+    objects, seed 12); the replan then took it for a phantom, dropped it, and the spoon
+    never reached its goal. A phantom is never seen by a look, so it stays serious.
+    Should the object truly have gone (knocked away), the read-back shows it."""
+    where = {b.id: sighting(b) for b in believed}
+    out = []
+    for d in found:
+        if d.kind == "missing" and d.believed is not None and where.get(d.believed) in sighted:
+            d = replace(
+                d, serious=False, message=d.message + " (seen there by an earlier look: a miss)"
+            )
+        out.append(d)
+    return out
+
+
 def confirmed(
     first: list[Difference], second: list[Difference], radius: float = MATCH_RADIUS
 ) -> list[Difference]:

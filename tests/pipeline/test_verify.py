@@ -99,6 +99,25 @@ def test_only_differences_a_second_look_finds_again_are_confirmed():
     assert [d.believed for d in confirmed(first, compare(seen((3, None)), BELIEVED))] == ["fork-2"]
 
 
+def test_a_look_that_misses_an_object_seen_there_before_is_not_a_difference():
+    from dbrp_console.pipeline.verify import as_misses, sightings
+
+    first = compare(seen(), BELIEVED)
+    sighted = sightings(BELIEVED, first)
+    assert len(sighted) == len(BELIEVED)  # every object seen where it should be
+    missed = as_misses(compare(seen((3, None)), BELIEVED), BELIEVED, sighted)
+    assert [(d.kind, d.believed, d.serious) for d in missed] == [("missing", "fork-2", False)]
+    # the same fork believed elsewhere now (the plan moved it): its miss is serious
+    moved = [*BELIEVED[:3], TableObject("fork-2", "fork", (0.80, 0.70), None, (0.15, 0.03))]
+    again = as_misses(compare(seen((3, None)), moved), moved, sighted)
+    assert [(d.kind, d.serious) for d in again] == [("missing", True)]
+    # never seen by a look (a phantom of the pair reading): serious from the start
+    fresh = as_misses(compare(seen((3, None)), BELIEVED), BELIEVED, set())
+    assert [d.serious for d in fresh] == [True]
+    # a look that names an object (here: fork-2 missing) records no sighting of it
+    assert ("fork-2", (0.3, 0.7), None) not in sightings(BELIEVED, missed)
+
+
 def _perceived(objs: list[tuple[str, str, tuple[float, float], str | None]]):
     from vision.perceived import ObjectView, PerceivedObject, PerceivedScene
 
