@@ -27,6 +27,7 @@ from dbrp_console.pipeline.verify import (
     compare,
     confirmed,
     seen_table,
+    sighting,
     sightings,
     without_unseen,
 )
@@ -268,6 +269,12 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
             t = time.perf_counter()
             look = sim.shoot(staged.rigs["initial"], staged.rng)
             believed = believed_after(seg.scene, seg.actions, i)
+            # the robot held the step's object and let go at its place (the step is done):
+            # it stands there unless a look sees otherwise, so a look that only misses it
+            # is not a difference (a spoon set at the table's edge behind a basket's wall,
+            # task 21 of 10 objects, seed 12: the replan from that look was refused)
+            placed = seg.actions[i - 1].object
+            sighted |= {sighting(b) for b in believed if b.id == placed}
             found = as_misses(
                 compare(seen_table(eyes.view(look, cam_i)), believed), believed, sighted
             )

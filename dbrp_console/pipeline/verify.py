@@ -179,8 +179,11 @@ def as_misses(
     has moved it since, so it is this look that misses it. A spoon set beside a basket
     was seen there after one step and missed after the next (pipeline task 18 of 10
     objects, seed 12); the replan then took it for a phantom, dropped it, and the spoon
-    never reached its goal. A phantom is never seen by a look, so it stays serious.
-    Should the object truly have gone (knocked away), the read-back shows it."""
+    never reached its goal. The benchmark also counts the object of a step the robot
+    reports done as sighted at its new place (the robot held it and let go there). A
+    phantom is never seen by a look, so its miss stays serious; an object truly gone
+    elsewhere is seen there (an unexpected object, serious), and the read-back shows
+    any that vanished."""
     where = {b.id: sighting(b) for b in believed}
     out = []
     for d in found:
