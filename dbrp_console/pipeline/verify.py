@@ -188,9 +188,8 @@ def as_misses(
     out = []
     for d in found:
         if d.kind == "missing" and d.believed is not None and where.get(d.believed) in sighted:
-            d = replace(
-                d, serious=False, message=d.message + " (seen there by an earlier look: a miss)"
-            )
+            note = " (seen there before, or just set there by the robot: this look's miss)"
+            d = replace(d, serious=False, message=d.message + note)
         out.append(d)
     return out
 
