@@ -26,6 +26,7 @@ from vision.relation import CROP, RelationNet
 
 WEIGHTS_FORMAT = "dbrp-vision-weights/1"
 DEFAULT_WEIGHTS = Path(__file__).resolve().parent / "weights" / "perception.pt"
+MIN_INPUT_SIZE = 32  # px: the detector's stride-16 encoder needs at least two cells a side
 
 
 class WeightsError(ValueError):
@@ -183,7 +184,7 @@ def load_weights(path: str | Path | None = None, catalogue: Catalogue | None = N
         crop = int(side["relation"].get("crop", CROP))
     except (TypeError, ValueError, KeyError) as exc:
         raise WeightsError(f"{sp}: bad network settings ({exc})") from None
-    if crop != CROP or size < 32:
+    if crop != CROP or size < MIN_INPUT_SIZE:
         raise WeightsError(f"{sp}: crop {crop} or input size {size} not supported")
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)

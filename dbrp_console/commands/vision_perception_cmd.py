@@ -158,14 +158,16 @@ def _samples(path: Path, names: list[str], limit: int | None):
 
 def train_cmd(args) -> int:
     from vision.train import TrainConfig, train
-    from vision.weights import load_weights, new_perception, save_weights
+    from vision.weights import MIN_INPUT_SIZE, load_weights, new_perception, save_weights
 
     try:
         cat = load_catalogue(args.catalogue)
         if args.steps < 1:
             return fail("--steps: must be at least 1")
-        if args.input_size is not None and args.input_size < 32:
-            return fail(f"--input-size: {args.input_size} px is too small (at least 32)")
+        if args.input_size is not None and args.input_size < MIN_INPUT_SIZE:
+            return fail(
+                f"--input-size: {args.input_size} px is too small (at least {MIN_INPUT_SIZE})"
+            )
         if args.init:
             p = load_weights(args.init, cat)
             if args.input_size is not None:
