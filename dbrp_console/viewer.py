@@ -13,12 +13,26 @@ VIEWER_EXAMPLE = "rerun+http://127.0.0.1:9876/proxy"
 VIEWER_PORT = 9876  # where ``--viewer`` spawns (or finds) the local viewer
 
 
+def _viewer_paths(version: str) -> tuple[str, ...]:
+    """The viewer endpoint's paths a Rerun SDK of ``version`` accepts: "/proxy" up to
+    0.46; 0.47 named it "/relay" and still accepts "/proxy" (the one the console writes)."""
+    try:
+        major, minor = (int(v) for v in version.split(".")[:2])
+    except ValueError:
+        return ("/proxy",)
+    return ("/proxy", "/relay") if (major, minor) >= (0, 47) else ("/proxy",)
+
+
+VIEWER_PATHS = _viewer_paths(rr.__version__)
+
+
 class ViewerURLError(ValueError):
     """The Rerun viewer address is not one Rerun can connect to; the message says why."""
 
 
 def check_viewer_url(url: str) -> None:
-    """Refuse a viewer address Rerun 0.41 would reject: SCHEME://HOST[:PORT]/proxy."""
+    """Refuse a viewer address Rerun would reject: SCHEME://HOST[:PORT]/proxy (or
+    /relay, the name Rerun 0.47 gives the same endpoint)."""
     from urllib.parse import urlsplit
 
     parts = urlsplit(url)
@@ -29,8 +43,9 @@ def check_viewer_url(url: str) -> None:
         )
     if not parts.hostname:
         raise ViewerURLError(f"{url!r}: no host (e.g. {VIEWER_EXAMPLE})")
-    if parts.path.rstrip("/") != "/proxy" or parts.query or parts.fragment:
-        raise ViewerURLError(f"{url!r}: the path must be /proxy (e.g. {VIEWER_EXAMPLE})")
+    if parts.path.rstrip("/") not in VIEWER_PATHS or parts.query or parts.fragment:
+        paths = " or ".join(VIEWER_PATHS)
+        raise ViewerURLError(f"{url!r}: the path must be {paths} (e.g. {VIEWER_EXAMPLE})")
 
 
 def viewer_url(port: int) -> str:

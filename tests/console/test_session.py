@@ -260,6 +260,16 @@ def test_bad_viewer_url_is_refused_before_any_folder_is_made(tmp_path):
     assert not (tmp_path / "v").exists()
 
 
+def test_the_viewer_path_follows_the_installed_rerun():
+    from dbrp_console.viewer import _viewer_paths, check_viewer_url
+
+    assert _viewer_paths("0.41.2") == ("/proxy",)
+    assert _viewer_paths("0.47.0") == ("/proxy", "/relay")
+    assert _viewer_paths("1.0.0rc1") == ("/proxy", "/relay")
+    assert _viewer_paths("dev") == ("/proxy",)
+    check_viewer_url("rerun+http://127.0.0.1:9876/proxy")  # every Rerun takes it
+
+
 def test_abort_while_holding_needs_release_before_retry(make_session):
     drv = FakeDriver(step_seconds=5.0, hold_on_stop=True)
     s = planned(make_session, driver=drv)
