@@ -1,16 +1,30 @@
 """The closed loop (docs/architecture.md, "Closed loop"): after each step the camera
 looks, the table it sees is compared with the arrangement the session believes, and a
 difference stops the session until the operator (or ``--auto-replan K``) replans from
-the seen table, or accepts the belief and goes on. Plain Python: the Execute screen only
-toggles it and shows the differences."""
+the seen table, or accepts the belief and goes on. A look's own miss of an object that an
+earlier look saw at that very place, or that the robot has just set there, is noted but
+does not stop the session (``lookcheck.as_misses``: a thin spoon behind a basket's wall
+comes and goes between looks). Plain Python: the Execute screen only toggles it and
+shows the differences."""
 
 from __future__ import annotations
 
 from dataclasses import asdict
 from typing import TYPE_CHECKING, Protocol
 
-from dbrp_console.lookcheck import Difference, TableObject, believed_table, compare, scene_from_seen
+from dbrp_console.lookcheck import (
+    Difference,
+    Sighting,
+    TableObject,
+    as_misses,
+    believed_table,
+    compare,
+    scene_from_seen,
+    sighting,
+    sightings,
+)
 from dbrp_console.model import SessionError, SessionState, StepState
+from drivers.base import StepStatus
 from planning.scene import Scene, check_scene
 
 if TYPE_CHECKING:
@@ -35,6 +49,10 @@ class ClosedLoop:
         self.host = host
         self.seen: list[TableObject] = []  # what the last look saw
         self.looks = 0
+        # believed objects a look found at their believed place, or the robot set there,
+        # since the last replan from the seen table (in memory only: a resumed session
+        # starts with none, so it shows more differences, never fewer)
+        self.sighted: set[Sighting] = set()
 
     @property
     def enabled(self) -> bool:
@@ -47,11 +65,18 @@ class ClosedLoop:
 
     def check(self, st: StepState, number: int) -> list[Difference]:
         """Look at the table after step ``number`` and compare it with the belief; the
-        differences are kept in the session (``state.mismatch``) until dealt with."""
+        serious differences are kept in the session (``state.mismatch``) until dealt
+        with and returned; the others (a class read otherwise within its stacking group,
+        a look's own miss of a sighted object) are recorded as notes only."""
         state = self.host.state
         self.seen = self.host.capture.look(f"after-step-{number}")
         self.looks += 1
-        diffs = compare(self.seen, believed_table(state.believed_scene()))
+        believed = believed_table(state.believed_scene())
+        if st.status is StepStatus.DONE:  # the robot held the object and let go there
+            self.sighted |= {sighting(b) for b in believed if b.id == st.action.object}
+        found = as_misses(compare(self.seen, believed), believed, self.sighted)
+        self.sighted |= sightings(believed, found)
+        diffs = [d for d in found if d.serious]
         state.mismatch = [asdict(d) for d in diffs]
         rec = self.host.recorder
         if diffs:
@@ -70,9 +95,17 @@ class ClosedLoop:
                 f"after step {number}: the camera sees the believed arrangement "
                 f"({len(self.seen)} objects)",
             )
+        for d in found:
+            if not d.serious:
+                rec.event("verify", f"  not stopping for ({d.kind}): {d.message}")
         self.host.save()
         self.host.emit("step", index=st.index)
         return diffs
+
+    def forget(self) -> None:
+        """Drop the sightings: after a replan from the seen table, its readings are the
+        belief and nothing is sighted yet."""
+        self.sighted = set()
 
     @property
     def differences(self) -> list[str]:

@@ -4,8 +4,9 @@ session believes is there (docs/architecture.md, "Closed loop").
 Plain data in, plain data out. Objects are matched within their class by position
 (Hungarian, ``scipy.optimize.linear_sum_assignment``); a seen object of another class at
 a believed object's place is a class difference; matched objects are compared by where
-their stack stands and by what they stand on. The pipeline benchmark has the same
-check (``dbrp_console/pipeline``); this one serves the console's executor.
+their stack stands and by what they stand on. A look's misses of objects it saw there
+before are not serious (:func:`as_misses`). The console's executor and the pipeline
+benchmark (``dbrp_console/pipeline/verify.py``, which adds its second look) both use it.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from planning.catalogue import Catalogue, default_catalogue
 from planning.scene import Placement, Scene, resolve_positions
 
 POSITION_TOLERANCE = 0.015  # m: perception's own error stays well inside this
@@ -48,12 +50,17 @@ class TableObject:
 
 @dataclass(frozen=True)
 class Difference:
-    """One way the seen table differs from the believed one."""
+    """One way the seen table differs from the believed one; ``believed`` / ``seen``
+    name the objects involved (None where there is none)."""
 
     kind: str
     message: str
     believed: str | None = None
     seen: str | None = None
+    serious: bool = True  # False: a class read otherwise within one stacking group, or a
+    # miss of an object sighted at that place before (:func:`as_misses`)
+    cls: str | None = None  # an unexpected object's class, and where it is seen (m)
+    at: tuple[float, float] | None = None
 
 
 def believed_table(scene: Scene) -> list[TableObject]:
@@ -103,19 +110,26 @@ def compare(
     believed: list[TableObject],
     tolerance: float = POSITION_TOLERANCE,
     radius: float = MATCH_RADIUS,
+    catalogue: Catalogue | None = None,
 ) -> list[Difference]:
     """Every difference between the ``seen`` table and the ``believed`` one; empty when
-    they agree (classes, stack positions within ``tolerance`` m, stacking)."""
+    they agree (classes, stack positions within ``tolerance`` m, stacking). A class read
+    otherwise within one stacking group (an apple seen as a pear where the apple stands)
+    is not ``serious``: a robot cannot turn one into the other, the object is where it
+    should be and the stacking rules are the same, so it is one of the two readings that
+    is wrong, not the table."""
+    cat = catalogue or default_catalogue()
     pairs = match_objects(believed, seen, True, radius)
     left_b = [i for i in range(len(believed)) if i not in {i for i, _ in pairs}]
     left_s = [j for j in range(len(seen)) if j not in {j for _, j in pairs}]
     out: list[Difference] = []
+    # a seen object of another class where a believed one should be
     for bi, sj in match_objects(
         [believed[i] for i in left_b], [seen[j] for j in left_s], False, radius
     ):
         b, s = believed[left_b[bi]], seen[left_s[sj]]
         msg = f"{b.id}: a {b.cls} was expected at {at_m(b.xy)}; a {s.cls} is seen there"
-        out.append(Difference("class", msg, b.id, s.id))
+        out.append(Difference("class", msg, b.id, s.id, serious=not _one_group(cat, b, s)))
     classed_b = {d.believed for d in out}
     classed_s = {d.seen for d in out}
     for i in left_b:
@@ -127,7 +141,7 @@ def compare(
         s = seen[j]
         if s.id not in classed_s:
             msg = f"a {s.cls} is seen at {at_m(s.xy)} where nothing should be"
-            out.append(Difference("unexpected", msg, None, s.id))
+            out.append(Difference("unexpected", msg, None, s.id, cls=s.cls, at=s.xy))
     to_seen = {believed[i].id: seen[j].id for i, j in pairs}
     to_believed = {seen[j].id: believed[i].id for i, j in pairs}
     for i, j in pairs:
@@ -146,6 +160,52 @@ def compare(
             out.append(
                 Difference("stacking", f"{b.id}: should stand {where}, is seen {got}", b.id, s.id)
             )
+    return out
+
+
+def _one_group(cat: Catalogue, a: TableObject, b: TableObject) -> bool:
+    """Whether two objects' classes are in one stacking group (False for an unknown one)."""
+    try:
+        return cat.get(a.cls).group == cat.get(b.cls).group
+    except ValueError:
+        return False
+
+
+Sighting = tuple[str, tuple[float, float], str | None]
+
+
+def sighting(b: TableObject) -> Sighting:
+    """A believed object at its believed place: id, stack position (mm), base."""
+    return (b.id, (round(b.xy[0], 3), round(b.xy[1], 3)), b.on)
+
+
+def sightings(believed: list[TableObject], found: list[Difference]) -> set[Sighting]:
+    """The believed objects that a look found where the plan put them: those that no
+    difference of the look names."""
+    named = {d.believed for d in found if d.believed is not None}
+    return {sighting(b) for b in believed if b.id not in named}
+
+
+def as_misses(
+    found: list[Difference], believed: list[TableObject], sighted: set[Sighting]
+) -> list[Difference]:
+    """``found`` with every ``missing`` difference made not serious where an earlier look
+    saw that object at this very place on this base (a :func:`sightings` entry), or the
+    robot has just set it there (the caller adds the sighting of a step reported done):
+    nothing has moved it since, so it is this look that misses it. A spoon set beside a
+    basket was seen there after one step and missed after the next (pipeline task 18 of
+    10 objects, seed 12); the replan then took it for a phantom, dropped it, and the spoon
+    never reached its goal. A phantom is never seen by a look, so its miss stays serious;
+    an object truly gone elsewhere is seen there (an unexpected object, serious), and the
+    read-back shows any that vanished. Sightings are forgotten at a replan from the seen
+    table (its objects are new readings)."""
+    where = {b.id: sighting(b) for b in believed}
+    out = []
+    for d in found:
+        if d.kind == "missing" and d.believed is not None and where.get(d.believed) in sighted:
+            note = " (seen there before, or just set there by the robot: this look's miss)"
+            d = replace(d, serious=False, message=d.message + note)
+        out.append(d)
     return out
 
 

@@ -333,6 +333,7 @@ class Session:
                     self.planner.choose(planner, scene)
                     if seen:
                         self.state.mismatch = []
+                        self.loop.forget()
                         self.save()
         finally:
             ex.replanning = False

@@ -1,43 +1,30 @@
-"""The closed loop's check: the table the camera sees against the arrangement the
-executor believes is there (docs/architecture.md, "Pipeline benchmark").
-
-:func:`compare` is plain data in, plain data out, so that both the benchmark and the
-console's executor call it after a step: objects are matched within their class by
-position (Hungarian, ``scipy.optimize.linear_sum_assignment``), a seen object of another
-class at a believed object's place is a class difference, and matched objects are
-compared by where their stack stands and by what they stand on.
+"""The pipeline benchmark's closed loop (docs/architecture.md, "Pipeline benchmark"):
+the believed arrangement after a plan's first steps, a single view as table objects,
+a second look that must confirm a difference, and a replan's reading less what two
+looks could not find. The comparison itself, and the sightings that make a look's own
+misses not serious, are the console's (:mod:`dbrp_console.lookcheck`), so that both
+loops judge a look alike.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
-from dbrp_console.lookcheck import (  # the console's closed loop: the same objects and matching
+from dbrp_console.lookcheck import (  # the console's closed loop: the same comparison
     MATCH_RADIUS,
-    POSITION_TOLERANCE,
+    Difference,
+    Sighting,
     TableObject,
-    at_m,
-    match_objects,
+    as_misses,
+    compare,
+    sighting,
+    sightings,
 )
 from planning.plan import Action
 from planning.scene import Scene
 from planning.validate import replay
-
-
-@dataclass(frozen=True)
-class Difference:
-    """One way the seen table differs from the believed one; ``believed`` / ``seen``
-    name the objects involved (None where there is none)."""
-
-    kind: str
-    message: str
-    believed: str | None = None
-    seen: str | None = None
-    serious: bool = True  # False: a class read differently within one stacking group
-    cls: str | None = None  # an unexpected object's class, and where it is seen (m)
-    at: tuple[float, float] | None = None
 
 
 def believed_after(scene: Scene, actions: Iterable[Action], done: int) -> list[TableObject]:
@@ -68,130 +55,6 @@ def seen_table(seen) -> list[TableObject]:
     """Single-view objects (``eyes.SeenObject``) as :class:`TableObject`: a stacked
     object stands where its stack's bottom does."""
     return [TableObject(s.id, s.cls, tuple(s.scene_xy), s.on, tuple(s.size)) for s in seen]
-
-
-def compare(
-    perceived: list[TableObject],
-    believed: list[TableObject],
-    tolerance: float = POSITION_TOLERANCE,
-    radius: float = MATCH_RADIUS,
-    catalogue=None,
-) -> list[Difference]:
-    """Every difference between the ``perceived`` table and the ``believed`` one; empty
-    when they agree (classes, stack positions within ``tolerance`` m, stacking). A
-    class read differently within one stacking group (an apple seen as a pear where the
-    apple stands) is not ``serious``: a robot cannot turn one into the other, the object
-    is where it should be and the stacking rules are the same, so it is one of the two
-    readings that is wrong, not the table."""
-    from planning.catalogue import default_catalogue
-
-    cat = catalogue or default_catalogue()
-    pairs = match_objects(believed, perceived, True, radius)
-    left_b = [i for i in range(len(believed)) if i not in {i for i, _ in pairs}]
-    left_s = [j for j in range(len(perceived)) if j not in {j for _, j in pairs}]
-    out: list[Difference] = []
-    # a seen object of another class where a believed one should be
-    for bi, sj in match_objects(
-        [believed[i] for i in left_b], [perceived[j] for j in left_s], False, radius
-    ):
-        b, s = believed[left_b[bi]], perceived[left_s[sj]]
-        try:
-            same = cat.get(b.cls).group == cat.get(s.cls).group
-        except ValueError:
-            same = False
-        out.append(
-            Difference(
-                "class",
-                f"{b.id}: a {b.cls} was expected at {at_m(b.xy)}; a {s.cls} is seen there",
-                b.id,
-                s.id,
-                serious=not same,
-            )
-        )
-    classed_b = {d.believed for d in out}
-    classed_s = {d.seen for d in out}
-    for i in left_b:
-        b = believed[i]
-        if b.id not in classed_b:
-            out.append(
-                Difference(
-                    "missing", f"{b.id}: not seen near {at_m(b.xy)} where it should be", b.id
-                )
-            )
-    for j in left_s:
-        s = perceived[j]
-        if s.id not in classed_s:
-            out.append(
-                Difference(
-                    "unexpected",
-                    f"a {s.cls} is seen at {at_m(s.xy)} where nothing should be",
-                    None,
-                    s.id,
-                    cls=s.cls,
-                    at=s.xy,
-                )
-            )
-    to_seen = {believed[i].id: perceived[j].id for i, j in pairs}
-    for i, j in pairs:
-        b, s = believed[i], perceived[j]
-        d = math.dist(b.xy, s.xy)
-        if d > tolerance:
-            out.append(
-                Difference(
-                    "moved",
-                    f"{b.id}: seen at {at_m(s.xy)}, {d * 100:.1f} cm from where it should be "
-                    f"{at_m(b.xy)}",
-                    b.id,
-                    s.id,
-                )
-            )
-        want = to_seen.get(b.on, "?") if b.on is not None else None
-        if s.on != want:
-            where = f"on {b.on}" if b.on else "on the table"
-            seen_on = next((believed[k].id for k, m in pairs if perceived[m].id == s.on), s.on)
-            got = f"on {seen_on}" if s.on else "on the table"
-            out.append(
-                Difference("stacking", f"{b.id}: should stand {where}, is seen {got}", b.id, s.id)
-            )
-    return out
-
-
-Sighting = tuple[str, tuple[float, float], str | None]
-
-
-def sighting(b: TableObject) -> Sighting:
-    """A believed object at its believed place: id, stack position (mm), base."""
-    return (b.id, (round(b.xy[0], 3), round(b.xy[1], 3)), b.on)
-
-
-def sightings(believed: list[TableObject], found: list[Difference]) -> set[Sighting]:
-    """The believed objects that a look found where the plan put them: those that no
-    difference of the look names."""
-    named = {d.believed for d in found if d.believed is not None}
-    return {sighting(b) for b in believed if b.id not in named}
-
-
-def as_misses(
-    found: list[Difference], believed: list[TableObject], sighted: set[Sighting]
-) -> list[Difference]:
-    """``found`` with every ``missing`` difference made not serious where an earlier look
-    saw that object at this very place on this base (a :func:`sightings` entry): nothing
-    has moved it since, so it is this look that misses it. A spoon set beside a basket
-    was seen there after one step and missed after the next (pipeline task 18 of 10
-    objects, seed 12); the replan then took it for a phantom, dropped it, and the spoon
-    never reached its goal. The benchmark also counts the object of a step the robot
-    reports done as sighted at its new place (the robot held it and let go there). A
-    phantom is never seen by a look, so its miss stays serious; an object truly gone
-    elsewhere is seen there (an unexpected object, serious), and the read-back shows
-    any that vanished."""
-    where = {b.id: sighting(b) for b in believed}
-    out = []
-    for d in found:
-        if d.kind == "missing" and d.believed is not None and where.get(d.believed) in sighted:
-            note = " (seen there before, or just set there by the robot: this look's miss)"
-            d = replace(d, serious=False, message=d.message + note)
-        out.append(d)
-    return out
 
 
 def confirmed(
@@ -250,3 +113,18 @@ def without_unseen(
         objects=[o for o in perceived.objects if o not in drop],
         dropped=[*perceived.dropped, *[("initial", o.cls, o.initial.score) for o in drop]],
     )
+
+
+__all__ = [
+    "Difference",
+    "Sighting",
+    "TableObject",
+    "as_misses",
+    "believed_after",
+    "compare",
+    "confirmed",
+    "seen_table",
+    "sighting",
+    "sightings",
+    "without_unseen",
+]

@@ -163,3 +163,77 @@ def test_a_look_unsure_between_two_classes_is_not_a_class_difference():
     sure = TableObject("fork-1", "fork", (0.302, 0.121), scores={"fork": 0.9, "spoon": 0.05})
     assert compare([unsure], believed) == []
     assert [d.kind for d in compare([sure], believed)] == ["class"]
+
+
+class _Looks:
+    """A camera that returns scripted tables, one per look."""
+
+    def __init__(self, tables) -> None:
+        self.tables = list(tables)
+
+    def look(self, name: str):
+        return self.tables.pop(0)
+
+
+class _Recorder:
+    def __init__(self) -> None:
+        self.events: list[tuple[str, str]] = []
+
+    def event(self, kind: str, message: str, level: str = "INFO", **data) -> None:
+        self.events.append((level, message))
+
+
+def _loop_host(scene, tables):
+    from types import SimpleNamespace
+
+    state = SimpleNamespace(
+        config=SimpleNamespace(verify_steps=True),
+        mismatch=[],
+        believed_scene=lambda: scene,
+    )
+    return SimpleNamespace(
+        state=state,
+        recorder=_Recorder(),
+        capture=_Looks(tables),
+        save=lambda: None,
+        decide=lambda text, **data: None,
+        emit=lambda kind, **data: None,
+    )
+
+
+def test_the_console_loop_does_not_stop_on_a_look_that_misses_what_it_saw_there():
+    """Look 1 sees the whole believed table; look 2 misses one object that look 1 saw at
+    that very place: noted, no stop. A fresh loop (or one after a replan) that never saw
+    the object stops on the same miss; a step reported done counts its object as seen."""
+    from dbrp_console.closedloop import ClosedLoop
+    from dbrp_console.lookcheck import believed_table
+    from dbrp_console.model import StepState
+    from planning.plan import Action
+
+    scene = load_scene(DEMO)
+    table = believed_table(scene)
+    lone = next(o for o in table if o.on is None and all(t.on != o.id for t in table))
+    without = [o for o in table if o.id != lone.id]
+    pending = StepState(0, Action("move", "none-such", (0, 0)), 0.0)
+
+    host = _loop_host(scene, [table, without])
+    loop = ClosedLoop(host)
+    assert loop.check(pending, 1) == []
+    assert loop.check(pending, 2) == []
+    assert host.state.mismatch == []
+    assert any("not stopping for (missing)" in m and lone.id in m for _, m in host.recorder.events)
+
+    fresh = _loop_host(scene, [without])
+    diffs = ClosedLoop(fresh).check(pending, 1)
+    assert [(d.kind, d.believed) for d in diffs] == [("missing", lone.id)]
+    assert fresh.state.mismatch and fresh.state.mismatch[0]["believed"] == lone.id
+
+    again = _loop_host(scene, [table, without])
+    loop = ClosedLoop(again)
+    loop.check(pending, 1)
+    loop.forget()
+    assert [d.believed for d in loop.check(pending, 2)] == [lone.id]
+
+    done = StepState(0, Action("move", lone.id, (0, 0)), 0.0, status=StepStatus.DONE)
+    placed = _loop_host(scene, [without])
+    assert ClosedLoop(placed).check(done, 1) == []
