@@ -153,3 +153,35 @@ def colour_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     chroma = np.linalg.norm(ca[:, None, :] - cb[None, :, :], axis=2)
     light = np.abs(ia[:, None, 0] - ib[None, :, 0])
     return CHROMA_WEIGHT * chroma + INTENSITY_WEIGHT * light
+
+
+# Within one image, how light an instance is against the others of its class: the light
+# and the shading shift every instance of a class alike between the two images, so the
+# order of two grey forks (one dark, one light) survives where their lightness against
+# the table does not (seed 9001 pair 252: 2.36 + 1.63 nats for the right match, 2.34 +
+# 1.46 for the swap). Weight per log unit: on the validation seeds 7, 5 and 8 (jitter
+# both), 3 to 10 all helped (scene accuracy 205 of 220 pairs to 208 at 6, 207 at 3 and
+# 10); the chroma of the same centred descriptors only hurt (10: 203), so it is left out.
+RELATIVE_LIGHTNESS_WEIGHT = 6.0
+
+
+def class_relative(desc: np.ndarray, dets: list[Detection], min_score: float) -> np.ndarray:
+    """Each descriptor less the mean of its class's descriptors in the same image, over
+    the detections of at least ``min_score`` (the ones that will be objects); zero for a
+    class with fewer than two of them, which has no order to keep."""
+    out = np.zeros_like(desc)
+    for cls in {d.cls for d in dets}:
+        sure = [k for k, d in enumerate(dets) if d.cls == cls and d.score >= min_score]
+        if len(sure) < 2:
+            continue
+        mean = desc[sure].mean(axis=0)
+        for k, d in enumerate(dets):
+            if d.cls == cls:
+                out[k] = desc[k] - mean
+    return out
+
+
+def relative_lightness_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Pairwise costs ``(len(a), len(b))`` in nats between :func:`class_relative`
+    descriptors: their lightness only (the mean of the log ratios)."""
+    return RELATIVE_LIGHTNESS_WEIGHT * np.abs(a.mean(axis=1)[:, None] - b.mean(axis=1)[None, :])

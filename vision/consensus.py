@@ -8,7 +8,9 @@ lists must be reconciled into one set:
   infinite between classes that the detector never confused (so, in effect, one
   assignment per group of confusable classes), and otherwise the class disagreement
   (``-log`` of the chance that both detections are of one class), the colour distance
-  (chroma over lightness, both relative to the table), as in the paper the distance
+  (chroma over lightness, both relative to the table), the lightness relative to the
+  other instances of the class in the same image (the light shifts them alike), as in
+  the paper the distance
   between the box centres on the table, and a penalty for pairing a long box with one
   turned a quarter from it (the robot never turns an object);
 - a paired object exists when the mean of its two detection scores passes the
@@ -26,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from vision.appearance import colour_distance
+from vision.appearance import class_relative, colour_distance, relative_lightness_distance
 from vision.decode import Detection
 
 INCOMPATIBLE = 1e6
@@ -87,8 +89,11 @@ def cost_matrix(
     colour_b: np.ndarray | None = None,
     xy_a: np.ndarray | None = None,
     xy_b: np.ndarray | None = None,
+    keep: float = 0.3,
 ) -> np.ndarray:
-    """Pairing costs ``(len(a), len(b))``; colours and table positions are optional."""
+    """Pairing costs ``(len(a), len(b))``; colours and table positions are optional.
+    ``keep``: the score a detection needs to count among its class's instances for the
+    relative lightness (the threshold it needs to become an object)."""
     cost = np.array([[class_cost(a, b) for b in dets_b] for a in dets_a], float).reshape(
         len(dets_a), len(dets_b)
     )
@@ -96,6 +101,11 @@ def cost_matrix(
         # colour sorts instances of a class but never vetoes a pair on its own (a base's
         # colour may be half hidden by what stands on it in one image only)
         cost = cost + np.minimum(COLOUR_WEIGHT * colour_distance(colour_a, colour_b), COLOUR_CAP)
+        rel_a, rel_b = (
+            class_relative(colour_a, dets_a, keep),
+            class_relative(colour_b, dets_b, keep),
+        )
+        cost = cost + np.minimum(relative_lightness_distance(rel_a, rel_b), COLOUR_CAP)
     if xy_a is not None and xy_b is not None and len(dets_a) and len(dets_b):
         cost = cost + DISTANCE_WEIGHT * np.linalg.norm(xy_a[:, None] - xy_b[None], axis=2)
     if len(dets_a) and len(dets_b):

@@ -111,7 +111,9 @@ class Perceiver:
             table_positions(cam, np.array([x.point for x in d]).reshape(-1, 2), [0.0] * len(d))
             for cam, d in zip(cameras, dets)
         ]
-        cost = cost_matrix(dets[0], dets[1], colours[0], colours[1], xy[0], xy[1])
+        cost = cost_matrix(
+            dets[0], dets[1], colours[0], colours[1], xy[0], xy[1], self.settings.keep
+        )
         return reconcile(dets[0], dets[1], cost, self.settings.keep)
 
     def relations(

@@ -262,3 +262,30 @@ def test_a_long_object_is_not_paired_with_one_turned_a_quarter() -> None:
     s = [det("bowl", 0.9, (290, 110)), det("bowl", 0.9, (110, 90))]
     cons = reconcile(r, s, cost_matrix(r, s, xy_a=xy_a, xy_b=xy_b))
     assert sorted((m.initial, m.target) for m in cons.objects) == [(0, 1), (1, 0)]
+
+
+def test_two_grey_forks_keep_their_order_of_lightness_across_the_images(monkeypatch) -> None:
+    import vision.appearance as appearance
+
+    # seed 9001 pair 252: a dark and a light grey fork, no chroma between them. The light
+    # makes every fork of the target image lighter, so the dark fork there is as light
+    # against the table as the light one was in the initial image; and the positions
+    # favour the swap a little. Which is the lighter of the two stays the same.
+    a = [det("fork", 0.7, (10, 10)), det("fork", 0.7, (90, 10))]
+    b = [det("fork", 0.7, (10, 90)), det("fork", 0.7, (90, 90))]
+    grey = np.array([1.0, 1.0, 1.0])
+    col_a = np.stack([-0.3 * grey, 0.3 * grey])  # dark, light
+    col_b = np.stack([0.3 * grey, 0.9 * grey])  # dark, light: both lighter
+    xy_a = np.array([[0.2, 0.26], [0.48, 0.27]])
+    xy_b = np.array([[0.47, 0.28], [0.2, 0.6]])  # the dark fork moved next to the light one
+
+    def pairs() -> list[tuple[int, int]]:
+        cons = reconcile(a, b, cost_matrix(a, b, col_a, col_b, xy_a, xy_b))
+        return sorted((m.initial, m.target) for m in cons.objects)
+
+    assert pairs() == [(0, 0), (1, 1)]
+    monkeypatch.setattr(appearance, "RELATIVE_LIGHTNESS_WEIGHT", 0.0)  # lightness vs table only
+    assert pairs() == [(0, 1), (1, 0)]
+    # one fork of a class has no order to keep: the relative term is zero
+    rel = appearance.class_relative(col_a[:1], a[:1], 0.3)
+    assert np.all(rel == 0.0)
