@@ -26,6 +26,7 @@ from dbrp_console.lookcheck import (
 from dbrp_console.model import SessionError, SessionState, StepState
 from drivers.base import StepStatus
 from planning.scene import Scene, check_scene
+from planning.separate import separate
 
 if TYPE_CHECKING:
     from dbrp_console.capture import CaptureFlow
@@ -123,7 +124,8 @@ class ClosedLoop:
         self.host.save()
 
     def seen_scene(self) -> Scene:
-        """The believed scene with its start moved to what the last look saw."""
+        """The believed scene with its start moved to what the last look saw; stacks
+        the look put a cell or two into each other are moved apart, and said so."""
         if not self.host.state.mismatch:
             raise SessionError("the camera saw no difference: nothing to replan from")
         if not self.seen:
@@ -132,6 +134,9 @@ class ClosedLoop:
             scene = scene_from_seen(self.host.state.believed_scene(), self.seen)
         except ValueError as exc:
             raise SessionError(str(exc)) from None
+        scene, mended = separate(scene, "start")  # a look's few millimetres of overlap
+        for note in mended:
+            self.host.decide(f"the seen table mended: {note}")
         problems = check_scene(scene)
         if problems:
             raise SessionError("the seen table is not a valid start: " + "; ".join(problems))

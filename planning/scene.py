@@ -225,26 +225,15 @@ def check_arrangement(scene: Scene, which: str, catalogue: Catalogue) -> list[st
     # overlaps between table-level stacks (a stack is as wide as its widest member)
     if problems:
         return problems
-    roots: dict[str, list[SceneObject]] = {}
-    for o in scene.objects:
-        r = o
-        while getattr(r, which).on is not None:
-            r = by_id[getattr(r, which).on]
-        roots.setdefault(r.id, []).append(o)
-    table = []
-    for rid, members in roots.items():
-        sizes = [scene.model_size(m) for m in members]
-        size = (max(z[0] for z in sizes), max(z[1] for z in sizes))
-        at = getattr(by_id[rid], which).at
-        b = footprint_bounds(at, size)
-        if size != scene.model_size(by_id[rid]) and (
+    table = stack_bounds(scene, which)
+    for rid, b in table:
+        if b != footprint_bounds(getattr(by_id[rid], which).at, scene.model_size(by_id[rid])) and (
             b[0] < 0 or b[2] < 0 or b[1] > h - 1 or b[3] > w - 1
         ):
             problems.append(
                 f"object {rid!r}: its stack in {which} reaches off the table "
                 f"(a wider object stands on it)"
             )
-        table.append((rid, b))
     for i in range(len(table)):
         for j in range(i + 1, len(table)):
             if _overlap(table[i][1], table[j][1]):
@@ -253,6 +242,25 @@ def check_arrangement(scene: Scene, which: str, catalogue: Catalogue) -> list[st
                     f"overlapping footprints in {which}"
                 )
     return problems
+
+
+def stack_bounds(scene: Scene, which: str) -> list[tuple[str, tuple[int, int, int, int]]]:
+    """Each table-level stack of the ``start`` or ``goal`` arrangement: its root's id and
+    its inclusive cell bounds (:func:`footprint_bounds`), a stack being as wide as its
+    widest member. Assumes the arrangement is acyclic and every ``on`` is known."""
+    by_id = {o.id: o for o in scene.objects}
+    roots: dict[str, list[SceneObject]] = {}
+    for o in scene.objects:
+        r = o
+        while getattr(r, which).on is not None:
+            r = by_id[getattr(r, which).on]
+        roots.setdefault(r.id, []).append(o)
+    out = []
+    for rid, members in roots.items():
+        sizes = [scene.model_size(m) for m in members]
+        size = (max(z[0] for z in sizes), max(z[1] for z in sizes))
+        out.append((rid, footprint_bounds(getattr(by_id[rid], which).at, size)))
+    return out
 
 
 def group_faults(scene: Scene) -> list[str]:

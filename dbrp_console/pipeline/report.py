@@ -155,6 +155,7 @@ def summary(run: Run, bounds: dict[int, float] | None = None) -> dict:
             for r in rows
         ),
         "silent": sum(bool(r.get("silent")) for r in rows),
+        "mended": [r["name"] for r in rows if r.get("mended")],
         "seconds": {s: _mean((r.get("seconds") or {}).get(s) for r in rows) for s in STAGES},
         "wall": _mean(r.get("wall_seconds") for r in rows),
     }
@@ -405,12 +406,14 @@ def write_report(
         "disagrees with the plan, and every run ends with the read-back against the true "
         'goal. "Silent" counts incidents that did none of these.',
         "",
-        "| run | tasks with an incident | silent |",
-        "|---|---|---|",
+        "| run | tasks with an incident | silent | readings mended (stacks a reading put a "
+        "cell or two into each other, moved apart: `planning.separate`) |",
+        "|---|---|---|---|",
     ]
     for r in loaded:
         s = sums[id(r)]
-        lines.append(f"| {r.label} | {s['incidents']} | {s['silent']} |")
+        mended = ", ".join(s["mended"]) or "none"
+        lines.append(f"| {r.label} | {s['incidents']} | {s['silent']} | {mended} |")
     if notes:
         lines += ["", notes.strip()]
     out.mkdir(parents=True, exist_ok=True)

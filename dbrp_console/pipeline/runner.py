@@ -37,6 +37,7 @@ from drivers.steps import plan_to_steps
 from planning.api import plan as run_planner
 from planning.plan import Action
 from planning.scene import Scene, SceneError
+from planning.separate import separate
 from planning.validate import PlanError
 from vision.perceived import PerceivedScene
 
@@ -150,9 +151,15 @@ def precise_points(steps: list, perceived) -> list:
     return out
 
 
-def _to_scene(perceived, truth: Scene, name: str) -> Scene:
+def _to_scene(perceived, truth: Scene, name: str, mended: list[str]) -> Scene:
+    """The planner's scene of a perception, with stacks that a reading put a cell or two
+    into each other moved apart (``planning.separate``; each move said in ``mended``)."""
     table = (truth.grid[0] * truth.resolution, truth.grid[1] * truth.resolution)
-    return perceived.to_scene(table, truth.resolution, name, truth.mode)
+    scene = perceived.to_scene(table, truth.resolution, name, truth.mode)
+    for which in ("start", "goal"):
+        scene, said = separate(scene, which)
+        mended += [f"{name}: {s}" for s in said]
+    return scene
 
 
 def run_task(
@@ -198,7 +205,8 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
     eyes.bind(staged)
     t = time.perf_counter()
     perceived = eyes.pair(staged.images["initial"], staged.images["target"], cam_i, cam_t)
-    pscene = _to_scene(perceived, truth, spec.name + "-perceived")
+    row["mended"] = []
+    pscene = _to_scene(perceived, truth, spec.name + "-perceived", row["mended"])
     secs["perceive"] = time.perf_counter() - t
     trace.perceived, trace.perceived_scene = perceived, pscene
     p_faults = perception_faults(pscene, truth)
@@ -301,7 +309,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
                 perceived2 = without_unseen(
                     eyes.pair(look, staged.images["target"], cam_i, cam_t), diffs, believed
                 )
-                scene2 = _to_scene(perceived2, truth, f"{spec.name}-replan{replans}")
+                scene2 = _to_scene(perceived2, truth, f"{spec.name}-replan{replans}", row["mended"])
                 try:
                     seg = _plan(scene2, opts, plan_seed + replans, sim.check_steps, perceived2)
                 except _Stop as exc:

@@ -15,9 +15,11 @@ import pybullet as p
 from dbrp_console.app import ConsoleApp
 from dbrp_console.headless import RunOptions, run_headless
 from dbrp_console.lookcheck import TableObject, compare
+from dbrp_console.model import StepState
 from dbrp_console.review import read_recording, session_recordings
 from drivers.base import StepStatus
 from drivers.sim import SimDriver
+from planning.plan import Action
 from planning.scene_io import load_scene
 from tests.console.conftest import BUDGET, DEMO
 from tests.console.fakes import FakeDriver
@@ -207,8 +209,6 @@ def test_the_console_loop_does_not_stop_on_a_look_that_misses_what_it_saw_there(
     the object stops on the same miss; a step reported done counts its object as seen."""
     from dbrp_console.closedloop import ClosedLoop
     from dbrp_console.lookcheck import believed_table
-    from dbrp_console.model import StepState
-    from planning.plan import Action
 
     scene = load_scene(DEMO)
     table = believed_table(scene)
@@ -237,3 +237,29 @@ def test_the_console_loop_does_not_stop_on_a_look_that_misses_what_it_saw_there(
     done = StepState(0, Action("move", lone.id, (0, 0)), 0.0, status=StepStatus.DONE)
     placed = _loop_host(scene, [without])
     assert ClosedLoop(placed).check(done, 1) == []
+
+
+def test_a_replan_from_a_look_mends_a_one_cell_overlap_and_says_so():
+    """The look reads the spoon 6 cm from where the plan put it and one cell into the bowl
+    beside it: the seen table is mended (moved apart by a cell) rather than refused, and
+    the mending is a decision in the session record."""
+    from dataclasses import replace as dc_replace
+
+    from dbrp_console.closedloop import ClosedLoop
+    from dbrp_console.lookcheck import believed_table
+    from planning.scene import check_scene
+
+    scene = load_scene(DEMO)
+    table = believed_table(scene)
+    seen = [dc_replace(o, xy=(0.24, 0.12)) if o.id == "spoon-1" else o for o in table]
+    host = _loop_host(scene, [seen])
+    decided: list[str] = []
+    host.decide = lambda text, **data: decided.append(text)
+    loop = ClosedLoop(host)
+    pending = StepState(0, Action("move", "none-such", (0, 0)), 0.0)
+    assert [d.kind for d in loop.check(pending, 1)] == ["moved"]
+    start = loop.seen_scene()
+    assert check_scene(start) == []
+    spoon, bowl = start.obj("spoon-1").start.at, start.obj("bowl-1").start.at
+    assert (spoon[0] - bowl[0]) == 24 - 15 + 1  # one cell apart more than the look read
+    assert decided and "bowl-1 and spoon-1 overlapped by 1 cell(s) along x" in decided[0]
