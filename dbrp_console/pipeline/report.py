@@ -155,7 +155,10 @@ def summary(run: Run, bounds: dict[int, float] | None = None) -> dict:
             for r in rows
         ),
         "silent": sum(bool(r.get("silent")) for r in rows),
-        "mended": [r["name"] for r in rows if r.get("mended")],
+        # None for rows written before the runner recorded its mending
+        "mended": [r["name"] for r in rows if r.get("mended")]
+        if any("mended" in r for r in rows)
+        else None,
         "seconds": {s: _mean((r.get("seconds") or {}).get(s) for r in rows) for s in STAGES},
         "wall": _mean(r.get("wall_seconds") for r in rows),
     }
@@ -412,7 +415,7 @@ def write_report(
     ]
     for r in loaded:
         s = sums[id(r)]
-        mended = ", ".join(s["mended"]) or "none"
+        mended = "not recorded" if s["mended"] is None else ", ".join(s["mended"]) or "none"
         lines.append(f"| {r.label} | {s['incidents']} | {s['silent']} | {mended} |")
     if notes:
         lines += ["", notes.strip()]

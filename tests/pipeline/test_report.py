@@ -57,7 +57,10 @@ def _row(index: int, solved: bool, executed: int, cause=None, replans: int = 0) 
 def test_report_tables_and_contact_sheet(tmp_path):
     miss = {"stage": "perception", "kind": "count", "message": "missed mug-1 (at (0.2, 0.3))"}
     _run(tmp_path / "open", False, [_row(0, True, 4), _row(1, False, 4, miss)])
-    _run(tmp_path / "closed", True, [_row(0, True, 4), _row(1, True, 6, None, replans=1)])
+    mended = _row(1, True, 6, None, replans=1) | {
+        "mended": ["task-0001-replan1: spoon-1 and basket-1 overlapped by 1 cell(s) along x"]
+    }
+    _run(tmp_path / "closed", True, [_row(0, True, 4) | {"mended": []}, mended])
     path = write_report([tmp_path / "open", tmp_path / "closed"], tmp_path / "docs", "dbrp ...")
     text = path.read_text()
     assert "| 5 objects, jitter both, vision, open loop | `abababab" in text
@@ -70,6 +73,12 @@ def test_report_tables_and_contact_sheet(tmp_path):
     assert img is not None and img.shape[1] == 3 * 200  # initial, target, final
     # executed = planned counts solved tasks without a replan
     assert "| 1/1 |" in text
+    # the tasks whose readings were mended, and rows from before the runner said so
+    assert (
+        "| 5 objects, jitter both, vision, closed loop (auto-replan 1) | 0 | 0 | task-0001 |"
+        in text
+    )
+    assert "| 5 objects, jitter both, vision, open loop | 0 | 0 | not recorded |" in text
 
 
 def test_a_long_cause_is_wrapped_to_the_sheet_not_cut_off():
