@@ -30,6 +30,7 @@ from dbrp_console.headless import RunOptions, run_headless
 from dbrp_console.recording import APP_ID
 from dbrp_console.review import format_review, read_recording, session_recordings
 from dbrp_console.session import ConnectConfig, Session, SessionError
+from dbrp_console.viewer import VIEWER_PATHS
 from tests.console.conftest import BUDGET, DEMO, SETTINGS
 from tests.console.fakes import FakeDriver
 
@@ -40,10 +41,18 @@ WAIT = 30.0  # s for the server's client to hand over what it received (I/O, not
 SEEN = {"/camera/target/image", "/camera/target/detections", "/plan/path", "/events/step"}
 
 
+def _serve(srv: rr.RecordingStream, port: int) -> str:
+    """Serve ``srv`` over gRPC on ``port``: Rerun 0.47 renamed ``serve_grpc`` to
+    ``serve_relay`` (with the "/relay" path) and warns at the old name."""
+    if "/relay" in VIEWER_PATHS:
+        return srv.serve_relay(grpc_port=port, server_memory_limit="64MiB")
+    return srv.serve_grpc(grpc_port=port, server_memory_limit="64MiB")
+
+
 def _server() -> tuple[rr.RecordingStream, str]:
     """A Rerun gRPC server in this process (it lives as long as the returned stream)."""
     srv = rr.RecordingStream("dbrp-test-server")
-    return srv, srv.serve_grpc(grpc_port=0, server_memory_limit="64MiB")
+    return srv, _serve(srv, 0)
 
 
 def _received(url: str, out: Path, want: set[str], steps: int) -> tuple[dict, list]:
@@ -172,7 +181,7 @@ def test_viewer_flag_spawns_on_its_port_and_streams_there(tmp_path, monkeypatch)
 
     def launch(p: int, rec) -> None:
         srv = rr.RecordingStream("dbrp-test-viewer")
-        srv.serve_grpc(grpc_port=p, server_memory_limit="64MiB")
+        _serve(srv, p)
         servers.append((p, srv))
 
     monkeypatch.setattr(recording, "launch_viewer", launch)
