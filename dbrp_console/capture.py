@@ -307,10 +307,14 @@ class CaptureFlow:
             "file": "perception.json",
             "objects": len(ps.objects),
             "timings": {k: round(v, 4) for k, v in ps.timings.items()},
+            "warnings": list(ps.warnings),
         }
+        for w in ps.warnings:  # the images themselves: the draft may lack objects
+            rec.event("perception", w, level="WARN")
         draft = draft_from_perceived(ps, frame)
         self.host.editor.load_draft(draft, f"perception ({label})")
-        return f"perceived {len(ps.objects)} objects in {ps.timings.get('total', 0.0):.2f} s"
+        done = f"perceived {len(ps.objects)} objects in {ps.timings.get('total', 0.0):.2f} s"
+        return "; ".join([done, *ps.warnings])
 
     # ------------------------------------------------------------ the closed loop's look
 

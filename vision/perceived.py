@@ -80,12 +80,14 @@ class PerceivedObject:
 @dataclass
 class PerceivedScene:
     """One image pair's objects; ``timings`` in seconds per stage; ``dropped`` says
-    which detections the consensus left out (image, class, score)."""
+    which detections the consensus left out (image, class, score); ``warnings`` what
+    makes the images themselves unreliable (:mod:`vision.exposure`)."""
 
     objects: list[PerceivedObject]
     timings: dict[str, float] = field(default_factory=dict)
     dropped: list[tuple[str, str, float]] = field(default_factory=list)
     image_size: tuple[int, int] = (0, 0)
+    warnings: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict:
         return asdict(self)

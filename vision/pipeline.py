@@ -18,6 +18,7 @@ from planning.catalogue import Catalogue, default_catalogue
 from vision.appearance import descriptors
 from vision.consensus import Consensus, cost_matrix, reconcile
 from vision.decode import Detection, box_iou, decode, regroup
+from vision.exposure import exposure_problems
 from vision.geometry import (
     footprint_on_table,
     heights,
@@ -300,6 +301,7 @@ class Perceiver:
             },
             dropped,
             (w, h),
+            exposure_problems(initial, "initial") + exposure_problems(target, "target"),
         )
 
 

@@ -384,9 +384,12 @@ def write_report(
         ]
         for x in failed:
             c = x.get("cause") or {}
-            msg = (c.get("message") or x.get("error") or "").replace("|", "/")
+            msg = (c.get("message") or x.get("error") or "").replace("|", "/")[:220]
+            # what perception said of the images themselves (vision.exposure)
+            for w in x.get("perception_warnings") or []:
+                msg += f"; perception warned: {w}"
             lines.append(
-                f"| {x['name']} | {c.get('stage', '?')}: {c.get('kind', '?')} | {msg[:220]} | "
+                f"| {x['name']} | {c.get('stage', '?')}: {c.get('kind', '?')} | {msg} | "
                 f"{(x.get('stopped') or 'no').replace('|', '/')[:120]} | "
                 f"{(x.get('goal') or '').replace('|', '/')[:160]} |"
             )

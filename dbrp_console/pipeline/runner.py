@@ -213,6 +213,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
     row["perceived_objects"] = len(pscene.objects)
     row["perception_ok"] = not p_faults
     row["perception_faults"] = [f.to_dict() for f in p_faults]
+    row["perception_warnings"] = list(perceived.warnings)
     plan_seed = task_seed(opts.seed, spec.index, 1000)
     # the planner on the true scene: what the task costs without perception's errors
     t = time.perf_counter()

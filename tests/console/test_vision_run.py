@@ -143,3 +143,32 @@ def test_opencv_video_file_capture_perceives_both_frames(tmp_path, make_session)
     assert "perceived 6 objects" in s.capture_opencv("initial")
     assert sorted(o.cls for o in s.draft.initial) == sorted(o.cls for o in load_scene(DEMO).objects)
     assert set(s.images) == {"initial", "target"} and set(s.state.cameras) == set(s.images)
+
+
+def test_an_over_exposed_image_is_named_in_the_capture_and_the_session(tmp_path, make_session):
+    """Two image files of the demo, the initial one washed out (gain 3, as a strong light
+    does): perception still runs, and the capture says which image is over-exposed and
+    what to do, in its line, in the session record and as a warning event."""
+    import cv2
+
+    from planning.camera import save_camera
+    from planning.scene_io import load_scene
+
+    robot = SimDriver(load_scene(DEMO))
+    paths = {}
+    for arrangement, which in (("goal", "target"), ("start", "initial")):
+        robot.layout(arrangement)
+        img = robot.camera.grab()
+        if which == "initial":
+            img = cv2.convertScaleAbs(img, alpha=3.0, beta=40)
+        paths[which] = tmp_path / f"{which}.png"
+        cv2.imwrite(str(paths[which]), img)
+    save_camera(robot.camera.pinhole(), tmp_path / "camera.json")
+    robot.close()
+    s = make_session(camera_file=str(tmp_path / "camera.json"))
+    said = s.capture_files(str(paths["initial"]), str(paths["target"]))
+    assert "initial image: over-exposed" in said and "lower the light" in said
+    assert "target image" not in said
+    assert [w.split(" (")[0] for w in s.state.perception["warnings"]] == [
+        "initial image: over-exposed"
+    ]

@@ -56,7 +56,8 @@ def _row(index: int, solved: bool, executed: int, cause=None, replans: int = 0) 
 
 def test_report_tables_and_contact_sheet(tmp_path):
     miss = {"stage": "perception", "kind": "count", "message": "missed mug-1 (at (0.2, 0.3))"}
-    _run(tmp_path / "open", False, [_row(0, True, 4), _row(1, False, 4, miss)])
+    washed = {"perception_warnings": ["initial image: over-exposed (99% of its pixels ...)"]}
+    _run(tmp_path / "open", False, [_row(0, True, 4), _row(1, False, 4, miss) | washed])
     mended = _row(1, True, 6, None, replans=1) | {
         "mended": ["task-0001-replan1: spoon-1 and basket-1 overlapped by 1 cell(s) along x"]
     }
@@ -68,6 +69,7 @@ def test_report_tables_and_contact_sheet(tmp_path):
     # open and closed loop side by side: 1/2 vs 2/2, one extra action per task on average
     assert "| 5 objects, jitter both, seed 3: 2 tasks | 1/2 | 2/2 | 1.00 | 1 |" in text
     assert "| task-0001 | perception: count | missed mug-1" in text
+    assert "(at (0.2, 0.3)); perception warned: initial image: over-exposed (99% of" in text
     sheet = tmp_path / "docs" / "contact-5-both-open-vision.png"
     img = cv2.imread(str(sheet))
     assert img is not None and img.shape[1] == 3 * 200  # initial, target, final

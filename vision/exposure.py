@@ -1,0 +1,44 @@
+"""Whether an image is exposed well enough to perceive from (docs/architecture.md,
+"Perception").
+
+A white paper cup on a light table under a strong light is the same pixels as the table
+once most of the image is clipped: over the stand-in's strongest light jitter, one
+initial image had 98.9 % of its pixels with a clipped channel, the table read (244, 255,
+255) and the cup (246, 255, 255), and the detector found nothing there (pipeline task 18
+of 5 objects, seed 12). Perception cannot tell what it cannot see, but it can say that
+the image is the reason, so that the operator lowers the light or the exposure and
+captures again instead of correcting a draft that lacks objects.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vision.appearance import CLIPPED
+
+DARK = 12  # a pixel whose brightest channel is this dark shows no colour
+BAD_SHARE = 0.5  # more of the image than this clipped (or dark) makes it unreliable
+
+
+def exposure_problems(bgr: np.ndarray, name: str) -> list[str]:
+    """A sentence for image ``name`` when most of its pixels are clipped (a channel at
+    :data:`~vision.appearance.CLIPPED` or more) or dark (every channel at :data:`DARK`
+    or less); empty when it is exposed well enough."""
+    if bgr.size == 0:
+        return [f"{name} image: empty"]
+    top = bgr.max(axis=2) if bgr.ndim == 3 else bgr
+    clipped = float((top >= CLIPPED).mean())
+    dark = float((top <= DARK).mean())
+    out = []
+    if clipped > BAD_SHARE:
+        out.append(
+            f"{name} image: over-exposed ({clipped:.0%} of its pixels have a clipped "
+            "channel): light objects on a light table may be missed; lower the light or "
+            "the exposure and capture again"
+        )
+    if dark > BAD_SHARE:
+        out.append(
+            f"{name} image: under-exposed ({dark:.0%} of its pixels are nearly black): "
+            "dark objects may be missed; add light or exposure and capture again"
+        )
+    return out
