@@ -258,8 +258,6 @@ def _print_perception(session: Session, out: TextIO) -> None:
         f"perception: {rec.get('objects')} objects in {t.get('total', 0.0):.2f} s ({stages})",
         file=out,
     )
-    for w in rec.get("warnings", []):
-        print(f"  warning: {w}", file=out)
     for o, flags in session.draft.flagged("initial"):
         if flags:
             print(f"  check {o.id}: {', '.join(flags)}", file=out)

@@ -32,6 +32,7 @@ from vision.appearance import class_relative, colour_distance, relative_lightnes
 from vision.decode import Detection
 
 INCOMPATIBLE = 1e6
+KEEP = 0.3  # mean score of a pair's two detections for it to be an object (Settings.keep)
 UNMATCHED_COST = 12.0
 COLOUR_CAP = 8.0  # nats: below UNMATCHED_COST, so one class's last two always pair
 COLOUR_WEIGHT = 1.0  # the colour distance is already in nats (vision.appearance)
@@ -89,7 +90,7 @@ def cost_matrix(
     colour_b: np.ndarray | None = None,
     xy_a: np.ndarray | None = None,
     xy_b: np.ndarray | None = None,
-    keep: float = 0.3,
+    keep: float = KEEP,
 ) -> np.ndarray:
     """Pairing costs ``(len(a), len(b))``; colours and table positions are optional.
     ``keep``: the score a detection needs to count among its class's instances for the
@@ -130,7 +131,7 @@ def reconcile(
     dets_a: list[Detection],
     dets_b: list[Detection],
     cost: np.ndarray,
-    threshold: float = 0.3,
+    threshold: float = KEEP,
 ) -> Consensus:
     """Pair the detections of the two images and keep the objects both agree on."""
     na, nb = len(dets_a), len(dets_b)

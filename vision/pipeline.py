@@ -16,7 +16,7 @@ import torch
 from planning.camera import PinholeCamera
 from planning.catalogue import Catalogue, default_catalogue
 from vision.appearance import descriptors
-from vision.consensus import Consensus, cost_matrix, reconcile
+from vision.consensus import KEEP, Consensus, cost_matrix, reconcile
 from vision.decode import Detection, box_iou, decode, regroup
 from vision.exposure import exposure_problems
 from vision.geometry import (
@@ -43,7 +43,7 @@ class Settings:
     mean score of a matched pair to be an object."""
 
     candidate: float = 0.08
-    keep: float = 0.3
+    keep: float = KEEP
     flip: bool = True  # also run the mirrored image and average (test-time augmentation)
     refine: bool = True  # table-level containers placed by their outline (vision.refine)
 

@@ -151,15 +151,16 @@ def precise_points(steps: list, perceived) -> list:
     return out
 
 
-def _to_scene(perceived, truth: Scene, name: str, mended: list[str]) -> Scene:
+def _to_scene(perceived, truth: Scene, name: str) -> tuple[Scene, list[str]]:
     """The planner's scene of a perception, with stacks that a reading put a cell or two
-    into each other moved apart (``planning.separate``; each move said in ``mended``)."""
+    into each other moved apart (``planning.separate``), and a sentence per move."""
     table = (truth.grid[0] * truth.resolution, truth.grid[1] * truth.resolution)
     scene = perceived.to_scene(table, truth.resolution, name, truth.mode)
+    mended: list[str] = []
     for which in ("start", "goal"):
         scene, said = separate(scene, which)
         mended += [f"{name}: {s}" for s in said]
-    return scene
+    return scene, mended
 
 
 def run_task(
@@ -205,8 +206,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
     eyes.bind(staged)
     t = time.perf_counter()
     perceived = eyes.pair(staged.images["initial"], staged.images["target"], cam_i, cam_t)
-    row["mended"] = []
-    pscene = _to_scene(perceived, truth, spec.name + "-perceived", row["mended"])
+    pscene, row["mended"] = _to_scene(perceived, truth, spec.name + "-perceived")
     secs["perceive"] = time.perf_counter() - t
     trace.perceived, trace.perceived_scene = perceived, pscene
     p_faults = perception_faults(pscene, truth)
@@ -310,7 +310,8 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
                 perceived2 = without_unseen(
                     eyes.pair(look, staged.images["target"], cam_i, cam_t), diffs, believed
                 )
-                scene2 = _to_scene(perceived2, truth, f"{spec.name}-replan{replans}", row["mended"])
+                scene2, mended = _to_scene(perceived2, truth, f"{spec.name}-replan{replans}")
+                row["mended"] += mended
                 try:
                     seg = _plan(scene2, opts, plan_seed + replans, sim.check_steps, perceived2)
                 except _Stop as exc:
