@@ -312,9 +312,13 @@ class CaptureFlow:
         for w in ps.warnings:  # the images themselves: the draft may lack objects
             rec.event("perception", w, level="WARN")
         draft = draft_from_perceived(ps, frame)
+        mended = draft.separate_overlaps()  # a reading's few millimetres of overlap
+        for note in mended:
+            rec.event("perception", f"draft mended: {note}", level="WARN")
         self.host.editor.load_draft(draft, f"perception ({label})")
         done = f"perceived {len(ps.objects)} objects in {ps.timings.get('total', 0.0):.2f} s"
-        return "; ".join([done, *ps.warnings])
+        said = [f"{len(mended)} overlap(s) mended, see the log"] if mended else []
+        return "; ".join([done, *ps.warnings, *said])
 
     # ------------------------------------------------------------ the closed loop's look
 

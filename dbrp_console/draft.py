@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass, field, replace
 
 from planning.catalogue import Catalogue, default_catalogue
 from planning.scene import Placement, Scene, SceneObject, check_scene, resolve_positions
+from planning.separate import separate
 
 WHICH = ("initial", "target")
 EDITABLE = ("cls", "x", "y", "w", "h")
@@ -147,6 +148,41 @@ class Draft:
     def problems(self, catalogue: Catalogue | None = None) -> list[str]:
         """Every reason the draft is not a valid scene yet, one message each."""
         catalogue = catalogue or default_catalogue()
+        out = self._pairing_problems()
+        if out:
+            return out
+        scene = self._build(catalogue)
+        return [_rename(p) for p in check_scene(scene, catalogue)]
+
+    def separate_overlaps(self, catalogue: Catalogue | None = None) -> list[str]:
+        """Move apart table-level stacks that a reading put a cell or two into each other
+        (``planning.separate``, the same mending the closed loop and the pipeline
+        benchmark apply), and say what moved, a sentence per move. A moved root lands on
+        its new cell's centre and what stands on it comes along. Nothing is done while
+        the pairing itself is broken; deeper overlaps are left for :meth:`problems`."""
+        if self._pairing_problems():
+            return []
+        catalogue = catalogue or default_catalogue()
+        notes: list[str] = []
+        for which, arrangement in (("start", "initial"), ("goal", "target")):
+            scene = self._build(catalogue)
+            mended, said = separate(scene, which)
+            if not said:
+                continue
+            before = {o.id: getattr(o, which) for o in scene.objects}
+            for o in mended.objects:
+                old, new = before[o.id], getattr(o, which)
+                if new.at is None or new.at == old.at:
+                    continue
+                d = self.find(arrangement, o.id if which == "start" else self.pairs[o.id])
+                d.x = round(new.at[0] * self.resolution, 6)
+                d.y = round(new.at[1] * self.resolution, 6)
+                self._carry(arrangement, d.id)
+            notes += said
+        return notes
+
+    def _pairing_problems(self) -> list[str]:
+        """What keeps the draft from being built into a scene at all: pairs and bases."""
         out: list[str] = []
         tgt = {o.id: o for o in self.target}
         paired_targets = set(self.pairs.values())
@@ -168,10 +204,7 @@ class Draft:
             for o in self.arrangement(which):
                 if o.on is not None and o.on not in ids:
                     out.append(f"{which} object {o.id!r}: stands on unknown object {o.on!r}")
-        if out:
-            return out
-        scene = self._build(catalogue)
-        return [_rename(p) for p in check_scene(scene, catalogue)]
+        return out
 
     def to_scene(self, catalogue: Catalogue | None = None) -> Scene:
         """The validated scene; :class:`DraftError` listing every problem otherwise."""

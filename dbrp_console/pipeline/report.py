@@ -212,6 +212,17 @@ def wrap(text: str, width_px: int, scale: float = CAPTION_SCALE) -> list[str]:
     return lines
 
 
+def caption(row: dict) -> str:
+    """What a failed task's row of the contact sheet says under its images: the first
+    cause, and perception's warnings about the images themselves where it gave any."""
+    cause = row.get("cause") or {}
+    text = f"{cause.get('stage', '?')}: {cause.get('kind', '?')}: {cause.get('message', '')}"
+    warned = row.get("perception_warnings") or []
+    if warned:
+        text += " | perception warned: " + "; ".join(warned)
+    return text
+
+
 def contact_sheet(run: Run, out: Path, width: int = 200) -> Path | None:
     """One row per failed task: its initial, target and final image, titled, and the
     first cause below them in full (wrapped to the row's width)."""
@@ -229,9 +240,7 @@ def contact_sheet(run: Run, out: Path, width: int = 200) -> Path | None:
             img = cv2.resize(img, (width, width), interpolation=cv2.INTER_AREA)
             _title(img, f"{r['name']} {name}")
             row.append(img)
-        cause = r.get("cause") or {}
-        text = f"{cause.get('stage', '?')}: {cause.get('kind', '?')}: {cause.get('message', '')}"
-        lines = wrap(text, width * 3 - 12)
+        lines = wrap(caption(r), width * 3 - 12)
         strip = np.full((8 + LINE_PX * len(lines), width * 3, 3), 255, np.uint8)
         for k, line in enumerate(lines):
             y = 4 + LINE_PX * k + 12

@@ -123,3 +123,39 @@ def test_draft_file_with_nan_names_the_file_object_and_field(demo_scene):
         DraftError, match=r"draft.json: initial object 'spoon-1': y: must be a finite number"
     ):
         Draft.from_dict(data, "s/draft.json")
+
+
+def _touching(d: Draft, which: str, base: str, mover: str, overlap_m: float) -> None:
+    """Put ``mover`` beside ``base`` along x, ``overlap_m`` into it."""
+    b, m = d.find(which, base), d.find(which, mover)
+    d.set_field(which, mover, "y", str(b.y))
+    d.set_field(which, mover, "x", str(round(b.x + (b.w + m.w) / 2 - overlap_m, 4)))
+
+
+def test_a_reading_a_cell_into_its_neighbour_is_mended_and_said(demo_scene):
+    """Perception's draft may put two stacks a centimetre into each other; the mending
+    moves them apart (pairs with other target ids included) and names both."""
+    d = Draft.from_scene(demo_scene)
+    for o in d.target:
+        o.id = "t-" + o.id
+        o.on = "t-" + o.on if o.on else None
+    d.pairs = {o.id: "t-" + o.id for o in d.initial}
+    _touching(d, "target", "t-bowl-1", "t-apple-1", 0.01)
+    assert any("overlapping footprints in target" in p for p in d.problems())
+    notes = d.separate_overlaps()
+    assert len(notes) == 1 and "bowl-1 and apple-1" in notes[0] and "in goal" in notes[0]
+    assert d.problems() == []
+    # what stood on a moved root came along
+    for o in d.target:
+        if o.on:
+            base = d.find("target", o.on)
+            assert (o.x, o.y) == (base.x, base.y)
+
+
+def test_a_deep_overlap_is_left_for_the_operator(demo_scene):
+    d = Draft.from_scene(demo_scene)
+    _touching(d, "initial", "bowl-1", "apple-1", 0.05)
+    before = d.to_dict()
+    assert d.separate_overlaps() == []
+    assert d.to_dict() == before
+    assert any("overlapping footprints in initial" in p for p in d.problems())

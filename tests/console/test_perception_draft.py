@@ -170,3 +170,50 @@ def test_a_bad_weights_file_is_named_and_the_session_kept(tmp_path, capsys, faul
     review = read_recording(session_recordings(root))
     assert any(e.kind == "error" and str(weights) in e.text for e in review.events)
     assert json.loads((root / "session.json").read_text())["stage"] == "connect"
+
+
+class _FixedPerceiver:
+    """Stands in for the networks: hands the capture one prepared reading."""
+
+    def __init__(self, reading: PerceivedScene) -> None:
+        self.reading = reading
+        self.p = type("P", (), {"path": "fixed.pt", "sidecar": {"sha256": "ab" * 32}})()
+
+    def perceive(self, *images_and_cameras) -> PerceivedScene:
+        return self.reading
+
+
+def test_a_first_draft_with_a_reading_a_cell_into_its_neighbour_is_mended(tmp_path, make_session):
+    """Perception put the apple 1 cm into the bowl beside it in the initial image; the
+    capture moves them apart as the closed loop would, says so in its line and as a
+    warning event, and the draft the operator sees is valid."""
+    from dataclasses import replace
+
+    from drivers.sim import SimDriver
+    from planning.camera import save_camera
+
+    reading = demo_perceived()
+    objs = {o.id: o for o in reading.objects}
+    bowl, apple = objs["bowl-1"], objs["apple-1"]
+    x = bowl.initial.scene_xy[0] + (bowl.size[0] + apple.size[0]) / 2 - 0.01
+    at = (round(x, 4), bowl.initial.scene_xy[1])
+    objs["apple-1"] = replace(apple, initial=replace(apple.initial, scene_xy=at, xy=at))
+    reading = replace(reading, objects=[objs[o.id] for o in reading.objects])
+    robot = SimDriver(load_scene(DEMO))
+    save_camera(robot.camera.pinhole(), tmp_path / "camera.json")
+    robot.close()
+    paths = []
+    for which in ("initial", "target"):
+        paths.append(str(tmp_path / f"{which}.png"))
+        cv2.imwrite(paths[-1], np.full((640, 640, 3), 128, np.uint8))
+    s = make_session(camera_file=str(tmp_path / "camera.json"))
+    s.capture._perceiver, s.capture._loaded = _FixedPerceiver(reading), ""
+    said = s.capture_files(*paths)
+    notes = [
+        e.text
+        for e in read_recording(session_recordings(tmp_path / "session")).events
+        if "mended" in e.text
+    ]
+    assert f"{len(notes)} overlap(s) mended, see the log" in said
+    assert s.problems() == []
+    assert any("draft mended: bowl-1 and apple-1 overlapped by" in n for n in notes)

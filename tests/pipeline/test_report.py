@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 
 from dbrp_console.pipeline.artifacts import task_dir
-from dbrp_console.pipeline.report import CAPTION_LINES, FONT, wrap, write_report
+from dbrp_console.pipeline.report import CAPTION_LINES, FONT, caption, wrap, write_report
 
 
 def _run(folder, closed: bool, rows: list[dict]) -> None:
@@ -73,6 +73,11 @@ def test_report_tables_and_contact_sheet(tmp_path):
     sheet = tmp_path / "docs" / "contact-5-both-open-vision.png"
     img = cv2.imread(str(sheet))
     assert img is not None and img.shape[1] == 3 * 200  # initial, target, final
+    assert caption(_row(1, False, 4, miss) | washed) == (
+        "perception: count: missed mug-1 (at (0.2, 0.3)) | perception warned: "
+        "initial image: over-exposed (99% of its pixels ...)"
+    )
+    assert caption(_row(1, False, 4, miss)).endswith("(at (0.2, 0.3))")
     # executed = planned counts solved tasks without a replan
     assert "| 1/1 |" in text
     # the tasks whose readings were mended, and rows from before the runner said so
