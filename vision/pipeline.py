@@ -18,7 +18,7 @@ from planning.catalogue import Catalogue, default_catalogue
 from vision.appearance import descriptors
 from vision.consensus import KEEP, Consensus, cost_matrix, reconcile
 from vision.decode import Detection, box_iou, decode, regroup
-from vision.exposure import exposure_problems
+from vision.exposure import compensated, exposure_problems
 from vision.geometry import (
     footprint_on_table,
     heights,
@@ -199,7 +199,9 @@ class Perceiver:
         their stacking by the relation network and the catalogue's rules, and table
         positions as :meth:`positions` reads them for each image of a pair."""
         keep = self.settings.keep if keep is None else keep
-        dets = without_twins([d for d in self.detect([image])[0] if d.score >= keep], self.cat)
+        dets = without_twins(
+            [d for d in self.detect([compensated(image)])[0] if d.score >= keep], self.cat
+        )
         classes = [d.cls for d in dets]
         ids = class_ids(classes)
         stacking, _ = self.relations(image, dets, classes)
@@ -234,7 +236,7 @@ class Perceiver:
         t0 = time.perf_counter()
         images = [initial, target]
         cameras = [camera_initial, camera_target]
-        dets = self.detect(images)
+        dets = self.detect([compensated(initial), compensated(target)])
         t1 = time.perf_counter()
         cons = self.match(images, cameras, dets)
         t2 = time.perf_counter()

@@ -47,3 +47,46 @@ def test_single_view_reads_the_table_the_believed_start_describes():
             assert compare(seen_table(seen), believed_after(staged.scene, [], 0)) == []
         finally:
             staged.close()
+
+
+def test_an_over_exposed_pair_is_read_through_the_tone_curve():
+    """Task 18 of the 5-object jitter run (seed 12): the strongest light of the jitter
+    clips 98-99 % of both images' pixels. Read as they are, the white paper cup and the
+    spoon on it are found in the target image only, so the pair drops them; read through
+    ``vision.exposure.compensated`` all five objects are found, where they are."""
+    import math
+
+    from dbrp_console.pipeline.eyes import VisionEyes
+    from dbrp_console.pipeline.stage import stage_task
+    from dbrp_console.pipeline.tasks import TaskSpec, draw_task_scene, task_seed
+    from drivers.render import KitchenRenderer, variation
+    from planning.scene import resolve_positions
+
+    spec = TaskSpec(12, 18, 5, "both")
+    with KitchenRenderer() as r:
+        staged = stage_task(
+            lambda a: draw_task_scene(spec, a, r.catalogue),
+            lambda a: task_seed(12, 18, a),
+            r,
+            variation("both"),
+        )
+        try:
+            eyes = VisionEyes.load()
+            ps = eyes.pair(
+                staged.images["initial"],
+                staged.images["target"],
+                staged.rigs["initial"].camera,
+                staged.rigs["target"].camera,
+            )
+        finally:
+            staged.close()
+    assert [w.split(" (")[0] for w in ps.warnings] == [
+        "initial image: over-exposed",
+        "target image: over-exposed",
+    ]
+    truth = staged.scene
+    assert sorted(o.cls for o in ps.objects) == sorted(o.cls for o in truth.objects)
+    start = resolve_positions(truth, "start")
+    cup = next(o for o in ps.objects if o.cls == "paper-cup")
+    true_cup = truth.cell_to_m(start["paper-cup-1"])
+    assert math.dist(cup.initial.scene_xy, true_cup) < 0.01
