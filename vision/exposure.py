@@ -1,11 +1,11 @@
 """Whether an image is exposed well enough to perceive from (docs/architecture.md,
 "Perception").
 
-A white paper cup on a light table under a strong light is nearly the same pixels as the table
-once most of the image is clipped: over the stand-in's strongest light jitter, one
-initial image had 98.9 % of its pixels with a clipped channel, the table read (244, 255,
-255) and the cup (246, 255, 255), and the detector found nothing there (pipeline task 18
-of 5 objects, seed 12). Perception cannot tell what it cannot see, but it can say that
+A white paper cup on a light table under a strong light is nearly the same pixels as
+the table once most of the image is clipped: over the stand-in's strongest light jitter,
+one initial image had 98.9 % of its pixels with a clipped channel, the table read (244,
+255, 255) and the cup (246, 255, 255), and the detector found nothing there (pipeline
+task 18 of 5 objects, seed 12). Perception cannot tell what it cannot see, but it can say that
 the image is the reason, so that the operator lowers the light or the exposure and
 captures again instead of correcting a draft that lacks objects.
 
@@ -61,11 +61,13 @@ def _shares(bgr: np.ndarray) -> tuple[float, float]:
 
 
 def compensated(bgr: np.ndarray) -> np.ndarray:
-    """What perception reads of an image that :func:`exposure_problems` calls over- or
-    under-exposed: the image through a gamma curve that spreads the crowded end of its
-    tones back out (:data:`OVER_GAMMA`, :data:`UNDER_GAMMA`); the image itself when it
-    is exposed well enough. Clipped pixels stay clipped: what they lost is lost, but the
-    few levels between a light object and a light table become a few more."""
+    """What the detector reads of an image that :func:`exposure_problems` calls over- or
+    under-exposed (matching, relations and positions read the image itself: the curve
+    on every stage was worse, docs/architecture.md "Perception"): the image through a
+    gamma curve that spreads the crowded end of its tones back out (:data:`OVER_GAMMA`,
+    :data:`UNDER_GAMMA`); the image itself when it is exposed well enough. Clipped
+    pixels stay clipped: what they lost is lost, but the few levels between a light
+    object and a light table become a few more."""
     if bgr.size == 0:
         return bgr
     clipped, dark = _shares(bgr)
