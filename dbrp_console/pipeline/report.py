@@ -255,7 +255,9 @@ def contact_sheet(run: Run, out: Path, width: int = 200) -> Path | None:
             for v in (
                 run.opts.get("objects"),
                 run.opts.get("jitter"),
-                "closed" if run.opts.get("verify_steps") else "open",
+                f"closed{run.opts.get('auto_replan') or 0}"
+                if run.opts.get("verify_steps")
+                else "open",
                 run.opts.get("perception"),
             )
         )
@@ -331,10 +333,14 @@ def write_report(
             + " | ".join(_f(s["seconds"][k]) for k in STAGES)
             + f" | {_f(s['wall'], 1)} |"
         )
-    by_key: dict[tuple, dict[str, Run]] = {}
-    for r in loaded:
-        by_key.setdefault(r.key, {})["closed" if r.opts.get("verify_steps") else "open"] = r
-    pairs = [(k, v) for k, v in by_key.items() if len(v) == 2]
+    # each closed-loop run beside the open-loop run of the same tasks (a run folder each;
+    # two closed-loop runs that allow different numbers of replans get a row each)
+    opened = {r.key: r for r in loaded if not r.opts.get("verify_steps")}
+    pairs = [
+        (r.key, {"open": opened[r.key], "closed": r})
+        for r in loaded
+        if r.opts.get("verify_steps") and r.key in opened
+    ]
     if pairs:
         lines += [
             "",
@@ -367,8 +373,10 @@ def write_report(
                     for r in rows.values()
                 )
 
+            replan = c.opts.get("auto_replan") or 0
             lines.append(
-                f"| {k[0]} objects, jitter {k[1]}, seed {k[2]}: {len(common)} tasks | "
+                f"| {k[0]} objects, jitter {k[1]}, seed {k[2]}: {len(common)} tasks "
+                f"(auto-replan {replan}) | "
                 f"{count(oi, 'solved')}/{len(common)} | {count(ci, 'solved')}/{len(common)} | "
                 f"{_f(_mean(extra), 2)} | {sum(r.get('replans', 0) or 0 for r in ci.values())} | "
                 f"{stops} | {incidents(oi)} / {incidents(ci)} | "

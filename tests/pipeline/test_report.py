@@ -12,14 +12,14 @@ from dbrp_console.pipeline.artifacts import task_dir
 from dbrp_console.pipeline.report import CAPTION_LINES, FONT, caption, wrap, write_report
 
 
-def _run(folder, closed: bool, rows: list[dict]) -> None:
+def _run(folder, closed: bool, rows: list[dict], replans: int = 1) -> None:
     opts = {
         "objects": 5,
         "jitter": "both",
         "seed": 3,
         "perception": "vision",
         "verify_steps": closed,
-        "auto_replan": 1 if closed else 0,
+        "auto_replan": replans if closed else 0,
     }
     folder.mkdir(parents=True)
     (folder / "run.json").write_text(
@@ -67,7 +67,9 @@ def test_report_tables_and_contact_sheet(tmp_path):
     assert "| 5 objects, jitter both, vision, open loop | `abababab" in text
     assert "**1/2**" in text and "**2/2**" in text and "18/20 real tasks" in text
     # open and closed loop side by side: 1/2 vs 2/2, one extra action per task on average
-    assert "| 5 objects, jitter both, seed 3: 2 tasks | 1/2 | 2/2 | 1.00 | 1 |" in text
+    assert (
+        "| 5 objects, jitter both, seed 3: 2 tasks (auto-replan 1) | 1/2 | 2/2 | 1.00 | 1 |" in text
+    )
     assert "| task-0001 | perception: count | missed mug-1" in text
     assert "(at (0.2, 0.3)); perception warned: initial image: over-exposed (99% of" in text
     sheet = tmp_path / "docs" / "contact-5-both-open-vision.png"
@@ -122,3 +124,19 @@ def test_the_bound_on_each_true_scene_is_reported_and_cached(tmp_path):
     # a second report reads the cache and computes nothing again
     write_report([tmp_path / "open"], tmp_path / "docs")
     assert len((tmp_path / "open" / "bounds.jsonl").read_text().splitlines()) == 2
+
+
+def test_two_closed_loop_runs_of_the_same_tasks_each_get_a_row_beside_the_open_loop(tmp_path):
+    miss = {"stage": "perception", "kind": "count", "message": "missed mug-1"}
+    _run(tmp_path / "open", False, [_row(0, True, 4), _row(1, False, 4, miss)])
+    _run(tmp_path / "c1", True, [_row(0, True, 4), _row(1, False, 5, miss, replans=1)])
+    _run(tmp_path / "c2", True, [_row(0, True, 4), _row(1, True, 6, None, replans=2)], 2)
+    text = write_report(
+        [tmp_path / "open", tmp_path / "c1", tmp_path / "c2"], tmp_path / "docs"
+    ).read_text()
+    assert "| 5 objects, jitter both, seed 3: 2 tasks (auto-replan 1) | 1/2 | 1/2 | 0.50 |" in text
+    assert "| 5 objects, jitter both, seed 3: 2 tasks (auto-replan 2) | 1/2 | 2/2 | 1.00 |" in text
+    # a contact sheet each: the closed loop's is named by its replans, so none overwrites
+    assert (tmp_path / "docs" / "contact-5-both-open-vision.png").exists()
+    assert (tmp_path / "docs" / "contact-5-both-closed1-vision.png").exists()
+    assert "contact-5-both-closed2" not in text  # no task failed there: no sheet
