@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import re
 from dataclasses import asdict, dataclass, field, replace
 
 from planning.catalogue import Catalogue, default_catalogue
@@ -160,7 +161,7 @@ class Draft:
         benchmark apply), and say what moved, a sentence per move. A moved root lands on
         its new cell's centre and what stands on it comes along. Nothing is done while
         the pairing itself is broken; deeper overlaps are left for :meth:`problems`."""
-        if self._pairing_problems():
+        if self._pairing_problems() or any(self._has_cycle(w) for w in WHICH):
             return []
         catalogue = catalogue or default_catalogue()
         notes: list[str] = []
@@ -170,16 +171,36 @@ class Draft:
             if not said:
                 continue
             before = {o.id: getattr(o, which) for o in scene.objects}
+            # the scene names objects by their initial ids; the target's may differ
+            name = {i: i if which == "start" else self.pairs.get(i, i) for i in before}
             for o in mended.objects:
                 old, new = before[o.id], getattr(o, which)
                 if new.at is None or new.at == old.at:
                     continue
-                d = self.find(arrangement, o.id if which == "start" else self.pairs[o.id])
+                d = self.find(arrangement, name[o.id])
                 d.x = round(new.at[0] * self.resolution, 6)
                 d.y = round(new.at[1] * self.resolution, 6)
                 self._carry(arrangement, d.id)
-            notes += said
+            ids = re.compile(
+                r"(?<![\w-])("
+                + "|".join(re.escape(i) for i in sorted(before, key=len, reverse=True))
+                + r")(?![\w-])"
+            )
+            notes += [_rename(ids.sub(lambda m, n=name: n[m.group(1)], t)) for t in said]
         return notes
+
+    def _has_cycle(self, which: str) -> bool:
+        """Whether some object of arrangement ``which`` stands, through its bases, on
+        itself (:meth:`problems` names it; nothing can be mended before it is fixed)."""
+        on = {o.id: o.on for o in self.arrangement(which)}
+        for start in on:
+            seen, k = {start}, on[start]
+            while k is not None:
+                if k in seen:
+                    return True
+                seen.add(k)
+                k = on.get(k)
+        return False
 
     def _pairing_problems(self) -> list[str]:
         """What keeps the draft from being built into a scene at all: pairs and bases."""

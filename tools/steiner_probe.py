@@ -7,8 +7,10 @@ Usage: ``python tools/steiner_probe.py FILE.jsonl --count 12 [--first 0] [--budg
 later at its goal as two points; the buffer between is free. In a plan where such an
 object is moved twice and never carried, the arm goes ``p -> b`` and later ``b -> F``
 through one buffer point ``b``. This probe enumerates every branch choice and event
-order of that relaxation (as ``planning.bound`` does), inserts a buffer point ``b_i``
-after each *other* object's first visit and before its second, places the buffer points
+order of a relaxation like that one (unlike ``planning.bound``, it gives every *other*
+object a visit at its goal and one extra pick-and-place, as an object that starts and
+ends on the table and is never carried has), inserts a buffer point ``b_i`` after each
+*other* object's first visit and before its second, places the buffer points
 where the walk is shortest (Weiszfeld iterations: the walk is convex in them) and keeps
 the least value.
 

@@ -65,9 +65,9 @@ def compensated(bgr: np.ndarray) -> np.ndarray:
     under-exposed (matching, relations and positions read the image itself: the curve
     on every stage was worse, docs/architecture.md "Perception"): the image through a
     gamma curve that spreads the crowded end of its tones back out (:data:`OVER_GAMMA`,
-    :data:`UNDER_GAMMA`); the image itself when it is exposed well enough. Clipped
-    pixels stay clipped: what they lost is lost, but the few levels between a light
-    object and a light table become a few more."""
+    :data:`UNDER_GAMMA`); the image itself when it is exposed well enough. Saturated
+    channels (255) stay at 255: what they lost is lost, but the few levels between a
+    light object and a light table become a few more."""
     if bgr.size == 0:
         return bgr
     clipped, dark = _shares(bgr)

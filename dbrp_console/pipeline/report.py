@@ -255,6 +255,7 @@ def contact_sheet(run: Run, out: Path, width: int = 200) -> Path | None:
             for v in (
                 run.opts.get("objects"),
                 run.opts.get("jitter"),
+                f"s{run.opts.get('seed')}",
                 f"closed{run.opts.get('auto_replan') or 0}"
                 if run.opts.get("verify_steps")
                 else "open",

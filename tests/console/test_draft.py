@@ -140,16 +140,25 @@ def test_a_reading_a_cell_into_its_neighbour_is_mended_and_said(demo_scene):
         o.id = "t-" + o.id
         o.on = "t-" + o.on if o.on else None
     d.pairs = {o.id: "t-" + o.id for o in d.initial}
+    d.set_on("target", "t-spoon-1", "t-bowl-1")
     _touching(d, "target", "t-bowl-1", "t-apple-1", 0.01)
     assert any("overlapping footprints in target" in p for p in d.problems())
+    bowl_x = d.find("target", "t-bowl-1").x
     notes = d.separate_overlaps()
-    assert len(notes) == 1 and "bowl-1 and apple-1" in notes[0] and "in goal" in notes[0]
+    assert len(notes) == 1, notes
+    assert notes[0].startswith("t-bowl-1 and t-apple-1 overlapped by 1 cell(s) along x in target")
     assert d.problems() == []
-    # what stood on a moved root came along
-    for o in d.target:
-        if o.on:
-            base = d.find("target", o.on)
-            assert (o.x, o.y) == (base.x, base.y)
+    # the bowl moved, and the spoon standing on it came along
+    bowl, spoon = d.find("target", "t-bowl-1"), d.find("target", "t-spoon-1")
+    assert bowl.x != bowl_x and (spoon.x, spoon.y) == (bowl.x, bowl.y)
+
+
+def test_a_draft_with_a_stacking_cycle_is_not_mended_but_named(demo_scene):
+    d = Draft.from_scene(demo_scene)
+    d.find("initial", "bowl-1").on = "spoon-1"
+    d.find("initial", "spoon-1").on = "bowl-1"
+    assert d.separate_overlaps() == []  # returns at once instead of following the cycle
+    assert any("cycle" in p for p in d.problems())
 
 
 def test_a_deep_overlap_is_left_for_the_operator(demo_scene):

@@ -72,7 +72,7 @@ def test_report_tables_and_contact_sheet(tmp_path):
     )
     assert "| task-0001 | perception: count | missed mug-1" in text
     assert "(at (0.2, 0.3)); perception warned: initial image: over-exposed (99% of" in text
-    sheet = tmp_path / "docs" / "contact-5-both-open-vision.png"
+    sheet = tmp_path / "docs" / "contact-5-both-s3-open-vision.png"
     img = cv2.imread(str(sheet))
     assert img is not None and img.shape[1] == 3 * 200  # initial, target, final
     assert caption(_row(1, False, 4, miss) | washed) == (
@@ -130,13 +130,17 @@ def test_two_closed_loop_runs_of_the_same_tasks_each_get_a_row_beside_the_open_l
     miss = {"stage": "perception", "kind": "count", "message": "missed mug-1"}
     _run(tmp_path / "open", False, [_row(0, True, 4), _row(1, False, 4, miss)])
     _run(tmp_path / "c1", True, [_row(0, True, 4), _row(1, False, 5, miss, replans=1)])
-    _run(tmp_path / "c2", True, [_row(0, True, 4), _row(1, True, 6, None, replans=2)], 2)
+    _run(tmp_path / "c2", True, [_row(0, False, 3, miss), _row(1, True, 6, None, replans=2)], 2)
     text = write_report(
         [tmp_path / "open", tmp_path / "c1", tmp_path / "c2"], tmp_path / "docs"
     ).read_text()
     assert "| 5 objects, jitter both, seed 3: 2 tasks (auto-replan 1) | 1/2 | 1/2 | 0.50 |" in text
-    assert "| 5 objects, jitter both, seed 3: 2 tasks (auto-replan 2) | 1/2 | 2/2 | 1.00 |" in text
-    # a contact sheet each: the closed loop's is named by its replans, so none overwrites
-    assert (tmp_path / "docs" / "contact-5-both-open-vision.png").exists()
-    assert (tmp_path / "docs" / "contact-5-both-closed1-vision.png").exists()
-    assert "contact-5-both-closed2" not in text  # no task failed there: no sheet
+    assert "| 5 objects, jitter both, seed 3: 2 tasks (auto-replan 2) | 1/2 | 1/2 | 0.50 |" in text
+    # a contact sheet each, named by seed and replans: neither closed run's overwrites
+    # the other's (both failed a task, each a different one)
+    sheets = {
+        name: cv2.imread(str(tmp_path / "docs" / f"contact-5-both-s3-{name}-vision.png"))
+        for name in ("open", "closed1", "closed2")
+    }
+    assert all(img is not None for img in sheets.values())
+    assert "![](contact-5-both-s3-closed2-vision.png)" in text
