@@ -187,7 +187,10 @@ def sightings(believed: list[TableObject], found: list[Difference]) -> set[Sight
 
 
 def as_misses(
-    found: list[Difference], believed: list[TableObject], sighted: set[Sighting]
+    found: list[Difference],
+    believed: list[TableObject],
+    sighted: set[Sighting],
+    faint: set[Sighting] | frozenset[Sighting] = frozenset(),
 ) -> list[Difference]:
     """``found`` with every ``missing`` difference made not serious where an earlier look
     saw that object at this very place on this base (a :func:`sightings` entry), or the
@@ -198,15 +201,37 @@ def as_misses(
     never reached its goal. A phantom is never seen by a look, so its miss stays serious;
     an object truly gone elsewhere is seen there (an unexpected object, serious), and the
     read-back shows any that vanished. Sightings are forgotten at a replan from the seen
-    table (its objects are new readings)."""
+    table (its objects are new readings).
+
+    ``faint`` holds the objects that the reading behind the plan found only faintly in
+    the image of this table (below a look's own threshold), kept there on the other
+    image's clear detection: a look cannot be expected to see them either, so missing
+    one at that very place is not serious. A fork two-thirds hidden behind a basket's
+    wall was read so by a replan, missed by the next look, dropped by the replan after,
+    and found when the basket moved, with no replan left (pipeline task 16 of 10
+    objects, seed 12). A phantom read so is found out when the robot grips at its place
+    (the stand-in and the robot report what they picked)."""
     where = {b.id: sighting(b) for b in believed}
     out = []
     for d in found:
-        if d.kind == "missing" and d.believed is not None and where.get(d.believed) in sighted:
+        at = where.get(d.believed) if d.believed is not None else None
+        if d.kind == "missing" and at in sighted:
             note = " (seen there before, or just set there by the robot: this look's miss)"
+            d = replace(d, serious=False, message=d.message + note)
+        elif d.kind == "missing" and at in faint:
+            note = " (read there only faintly in this view before: this look's miss)"
             d = replace(d, serious=False, message=d.message + note)
         out.append(d)
     return out
+
+
+def faint_sightings(
+    believed: list[TableObject], scores: dict[str, float], keep: float
+) -> set[Sighting]:
+    """The believed objects whose detection in the image of this table scored below
+    ``keep`` (the reading kept them on the other image's word), at their places; for
+    :func:`as_misses`. ``scores``: detection score per believed id in that image."""
+    return {sighting(b) for b in believed if scores.get(b.id, 1.0) < keep}
 
 
 def far_matches(

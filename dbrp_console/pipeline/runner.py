@@ -26,6 +26,7 @@ from dbrp_console.pipeline.verify import (
     believed_after,
     compare,
     confirmed,
+    faint_sightings,
     seen_table,
     sighting,
     sightings,
@@ -39,6 +40,7 @@ from planning.plan import Action
 from planning.scene import Scene, SceneError
 from planning.separate import separate
 from planning.validate import PlanError
+from vision.consensus import KEEP
 from vision.perceived import PerceivedScene
 
 
@@ -151,6 +153,13 @@ def precise_points(steps: list, perceived) -> list:
     return out
 
 
+def _faint(seg: Segment, perceived: PerceivedScene) -> set[Sighting]:
+    """The objects of a plan's start that its reading found below a look's threshold in
+    the image of the table (kept on the target image's word), at their places."""
+    scores = {o.id: o.initial.score for o in perceived.objects}
+    return faint_sightings(believed_after(seg.scene, seg.actions, 0), scores, KEEP)
+
+
 def _to_scene(perceived, truth: Scene, name: str) -> tuple[Scene, list[str]]:
     """The planner's scene of a perception, with stacks that a reading put a cell or two
     into each other moved apart (``planning.separate``), and a sentence per move."""
@@ -242,6 +251,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
     secs["execute"] = secs["verify"] = 0.0
     if seg is not None:
         trace.segments.append(seg)
+        faint = _faint(seg, perceived)
         sim.home()
         sim.contacts.clear()
         i = 0
@@ -285,7 +295,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
             placed = seg.actions[i - 1].object
             sighted |= {sighting(b) for b in believed if b.id == placed}
             found = as_misses(
-                compare(seen_table(eyes.view(look, cam_i)), believed), believed, sighted
+                compare(seen_table(eyes.view(look, cam_i)), believed), believed, sighted, faint
             )
             sighted |= sightings(believed, found)
             record = {"step": executed, "differences": [d.message for d in found]}
@@ -323,6 +333,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
                     break
                 trace.segments.append(seg)
                 sighted = set()  # the replan's objects are new ones
+                faint = _faint(seg, perceived2)
                 i = 0
             secs["verify"] += time.perf_counter() - t
         complete = stopped is None

@@ -19,6 +19,7 @@ from dbrp_console.lookcheck import (  # the console's closed loop: the same comp
     TableObject,
     as_misses,
     compare,
+    faint_sightings,
     sighting,
     sightings,
 )
@@ -123,6 +124,7 @@ __all__ = [
     "believed_after",
     "compare",
     "confirmed",
+    "faint_sightings",
     "seen_table",
     "sighting",
     "sightings",
