@@ -118,6 +118,26 @@ def test_a_look_that_misses_an_object_seen_there_before_is_not_a_difference():
     assert ("fork-2", (0.3, 0.7), None) not in sightings(BELIEVED, missed)
 
 
+def test_a_look_that_misses_an_object_read_only_faintly_there_is_not_a_difference():
+    """The reading behind the plan kept fork-2 on the target image's word (0.04 in the
+    image of the table, below a look's 0.3): a look that misses it there says nothing,
+    one that misses it after the plan moved it does."""
+    from dbrp_console.pipeline.verify import as_misses, faint_sightings
+
+    scores = {"bowl-1": 0.9, "apple-1": 0.8, "fork-1": 0.7, "fork-2": 0.04}
+    faint = faint_sightings(BELIEVED, scores, 0.3)
+    assert faint == {("fork-2", (0.3, 0.7), None)}
+    missed = as_misses(compare(seen((3, None)), BELIEVED), BELIEVED, set(), faint)
+    assert [(d.kind, d.believed, d.serious) for d in missed] == [("missing", "fork-2", False)]
+    assert "only faintly" in missed[0].message
+    moved = [*BELIEVED[:3], TableObject("fork-2", "fork", (0.80, 0.70), None, (0.15, 0.03))]
+    again = as_misses(compare(seen((3, None)), moved), moved, set(), faint)
+    assert [(d.kind, d.serious) for d in again] == [("missing", True)]
+    # a clear reading (0.7) of fork-1: missing it is serious
+    gone = as_misses(compare(seen((2, None)), BELIEVED), BELIEVED, set(), faint)
+    assert [(d.believed, d.serious) for d in gone] == [("fork-1", True)]
+
+
 def _perceived(objs: list[tuple[str, str, tuple[float, float], str | None]]):
     from vision.perceived import ObjectView, PerceivedObject, PerceivedScene
 
