@@ -4,7 +4,9 @@ difference stops the session until the operator (or ``--auto-replan K``) replans
 the seen table, or accepts the belief and goes on. A look's own miss of an object that an
 earlier look saw at that very place, or that the robot has just set there, is noted but
 does not stop the session (``lookcheck.as_misses``: a thin spoon behind a basket's wall
-comes and goes between looks). Plain Python: the Execute screen only toggles it and
+comes and goes between looks); so is a miss of an object that the capture's perception read
+only faintly in the initial image, kept on the target image's word, where it still
+stands (``lookcheck.faint_sightings``). Plain Python: the Execute screen only toggles it and
 shows the differences."""
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from dbrp_console.lookcheck import (
     as_misses,
     believed_table,
     compare,
+    faint_sightings,
     scene_from_seen,
     sighting,
     sightings,
@@ -27,6 +30,7 @@ from dbrp_console.model import SessionError, SessionState, StepState
 from drivers.base import StepStatus
 from planning.scene import Scene, check_scene
 from planning.separate import separate
+from vision.consensus import KEEP
 
 if TYPE_CHECKING:
     from dbrp_console.capture import CaptureFlow
@@ -54,6 +58,9 @@ class ClosedLoop:
         # since the last replan from the seen table (in memory only: a resumed session
         # starts with none, so it shows more differences, never fewer)
         self.sighted: set[Sighting] = set()
+        # the capture's faint readings (None: not taken from the draft yet; empty after a
+        # replan from the seen table, whose readings are a look's own)
+        self.faint: set[Sighting] | None = None
 
     @property
     def enabled(self) -> bool:
@@ -75,7 +82,9 @@ class ClosedLoop:
         believed = believed_table(state.believed_scene())
         if st.status is StepStatus.DONE:  # the robot held the object and let go there
             self.sighted |= {sighting(b) for b in believed if b.id == st.action.object}
-        found = as_misses(compare(self.seen, believed), believed, self.sighted)
+        if self.faint is None:
+            self.faint = self._capture_faint()
+        found = as_misses(compare(self.seen, believed), believed, self.sighted, self.faint)
         self.sighted |= sightings(believed, found)
         diffs = [d for d in found if d.serious]
         state.mismatch = [asdict(d) for d in diffs]
@@ -107,6 +116,23 @@ class ClosedLoop:
         """Drop the sightings: after a replan from the seen table, its readings are the
         belief and nothing is sighted yet."""
         self.sighted = set()
+        self.faint = set()
+
+    def _capture_faint(self) -> set[Sighting]:
+        """The objects that the capture's perception scored below a look's threshold in
+        the initial image, at their places, where the operator left them where they were
+        detected; only while the first plan runs (a replan's readings are a look's own)."""
+        state = self.host.state
+        if state.draft is None or len(state.segments) != 1:
+            return set()
+        scores = {
+            o.id: float(o.detected["score"])
+            for o in state.draft.initial
+            if o.detected is not None
+            and "score" in o.detected
+            and (o.x, o.y, o.on) == (o.detected.get("x"), o.detected.get("y"), o.detected.get("on"))
+        }
+        return faint_sightings(believed_table(state.segments[0].scene), scores, KEEP)
 
     @property
     def differences(self) -> list[str]:

@@ -185,13 +185,15 @@ class _Recorder:
         self.events.append((level, message))
 
 
-def _loop_host(scene, tables):
+def _loop_host(scene, tables, draft=None):
     from types import SimpleNamespace
 
     state = SimpleNamespace(
         config=SimpleNamespace(verify_steps=True),
         mismatch=[],
         believed_scene=lambda: scene,
+        draft=draft,
+        segments=[SimpleNamespace(scene=scene)],
     )
     return SimpleNamespace(
         state=state,
@@ -237,6 +239,42 @@ def test_the_console_loop_does_not_stop_on_a_look_that_misses_what_it_saw_there(
     done = StepState(0, Action("move", lone.id, (0, 0)), 0.0, status=StepStatus.DONE)
     placed = _loop_host(scene, [without])
     assert ClosedLoop(placed).check(done, 1) == []
+
+
+def test_a_look_that_misses_what_the_capture_read_only_faintly_there_does_not_stop():
+    """The capture kept one object on the target image's word (0.1 in the initial image,
+    below a look's 0.3): the first look's miss of it at its place is noted, not a stop.
+    Read clearly, or moved by the operator in the draft, the same miss stops the run."""
+    from dbrp_console.closedloop import ClosedLoop
+    from dbrp_console.draft import Draft
+    from dbrp_console.lookcheck import believed_table
+
+    scene = load_scene(DEMO)
+    table = believed_table(scene)
+    lone = next(o for o in table if o.on is None and all(t.on != o.id for t in table))
+    without = [o for o in table if o.id != lone.id]
+    pending = StepState(0, Action("move", "none-such", (0, 0)), 0.0)
+
+    def drafted(score: float, moved: bool = False) -> Draft:
+        d = Draft.from_scene(scene)
+        for o in d.initial:
+            o.detected = {"cls": o.cls, "x": o.x, "y": o.y, "on": o.on, "score": 0.9}
+        o = d.find("initial", lone.id)
+        o.detected["score"] = score
+        if moved:
+            o.detected["x"] = o.x + 0.05  # the operator moved it from where it was detected
+        return d
+
+    host = _loop_host(scene, [without], drafted(0.1))
+    assert ClosedLoop(host).check(pending, 1) == []
+    assert any("only faintly" in m and lone.id in m for _, m in host.recorder.events)
+    for draft in (drafted(0.9), drafted(0.1, moved=True)):
+        stops = ClosedLoop(_loop_host(scene, [without], draft)).check(pending, 1)
+        assert [(d.kind, d.believed) for d in stops] == [("missing", lone.id)]
+    loop = ClosedLoop(_loop_host(scene, [without, without], drafted(0.1)))
+    loop.check(pending, 1)
+    loop.forget()  # a replan from the seen table: its readings are the look's own
+    assert [d.believed for d in loop.check(pending, 2)] == [lone.id]
 
 
 def test_a_replan_from_a_look_mends_a_one_cell_overlap_and_says_so():
