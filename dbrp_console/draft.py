@@ -160,8 +160,9 @@ class Draft:
         (``planning.separate``, the same mending the closed loop and the pipeline
         benchmark apply), and say what moved, a sentence per move. A moved root lands on
         its new cell's centre and what stands on it comes along. Nothing is done while
-        the pairing itself is broken; deeper overlaps are left for :meth:`problems`."""
-        if self._pairing_problems() or any(self._has_cycle(w) for w in WHICH):
+        the pairing itself is broken or stacks form a cycle; deeper overlaps are left
+        for :meth:`problems`."""
+        if self._pairing_problems():
             return []
         catalogue = catalogue or default_catalogue()
         notes: list[str] = []
@@ -188,19 +189,6 @@ class Draft:
             )
             notes += [_rename(ids.sub(lambda m, n=name: n[m.group(1)], t)) for t in said]
         return notes
-
-    def _has_cycle(self, which: str) -> bool:
-        """Whether some object of arrangement ``which`` stands, through its bases, on
-        itself (:meth:`problems` names it; nothing can be mended before it is fixed)."""
-        on = {o.id: o.on for o in self.arrangement(which)}
-        for start in on:
-            seen, k = {start}, on[start]
-            while k is not None:
-                if k in seen:
-                    return True
-                seen.add(k)
-                k = on.get(k)
-        return False
 
     def _pairing_problems(self) -> list[str]:
         """What keeps the draft from being built into a scene at all: pairs and bases."""

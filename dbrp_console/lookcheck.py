@@ -12,6 +12,7 @@ benchmark (``dbrp_console/pipeline/verify.py``, which adds its second look) both
 from __future__ import annotations
 
 import math
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -190,7 +191,7 @@ def as_misses(
     found: list[Difference],
     believed: list[TableObject],
     sighted: set[Sighting],
-    faint: set[Sighting] | frozenset[Sighting] = frozenset(),
+    faint: AbstractSet[Sighting] = frozenset(),
 ) -> list[Difference]:
     """``found`` with every ``missing`` difference made not serious where an earlier look
     saw that object at this very place on this base (a :func:`sightings` entry), or the

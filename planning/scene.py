@@ -247,12 +247,16 @@ def check_arrangement(scene: Scene, which: str, catalogue: Catalogue) -> list[st
 def stack_bounds(scene: Scene, which: str) -> list[tuple[str, tuple[int, int, int, int]]]:
     """Each table-level stack of the ``start`` or ``goal`` arrangement: its root's id and
     its inclusive cell bounds (:func:`footprint_bounds`), a stack being as wide as its
-    widest member. Assumes the arrangement is acyclic and every ``on`` is known."""
+    widest member. Assumes every ``on`` is known; :class:`SceneError` on a stacking
+    cycle (as :func:`resolve_positions`)."""
     by_id = {o.id: o for o in scene.objects}
     roots: dict[str, list[SceneObject]] = {}
     for o in scene.objects:
-        r = o
+        r, depth = o, 0
         while getattr(r, which).on is not None:
+            depth += 1
+            if depth > len(by_id):
+                raise SceneError(f"object {o.id!r}: stacking cycle in {which}")
             r = by_id[getattr(r, which).on]
         roots.setdefault(r.id, []).append(o)
     out = []

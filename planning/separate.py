@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from planning.scene import Placement, Scene, stack_bounds
+from planning.scene import Placement, Scene, SceneError, stack_bounds
 
 MAX_SHIFT = 2  # cells one stack may be moved in all: more is not a reading's slack
 ROUNDS = 8  # passes over the overlapping pairs (one move may open another overlap)
@@ -38,11 +38,15 @@ def _room(b: Bounds, axis: int, sign: int, grid: tuple[int, int]) -> int:
 def separate(scene: Scene, which: str = "start") -> tuple[Scene, list[str]]:
     """``scene`` with the table-level stacks of arrangement ``which`` that overlap by at
     most :data:`MAX_SHIFT` cells moved apart, and a sentence per move; the scene as it
-    is (and no sentence) where nothing overlaps or an overlap is too deep to mend."""
+    is (and no sentence) where nothing overlaps, an overlap is too deep to mend or the
+    arrangement has a stacking cycle."""
     moved: dict[str, list[int]] = {}  # root id -> cells moved along x and y
     notes: list[str] = []
     for _ in range(ROUNDS):
-        table = stack_bounds(scene, which)
+        try:
+            table = stack_bounds(scene, which)
+        except SceneError:  # a stacking cycle: nothing to mend before the check names it
+            return scene, notes
         pair = next(
             (
                 (a, b)

@@ -26,13 +26,16 @@ DARK = 12  # a pixel whose brightest channel is this dark shows no colour
 BAD_SHARE = 0.5  # more of the image than this clipped (or dark) makes it unreliable
 
 
-def exposure_problems(bgr: np.ndarray, name: str) -> list[str]:
+def exposure_problems(
+    bgr: np.ndarray, name: str, shares: tuple[float, float] | None = None
+) -> list[str]:
     """A sentence for image ``name`` when most of its pixels are clipped (a channel at
     :data:`~vision.appearance.CLIPPED` or more) or dark (every channel at :data:`DARK`
-    or less); empty when it is exposed well enough."""
+    or less); empty when it is exposed well enough. ``shares``: :func:`exposure_shares`
+    of the image, where the caller has them already."""
     if bgr.size == 0:
         return [f"{name} image: empty"]
-    clipped, dark = _shares(bgr)
+    clipped, dark = shares if shares is not None else exposure_shares(bgr)
     out = []
     if clipped > BAD_SHARE:
         out.append(
@@ -52,25 +55,26 @@ OVER_GAMMA = 2.0  # tone curve for an over-exposed image: light tones spread, 25
 UNDER_GAMMA = 0.5  # and for an under-exposed one: dark tones spread, 12 -> 55
 
 
-def _shares(bgr: np.ndarray) -> tuple[float, float]:
-    """Shares of pixels with a clipped channel and of nearly black pixels."""
+def exposure_shares(bgr: np.ndarray) -> tuple[float, float]:
+    """Shares of an image's pixels with a clipped channel and of nearly black ones."""
     # the brightest channel per pixel; np.maximum over the channel planes takes about
     # 1 ms a 640 x 640 image, ``max(axis=2)`` 15 ms
     top = np.maximum(np.maximum(bgr[..., 0], bgr[..., 1]), bgr[..., 2]) if bgr.ndim == 3 else bgr
     return float((top >= CLIPPED).mean()), float((top <= DARK).mean())
 
 
-def compensated(bgr: np.ndarray) -> np.ndarray:
+def compensated(bgr: np.ndarray, shares: tuple[float, float] | None = None) -> np.ndarray:
     """What the detector reads of an image that :func:`exposure_problems` calls over- or
     under-exposed (matching, relations and positions read the image itself: the curve
     on every stage was worse, docs/architecture.md "Perception"): the image through a
     gamma curve that spreads the crowded end of its tones back out (:data:`OVER_GAMMA`,
     :data:`UNDER_GAMMA`); the image itself when it is exposed well enough. Saturated
     channels (255) stay at 255: what they lost is lost, but the few levels between a
-    light object and a light table become a few more."""
+    light object and a light table become a few more. ``shares`` as for
+    :func:`exposure_problems`."""
     if bgr.size == 0:
         return bgr
-    clipped, dark = _shares(bgr)
+    clipped, dark = shares if shares is not None else exposure_shares(bgr)
     if clipped > BAD_SHARE:
         g = OVER_GAMMA
     elif dark > BAD_SHARE:

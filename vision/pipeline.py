@@ -18,7 +18,7 @@ from planning.catalogue import Catalogue, default_catalogue
 from vision.appearance import descriptors
 from vision.consensus import KEEP, Consensus, cost_matrix, reconcile
 from vision.decode import Detection, box_iou, decode, regroup
-from vision.exposure import compensated, exposure_problems
+from vision.exposure import compensated, exposure_problems, exposure_shares
 from vision.geometry import (
     footprint_on_table,
     heights,
@@ -236,7 +236,8 @@ class Perceiver:
         t0 = time.perf_counter()
         images = [initial, target]
         cameras = [camera_initial, camera_target]
-        dets = self.detect([compensated(initial), compensated(target)])
+        shares = [exposure_shares(img) for img in images]  # read once: curve and warnings
+        dets = self.detect([compensated(img, sh) for img, sh in zip(images, shares)])
         t1 = time.perf_counter()
         cons = self.match(images, cameras, dets)
         t2 = time.perf_counter()
@@ -303,7 +304,7 @@ class Perceiver:
             },
             dropped,
             (w, h),
-            exposure_problems(initial, "initial") + exposure_problems(target, "target"),
+            [w for v, img, sh in zip(VIEWS, images, shares) for w in exposure_problems(img, v, sh)],
         )
 
 

@@ -251,7 +251,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
     secs["execute"] = secs["verify"] = 0.0
     if seg is not None:
         trace.segments.append(seg)
-        faint = _faint(seg, perceived)
+        faint = _faint(seg, perceived) if opts.verify_steps else set()
         sim.home()
         sim.contacts.clear()
         i = 0
