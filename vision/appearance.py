@@ -159,10 +159,15 @@ def colour_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 # and the shading shift every instance of a class alike between the two images, so the
 # order of two grey forks (one dark, one light) survives where their lightness against
 # the table does not (seed 9001 pair 252: 2.36 + 1.63 nats for the right match, 2.34 +
-# 1.46 for the swap). Weight per log unit: on the validation seeds 7, 5 and 8 (jitter
-# both), 3 to 10 all helped (scene accuracy 205 of 220 pairs to 208 at 6, 207 at 3 and
-# 10); the chroma of the same centred descriptors only hurt (10: 203), so it is left out.
-RELATIVE_LIGHTNESS_WEIGHT = 6.0
+# 1.46 for the swap). Weight per log unit, from tools/matching_sweep.py on 2,200 pairs
+# the weights never saw (seed 4, 1,600 pairs; seed 10 with camera and light jitter, 600):
+# pairs with a wrong match at 0 / 1.5 / 3 / 6 were 31 / 24 / 27 / 35 and 32 / 25 / 30 /
+# 39. The 6 used before had been chosen on the 220 pairs of validation seeds 5, 7 and 8,
+# where it still does better (2 pairs with a wrong match against 5 at 1.5): ten times as
+# many pairs say otherwise. A stacked object's shading, or a neighbour's shadow, moves
+# its lightness by more than the gap to the next instance of its class. The
+# chroma of the same centred descriptors only hurt (seeds 5, 7, 8 at 10: 203 of 220).
+RELATIVE_LIGHTNESS_WEIGHT = 1.5
 
 
 def class_relative(desc: np.ndarray, dets: list[Detection], min_score: float) -> np.ndarray:

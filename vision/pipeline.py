@@ -107,11 +107,28 @@ class Perceiver:
         cameras: list[PinholeCamera],
         dets: list[list[Detection]],
     ) -> Consensus:
+        """The consensus filter and instance matching of one pair's detections."""
+        return self.reconcile(dets, *self.match_features(images, cameras, dets))
+
+    def match_features(
+        self,
+        images: list[np.ndarray],
+        cameras: list[PinholeCamera],
+        dets: list[list[Detection]],
+    ) -> tuple[list[np.ndarray], list[np.ndarray]]:
+        """What the matching reads of each image besides the detections: the colour
+        descriptors and the table points (at table height) of its detections."""
         colours = [descriptors(img, d, self.cat.can_stack) for img, d in zip(images, dets)]
         xy = [
             table_positions(cam, np.array([x.point for x in d]).reshape(-1, 2), [0.0] * len(d))
             for cam, d in zip(cameras, dets)
         ]
+        return colours, xy
+
+    def reconcile(
+        self, dets: list[list[Detection]], colours: list[np.ndarray], xy: list[np.ndarray]
+    ) -> Consensus:
+        """The consensus of the two images' detections (:mod:`vision.consensus`)."""
         cost = cost_matrix(
             dets[0], dets[1], colours[0], colours[1], xy[0], xy[1], self.settings.keep
         )

@@ -289,3 +289,18 @@ def test_two_grey_forks_keep_their_order_of_lightness_across_the_images(monkeypa
     # one fork of a class has no order to keep: the relative term is zero
     rel = appearance.class_relative(col_a[:1], a[:1], 0.3)
     assert np.all(rel == 0.0)
+
+
+def test_two_cups_whose_lightness_order_the_light_turns_round_are_paired_by_chroma() -> None:
+    # seed 4 pair 122 (the detector's own readings): two paper cups on the table in both
+    # images. Their chroma pairs them right, but the light makes the darker cup of the
+    # initial image the lighter one of the target; at 6 nats per log unit (the weight
+    # before tools/matching_sweep.py) the relative lightness swapped them
+    a = [det("paper-cup", 0.85, (300, 60)), det("paper-cup", 0.77, (60, 120))]
+    b = [det("paper-cup", 0.88, (480, 420)), det("paper-cup", 0.75, (280, 30))]
+    col_a = np.array([[0.343, -0.116, -0.391], [0.094, -0.314, -0.574]])
+    col_b = np.array([[0.459, -0.035, -0.265], [0.701, 0.235, 0.032]])
+    xy_a = np.array([[0.511, 0.096], [0.107, 0.192]])
+    xy_b = np.array([[0.817, 0.702], [0.478, 0.044]])
+    cons = reconcile(a, b, cost_matrix(a, b, col_a, col_b, xy_a, xy_b))
+    assert sorted((m.initial, m.target) for m in cons.objects) == [(0, 0), (1, 1)]

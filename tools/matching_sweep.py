@@ -1,0 +1,134 @@
+"""How many pairs the instance matching gets wrong at each weight of the relative
+lightness (``vision.appearance.RELATIVE_LIGHTNESS_WEIGHT``): the study behind that
+weight.
+
+    PYTHONPATH=$PWD python tools/matching_sweep.py DATA [DATA ...] \
+        [--weights 0 1.5 3 6] [--pairs N] [--threads 2]
+
+Each pair is read as the product reads it (the shipped detector on the exposure-
+compensated images, the colour descriptors and table points of
+``vision.pipeline.Perceiver.match_features``); only the consensus is run once per
+weight. A detection is an instance when its visible box overlaps that instance's by
+``vision.evaluate.IOU`` (one assignment); a match is wrong when it pairs two different
+instances that do not look alike (``vision.evaluate`` counts either match of
+look-alikes as right, and so does this). Use data the weights were not trained on and
+that is not a test seed: the figures choose a constant.
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from scipy.optimize import linear_sum_assignment
+
+import vision.appearance as appearance
+from vision.consensus import Consensus
+from vision.data import Dataset, ImageLabels
+from vision.decode import Detection, box_iou
+from vision.evaluate import IOU, _twins
+from vision.exposure import compensated, exposure_shares
+from vision.pipeline import Perceiver
+from vision.preprocess import read_image
+
+
+@dataclass(frozen=True)
+class ReadPair:
+    """One pair's detections, what the matching reads of the images besides them
+    (``Perceiver.match_features``), and which true instance each detection is (None:
+    none overlaps enough)."""
+
+    name: str
+    dets: list[list[Detection]]
+    colours: list[np.ndarray]
+    xy: list[np.ndarray]
+    truth: tuple[list[str | None], list[str | None]]
+    twins: dict[str, set[str]]
+
+
+def instances(dets: list[Detection], labels: ImageLabels) -> list[str | None]:
+    """The true instance of each detection: one assignment on visible-box overlap."""
+    out: list[str | None] = [None] * len(dets)
+    seen = [(o.instance, o.box_visible) for o in labels.objects if o.box_visible is not None]
+    if not dets or not seen:
+        return out
+    iou = np.array([[box_iou(d.box_visible, box) for _, box in seen] for d in dets])
+    rows, cols = linear_sum_assignment(-iou)
+    for r, c in zip(rows, cols):
+        if iou[r, c] >= IOU:
+            out[int(r)] = seen[int(c)][0]
+    return out
+
+
+def wrong_matches(
+    cons: Consensus,
+    truth: tuple[list[str | None], list[str | None]],
+    twins: dict[str, set[str]],
+) -> int:
+    """Matched objects that pair two different instances which do not look alike."""
+    wrong = 0
+    for m in cons.objects:
+        a, b = truth[0][m.initial], truth[1][m.target]
+        if a is None or b is None or a == b or b in twins.get(a, set()):
+            continue
+        wrong += 1
+    return wrong
+
+
+def read_pairs(perceiver: Perceiver, data: Path, limit: int | None) -> list[ReadPair]:
+    ds = Dataset(data)
+    n = len(ds) if limit is None else min(limit, len(ds))
+    out = []
+    for k in range(n):
+        rec = ds.pair(k)
+        images = (read_image(rec.initial.image), read_image(rec.target.image))
+        dets = perceiver.detect([compensated(i, exposure_shares(i)) for i in images])
+        colours, xy = perceiver.match_features(
+            list(images), [rec.initial.camera, rec.target.camera], dets
+        )
+        out.append(
+            ReadPair(
+                rec.name,
+                dets,
+                colours,
+                xy,
+                (instances(dets[0], rec.initial), instances(dets[1], rec.target)),
+                _twins(rec),
+            )
+        )
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("data", type=Path, nargs="+")
+    ap.add_argument("--weights", type=float, nargs="+", default=[0.0, 1.5, 3.0, 6.0])
+    ap.add_argument("--pairs", type=int, default=None, help="only the first N of each set")
+    ap.add_argument("--threads", type=int, default=2)
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    perceiver = Perceiver.load()
+    shipped = appearance.RELATIVE_LIGHTNESS_WEIGHT
+    print("| data | pairs | weight | pairs with a wrong match | wrong matches | matches |")
+    print("|---|---|---|---|---|---|")
+    for data in args.data:
+        pairs = read_pairs(perceiver, data, args.pairs)
+        for w in args.weights:
+            appearance.RELATIVE_LIGHTNESS_WEIGHT = w
+            bad = wrong = total = 0
+            for p in pairs:
+                cons = perceiver.reconcile(p.dets, p.colours, p.xy)
+                n_wrong = wrong_matches(cons, p.truth, p.twins)
+                wrong += n_wrong
+                bad += n_wrong > 0
+                total += len(cons.objects)
+            mark = " (shipped)" if w == shipped else ""
+            print(f"| {data} | {len(pairs)} | {w:g}{mark} | {bad} | {wrong} | {total} |")
+        appearance.RELATIVE_LIGHTNESS_WEIGHT = shipped
+
+
+if __name__ == "__main__":
+    main()
