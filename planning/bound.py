@@ -97,6 +97,12 @@ precedence it keeps only that two objects in each other's ``pred`` cannot both b
 D. So its optimum (and the MILP solver's dual bound, with a time limit) is below
 the DP's.
 
+**A buffer's two legs** (up to :data:`MAX_TRACKED` objects that must move): the DP
+also prices, one object at a time, the walk of a never-carried object that is put aside
+and fetched again, through the one point where it waited (:func:`_dp_tracked`, with its
+proof); objects that take three or more own actions pay a third ``c_pp``. It is never
+below the plain DP.
+
 **Interchangeable groups**: :mod:`planning.bound_groups` takes the least bound over
 the assignments.
 
@@ -105,9 +111,11 @@ scenes in both metrics (stacking that beats every flat plan, start and goal
 stacks) and ``bound >= h(s0)``.
 
 Where it is loose: an O object's own legs are not counted (only the visits to
-``p_i`` and ``F_i``, and the extra action), so a buffer's detour is invisible; a
-stack goal in O is only a visit to ``p_i``; objects at their goal that must make
-room are free; and a stack rides with unlimited capacity.
+``p_i`` and ``F_i``, and the extra action), so a buffer's detour is invisible, except
+for the one never-carried object tracked at a time (a carried object's buffer points
+are its base's pick and place points, not one point, and are not priced); a stack goal
+in O is only a visit to ``p_i``; objects at their goal that must make room are free;
+and a stack rides with unlimited capacity.
 """
 
 from __future__ import annotations
@@ -253,6 +261,121 @@ def _dp(ev: _Events) -> float:
     return float((dp[n_states - 1] + ev.home).min())
 
 
+MAX_TRACKED = 8  # objects that must move for the buffer-tracking DP (memory ~ 3^n n^3)
+
+
+def _buffer_extra(ev: _Events, t: int) -> np.ndarray:
+    """``X[x, e]`` for the ``t``-th object of ``R`` (never carried, two own actions): how
+    much more than the point events' travel ``A = d(p, e) + d(x, F)`` its two legs through
+    one buffer point force, with ``e`` the entry of the event after its first action and
+    ``x`` the exit of the event before its last (:func:`_dp_tracked`)."""
+    k = len(ev.table_goal)
+    d = ev.dist
+    pi, fi = 1 + t, 1 + k + t
+    a = d[pi][None, :] + d[:, fi][:, None]  # [x, e]: d(p, e) + d(x, F)
+    b = d[pi, fi] + d.T  # d(p, F) + d(e, x)
+    c = d[pi][:, None] + d[fi][None, :]  # d(p, x) + d(e, F)
+    return np.maximum(0.0, np.maximum(b, c) - a)
+
+
+def _dp_tracked(ev: _Events) -> float:
+    r"""The relaxation of :func:`_dp` with one object's buffer priced at a time.
+
+    A *never-carried* object ``t`` in the O branch with exactly two own actions walks
+    ``p -> b`` and, later, ``b -> F`` through one buffer point ``b`` (nothing moves it
+    in between). With ``e`` the entry point of the next event after its first action
+    and ``x`` the exit point of the event before its last, the plan's walk holds the
+    disjoint stretches ``p -> b -> e`` and ``x -> b -> F``; by the triangle inequality,
+    pairing their four ends through ``b`` three ways, their length is at least
+    ``max(d(p,e) + d(x,F), d(p,F) + d(e,x), d(p,x) + d(e,F))``, where the point events
+    count only the first. The DP keeps one such object at a time, *tracked*, with its
+    ``e``: an O object with two own actions whose first action comes while none is
+    tracked is tracked (a rule every plan's induced solution follows, as it depends on
+    the order alone); one whose first action comes while another is tracked pays the
+    point events only; an O object with three or more own actions pays ``c_pp`` twice
+    (``m >= |R| + extras`` counts its third action) and is never tracked. If the last
+    action comes right after the first, there is no ``e`` and nothing more is added.
+    Every other object's branches are :func:`_steps`'. So the plan's induced solution is
+    feasible here with a value at most its cost, and this optimum is a lower bound; it
+    is never below :func:`_dp`'s (drop the additions and the third-action extras).
+    """
+    k = len(ev.table_goal)
+    m = 2 * k + 1
+    steps = [_steps(ev, i) for i in range(k)]
+    tracked = [i for i in range(k) if ev.never_carried[i]]
+    if not tracked:
+        return _dp(ev)
+    slot = {t: j for j, t in enumerate(tracked)}
+    width = m + 1  # per tracked object: "e not yet seen", then e = each point
+    n_tau = 1 + len(tracked) * width
+
+    def unset(t: int) -> int:
+        return 1 + slot[t] * width
+
+    extra = {t: _buffer_extra(ev, t) for t in tracked}
+    # the never-carried O open with a third action's extra: (frm, to, entry, exit, inner)
+    third = {t: _Step(0, 1, 1 + t, 1 + t, 2 * ev.cpp, False) for t in tracked}
+    radix = [1 + max(st.to for st in sl) for sl in steps]
+    place = np.cumprod([1] + radix[:-1])
+    n_states = int(np.prod(radix))
+    dp = np.full((n_states, m, n_tau), np.inf)
+    dp[0, 0, 0] = 0.0
+    codes = np.arange(n_states)
+    digits = np.stack([(codes // place[i]) % radix[i] for i in range(k)])
+    layer = digits.sum(axis=0)
+    for lay in range(int(layer.max())):
+        states = codes[layer == lay]
+        if not len(states):
+            continue
+        cur = dp[states]  # (S, m, T)
+        for i in range(k):
+            d_i = digits[i, states]
+            ready = (digits[ev.pred[i]][:, states] >= 1).all(axis=0)
+            options = [(st, st.frm == 0 and st.to == 1 and i in slot) for st in steps[i]]
+            if i in slot:
+                options.append((third[i], False))
+            for st, opens_two in options:
+                sel = d_i == st.frm
+                if st.ends:
+                    sel &= ready
+                if not sel.any():
+                    continue
+                src = cur[sel]  # (s, m, T)
+                tgt = states[sel] + (st.to - st.frm) * place[i]
+                step_in = ev.dist[:, st.entry][None, :, None]
+                closes = i in slot and st.frm == 1
+                # tau "none": stays none, or this object's first of two actions tracks it
+                reach = (src[:, :, 0:1] + step_in).min(axis=1)[:, 0] + st.inner
+                to_tau = unset(i) if opens_two else 0
+                _relax(dp, tgt, st.exit, to_tau, reach)
+                for t in tracked:
+                    u = unset(t)
+                    block = src[:, :, u : u + width]  # (s, m, width)
+                    if closes and t == i:
+                        # the last action right after the first: nothing added
+                        r0 = (block[:, :, 0] + ev.dist[:, st.entry][None, :]).min(axis=1)
+                        # otherwise the buffer's legs: X[x, e] on top of the travel to F
+                        r1 = (
+                            block[:, :, 1:] + (ev.dist[:, st.entry][:, None] + extra[t])[None]
+                        ).min(axis=(1, 2))
+                        _relax(dp, tgt, st.exit, 0, np.minimum(r0, r1) + st.inner)
+                        continue
+                    # "e not yet seen": this step's entry is e
+                    r0 = (block[:, :, 0] + ev.dist[:, st.entry][None, :]).min(axis=1)
+                    _relax(dp, tgt, st.exit, u + 1 + st.entry, r0 + st.inner)
+                    # e known: unchanged
+                    r1 = (block[:, :, 1:] + step_in).min(axis=1)  # (s, m)
+                    cols = u + 1 + np.arange(m)
+                    prev = dp[tgt, st.exit][:, cols]
+                    dp[tgt[:, None], st.exit, cols[None, :]] = np.minimum(prev, r1 + st.inner)
+    return float((dp[n_states - 1] + ev.home[:, None]).min())
+
+
+def _relax(dp: np.ndarray, tgt: np.ndarray, exit_: int, tau: int, value: np.ndarray) -> None:
+    """``dp[tgt, exit_, tau] = min(dp[tgt, exit_, tau], value)`` (``tgt`` distinct)."""
+    dp[tgt, exit_, tau] = np.minimum(dp[tgt, exit_, tau], value)
+
+
 def _assignment(ev: _Events, time_limit: float) -> float | None:
     """Cycle-cover relaxation as a MILP (binary arcs, the branch as a binary per object);
     returns the solver's dual bound (a valid lower bound even when it stops on time), or
@@ -342,7 +465,9 @@ def lower_bound(
     if not rem:
         return Bound(h, "goal", h)  # h is exact at a goal state: the return home
     ev = _events(p, s, rem)
-    if len(rem) <= max_exact:
+    if len(rem) <= min(max_exact, MAX_TRACKED):
+        travel, method = _dp_tracked(ev), "dp"
+    elif len(rem) <= max_exact:
         travel, method = _dp(ev), "dp"
     elif len(rem) > MAX_ASSIGNMENT:
         return Bound(h, "heuristic", h)

@@ -28,10 +28,12 @@ from planning.scene import SceneError
 from planning.scene_io import load_scene
 
 BOUNDS_FILE = "bounds.jsonl"
-# the scene model the bounds were computed under; a cached line of another model is
-# stale and computed again. "bodies-1": a scene of bodies counts an even footprint one
-# cell wider (planning.scene.model_size); lines before it carry no model at all
-MODEL = "bodies-1"
+# the scene model and bound the bounds were computed under; a cached line of another
+# model is stale and computed again. "bodies-1": a scene of bodies counts an even
+# footprint one cell wider (planning.scene.model_size); lines before it carry no model at
+# all. "/buffers-1": the bound prices one never-carried object's buffer legs at a time
+# (planning.bound._dp_tracked), so it is higher than the lines before it
+MODEL = "bodies-1/buffers-1"
 
 BoundKey = tuple[str, str]  # (scene spec as in runs.csv, mode)
 

@@ -123,3 +123,51 @@ def test_bound_below_the_optimum_without_dynamic_stacking(name, stacking):
     p, opt = solved(name, "stationary", stacking)
     b = lower_bound(p)
     assert Heuristic(p)(initial_state(p)) - 1e-9 <= b.value <= opt + 1e-9
+
+
+@pytest.mark.parametrize(
+    ("name", "mode", "stacking"),
+    [
+        ("start-stack", "stationary", "ss"),
+        ("random-2", "stationary", "ds"),
+        ("random-1", "mobile", "ns"),
+    ],
+)
+def test_pricing_a_buffered_objects_two_legs_tightens_the_bound_and_stays_below_the_optimum(
+    name, mode, stacking
+):
+    """Scenes where an object that is never carried must be put aside and fetched again:
+    the DP that tracks one such object's buffer (``_dp_tracked``) is above the one with
+    point events only, and still no more than the optimum (exhaustive search)."""
+    from planning.bound import _dp, _dp_tracked, _events
+    from planning.state import remaining
+
+    p, opt = solved(name, mode, stacking)
+    s = initial_state(p)
+    ev = _events(p, s, remaining(p, s))
+    n = len(remaining(p, s))
+    plain = p.c_pp * n + p.nu * _dp(ev)
+    tracked = p.c_pp * n + p.nu * _dp_tracked(ev)
+    assert plain + 1e-6 < tracked <= opt + 1e-9
+    assert lower_bound(p).value == pytest.approx(max(tracked, Heuristic(p)(s)))
+
+
+def test_a_buffers_legs_are_priced_by_the_best_pairing_of_their_ends():
+    """``_buffer_extra``: with the buffer's four walk ends (p, e, x, F) the legs are at least
+    the best of the three pairings through one point, less the point events' own travel."""
+    import numpy as np
+
+    from planning.bound import _buffer_extra, _Events
+
+    # one object, p at 1, F at 2 (x = 0 is the arm's start); a line: 0 --1-- 1 --3-- 2
+    pos = np.array([0.0, 1.0, 4.0])
+    dist = np.abs(pos[:, None] - pos[None, :])
+    ev = _Events([(0, 0), (1, 0), (4, 0)], dist, dist[0], [True], [0.0], [[]], [True], 0.2)
+    x = _buffer_extra(ev, 0)
+    assert np.all(x >= 0.0)
+    # e = x = the arm's start (0): the point events travel d(p,0) + d(0,F) = 5, the legs
+    # through one buffer at least d(p,F) + d(0,0) = 3 or d(p,0) + d(0,F) = 5: nothing more
+    assert x[0, 0] == pytest.approx(0.0)
+    # e = p, x = F (the arm works beside p, then beside F): the events travel 0 + 0, the
+    # legs d(p,F) + d(p,F) = 6
+    assert x[2, 1] == pytest.approx(6.0)
