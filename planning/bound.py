@@ -100,8 +100,9 @@ the DP's.
 **A buffer's two legs** (up to :data:`MAX_TRACKED` objects that must move): the DP
 also prices, one object at a time, the walk of a never-carried object that is put aside
 and fetched again, through the one point where it waited (:func:`_dp_tracked`, with its
-proof); objects that take three or more own actions pay a third ``c_pp``. It is never
-below the plain DP.
+proof); a never-carried object that takes three or more own actions pays a third
+``c_pp``. It is never below the plain DP, and it is the slowest case: up to about 1.5 s
+at 8 objects that must move, most of them never carried.
 
 **Interchangeable groups**: :mod:`planning.bound_groups` takes the least bound over
 the assignments.
@@ -129,7 +130,7 @@ from planning.problem import Problem
 from planning.scene import footprint_bounds
 from planning.state import State, initial_state, remaining
 
-MAX_EXACT = 10  # objects that must move: 3^n states, about 1 s at n = 10
+MAX_EXACT = 10  # objects that must move: 3^n states, about 0.1 s at n = 10 (plain DP)
 MILP_TIME_LIMIT = 10.0  # seconds for the assignment relaxation beyond MAX_EXACT
 # beyond this the MILP (3n+1 nodes, ~9n^2 arcs) is slow (HiGHS took ~50 s at n = 30 on
 # this machine, time limit or not) and was below h(s0) on the scenes tried: h(s0) alone
@@ -288,7 +289,9 @@ def _dp_tracked(ev: _Events) -> float:
     disjoint stretches ``p -> b -> e`` and ``x -> b -> F``; by the triangle inequality,
     pairing their four ends through ``b`` three ways, their length is at least
     ``max(d(p,e) + d(x,F), d(p,F) + d(e,x), d(p,x) + d(e,F))``, where the point events
-    count only the first. The DP keeps one such object at a time, *tracked*, with its
+    count only the first (events at the instant of ``t``'s first pick, such as the first
+    touch of an object riding on ``t``, are ordered before ``t``'s, so that ``e`` is the
+    entry of a later action). The DP keeps one such object at a time, *tracked*, with its
     ``e``: an O object with two own actions whose first action comes while none is
     tracked is tracked (a rule every plan's induced solution follows, as it depends on
     the order alone); one whose first action comes while another is tracked pays the
@@ -351,6 +354,8 @@ def _dp_tracked(ev: _Events) -> float:
                 for t in tracked:
                     u = unset(t)
                     block = src[:, :, u : u + width]  # (s, m, width)
+                    if not np.isfinite(block).any():  # t not open in any of these states
+                        continue
                     if closes and t == i:
                         # the last action right after the first: nothing added
                         r0 = (block[:, :, 0] + ev.dist[:, st.entry][None, :]).min(axis=1)

@@ -29,7 +29,7 @@ CLASSES = ["spoon", "fork", "apple", "pear", "paper-cup", "bowl", "basket", "box
 def random_scene(seed: int, mode: str, k: int) -> Scene:
     """``k`` objects of random classes, start and goal cells on a small grid; maybe a
     start stack (the first on the second) and, from three objects, a goal stack (the
-    third on the last)."""
+    last on one of the others); a draw the catalogue's rules refuse is drawn again."""
     rng = random.Random(seed)
     grid = (3, 3) if k <= 3 else (3, 4)
     while True:
@@ -42,7 +42,7 @@ def random_scene(seed: int, mode: str, k: int) -> Scene:
         if rng.random() < 0.4:
             starts[0] = names[1]
         if k >= 3 and rng.random() < 0.4:
-            goals[2] = names[k - 1]
+            goals[k - 1] = names[rng.randrange(k - 1)]
         objs = [obj(names[j], classes[j], starts[j], goals[j]) for j in range(k)]
         scene = tiny_scene(objs, grid=grid, mode=mode, name=f"random-{k}-{seed}")
         if not check_scene(scene):

@@ -8,11 +8,11 @@ weight.
 Each pair is read as the product reads it (the shipped detector on the exposure-
 compensated images, the colour descriptors and table points of
 ``vision.pipeline.Perceiver.match_features``); only the consensus is run once per
-weight. A detection is an instance when its visible box overlaps that instance's by
-``vision.evaluate.IOU`` (one assignment); a match is wrong when it pairs two different
-instances that do not look alike (``vision.evaluate`` counts either match of
-look-alikes as right, and so does this). Use data the weights were not trained on and
-that is not a test seed: the figures choose a constant.
+weight. A kept detection is an instance when its visible box overlaps that instance's
+by ``vision.evaluate.IOU`` (one assignment among the kept ones); a match is wrong when it
+pairs two different instances that do not look alike (``vision.evaluate`` counts either
+match of look-alikes as right, and so does this). Use data the weights were not trained
+on and that is not a test seed: the figures choose a constant.
 """
 
 from __future__ import annotations
@@ -38,14 +38,13 @@ from vision.preprocess import read_image
 @dataclass(frozen=True)
 class ReadPair:
     """One pair's detections, what the matching reads of the images besides them
-    (``Perceiver.match_features``), and which true instance each detection is (None:
-    none overlaps enough)."""
+    (``Perceiver.match_features``), both images' labels and the look-alike instances."""
 
     name: str
     dets: list[list[Detection]]
     colours: list[np.ndarray]
     xy: list[np.ndarray]
-    truth: tuple[list[str | None], list[str | None]]
+    labels: tuple[ImageLabels, ImageLabels]
     twins: dict[str, set[str]]
 
 
@@ -61,6 +60,23 @@ def instances(dets: list[Detection], labels: ImageLabels) -> list[str | None]:
         if iou[r, c] >= IOU:
             out[int(r)] = seen[int(c)][0]
     return out
+
+
+def kept_instances(
+    cons: Consensus, dets: list[list[Detection]], labels: tuple[ImageLabels, ImageLabels]
+) -> tuple[list[str | None], list[str | None]]:
+    """Per image, the true instance of each detection the consensus kept (None for the
+    others): kept detections only are assigned, as ``vision.evaluate`` assigns perceived
+    objects, so that a dropped duplicate cannot take an instance from a kept one."""
+    out: list[list[str | None]] = []
+    for view, label in enumerate(labels):
+        kept = [m.initial if view == 0 else m.target for m in cons.objects]
+        names = instances([dets[view][k] for k in kept], label)
+        truth: list[str | None] = [None] * len(dets[view])
+        for k, name in zip(kept, names):
+            truth[k] = name
+        out.append(truth)
+    return out[0], out[1]
 
 
 def wrong_matches(
@@ -95,7 +111,7 @@ def read_pairs(perceiver: Perceiver, data: Path, limit: int | None) -> list[Read
                 dets,
                 colours,
                 xy,
-                (instances(dets[0], rec.initial), instances(dets[1], rec.target)),
+                (rec.initial, rec.target),
                 _twins(rec),
             )
         )
@@ -117,17 +133,20 @@ def main() -> None:
     for data in args.data:
         pairs = read_pairs(perceiver, data, args.pairs)
         for w in args.weights:
-            appearance.RELATIVE_LIGHTNESS_WEIGHT = w
             bad = wrong = total = 0
-            for p in pairs:
-                cons = perceiver.reconcile(p.dets, p.colours, p.xy)
-                n_wrong = wrong_matches(cons, p.truth, p.twins)
-                wrong += n_wrong
-                bad += n_wrong > 0
-                total += len(cons.objects)
+            appearance.RELATIVE_LIGHTNESS_WEIGHT = w  # read by the cost at each call
+            try:
+                for p in pairs:
+                    cons = perceiver.reconcile(p.dets, p.colours, p.xy)
+                    truth = kept_instances(cons, p.dets, p.labels)
+                    n_wrong = wrong_matches(cons, truth, p.twins)
+                    wrong += n_wrong
+                    bad += n_wrong > 0
+                    total += len(cons.objects)
+            finally:
+                appearance.RELATIVE_LIGHTNESS_WEIGHT = shipped
             mark = " (shipped)" if w == shipped else ""
             print(f"| {data} | {len(pairs)} | {w:g}{mark} | {bad} | {wrong} | {total} |")
-        appearance.RELATIVE_LIGHTNESS_WEIGHT = shipped
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@ and a match counts as wrong only between instances that do not look alike."""
 
 from pathlib import Path
 
-from tools.matching_sweep import instances, wrong_matches
+from tools.matching_sweep import instances, kept_instances, wrong_matches
 from vision.consensus import Consensus, MatchedObject
 from vision.data import ImageLabels, ObjectLabel
 from vision.decode import Detection
@@ -32,6 +32,16 @@ def test_a_swap_is_wrong_unless_the_two_look_alike_and_unknowns_are_not_counted(
     assert wrong_matches(cons, truth, {"fork-1": {"fork-2"}, "fork-2": {"fork-1"}}) == 0
     right = Consensus((_matched(0, 0), _matched(1, 1)), (), ())
     assert wrong_matches(right, truth, {}) == 0
+
+
+def test_a_dropped_duplicate_does_not_take_the_instance_of_the_kept_reading():
+    labels = _labels([("fork-1", (0, 0, 10, 40))])
+    # the consensus kept the second, slightly worse reading of fork-1 in both images
+    dets = [[_det((0, 0, 10, 40)), _det((1, 2, 10, 38))], [_det((1, 2, 10, 38))]]
+    cons = Consensus((_matched(1, 0),), (0,), ())
+    assert kept_instances(cons, dets, (labels, labels)) == ([None, "fork-1"], ["fork-1"])
+    # before the consensus, the better reading takes it and the kept one is unnamed
+    assert instances(dets[0], labels) == ["fork-1", None]
 
 
 def _labels(objs: list[tuple[str, tuple[float, float, float, float]]]) -> ImageLabels:
