@@ -226,6 +226,17 @@ def _steps(ev: _Events, i: int) -> list[_Step]:
     ]
 
 
+def _phases(steps: list[list[_Step]]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The DP's states: every object's phase as one mixed-radix code. Returns each
+    object's place value, the codes, their digits ``(k, n_states)`` and their phase sums
+    (every step raises the sum, so the DP goes layer by layer of it)."""
+    radix = [1 + max(st.to for st in sl) for sl in steps]
+    place = np.cumprod([1] + radix[:-1])
+    codes = np.arange(int(np.prod(radix)))
+    digits = np.stack([(codes // place[i]) % radix[i] for i in range(len(steps))])
+    return place, codes, digits, digits.sum(axis=0)
+
+
 def _dp(ev: _Events) -> float:
     """Exact optimum of the relaxation (travel units, extras included): DP over the
     objects' phases (mixed radix) and the last point, layer by layer of the phase sum
@@ -233,14 +244,10 @@ def _dp(ev: _Events) -> float:
     k = len(ev.table_goal)
     m = 2 * k + 1
     steps = [_steps(ev, i) for i in range(k)]
-    radix = [1 + max(st.to for st in sl) for sl in steps]
-    place = np.cumprod([1] + radix[:-1])
-    n_states = int(np.prod(radix))
+    place, codes, digits, layer = _phases(steps)
+    n_states = len(codes)
     dp = np.full((n_states, m), np.inf)
     dp[0, 0] = 0.0
-    codes = np.arange(n_states)
-    digits = np.stack([(codes // place[i]) % radix[i] for i in range(k)])  # (k, n_states)
-    layer = digits.sum(axis=0)
     for lay in range(int(layer.max())):
         states = codes[layer == lay]
         if not len(states):
@@ -318,14 +325,10 @@ def _dp_tracked(ev: _Events) -> float:
     extra = {t: _buffer_extra(ev, t) for t in tracked}
     # the never-carried O open with a third action's extra: (frm, to, entry, exit, inner)
     third = {t: _Step(0, 1, 1 + t, 1 + t, 2 * ev.cpp, False) for t in tracked}
-    radix = [1 + max(st.to for st in sl) for sl in steps]
-    place = np.cumprod([1] + radix[:-1])
-    n_states = int(np.prod(radix))
+    place, codes, digits, layer = _phases(steps)
+    n_states = len(codes)
     dp = np.full((n_states, m, n_tau), np.inf)
     dp[0, 0, 0] = 0.0
-    codes = np.arange(n_states)
-    digits = np.stack([(codes // place[i]) % radix[i] for i in range(k)])
-    layer = digits.sum(axis=0)
     for lay in range(int(layer.max())):
         states = codes[layer == lay]
         if not len(states):

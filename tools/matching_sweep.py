@@ -137,7 +137,7 @@ def main() -> None:
             appearance.RELATIVE_LIGHTNESS_WEIGHT = w  # read by the cost at each call
             try:
                 for p in pairs:
-                    cons = perceiver.reconcile(p.dets, p.colours, p.xy)
+                    cons = perceiver.consensus(p.dets, p.colours, p.xy)
                     truth = kept_instances(cons, p.dets, p.labels)
                     n_wrong = wrong_matches(cons, truth, p.twins)
                     wrong += n_wrong

@@ -108,7 +108,7 @@ class Perceiver:
         dets: list[list[Detection]],
     ) -> Consensus:
         """The consensus filter and instance matching of one pair's detections."""
-        return self.reconcile(dets, *self.match_features(images, cameras, dets))
+        return self.consensus(dets, *self.match_features(images, cameras, dets))
 
     def match_features(
         self,
@@ -125,7 +125,7 @@ class Perceiver:
         ]
         return colours, xy
 
-    def reconcile(
+    def consensus(
         self, dets: list[list[Detection]], colours: list[np.ndarray], xy: list[np.ndarray]
     ) -> Consensus:
         """The consensus of the two images' detections (:mod:`vision.consensus`)."""
