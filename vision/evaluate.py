@@ -19,7 +19,8 @@ from that pairing:
   data); the strict figure, where only exactly equal colours count either way, is
   reported beside it;
 - scene accuracy: share of pairs perceived exactly: the same objects and classes,
-  every match and relation right, every table-level position within 1 cm;
+  every match and relation right, every table-level position within 1 cm; every pair
+  that is not is tallied by cause (:data:`CAUSES`) and class, for the report's table;
 - seconds per pair: the pipeline's own time (image files already read).
 """
 
@@ -86,6 +87,13 @@ class Counts:
     stage_seconds: dict[str, list[float]] = field(default_factory=dict)
     confusion: dict[tuple[str, str], int] = field(default_factory=dict)
     failures: list[str] = field(default_factory=list)
+    # why pairs failed, over all pairs: (cause, class) -> objects, cause -> pairs
+    causes: dict[tuple[str, str], int] = field(default_factory=dict)
+    failed_by: dict[str, int] = field(default_factory=dict)
+
+
+# what can make a pair not exact, in the order the report lists them
+CAUSES = ("missed", "phantom", "class", "position", "relation", "match", "count")
 
 
 def _pair_views(ps: PerceivedScene, lab: ImageLabels, view: str) -> dict[int, int]:
@@ -161,6 +169,13 @@ def score_pair(ps: PerceivedScene, rec: PairRecord, classes: list[str], c: Count
     """Add one pair's counts; True when the whole scene was perceived right."""
     ok = True
     why: list[str] = []
+    kinds: set[str] = set()
+
+    def fail(kind: str, cls: str, text: str) -> None:
+        why.append(text)
+        kinds.add(kind)
+        c.causes[(kind, cls)] = c.causes.get((kind, cls), 0) + 1
+
     pairing = {}
     for view in ("initial", "target"):
         lab = rec.view(view)
@@ -175,7 +190,7 @@ def score_pair(ps: PerceivedScene, rec: PairRecord, classes: list[str], c: Count
                 c.fp += 1
                 c.confusion[("background", o.cls)] = c.confusion.get(("background", o.cls), 0) + 1
                 ok = False
-                why.append(f"{view}: {o.id} matches no true object")
+                fail("phantom", o.cls, f"{view}: {o.id} matches no true object")
                 continue
             t = true_objs[t_i]
             c.paired += 1
@@ -189,20 +204,20 @@ def score_pair(ps: PerceivedScene, rec: PairRecord, classes: list[str], c: Count
                 c.confusion[(t.cls, o.cls)] = c.confusion.get((t.cls, o.cls), 0) + 1
             if o.cls != t.cls:
                 ok = False
-                why.append(f"{view}: {t.instance} seen as {o.cls}")
+                fail("class", t.cls, f"{view}: {t.instance} seen as {o.cls}")
             v = o.view(view)
             err = float(np.hypot(v.xy[0] - t.table_xy[0], v.xy[1] - t.table_xy[1]))
             c.errors_m.append(err)
             if t.on is None and err > POSITION_TOLERANCE:
                 ok = False
-                why.append(f"{view}: {t.instance} {100 * err:.1f} cm off")
+                fail("position", t.cls, f"{view}: {t.instance} {100 * err:.1f} cm off")
         for t_i, t in enumerate(true_objs):
             if t_i not in inv:
                 if t.box_visible is not None:
                     c.fn += 1
                     c.confusion[(t.cls, "missed")] = c.confusion.get((t.cls, "missed"), 0) + 1
                 ok = False
-                why.append(f"{view}: {t.instance} missed")
+                fail("missed", t.cls, f"{view}: {t.instance} missed")
         # relations over all pairs of true objects
         pred_on = {}
         for t_i in range(len(true_objs)):
@@ -225,7 +240,11 @@ def score_pair(ps: PerceivedScene, rec: PairRecord, classes: list[str], c: Count
                         continue
                 if truth != 2 or (a in pred_on and b in pred_on):
                     ok = False
-                    why.append(f"{view}: relation {true_objs[a].instance}/{true_objs[b].instance}")
+                    fail(
+                        "relation",
+                        "/".join(sorted((true_objs[a].cls, true_objs[b].cls))),
+                        f"{view}: relation {true_objs[a].instance}/{true_objs[b].instance}",
+                    )
         c.edges_true += sum(1 for v in true_on.values() if v is not None)
         c.edges_pred += sum(1 for o in ps.objects if o.view(view).on is not None)
         c.edges_right += sum(1 for k, v in pred_on.items() if v is not None and v == true_on[k])
@@ -247,9 +266,17 @@ def score_pair(ps: PerceivedScene, rec: PairRecord, classes: list[str], c: Count
             c.matched_right += 1
         else:
             ok = False
-            why.append(f"match: {o.instance} -> {got}")
+            fail("match", o.cls, f"match: {o.instance} -> {got}")
     if len(ps.objects) != len(rec.initial.objects):
         ok = False
+        if not kinds:
+            fail(
+                "count",
+                "-",
+                f"{len(ps.objects)} objects perceived, {len(rec.initial.objects)} true",
+            )
+    for kind in kinds:
+        c.failed_by[kind] = c.failed_by.get(kind, 0) + 1
     if ok:
         c.scenes_right += 1
     elif len(c.failures) < 40:
@@ -318,6 +345,10 @@ def summarise(c: Counts, n: int, classes: list[str]) -> dict:
                 k: round(float(np.mean(v)), 4) for k, v in c.stage_seconds.items()
             },
             "failures": c.failures,
+            "failure_causes": {
+                "pairs": {k: c.failed_by[k] for k in CAUSES if k in c.failed_by},
+                "objects": [[k, cls, n] for (k, cls), n in sorted(c.causes.items())],
+            },
             "threads": torch.get_num_threads(),
         },
         "confusion": {

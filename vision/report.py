@@ -70,6 +70,38 @@ def _meets(key: str, value: float) -> str:
     return "yes" if ok else "**no**"
 
 
+CAUSE_WORDS = {
+    "missed": "a true object not found (per image)",
+    "phantom": "an object found where there is none (per image)",
+    "class": "an object of the wrong class (per image)",
+    "position": "a table-level object more than 1 cm off (per image)",
+    "relation": "a pair of objects stacked wrongly (per image)",
+    "match": "an instance matched to another (per instance)",
+    "count": "a different number of objects, nothing else wrong",
+}
+
+
+def cause_table(causes: dict | None, failed: int) -> list[str]:
+    """Markdown lines: each cause, the pairs it spoiled, and the objects by class."""
+    if not causes or not failed:
+        return []
+    by: dict[str, list[tuple[int, str]]] = {}
+    for kind, cls, n in causes["objects"]:
+        by.setdefault(kind, []).append((n, cls))
+    lines = [
+        f"## Why pairs were not perceived exactly (all {failed}; a pair can have several causes)",
+        "",
+        "| cause | pairs | objects by class |",
+        "|---|---:|---|",
+    ]
+    for kind, pairs in causes["pairs"].items():
+        objs = ", ".join(
+            f"{cls} {n}" for n, cls in sorted(by.get(kind, []), key=lambda t: (-t[0], t[1]))
+        )
+        lines.append(f"| {kind}: {CAUSE_WORDS.get(kind, kind)} | {pairs} | {objs} |")
+    return lines + [""]
+
+
 def write_report(
     result: dict,
     out: str | Path,
@@ -136,6 +168,7 @@ def write_report(
     ]
     if commands:
         lines += ["## Commands behind these figures", "", "```"] + list(commands) + ["```", ""]
+    lines += cause_table(d.get("failure_causes"), result["pairs"] - d["scenes_right"])
     if d["failures"]:
         lines += ["## Pairs not perceived exactly (first 40)", ""]
         lines += [f"- {f}" for f in d["failures"]]
