@@ -92,8 +92,10 @@ class Counts:
     failed_by: dict[str, int] = field(default_factory=dict)
 
 
-# what can make a pair not exact, in the order the report lists them
-CAUSES = ("missed", "phantom", "class", "position", "relation", "match", "count")
+# what can make a pair not exact, in the order the report lists them; an object not
+# found in one image is a miss (or, what was found instead, a phantom) only, not also
+# a wrong match or a wrong relation
+CAUSES = ("missed", "phantom", "class", "position", "relation", "match")
 
 
 def _pair_views(ps: PerceivedScene, lab: ImageLabels, view: str) -> dict[int, int]:
@@ -240,11 +242,13 @@ def score_pair(ps: PerceivedScene, rec: PairRecord, classes: list[str], c: Count
                         continue
                 if truth != 2 or (a in pred_on and b in pred_on):
                     ok = False
-                    fail(
-                        "relation",
-                        "/".join(sorted((true_objs[a].cls, true_objs[b].cls))),
-                        f"{view}: relation {true_objs[a].instance}/{true_objs[b].instance}",
-                    )
+                    text = f"{view}: relation {true_objs[a].instance}/{true_objs[b].instance}"
+                    if a in pred_on and b in pred_on:
+                        fail(
+                            "relation", "/".join(sorted((true_objs[a].cls, true_objs[b].cls))), text
+                        )
+                    else:  # one of the two was not found: the miss is the cause
+                        why.append(text)
         c.edges_true += sum(1 for v in true_on.values() if v is not None)
         c.edges_pred += sum(1 for o in ps.objects if o.view(view).on is not None)
         c.edges_right += sum(1 for k, v in pred_on.items() if v is not None and v == true_on[k])
@@ -264,17 +268,14 @@ def score_pair(ps: PerceivedScene, rec: PairRecord, classes: list[str], c: Count
             c.matched_right_strict += 1
         if got is not None and (got == o.instance or got in twins[o.instance]):
             c.matched_right += 1
+        elif got is None:  # not found in one image: counted as missed (or phantom) there
+            ok = False
+            why.append(f"match: {o.instance} -> None")
         else:
             ok = False
             fail("match", o.cls, f"match: {o.instance} -> {got}")
     if len(ps.objects) != len(rec.initial.objects):
-        ok = False
-        if not kinds:
-            fail(
-                "count",
-                "-",
-                f"{len(ps.objects)} objects perceived, {len(rec.initial.objects)} true",
-            )
+        ok = False  # never alone: an unpaired object is a miss or a phantom above
     for kind in kinds:
         c.failed_by[kind] = c.failed_by.get(kind, 0) + 1
     if ok:
@@ -347,7 +348,7 @@ def summarise(c: Counts, n: int, classes: list[str]) -> dict:
             "failures": c.failures,
             "failure_causes": {
                 "pairs": {k: c.failed_by[k] for k in CAUSES if k in c.failed_by},
-                "objects": [[k, cls, n] for (k, cls), n in sorted(c.causes.items())],
+                "objects": [[k, cls, count] for (k, cls), count in sorted(c.causes.items())],
             },
             "threads": torch.get_num_threads(),
         },

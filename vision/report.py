@@ -70,19 +70,19 @@ def _meets(key: str, value: float) -> str:
     return "yes" if ok else "**no**"
 
 
-CAUSE_WORDS = {
-    "missed": "a true object not found (per image)",
-    "phantom": "an object found where there is none (per image)",
-    "class": "an object of the wrong class (per image)",
-    "position": "a table-level object more than 1 cm off (per image)",
-    "relation": "a pair of objects stacked wrongly (per image)",
-    "match": "an instance matched to another (per instance)",
-    "count": "a different number of objects, nothing else wrong",
+CAUSE_WORDS: dict[str, str] = {
+    "missed": "a true object not found (objects per image, by true class)",
+    "phantom": "an object found where there is none (per image, by the class read)",
+    "class": "an object of the wrong class (per image, by true class)",
+    "position": "a table-level object more than 1 cm off (per image, by true class)",
+    "relation": "two found objects stacked wrongly (pairs per image, by their classes)",
+    "match": "an instance matched to another found one (per instance, by class)",
 }
 
 
 def cause_table(causes: dict | None, failed: int) -> list[str]:
-    """Markdown lines: each cause, the pairs it spoiled, and the objects by class."""
+    """Markdown lines: each cause, the pairs it spoiled, and its count by class
+    (``causes``: the ``failure_causes`` of :func:`vision.evaluate.summarise`)."""
     if not causes or not failed:
         return []
     by: dict[str, list[tuple[int, str]]] = {}
@@ -91,7 +91,7 @@ def cause_table(causes: dict | None, failed: int) -> list[str]:
     lines = [
         f"## Why pairs were not perceived exactly (all {failed}; a pair can have several causes)",
         "",
-        "| cause | pairs | objects by class |",
+        "| cause | pairs | by class |",
         "|---|---:|---|",
     ]
     for kind, pairs in causes["pairs"].items():
