@@ -92,10 +92,17 @@ class Counts:
     failed_by: dict[str, int] = field(default_factory=dict)
 
 
-# what can make a pair not exact, in the order the report lists them; an object not
-# found in one image is a miss (or, what was found instead, a phantom) only, not also
-# a wrong match or a wrong relation
-CAUSES = ("missed", "phantom", "class", "position", "relation", "match")
+# what can make a pair not exact, in the order the report lists them, with what is
+# counted for each; an object not found in one image is a miss (or, what was found
+# instead, a phantom) only, not also a wrong match or a wrong relation
+CAUSES: dict[str, str] = {
+    "missed": "a true object not found (objects per image, by true class)",
+    "phantom": "an object found where there is none (per image, by the class read)",
+    "class": "an object of the wrong class (per image, by true class)",
+    "position": "a table-level object more than 1 cm off (per image, by true class)",
+    "relation": "two found objects stacked wrongly (pairs per image, by their classes)",
+    "match": "an instance matched to another found one (per instance, by class)",
+}
 
 
 def _pair_views(ps: PerceivedScene, lab: ImageLabels, view: str) -> dict[int, int]:

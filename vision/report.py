@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vision.evaluate import JSON_KEYS
+from vision.evaluate import CAUSES, JSON_KEYS
 
 TARGETS = {
     "object_f1": (">=", 0.995),
@@ -70,16 +70,6 @@ def _meets(key: str, value: float) -> str:
     return "yes" if ok else "**no**"
 
 
-CAUSE_WORDS: dict[str, str] = {
-    "missed": "a true object not found (objects per image, by true class)",
-    "phantom": "an object found where there is none (per image, by the class read)",
-    "class": "an object of the wrong class (per image, by true class)",
-    "position": "a table-level object more than 1 cm off (per image, by true class)",
-    "relation": "two found objects stacked wrongly (pairs per image, by their classes)",
-    "match": "an instance matched to another found one (per instance, by class)",
-}
-
-
 def cause_table(causes: dict | None, failed: int) -> list[str]:
     """Markdown lines: each cause, the pairs it spoiled, and its count by class
     (``causes``: the ``failure_causes`` of :func:`vision.evaluate.summarise`)."""
@@ -98,7 +88,7 @@ def cause_table(causes: dict | None, failed: int) -> list[str]:
         objs = ", ".join(
             f"{cls} {n}" for n, cls in sorted(by.get(kind, []), key=lambda t: (-t[0], t[1]))
         )
-        lines.append(f"| {kind}: {CAUSE_WORDS.get(kind, kind)} | {pairs} | {objs} |")
+        lines.append(f"| {kind}: {CAUSES.get(kind, kind)} | {pairs} | {objs} |")
     return lines + [""]
 
 

@@ -84,8 +84,9 @@ def main(kind: str, data: str, limit: int | None) -> None:
                     "e_in": d[j],
                     "e_out": float(np.hypot(*(np.array(r.xy) - truth[j].table_xy))),
                     "accepted": r.accepted,
-                    "moved": getattr(r, "moved", 0),
-                    "hidden": getattr(r, "hidden", 0.0),
+                    # the field each patch adds to vision.refine.Refined
+                    "moved": r.moved if kind == "containers" else 0,
+                    "hidden": r.hidden if kind == "utensils" else 0.0,
                 }
             )
     print(f"{len(rows)} fits on {data}")
