@@ -3,7 +3,7 @@ lightness (``vision.appearance.RELATIVE_LIGHTNESS_WEIGHT``): the study behind th
 weight.
 
     PYTHONPATH=$PWD python tools/matching_sweep.py DATA [DATA ...] \
-        [--weights 0 1.5 3 6] [--pairs N] [--threads 2]
+        [--weights 0 1.5 3 6] [--headings on|off|both] [--pairs N] [--threads 2]
 
 Each pair is read as the product reads it (the shipped detector on the exposure-
 compensated images, the colour descriptors and table points of
@@ -21,17 +21,16 @@ import argparse
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import torch
-from scipy.optimize import linear_sum_assignment
 
 import vision.appearance as appearance
 from vision.consensus import Consensus
 from vision.data import Dataset, ImageLabels
-from vision.decode import Detection, box_iou
-from vision.evaluate import IOU, _twins
+from vision.decode import Detection
+from vision.evaluate import _twins
 from vision.exposure import compensated, exposure_shares
-from vision.pipeline import Perceiver
+from vision.heading_fit import label_instances
+from vision.pipeline import MatchFeatures, Perceiver
 from vision.preprocess import read_image
 
 
@@ -42,24 +41,9 @@ class ReadPair:
 
     name: str
     dets: list[list[Detection]]
-    colours: list[np.ndarray]
-    xy: list[np.ndarray]
+    features: MatchFeatures
     labels: tuple[ImageLabels, ImageLabels]
     twins: dict[str, set[str]]
-
-
-def instances(dets: list[Detection], labels: ImageLabels) -> list[str | None]:
-    """The true instance of each detection: one assignment on visible-box overlap."""
-    out: list[str | None] = [None] * len(dets)
-    seen = [(o.instance, o.box_visible) for o in labels.objects if o.box_visible is not None]
-    if not dets or not seen:
-        return out
-    iou = np.array([[box_iou(d.box_visible, box) for _, box in seen] for d in dets])
-    rows, cols = linear_sum_assignment(-iou)
-    for r, c in zip(rows, cols):
-        if iou[r, c] >= IOU:
-            out[int(r)] = seen[int(c)][0]
-    return out
 
 
 def kept_instances(
@@ -71,7 +55,7 @@ def kept_instances(
     out: list[list[str | None]] = []
     for view, label in enumerate(labels):
         kept = [m.initial if view == 0 else m.target for m in cons.objects]
-        names = instances([dets[view][k] for k in kept], label)
+        names = label_instances([dets[view][k] for k in kept], label)
         truth: list[str | None] = [None] * len(dets[view])
         for k, name in zip(kept, names):
             truth[k] = name
@@ -102,15 +86,14 @@ def read_pairs(perceiver: Perceiver, data: Path, limit: int | None) -> list[Read
         rec = ds.pair(k)
         images = (read_image(rec.initial.image), read_image(rec.target.image))
         dets = perceiver.detect([compensated(i, exposure_shares(i)) for i in images])
-        colours, xy = perceiver.match_features(
+        features = perceiver.match_features(
             list(images), [rec.initial.camera, rec.target.camera], dets
         )
         out.append(
             ReadPair(
                 rec.name,
                 dets,
-                colours,
-                xy,
+                features,
                 (rec.initial, rec.target),
                 _twins(rec),
             )
@@ -124,29 +107,45 @@ def main() -> None:
     ap.add_argument("--weights", type=float, nargs="+", default=[0.0, 1.5, 3.0, 6.0])
     ap.add_argument("--pairs", type=int, default=None, help="only the first N of each set")
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument(
+        "--headings",
+        choices=("on", "off", "both"),
+        default="on",
+        help="the heading cue of the weights' sidecar (vision.heading): on, off, or a row each",
+    )
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     perceiver = Perceiver.load()
+    model = perceiver.headings
+    modes = {"on": [True], "off": [False], "both": [False, True]}[args.headings]
     shipped = appearance.RELATIVE_LIGHTNESS_WEIGHT
-    print("| data | pairs | weight | pairs with a wrong match | wrong matches | matches |")
-    print("|---|---|---|---|---|---|")
+    print(
+        "| data | pairs | weight | heading | pairs with a wrong match | wrong matches | matches |"
+    )
+    print("|---|---|---|---|---|---|---|")
     for data in args.data:
         pairs = read_pairs(perceiver, data, args.pairs)
         for w in args.weights:
-            bad = wrong = total = 0
-            appearance.RELATIVE_LIGHTNESS_WEIGHT = w  # read by the cost at each call
-            try:
-                for p in pairs:
-                    cons = perceiver.consensus(p.dets, p.colours, p.xy)
-                    truth = kept_instances(cons, p.dets, p.labels)
-                    n_wrong = wrong_matches(cons, truth, p.twins)
-                    wrong += n_wrong
-                    bad += n_wrong > 0
-                    total += len(cons.objects)
-            finally:
-                appearance.RELATIVE_LIGHTNESS_WEIGHT = shipped
-            mark = " (shipped)" if w == shipped else ""
-            print(f"| {data} | {len(pairs)} | {w:g}{mark} | {bad} | {wrong} | {total} |")
+            for on in modes:
+                bad = wrong = total = 0
+                appearance.RELATIVE_LIGHTNESS_WEIGHT = w  # read by the cost at each call
+                perceiver.headings = model if on else None
+                try:
+                    for p in pairs:
+                        cons = perceiver.consensus(p.dets, p.features)
+                        truth = kept_instances(cons, p.dets, p.labels)
+                        n_wrong = wrong_matches(cons, truth, p.twins)
+                        wrong += n_wrong
+                        bad += n_wrong > 0
+                        total += len(cons.objects)
+                finally:
+                    appearance.RELATIVE_LIGHTNESS_WEIGHT = shipped
+                    perceiver.headings = model
+                mark = " (shipped)" if w == shipped else ""
+                cue = ("on" if model else "none in the sidecar") if on else "off"
+                print(
+                    f"| {data} | {len(pairs)} | {w:g}{mark} | {cue} | {bad} | {wrong} | {total} |"
+                )
 
 
 if __name__ == "__main__":

@@ -11,8 +11,10 @@ lists must be reconciled into one set:
   (chroma over lightness, both relative to the table), the lightness relative to the
   other instances of the class in the same image (the light shifts them alike), as in
   the paper the distance
-  between the box centres on the table, and a penalty for pairing a long box with one
-  turned a quarter from it (the robot never turns an object);
+  between the box centres on the table, a penalty for pairing a long box with one
+  turned a quarter from it (the robot never turns an object), and, for the classes
+  whose heading shows, one for pairing two that point different ways
+  (:mod:`vision.heading`);
 - a paired object exists when the mean of its two detection scores passes the
   threshold (a shared vote: a faint detection in one image is confirmed by a clear one
   in the other), and takes the class with the highest summed score of both images;
@@ -30,6 +32,7 @@ from scipy.optimize import linear_sum_assignment
 
 from vision.appearance import class_relative, colour_distance, relative_lightness_distance
 from vision.decode import Detection
+from vision.heading import lie
 
 INCOMPATIBLE = 1e6
 KEEP = 0.3  # mean score of a pair's two detections for it to be an object (Settings.keep)
@@ -46,8 +49,8 @@ CLASS_EPS = 1e-3
 # 8 gave the same figures, better than 1 and 2 (seed 8: scene accuracy 0.70 -> 0.717).
 CLASS_SHARPNESS = 3.0
 # A robot without a wrist never turns an object, so an object lies the same way in both
-# images: two long boxes, one across and one along the image, are not one object
-LONG = 1.6  # a full box this many times longer one way than the other is long
+# images: two long boxes (vision.heading.lie), one across and one along the image, are
+# not one object
 TURNED_COST = 6.0  # nats for pairing a long box with one turned a quarter from it
 ACROSS_CLASS_COST = -math.log(0.2)  # across groups, the classes must agree this well
 
@@ -91,10 +94,12 @@ def cost_matrix(
     xy_a: np.ndarray | None = None,
     xy_b: np.ndarray | None = None,
     keep: float = KEEP,
+    heading: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Pairing costs ``(len(a), len(b))``; colours and table positions are optional.
-    ``keep``: the score a detection needs to count among its class's instances for the
-    relative lightness (the threshold it needs to become an object)."""
+    """Pairing costs ``(len(a), len(b))``; colours, table positions and the heading
+    costs (:meth:`vision.heading.HeadingModel.costs`) are optional. ``keep``: the score a
+    detection needs to count among its class's instances for the relative lightness (the
+    threshold it needs to become an object)."""
     cost = np.array([[class_cost(a, b) for b in dets_b] for a in dets_a], float).reshape(
         len(dets_a), len(dets_b)
     )
@@ -112,19 +117,14 @@ def cost_matrix(
     if len(dets_a) and len(dets_b):
         la, lb = _lie(dets_a), _lie(dets_b)
         cost = cost + TURNED_COST * ((la[:, None] * lb[None, :]) < 0)
+    if heading is not None and len(dets_a) and len(dets_b):
+        cost = cost + heading
     return cost
 
 
 def _lie(dets: list[Detection]) -> np.ndarray:
-    """+1 for a full box long across the image, -1 for one long along it, 0 otherwise."""
-    out = np.zeros(len(dets))
-    for k, d in enumerate(dets):
-        w, h = d.box_full[2] - d.box_full[0], d.box_full[3] - d.box_full[1]
-        if w >= LONG * h:
-            out[k] = 1.0
-        elif h >= LONG * w:
-            out[k] = -1.0
-    return out
+    """:func:`vision.heading.lie` of each full box, as floats."""
+    return np.array([lie(d.box_full) for d in dets], float)
 
 
 def reconcile(

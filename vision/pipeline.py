@@ -26,6 +26,7 @@ from vision.geometry import (
     root_of,
     table_positions,
 )
+from vision.heading import signatures
 from vision.perceived import ObjectView, PerceivedObject, PerceivedScene, SeenObject, class_ids
 from vision.preprocess import prepare
 from vision.refine import EdgeImage, outline_shape, refine_position
@@ -46,6 +47,19 @@ class Settings:
     keep: float = KEEP
     flip: bool = True  # also run the mirrored image and average (test-time augmentation)
     refine: bool = True  # table-level containers placed by their outline (vision.refine)
+    headings: bool = True  # the heading cue in the matching, where the sidecar has one
+
+
+@dataclass(frozen=True)
+class MatchFeatures:
+    """What the matching reads of each image besides the detections (one list entry per
+    image): the colour descriptors (:mod:`vision.appearance`), the table points at table
+    height, and the heading signatures (:mod:`vision.heading`; empty when the weights
+    have no heading fit)."""
+
+    colours: list[np.ndarray]
+    xy: list[np.ndarray]
+    signatures: list[list[np.ndarray | None]]
 
 
 class Perceiver:
@@ -61,6 +75,7 @@ class Perceiver:
         self.p = perception
         self.cat = catalogue or default_catalogue()
         self.settings = settings or Settings()
+        self.headings = perception.headings if self.settings.headings else None
         if threads:
             torch.set_num_threads(threads)
 
@@ -108,29 +123,31 @@ class Perceiver:
         dets: list[list[Detection]],
     ) -> Consensus:
         """The consensus filter and instance matching of one pair's detections."""
-        return self.consensus(dets, *self.match_features(images, cameras, dets))
+        return self.consensus(dets, self.match_features(images, cameras, dets))
 
     def match_features(
         self,
         images: list[np.ndarray],
         cameras: list[PinholeCamera],
         dets: list[list[Detection]],
-    ) -> tuple[list[np.ndarray], list[np.ndarray]]:
-        """What the matching reads of each image besides the detections: the colour
-        descriptors and the table points (at table height) of its detections."""
+    ) -> MatchFeatures:
+        """What the matching reads of each image besides the detections."""
         colours = [descriptors(img, d, self.cat.can_stack) for img, d in zip(images, dets)]
         xy = [
             table_positions(cam, np.array([x.point for x in d]).reshape(-1, 2), [0.0] * len(d))
             for cam, d in zip(cameras, dets)
         ]
-        return colours, xy
+        heads = [signatures(img, d) for img, d in zip(images, dets)] if self.headings else []
+        return MatchFeatures(colours, xy, heads)
 
-    def consensus(
-        self, dets: list[list[Detection]], colours: list[np.ndarray], xy: list[np.ndarray]
-    ) -> Consensus:
+    def consensus(self, dets: list[list[Detection]], features: MatchFeatures) -> Consensus:
         """The consensus of the two images' detections (:mod:`vision.consensus`)."""
+        colours, xy = features.colours, features.xy
+        heading = None
+        if self.headings is not None and features.signatures:
+            heading = self.headings.costs(dets[0], dets[1], *features.signatures)
         cost = cost_matrix(
-            dets[0], dets[1], colours[0], colours[1], xy[0], xy[1], self.settings.keep
+            dets[0], dets[1], colours[0], colours[1], xy[0], xy[1], self.settings.keep, heading
         )
         return reconcile(dets[0], dets[1], cost, self.settings.keep)
 

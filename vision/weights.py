@@ -22,6 +22,7 @@ import torch
 
 from planning.catalogue import Catalogue, default_catalogue
 from vision.detector import CentreDetector
+from vision.heading import HeadingError, HeadingModel
 from vision.relation import CROP, RelationNet
 
 WEIGHTS_FORMAT = "dbrp-vision-weights/1"
@@ -44,6 +45,7 @@ class Perception:
     input_size: int
     sidecar: dict = field(default_factory=dict)
     path: Path | None = None
+    headings: HeadingModel | None = None  # the sidecar's heading fit (vision.heading)
 
     @property
     def class_groups(self) -> list[int]:
@@ -203,4 +205,8 @@ def load_weights(path: str | Path | None = None, catalogue: Catalogue | None = N
                 f"{path}: the {name} weights do not fit the network ({first})"
             ) from None
         net.eval()
-    return Perception(det, rel, classes, groups, size, side, path)
+    try:
+        headings = HeadingModel.from_sidecar(side)
+    except HeadingError as exc:
+        raise WeightsError(f"{sp}: {exc}") from None
+    return Perception(det, rel, classes, groups, size, side, path, headings)

@@ -114,6 +114,21 @@ def register_perception(vsub) -> None:
     f.add_argument("--threads", type=int, default=2)
     f.set_defaults(handler=fit_positions_cmd)
 
+    hf = vsub.add_parser(
+        "fit-headings",
+        help="fit which classes show their heading, on rendered data (sidecar)",
+        description="On a generated data folder not used for training (its labels give "
+        "each instance's yaw), measure per class how an instance's crop compares with "
+        "itself and with instances turned from it across the two images, and write the "
+        "fit into the weights' sidecar (headings): the matching then uses the heading "
+        "of the classes where it shows.",
+    )
+    hf.add_argument("--data", required=True, metavar="DIR")
+    hf.add_argument("--weights", metavar="FILE", help="weights (default: the shipped ones)")
+    hf.add_argument("--limit", type=int)
+    hf.add_argument("--threads", type=int, default=2)
+    hf.set_defaults(handler=fit_headings_cmd)
+
     x = vsub.add_parser("export-yolo", help="write a data folder in YOLO text format")
     x.add_argument("--data", required=True, metavar="DIR")
     x.add_argument("-o", "--output", required=True, metavar="DIR")
@@ -289,6 +304,13 @@ def _commands(side: dict, info, eval_args: str) -> list[str]:
         out.append("# validation data (position weights per class)")
         out.append(_generate_line(fd.get("seed"), fd.get("pairs"), None, fd.get("path")))
         out.append(f"dbrp vision fit-positions --data {fd.get('path')} --weights WEIGHTS")
+    heads = (side.get("headings") or {}).get("data") or {}
+    if heads:
+        count, pairs = heads.get("count", heads.get("pairs")), heads.get("pairs")
+        limit = f" --limit {pairs}" if pairs is not None and pairs != count else ""
+        out.append("# heading data (which classes show the way they point)")
+        out.append(_generate_line(heads.get("seed"), count, heads.get("jitter"), heads.get("path")))
+        out.append(f"dbrp vision fit-headings --data {heads.get('path')}{limit} --weights WEIGHTS")
     out.append("# evaluation data")
     out.append(_generate_line(info.seed, info.count, info.jitter, info.root))
     out.append(f"dbrp {eval_args}")
@@ -377,6 +399,42 @@ def fit_positions_cmd(args) -> int:
             f"box {e['box_cm_median']}, fused {e['fused_cm_median']}  (n={e['n']})"
         )
     print(f"wrote position_fusion into {per.p.path.with_suffix('.json')}")
+    return 0
+
+
+def fit_headings_cmd(args) -> int:
+    from vision.data import Dataset
+    from vision.heading_fit import fit_headings
+    from vision.pipeline import Perceiver
+    from vision.weights import write_sidecar
+
+    try:
+        per = Perceiver.load(args.weights, threads=args.threads)
+        ds = Dataset(args.data)
+        if per.p.sidecar.get("data", {}).get("seed") == ds.info.seed:
+            return fail(
+                f"{args.data}: seed {ds.info.seed} is the training data's; "
+                "fit on data the networks have not seen"
+            )
+        fit = fit_headings(per, ds, args.limit)
+    except _errors() as exc:
+        return fail(str(exc))
+    side = dict(per.p.sidecar)
+    side["headings"] = fit
+    write_sidecar(per.p.path, side)
+    for cls, row in fit["classes"].items():
+        if "separation" not in row:
+            print(
+                f"{cls:10s} too few pairs to fit (same {row['pairs'][0]}, turned {row['pairs'][1]})"
+            )
+            continue
+        print(
+            f"{cls:10s} {'used' if row['used'] else 'not used':8s} separation "
+            f"{row['separation']:5.2f}  gap same {row['same'][0]:+.3f} +- {row['same'][1]:.3f}, "
+            f"turned {row['turned'][0]:+.3f} +- {row['turned'][1]:.3f}  "
+            f"(pairs {row['pairs'][0]} / {row['pairs'][1]})"
+        )
+    print(f"wrote headings into {per.p.path.with_suffix('.json')}")
     return 0
 
 

@@ -3,10 +3,11 @@ and a match counts as wrong only between instances that do not look alike."""
 
 from pathlib import Path
 
-from tools.matching_sweep import instances, kept_instances, wrong_matches
+from tools.matching_sweep import kept_instances, wrong_matches
 from vision.consensus import Consensus, MatchedObject
 from vision.data import ImageLabels, ObjectLabel
 from vision.decode import Detection
+from vision.heading_fit import label_instances as instances
 
 
 def _det(box: tuple[float, float, float, float]) -> Detection:
