@@ -5,16 +5,17 @@ the initial image points left in the target image too. Of two knives with the sa
 handle colour, one pointing left and one right, the heading tells which is which where
 the colour cannot (docs/architecture.md, "Consensus and matching").
 
-The cue is read from pixels, without a network: each detection's visible box is cut
-out, turned so that a long box lies along the crop's width, shrunk to a small grid of
-log colours (less their mean, split into chroma and lightness) and compared with the
-other image's crop as it is and turned by a half turn (and by quarter turns where the
-box is square). The *gap* is how much worse the crop matches as it is than turned
-(negative: it points the same way; positive: it looks turned).
+The cue is read from pixels, without a network, for long boxes only (a utensil, a
+banana): each such detection's visible box is cut out, turned to lie along the crop's
+width, shrunk to a small grid of log colours (less their mean, split into chroma and
+lightness) and compared with the other image's crop as it is and turned by a half turn.
+The *gap* is how much worse the crop matches as it is than turned (negative: it points
+the same way; positive: it looks turned). A square box is not read: the perspective of
+the camera and the shading change a round object's crop between two places on the
+table more than its stem or handle does (docs/benchmarks/vision/matching.md).
 
-Not every class has a heading one can see: a bowl or a box looks the same turned, and
-the perspective of the camera changes a round object's crop more than its stem or
-handle does. So the cue is used per class, from a fit on rendered pairs whose labels
+Not every long class has a heading one can see either (a box's lid looks the same
+turned). So the cue is used per class, from a fit on rendered pairs whose labels
 say how each instance lies (:mod:`vision.heading_fit`, ``dbrp vision fit-headings``,
 written into the weights' sidecar as ``headings``): the gap of the same instance in
 both images and of two instances that lie differently, each as a robust normal
@@ -50,9 +51,13 @@ def lie(box: Box) -> int:
 
 
 def signature(bgr: np.ndarray, det: Detection) -> np.ndarray | None:
-    """The detection's visible box as a small grid ``(rows, cols, 4)``: log colour less
-    its mean, as chroma (3 channels) and lightness (1); a long box turned to lie along
-    the width. None for a box under two pixels wide."""
+    """A long detection's visible box as a small grid ``(rows, cols, 4)``: log colour
+    less its mean, as chroma (3 channels) and lightness (1), turned to lie along the
+    width. None for a square full box (not read), a box under two pixels wide or high,
+    or one that is not finite."""
+    way = lie(det.box_full)
+    if way == 0 or not all(math.isfinite(v) for v in det.box_visible):
+        return None
     h, w = bgr.shape[:2]
     x0, y0, x1, y1 = det.box_visible
     a0, b0 = int(max(0, math.floor(x0))), int(max(0, math.floor(y0)))
@@ -60,11 +65,9 @@ def signature(bgr: np.ndarray, det: Detection) -> np.ndarray | None:
     if a1 <= a0 + 1 or b1 <= b0 + 1:
         return None
     x = np.log(bgr[b0:b1, a0:a1].astype(np.float32) + 1.0)
-    way = lie(det.box_full)
     if way == -1:
         x = cv2.rotate(x, cv2.ROTATE_90_CLOCKWISE)
-    size = (4 * GRID, GRID) if way else (2 * GRID, 2 * GRID)
-    x = cv2.resize(x, size, interpolation=cv2.INTER_AREA)
+    x = cv2.resize(x, (4 * GRID, GRID), interpolation=cv2.INTER_AREA)
     x = x - x.reshape(-1, 3).mean(axis=0)
     light = x.mean(axis=2, keepdims=True)
     return np.concatenate([x - light, light], axis=2)
@@ -74,19 +77,17 @@ def signatures(bgr: np.ndarray, dets: list[Detection]) -> list[np.ndarray | None
     return [signature(bgr, d) for d in dets]
 
 
-def gap(a: np.ndarray, b: np.ndarray, way: int) -> float:
-    """How much worse ``b`` matches ``a`` as it is than turned (a half turn; for a square
-    box also the quarter turns): negative when it points the same way."""
-    same = float(np.abs(a - b).mean())
-    turns = (2,) if way else (1, 2, 3)
-    turned = min(float(np.abs(a - np.rot90(b, k)).mean()) for k in turns)
-    return same - turned
+def gap(a: np.ndarray, b: np.ndarray) -> float:
+    """How much worse signature ``b`` matches ``a`` as it is than turned a half turn:
+    negative when it points the same way."""
+    return float(np.abs(a - b).mean()) - float(np.abs(a - np.rot90(b, 2)).mean())
 
 
 @dataclass(frozen=True)
 class ClassHeading:
     """The gap of one class's same instance in both images, and of two instances that
-    point different ways, as normal distributions (mean, sigma)."""
+    point different ways, each as a normal distribution ``(centre, spread)``: the fit's
+    median and MAD-based spread (:mod:`vision.heading_fit`)."""
 
     same: tuple[float, float]
     turned: tuple[float, float]
@@ -113,6 +114,20 @@ class HeadingError(ValueError):
     """A ``headings`` entry of a sidecar that cannot be used (the message says why)."""
 
 
+def _pair(row: dict, key: str, where: str) -> tuple[float, float]:
+    """``row[key]`` as (centre, spread): two finite numbers, the spread above 0."""
+    v = row.get(key)
+    numbers = isinstance(v, list) and all(
+        isinstance(x, int | float) and not isinstance(x, bool) for x in v
+    )
+    if not isinstance(v, list) or not numbers or len(v) != 2 or not all(map(math.isfinite, v)):
+        raise HeadingError(f"{where}: {key!r} must be two finite numbers, got {v!r}")
+    centre, spread = float(v[0]), float(v[1])
+    if spread <= 0:
+        raise HeadingError(f"{where}: {key!r} has a spread of 0 or less")
+    return centre, spread
+
+
 @dataclass(frozen=True)
 class HeadingModel:
     """The classes whose heading the matching uses, from a weights sidecar."""
@@ -120,29 +135,25 @@ class HeadingModel:
     classes: dict[str, ClassHeading]
 
     @classmethod
-    def from_sidecar(cls, side: dict) -> HeadingModel | None:
+    def from_sidecar(cls, side: dict, classes: list[str] | None = None) -> HeadingModel | None:
         """The sidecar's ``headings`` entry (None without one: the cue is then not used);
-        raises :class:`HeadingError` naming the field that is wrong."""
+        raises :class:`HeadingError` naming the field that is wrong. ``classes``: the
+        weights' classes, the only names a row may have."""
         entry = side.get("headings")
         if entry is None:
             return None
-        try:
-            rows = entry["classes"]
-            out = {
-                name: ClassHeading(
-                    (float(r["same"][0]), float(r["same"][1])),
-                    (float(r["turned"][0]), float(r["turned"][1])),
-                )
-                for name, r in rows.items()
-                if r.get("used")
-            }
-        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
-            raise HeadingError(
-                f"field 'headings' is malformed ({type(exc).__name__}: {exc})"
-            ) from None
-        for name, c in out.items():
-            if not (c.same[1] > 0 and c.turned[1] > 0):
-                raise HeadingError(f"field 'headings': class {name!r} has a spread of 0 or less")
+        rows = entry.get("classes") if isinstance(entry, dict) else None
+        if not isinstance(rows, dict):
+            raise HeadingError("field 'headings' is malformed (no 'classes' table)")
+        out: dict[str, ClassHeading] = {}
+        for name, r in rows.items():
+            where = f"field 'headings', class {name!r}"
+            if classes is not None and name not in classes:
+                raise HeadingError(f"{where}: not a class of these weights")
+            if not isinstance(r, dict) or not isinstance(r.get("used"), bool):
+                raise HeadingError(f"{where}: 'used' must be true or false")
+            if r["used"]:
+                out[name] = ClassHeading(_pair(r, "same", where), _pair(r, "turned", where))
         return cls(out)
 
     def costs(
@@ -152,9 +163,9 @@ class HeadingModel:
         sig_a: list[np.ndarray | None],
         sig_b: list[np.ndarray | None],
     ) -> np.ndarray:
-        """Pairing costs ``(len(a), len(b))``: for two detections of one class that lie
-        the same way (a quarter turn apart is the consensus's own penalty), the class's
-        cost of their gap; 0 elsewhere."""
+        """Pairing costs ``(len(a), len(b))``: for two long detections of one class that
+        lie the same way (a quarter turn apart is the consensus's own penalty), the
+        class's cost of their gap; 0 elsewhere."""
         out = np.zeros((len(dets_a), len(dets_b)))
         ways_b = [lie(d.box_full) for d in dets_b]
         for i, a in enumerate(dets_a):
@@ -166,5 +177,5 @@ class HeadingModel:
                 sb = sig_b[j]
                 if b.cls != a.cls or ways_b[j] != way or sb is None:
                     continue
-                out[i, j] = model.cost(gap(sa, sb, way))
+                out[i, j] = model.cost(gap(sa, sb))
         return out

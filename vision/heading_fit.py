@@ -66,7 +66,8 @@ def class_rows(same: dict[str, list[float]], turned: dict[str, list[float]]) -> 
 
 
 def _robust(x: np.ndarray) -> tuple[float, float]:
-    """Median and a spread from the median absolute deviation (a normal's sigma)."""
+    """Median and a spread from the median absolute deviation (a normal's sigma), at
+    least 0.001: a class whose gaps all coincide still has a spread above 0."""
     med = float(np.median(x))
     return med, float(1.4826 * np.median(np.abs(x - med)) + 1e-3)
 
@@ -79,7 +80,9 @@ def fit_headings(perceiver: Perceiver, ds: Dataset, limit: int | None = None) ->
     """The sidecar's ``headings`` entry from the rendered pairs of ``ds`` (their labels
     give each instance's yaw): per class, the gap of the same instance in both images and
     of two instances :data:`TURNED_DEG` or more apart, read from the product's own
-    detections (``Perceiver.detect`` and :func:`signatures`)."""
+    detections (``Perceiver.detect`` and :func:`signatures`; long boxes only)."""
+    if limit is not None and limit < 1:
+        raise ValueError(f"limit must be at least 1 pair, got {limit}")
     t0 = time.perf_counter()
     same: dict[str, list[float]] = defaultdict(list)
     turned: dict[str, list[float]] = defaultdict(list)
@@ -98,12 +101,13 @@ def fit_headings(perceiver: Perceiver, ds: Dataset, limit: int | None = None) ->
                     continue
                 da, db = dets[0][i], dets[1][j]
                 sa, sb = sigs[0][i], sigs[1][j]
-                way = lie(da.box_full)
-                if da.cls != db.cls:  # as the matching reads it: one class in both
+                # as the matching reads it: both read as the labelled class, lying the
+                # same way (a long box each: square ones have no signature)
+                if da.cls != cls_of[a] or db.cls != cls_of[a]:
                     continue
-                if lie(db.box_full) != way or sa is None or sb is None:
+                if lie(db.box_full) != lie(da.box_full) or sa is None or sb is None:
                     continue
-                g = gap(sa, sb, way)
+                g = gap(sa, sb)
                 if a == b:
                     same[cls_of[a]].append(g)
                 elif _turned(yaw[0][a], yaw[1][b]):

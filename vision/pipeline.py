@@ -47,15 +47,14 @@ class Settings:
     keep: float = KEEP
     flip: bool = True  # also run the mirrored image and average (test-time augmentation)
     refine: bool = True  # table-level containers placed by their outline (vision.refine)
-    headings: bool = True  # the heading cue in the matching, where the sidecar has one
 
 
 @dataclass(frozen=True)
 class MatchFeatures:
     """What the matching reads of each image besides the detections (one list entry per
     image): the colour descriptors (:mod:`vision.appearance`), the table points at table
-    height, and the heading signatures (:mod:`vision.heading`; empty when the weights
-    have no heading fit)."""
+    height, and the heading signatures (:mod:`vision.heading`; empty when the Perceiver
+    has no heading model)."""
 
     colours: list[np.ndarray]
     xy: list[np.ndarray]
@@ -75,7 +74,7 @@ class Perceiver:
         self.p = perception
         self.cat = catalogue or default_catalogue()
         self.settings = settings or Settings()
-        self.headings = perception.headings if self.settings.headings else None
+        self.headings = perception.headings  # None: the weights have no heading fit
         if threads:
             torch.set_num_threads(threads)
 

@@ -206,7 +206,7 @@ def load_weights(path: str | Path | None = None, catalogue: Catalogue | None = N
             ) from None
         net.eval()
     try:
-        headings = HeadingModel.from_sidecar(side)
+        headings = HeadingModel.from_sidecar(side, classes)
     except HeadingError as exc:
         raise WeightsError(f"{sp}: {exc}") from None
     return Perception(det, rel, classes, groups, size, side, path, headings)

@@ -220,7 +220,14 @@ def train_cmd(args) -> int:
             {k: p.sidecar.get(k) for k in ("data", "training", "init_from")} if args.init else None
         ),
     }
+    # the init's fits were measured on its networks' readings: they do not carry over
+    dropped = [k for k in ("position_fusion", "headings") if p.sidecar.pop(k, None) is not None]
     out = save_weights(p, args.output, extra)
+    if dropped:
+        print(
+            f"not carried over from --init (fitted on its networks): {', '.join(dropped)}; "
+            "run dbrp vision fit-positions and fit-headings on the new weights"
+        )
     size = out.stat().st_size
     print(
         f"wrote {out} ({size / 1e6:.2f} MB) and {out.with_suffix('.json').name}; "
@@ -294,6 +301,17 @@ def _training_lines(side: dict) -> list[str]:
     return out
 
 
+def training_seeds(side: dict) -> set[int]:
+    """The data seeds behind a sidecar's networks: its own and its inits' (``init_from``)."""
+    out: set[int] = set()
+    while isinstance(side, dict) and side:
+        data = side.get("data")
+        if isinstance(data, dict) and isinstance(data.get("seed"), int):
+            out.add(data["seed"])
+        side = side.get("init_from") or {}
+    return out
+
+
 def _commands(side: dict, info, eval_args: str) -> list[str]:
     """The generate / train / eval commands behind a report, as far as the files say
     (for fine-tuned weights, the commands behind their init first)."""
@@ -304,8 +322,9 @@ def _commands(side: dict, info, eval_args: str) -> list[str]:
         out.append("# validation data (position weights per class)")
         out.append(_generate_line(fd.get("seed"), fd.get("pairs"), None, fd.get("path")))
         out.append(f"dbrp vision fit-positions --data {fd.get('path')} --weights WEIGHTS")
-    heads = (side.get("headings") or {}).get("data") or {}
-    if heads:
+    heads_fit = side.get("headings")
+    heads = heads_fit.get("data") if isinstance(heads_fit, dict) else None
+    if isinstance(heads, dict) and heads:
         count, pairs = heads.get("count", heads.get("pairs")), heads.get("pairs")
         limit = f" --limit {pairs}" if pairs is not None and pairs != count else ""
         out.append("# heading data (which classes show the way they point)")
@@ -379,9 +398,11 @@ def fit_positions_cmd(args) -> int:
     from vision.weights import write_sidecar
 
     try:
+        if args.limit is not None and args.limit < 1:
+            return fail(f"--limit: must be at least 1 pair, got {args.limit}")
         per = Perceiver.load(args.weights, threads=args.threads)
         ds = Dataset(args.data)
-        if per.p.sidecar.get("data", {}).get("seed") == ds.info.seed:
+        if ds.info.seed in training_seeds(per.p.sidecar):
             return fail(
                 f"{args.data}: seed {ds.info.seed} is the training data's; "
                 "fit on data the networks have not seen"
@@ -409,9 +430,11 @@ def fit_headings_cmd(args) -> int:
     from vision.weights import write_sidecar
 
     try:
+        if args.limit is not None and args.limit < 1:
+            return fail(f"--limit: must be at least 1 pair, got {args.limit}")
         per = Perceiver.load(args.weights, threads=args.threads)
         ds = Dataset(args.data)
-        if per.p.sidecar.get("data", {}).get("seed") == ds.info.seed:
+        if ds.info.seed in training_seeds(per.p.sidecar):
             return fail(
                 f"{args.data}: seed {ds.info.seed} is the training data's; "
                 "fit on data the networks have not seen"

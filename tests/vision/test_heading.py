@@ -60,8 +60,8 @@ def test_a_knife_the_other_way_round_reads_as_turned() -> None:
     sa, sb, sc = signature(a, da), signature(b, db), signature(c, dc)
     assert sa is not None and sb is not None and sc is not None
     assert sa.shape == (4, 16, 4)
-    assert gap(sa, sb, 1) < -0.1
-    assert gap(sa, sc, 1) > 0.1
+    assert gap(sa, sb) < -0.1
+    assert gap(sa, sc) > 0.1
     # standing along the image, both turned a quarter the same way: the same reading
     ra, rc = (np.ascontiguousarray(np.rot90(x)) for x in (a, c))
     box_a = (
@@ -81,7 +81,12 @@ def test_a_knife_the_other_way_round_reads_as_turned() -> None:
     assert lie(va.box_full) == -1
     sva, svc = signature(ra, va), signature(rc, vc)
     assert sva is not None and svc is not None
-    assert gap(sva, svc, -1) > 0.1
+    assert gap(sva, svc) > 0.1
+    # a square box is not read, nor one that is not finite
+    sq = (10.0, 10.0, 40.0, 38.0)
+    assert signature(a, Detection("knife", 0.9, {"knife": 0.9}, (0, 0), sq, sq)) is None
+    nan = (float("nan"), 20.0, 80.0, 30.0)
+    assert signature(a, Detection("knife", 0.9, {"knife": 0.9}, (0, 0), box_a, nan)) is None
 
 
 def test_cost_is_zero_for_the_same_look_and_capped_when_turned() -> None:
@@ -127,10 +132,20 @@ def test_sidecar_entries() -> None:
     model = HeadingModel.from_sidecar({"headings": {"classes": {"knife": row, "bowl": off}}})
     assert model is not None and set(model.classes) == {"knife"}
     with pytest.raises(HeadingError, match="field 'headings' is malformed"):
-        HeadingModel.from_sidecar({"headings": {"classes": {"knife": {"used": True}}}})
-    bad = dict(row, same=[-0.2, 0.0])
-    with pytest.raises(HeadingError, match="class 'knife' has a spread of 0"):
-        HeadingModel.from_sidecar({"headings": {"classes": {"knife": bad}}})
+        HeadingModel.from_sidecar({"headings": ["knife"]})
+
+    def refused(entry: dict, message: str, classes: list[str] | None = None) -> None:
+        with pytest.raises(HeadingError, match=message):
+            HeadingModel.from_sidecar({"headings": {"classes": entry}}, classes)
+
+    refused({"knife": {"used": True}}, r"class 'knife': 'same' must be two finite numbers")
+    refused({"knife": dict(row, same="12")}, "'same' must be two finite numbers, got '12'")
+    refused({"knife": dict(row, same=[0.0, 0.1, 3])}, "'same' must be two finite")
+    refused({"knife": dict(row, turned=[float("nan"), 0.1])}, "'turned' must be two finite")
+    refused({"knife": dict(row, same=[True, 0.1])}, "'same' must be two finite")
+    refused({"knife": dict(row, same=[-0.2, 0.0])}, "class 'knife': 'same' has a spread of 0")
+    refused({"knife": dict(row, used="no")}, "class 'knife': 'used' must be true or false")
+    refused({"kniffe": row}, "class 'kniffe': not a class of these weights", ["knife", "fork"])
 
 
 def test_a_bad_headings_entry_names_the_sidecar(tmp_path) -> None:
@@ -139,7 +154,7 @@ def test_a_bad_headings_entry_names_the_sidecar(tmp_path) -> None:
     side = json.loads(sidecar_path(DEFAULT_WEIGHTS).read_text())
     side["headings"] = {"classes": {"knife": {"used": True, "same": "x"}}}
     sidecar_path(path).write_text(json.dumps(side))
-    with pytest.raises(WeightsError, match=r"perception\.json: field 'headings' is malformed"):
+    with pytest.raises(WeightsError, match=r"perception\.json: field 'headings', class 'knife'"):
         load_weights(path)
 
 
@@ -202,12 +217,23 @@ def test_fit_headings_through_the_command_line(rendered, tmp_path, capsys, monke
     )
 
 
-def test_fit_headings_refuses_the_training_seed(tmp_path, capsys) -> None:
+def test_fit_headings_refuses_every_training_seed_and_an_empty_limit(tmp_path, capsys) -> None:
     from dbrp_console.cli import main
+    from dbrp_console.commands.vision_perception_cmd import training_seeds
     from tests.vision import synth
 
-    seed = json.loads(sidecar_path(DEFAULT_WEIGHTS).read_text())["data"]["seed"]
-    data = synth.write_dataset(tmp_path / "d", 1, seed=seed)
-    assert main(["vision", "fit-headings", "--data", str(data)]) != 0
-    err = capsys.readouterr().err
-    assert f"seed {seed} is the training data's" in err and "Traceback" not in err
+    seeds = training_seeds(json.loads(sidecar_path(DEFAULT_WEIGHTS).read_text()))
+    assert seeds == {1, 2, 3}  # the shipped chain: seed 1, then fine-tuned on 2 and 3
+    data = synth.write_dataset(tmp_path / "d", 1, seed=1)  # the first round's seed
+    path = tmp_path / "perception.pt"
+    shutil.copy(DEFAULT_WEIGHTS, path)
+    shutil.copy(sidecar_path(DEFAULT_WEIGHTS), sidecar_path(path))
+    before = sidecar_path(path).read_text()
+    for cmd in ("fit-headings", "fit-positions"):
+        args = ["vision", cmd, "--data", str(data), "--weights", str(path)]
+        assert main(args) != 0
+        err = capsys.readouterr().err
+        assert "seed 1 is the training data's" in err and "Traceback" not in err
+        assert main([*args, "--limit", "0"]) != 0
+        assert "--limit: must be at least 1 pair" in capsys.readouterr().err
+    assert sidecar_path(path).read_text() == before  # no refusal wrote the sidecar

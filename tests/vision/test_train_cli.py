@@ -20,10 +20,14 @@ def data(tmp_path_factory):
 
 
 def test_init_fine_tuning_on_yolo_export(data, tmp_path, capsys) -> None:
+    fits = {
+        "position_fusion": {"weights": {"knife": 0.2}},
+        "headings": {"classes": {"knife": {"used": False, "pairs": [0, 0]}}},
+    }
     init = save_weights(
         new_perception(input_size=96, detector_width=8, relation_width=8),
         tmp_path / "init.pt",
-        {"data": {"seed": None}},
+        {"data": {"seed": None}, **fits},
     )
     assert main(["vision", "export-yolo", "--data", str(data), "-o", str(tmp_path / "y")]) == 0
     before = load_weights(init).detector.state_dict()
@@ -54,6 +58,9 @@ def test_init_fine_tuning_on_yolo_export(data, tmp_path, capsys) -> None:
     side = tuned.sidecar
     assert side["data"]["format"] == "yolo" and side["training"]["seed"] == 5
     assert side["training"]["init"] == load_weights(init).sidecar["sha256"]
+    # the init's fits were measured on its networks: the new weights do not inherit them
+    assert "position_fusion" not in side and "headings" not in side
+    assert "not carried over from --init" in capsys.readouterr().out
     after = tuned.detector.state_dict()
     changed = [k for k in before if not torch.equal(before[k], after[k])]
     assert changed, "fine-tuning changed no weight"
