@@ -101,33 +101,31 @@ def register_perception(vsub) -> None:
     d.add_argument("--catalogue", metavar="FILE")
     d.set_defaults(handler=detect_cmd)
 
-    f = vsub.add_parser(
-        "fit-positions",
-        help="weigh each class's two position readings on validation data (sidecar)",
-        description="On a data folder not used for training, find per class the weight "
-        "of the centre-point reading against the full-box reading that minimises the "
-        "position error, and write it into the weights' sidecar (position_fusion).",
-    )
-    f.add_argument("--data", required=True, metavar="DIR")
-    f.add_argument("--weights", metavar="FILE", help="weights (default: the shipped ones)")
-    f.add_argument("--limit", type=int)
-    f.add_argument("--threads", type=int, default=2)
-    f.set_defaults(handler=fit_positions_cmd)
-
-    hf = vsub.add_parser(
-        "fit-headings",
-        help="fit which classes show their heading, on rendered data (sidecar)",
-        description="On a generated data folder not used for training (its labels give "
-        "each instance's yaw), measure per class how an instance's crop compares with "
-        "itself and with instances turned from it across the two images, and write the "
-        "fit into the weights' sidecar (headings): the matching then uses the heading "
-        "of the classes where it shows.",
-    )
-    hf.add_argument("--data", required=True, metavar="DIR")
-    hf.add_argument("--weights", metavar="FILE", help="weights (default: the shipped ones)")
-    hf.add_argument("--limit", type=int)
-    hf.add_argument("--threads", type=int, default=2)
-    hf.set_defaults(handler=fit_headings_cmd)
+    fits = {
+        "fit-positions": (
+            "weigh each class's two position readings on validation data (sidecar)",
+            "On a data folder not used for training, find per class the weight of the "
+            "centre-point reading against the full-box reading that minimises the position "
+            "error, and write it into the weights' sidecar (position_fusion).",
+            fit_positions_cmd,
+        ),
+        "fit-headings": (
+            "fit which classes show their heading, on rendered data (sidecar)",
+            "On a generated data folder not used for training (its labels give each "
+            "instance's yaw), measure per class how an instance's crop compares with itself "
+            "and with instances turned from it across the two images, and write the fit "
+            "into the weights' sidecar (headings): the matching then uses the heading of "
+            "the classes where it shows.",
+            fit_headings_cmd,
+        ),
+    }
+    for name, (short, long, handler) in fits.items():
+        f = vsub.add_parser(name, help=short, description=long)
+        f.add_argument("--data", required=True, metavar="DIR")
+        f.add_argument("--weights", metavar="FILE", help="weights (default: the shipped ones)")
+        f.add_argument("--limit", type=int)
+        f.add_argument("--threads", type=int, default=2)
+        f.set_defaults(handler=handler)
 
     x = vsub.add_parser("export-yolo", help="write a data folder in YOLO text format")
     x.add_argument("--data", required=True, metavar="DIR")
@@ -391,60 +389,56 @@ def detect_cmd(args) -> int:
     return 0
 
 
-def fit_positions_cmd(args) -> int:
+def _fit_into_sidecar(args, key: str, fit_fn) -> tuple[int, dict | None, Path | None]:
+    """Run ``fit_fn(perceiver, dataset, limit)`` on ``--data`` (never data of a seed behind
+    the networks) and write its result into the weights' sidecar under ``key``. Returns
+    the exit code, the fit and the sidecar written (None, None on a refusal)."""
     from vision.data import Dataset
-    from vision.fusion import fit_fusion
     from vision.pipeline import Perceiver
     from vision.weights import write_sidecar
 
     try:
         if args.limit is not None and args.limit < 1:
-            return fail(f"--limit: must be at least 1 pair, got {args.limit}")
+            return fail(f"--limit: must be at least 1 pair, got {args.limit}"), None, None
         per = Perceiver.load(args.weights, threads=args.threads)
         ds = Dataset(args.data)
         if ds.info.seed in training_seeds(per.p.sidecar):
-            return fail(
+            msg = (
                 f"{args.data}: seed {ds.info.seed} is the training data's; "
                 "fit on data the networks have not seen"
             )
-        fit = fit_fusion(per, ds, args.limit)
+            return fail(msg), None, None
+        fit = fit_fn(per, ds, args.limit)
     except _errors() as exc:
-        return fail(str(exc))
+        return fail(str(exc)), None, None
     side = dict(per.p.sidecar)
-    side["position_fusion"] = fit
+    side[key] = fit
     write_sidecar(per.p.path, side)
+    return 0, fit, per.p.path.with_suffix(".json")
+
+
+def fit_positions_cmd(args) -> int:
+    from vision.fusion import fit_fusion
+
+    rc, fit, written = _fit_into_sidecar(args, "position_fusion", fit_fusion)
+    if fit is None:
+        return rc
     for cls, w in fit["weights"].items():
         e = fit["errors"][cls]
         print(
             f"{cls:10s} point weight {w:.2f}  median cm: point {e['point_cm_median']}, "
             f"box {e['box_cm_median']}, fused {e['fused_cm_median']}  (n={e['n']})"
         )
-    print(f"wrote position_fusion into {per.p.path.with_suffix('.json')}")
+    print(f"wrote position_fusion into {written}")
     return 0
 
 
 def fit_headings_cmd(args) -> int:
-    from vision.data import Dataset
     from vision.heading_fit import fit_headings
-    from vision.pipeline import Perceiver
-    from vision.weights import write_sidecar
 
-    try:
-        if args.limit is not None and args.limit < 1:
-            return fail(f"--limit: must be at least 1 pair, got {args.limit}")
-        per = Perceiver.load(args.weights, threads=args.threads)
-        ds = Dataset(args.data)
-        if ds.info.seed in training_seeds(per.p.sidecar):
-            return fail(
-                f"{args.data}: seed {ds.info.seed} is the training data's; "
-                "fit on data the networks have not seen"
-            )
-        fit = fit_headings(per, ds, args.limit)
-    except _errors() as exc:
-        return fail(str(exc))
-    side = dict(per.p.sidecar)
-    side["headings"] = fit
-    write_sidecar(per.p.path, side)
+    rc, fit, written = _fit_into_sidecar(args, "headings", fit_headings)
+    if fit is None:
+        return rc
     for cls, row in fit["classes"].items():
         if "separation" not in row:
             print(
@@ -457,7 +451,7 @@ def fit_headings_cmd(args) -> int:
             f"turned {row['turned'][0]:+.3f} +- {row['turned'][1]:.3f}  "
             f"(pairs {row['pairs'][0]} / {row['pairs'][1]})"
         )
-    print(f"wrote headings into {per.p.path.with_suffix('.json')}")
+    print(f"wrote headings into {written}")
     return 0
 
 

@@ -217,6 +217,21 @@ def test_fit_headings_through_the_command_line(rendered, tmp_path, capsys, monke
     )
 
 
+def test_fit_positions_through_the_command_line(rendered, tmp_path, capsys) -> None:
+    from dbrp_console.cli import main
+
+    path = tmp_path / "perception.pt"
+    shutil.copy(DEFAULT_WEIGHTS, path)
+    shutil.copy(sidecar_path(DEFAULT_WEIGHTS), sidecar_path(path))
+    args = ["vision", "fit-positions", "--data", str(rendered), "--weights", str(path)]
+    assert main([*args, "--threads", "1"]) == 0
+    assert f"wrote position_fusion into {sidecar_path(path)}" in capsys.readouterr().out
+    side = json.loads(sidecar_path(path).read_text())
+    assert side["position_fusion"]["data"]["seed"] == 424244
+    assert all(0.0 <= w <= 1.0 for w in side["position_fusion"]["weights"].values())
+    assert side["headings"] == json.loads(sidecar_path(DEFAULT_WEIGHTS).read_text())["headings"]
+
+
 def test_fit_headings_refuses_every_training_seed_and_an_empty_limit(tmp_path, capsys) -> None:
     from dbrp_console.cli import main
     from dbrp_console.commands.vision_perception_cmd import training_seeds
