@@ -27,9 +27,8 @@ import vision.appearance as appearance
 from vision.consensus import Consensus
 from vision.data import Dataset, ImageLabels
 from vision.decode import Detection
-from vision.evaluate import _twins
+from vision.evaluate import _twins, label_instances
 from vision.exposure import compensated, exposure_shares
-from vision.heading_fit import label_instances
 from vision.pipeline import MatchFeatures, Perceiver
 from vision.preprocess import read_image
 

@@ -105,6 +105,13 @@ CAUSES: dict[str, str] = {
 }
 
 
+def _assign(iou: np.ndarray) -> dict[int, int]:
+    """Row -> column of one assignment that maximises the overlap, pairs of at least
+    :data:`IOU` only."""
+    rows, cols = linear_sum_assignment(-iou)
+    return {int(r): int(c) for r, c in zip(rows, cols) if iou[r, c] >= IOU}
+
+
 def _pair_views(ps: PerceivedScene, lab: ImageLabels, view: str) -> dict[int, int]:
     """Perceived object index -> true object index (IoU >= 0.5, one assignment)."""
     if not ps.objects or not lab.objects:
@@ -118,8 +125,21 @@ def _pair_views(ps: PerceivedScene, lab: ImageLabels, view: str) -> dict[int, in
                 if t.box_visible is not None
                 else box_iou(v.box_full, t.box_full)
             )
-    rows, cols = linear_sum_assignment(-iou)
-    return {int(r): int(c) for r, c in zip(rows, cols) if iou[r, c] >= IOU}
+    return _assign(iou)
+
+
+def label_instances(dets: list[Detection], labels: ImageLabels) -> list[str | None]:
+    """The labelled instance of each raw detection (visible boxes, IoU >= 0.5, one
+    assignment; labels with no visible pixel take none), None for a detection of
+    nothing: the heading fit and ``tools/matching_sweep.py`` name detections by it."""
+    out: list[str | None] = [None] * len(dets)
+    seen = [(o.instance, o.box_visible) for o in labels.objects if o.box_visible is not None]
+    if not dets or not seen:
+        return out
+    iou = np.array([[box_iou(d.box_visible, box) for _, box in seen] for d in dets])
+    for r, c in _assign(iou).items():
+        out[r] = seen[c][0]
+    return out
 
 
 def _twins(rec: PairRecord, strict: bool = False) -> dict[str, set[str]]:

@@ -11,11 +11,9 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
-from vision.data import Dataset, ImageLabels
-from vision.decode import Detection, box_iou
-from vision.evaluate import IOU
+from vision.data import Dataset
+from vision.evaluate import label_instances
 from vision.exposure import compensated, exposure_shares
 from vision.heading import ClassHeading, gap, lie, signatures
 from vision.pipeline import Perceiver
@@ -28,21 +26,6 @@ TURNED_DEG = 45.0  # two instances this far apart in yaw point different ways
 # (docs/benchmarks/vision/matching.md, "The heading").
 MIN_SEPARATION = 1.25
 MIN_PAIRS = 20  # a class needs this many pairs of each kind in the fit
-
-
-def label_instances(dets: list[Detection], labels: ImageLabels) -> list[str | None]:
-    """The labelled instance of each detection: one assignment on visible-box overlap
-    (at least ``vision.evaluate.IOU``), None for a detection of nothing."""
-    out: list[str | None] = [None] * len(dets)
-    seen = [(o.instance, o.box_visible) for o in labels.objects if o.box_visible is not None]
-    if not dets or not seen:
-        return out
-    iou = np.array([[box_iou(d.box_visible, box) for _, box in seen] for d in dets])
-    rows, cols = linear_sum_assignment(-iou)
-    for r, c in zip(rows, cols):
-        if iou[r, c] >= IOU:
-            out[int(r)] = seen[int(c)][0]
-    return out
 
 
 def class_rows(same: dict[str, list[float]], turned: dict[str, list[float]]) -> dict:

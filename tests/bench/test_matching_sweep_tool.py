@@ -7,7 +7,7 @@ from tools.matching_sweep import kept_instances, wrong_matches
 from vision.consensus import Consensus, MatchedObject
 from vision.data import ImageLabels, ObjectLabel
 from vision.decode import Detection
-from vision.heading_fit import label_instances as instances
+from vision.evaluate import label_instances as instances
 
 
 def _det(box: tuple[float, float, float, float]) -> Detection:
