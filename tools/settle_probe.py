@@ -1,15 +1,21 @@
 """Would settling each object to the target image's reading mend a pipeline task? (A
 probe, not a product feature: docs/benchmarks/pipeline/report.md, notes.)
 
-    PYTHONPATH=$PWD python tools/settle_probe.py [--seed 12] [--task 20] [--objects 10]
+    PYTHONPATH=$PWD python tools/settle_probe.py [--seed 12] [--task 20] [--objects 10] [--servo N]
 
 Runs one task of ``dbrp bench pipeline`` closed loop (the campaign's options), then
 looks once more. For every table-level object it prints the final look's reading, the
 target image's reading of the same object (the nearest perceived goal of its class) and
 how far the object truly lies from its true goal. An object whose two readings differ by
 more than ``--min-cm`` is nudged once, from the place the plan set it by that difference,
-and the probe says where it truly lands and whether the next look sees it. The truth is
-read only to report, never to decide.
+and the probe says where it truly lands and whether the next look sees it.
+
+With ``--servo N`` it servos instead, for up to N looks: an object whose readings differ
+by more than ``--min-cm`` (and less than 1.5 cm, the closed loop's tolerance) is picked
+at the look's reading and set at the target image's reading. The jaws keep an offset
+along them, so the object moves by the readings' difference; the readings agree again
+only where the object lies as the target image shows it. The truth is read only to
+report, never to decide.
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ def main() -> None:
     ap.add_argument("--task", type=int, default=20)
     ap.add_argument("--objects", type=int, default=10)
     ap.add_argument("--min-cm", type=float, default=0.4)
+    ap.add_argument("--servo", type=int, default=0, metavar="N", help="servo for N looks")
     args = ap.parse_args()
     opts = RunOptions(
         objects=args.objects, seed=args.seed, jitter="none", planner="strap+ds",
@@ -51,6 +58,35 @@ def main() -> None:
         same = [o.id for o in truth.objects if o.cls == cls]
         return min(same, key=lambda oid: math.dist(pos[oid][:2], xy))
 
+    if args.servo:
+        for look in range(args.servo):
+            moved = 0
+            for seen in eyes.view(sim.shoot(staged.rigs["initial"], staged.rng), cam):
+                mates = [xy for cls, xy in target if cls == seen.cls]
+                if seen.on is not None or not mates:
+                    continue
+                goal_read = min(mates, key=lambda xy: math.dist(xy, seen.scene_xy))
+                diff = math.dist(goal_read, seen.scene_xy) * 100
+                moves = [s for s in seg.steps if s.object == true_id(seen.cls, seen.scene_xy)]
+                if not args.min_cm < diff < 1.5 or not moves:
+                    continue
+                oid = true_id(seen.cls, seen.scene_xy)
+                off = math.dist(sim.read_arrangement().positions[oid][:2], goals[oid]) * 100
+                step = replace(moves[-1], pick=tuple(seen.scene_xy), place=tuple(goal_read))
+                rep = sim.execute(step)
+                if sim.holding is not None:
+                    sim.release()
+                now = math.dist(sim.read_arrangement().positions[oid][:2], goals[oid]) * 100
+                print(
+                    f"look {look + 1}: {oid} readings differ by {diff:.2f} cm; "
+                    f"{rep.status.value}: {off:.2f} -> {now:.2f} cm from its goal"
+                )
+                moved += 1
+            if not moved:
+                break
+        goal = sim.check_goal()
+        print(f"after servoing: solved {goal.ok}: {goal.message}")
+        return
     for seen in eyes.view(sim.shoot(staged.rigs["initial"], staged.rng), cam):
         if seen.on is not None:
             continue
