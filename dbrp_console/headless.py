@@ -11,7 +11,12 @@ from typing import TextIO
 
 from dbrp_console.devices import preflight
 from dbrp_console.model import ConnectConfig
-from dbrp_console.perception import PerceptionError, weights_label
+from dbrp_console.perception import (
+    PerceptionError,
+    load_perceiver,
+    read_camera_file,
+    weights_label,
+)
 from dbrp_console.robot import open_robot
 from dbrp_console.session import PlanSettings, Session, SessionError
 from dbrp_console.store import SessionFileError, default_session_dir
@@ -67,8 +72,9 @@ def _err(text: str) -> None:
 
 def run_headless(opts: RunOptions, out: TextIO | None = None, driver: Driver | None = None) -> int:
     """Exit 0 only when every step was acknowledged (and on the stand-in the goal check
-    against the true task passed); 2 for bad input (a scene, weights or camera file),
-    with the session folder and its recording kept. ``driver`` overrides the one the
+    against the true task passed); 2 for bad input. A bad scene, profile, port, camera or
+    camera file, image file or weights file is named before the session folder is made,
+    so none is left behind; a fault found later keeps the folder and its recording. ``driver`` overrides the one the
     options name (tests pass a test double)."""
     out = out or sys.stdout
     scene = None
@@ -78,11 +84,18 @@ def run_headless(opts: RunOptions, out: TextIO | None = None, driver: Driver | N
         except SceneError as exc:
             _err(str(exc))
             return EXIT_BAD_INPUT
-    elif opts.driver == "sim" or not (opts.images or opts.camera):
+    elif opts.driver == "sim":
+        _err("--scene: the stand-in lays out a task scene file: give --scene FILE")
+        return EXIT_BAD_INPUT
+    elif not (opts.images or opts.camera):
         _err(
             "--scene: give the task scene file (or --images INITIAL TARGET / --camera DEVICE, "
             "with --camera-file FILE)"
         )
+        return EXIT_BAD_INPUT
+    fault = _precheck(opts)
+    if fault:  # before the session folder exists: a bad input leaves nothing to clear away
+        _err(fault)
         return EXIT_BAD_INPUT
     try:
         session = Session.create(
@@ -110,6 +123,45 @@ def run_headless(opts: RunOptions, out: TextIO | None = None, driver: Driver | N
         return EXIT_FAILED
     finally:
         session.close()
+
+
+def _precheck(opts: RunOptions) -> str | None:
+    """What is wrong with the run's own inputs (profile, port, camera and camera file, the
+    image files and their size, the weights), or None; nothing is created or moved.
+    The session checks them again as it goes, so that a resumed one is checked too."""
+    config = opts.connect_config()
+    try:
+        preflight(config)
+    except SessionError as exc:
+        return str(exc)
+    perceives = opts.driver == "sim" or bool(opts.images) or bool(opts.camera)
+    try:
+        if opts.images and opts.camera_file:
+            cam = read_camera_file(opts.camera_file)
+            for path in opts.images:
+                if (fault := image_fault(path, cam.size, opts.camera_file)) is not None:
+                    return fault
+        if perceives and opts.perception == "vision":
+            load_perceiver(opts.weights)
+    except PerceptionError as exc:
+        return str(exc)
+    return None
+
+
+def image_fault(path: str, size: tuple[int, int], camera_file: str) -> str | None:
+    """Why image file ``path`` cannot be perceived with a camera of ``size`` (width,
+    height) from ``camera_file``, or None."""
+    import cv2
+
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR) if Path(path).is_file() else None
+    if img is None:
+        return f"image file {path}: not a readable image"
+    h, w = img.shape[:2]
+    if (w, h) != tuple(size):
+        return (
+            f"camera file {camera_file}: made for {size[0]}x{size[1]} images, but {path} is {w}x{h}"
+        )
+    return None
 
 
 def _run(

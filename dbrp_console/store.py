@@ -52,8 +52,8 @@ class SessionStore:
     def create(self) -> None:
         if self.path("session.json").exists():
             raise SessionFileError(
-                f"{self.root}: already holds a session; resume it with "
-                f"--resume {self.root} or choose another folder"
+                f"{self.root}: already holds a session; resume it in the console "
+                f"(dbrp-console --resume {self.root}) or choose another folder"
             )
         self.root.mkdir(parents=True, exist_ok=True)
         (self.root / "images").mkdir(exist_ok=True)

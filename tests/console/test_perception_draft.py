@@ -20,6 +20,7 @@ from dbrp_console.cli import main as dbrp
 from dbrp_console.headless import RunOptions, run_headless
 from dbrp_console.perception import draft_from_perceived
 from dbrp_console.review import read_recording, session_recordings
+from planning.camera import look_at, save_camera
 from planning.scene import resolve_positions
 from planning.scene_io import load_scene
 from tests.console.conftest import BUDGET, DEMO
@@ -117,7 +118,7 @@ def _images(tmp_path):
     return paths
 
 
-def test_a_bad_camera_file_is_named_and_the_session_kept(tmp_path, capsys):
+def test_a_bad_camera_file_is_named_before_a_session_is_made(tmp_path, capsys):
     bad = tmp_path / "camera.json"
     bad.write_text('{"format": "dbrp-camera/1", "K": [[1, 0, 0], [0, 1, 0]]}')
     root = tmp_path / "s"
@@ -138,14 +139,40 @@ def test_a_bad_camera_file_is_named_and_the_session_kept(tmp_path, capsys):
     assert code == 2
     assert f"dbrp run: camera file {bad}: missing field 'image_size'" in err, err
     assert "Traceback" not in err
-    # nothing recorded is lost: the session record and its recording read back
-    assert json.loads((root / "session.json").read_text())["config"]["camera_file"] == str(bad)
-    review = read_recording(session_recordings(root))
-    assert any(e.kind == "error" and "camera file" in e.text for e in review.events)
+    # checked before anything is made: no session folder to clear away before a rerun
+    assert not root.exists()
+
+
+def test_an_image_file_is_checked_before_the_robot_moves(tmp_path, capsys):
+    cam = tmp_path / "camera.json"
+    save_camera(look_at((0.5, 0.5, 1.0), (0.5, 0.5, 0.0), (0, 1, 0), (64, 48), 60.0), cam)
+    initial, target = _images(tmp_path)
+    robot = FakeDriver()
+    for images, want in (
+        (
+            [str(tmp_path / "none.png"), target],
+            f"image file {tmp_path / 'none.png'}: not a readable image",
+        ),
+        ([initial, target], f"camera file {cam}: made for 64x48 images, but {initial} is"),
+    ):
+        opts = RunOptions(
+            driver="serial",
+            port="fake",
+            scene=str(DEMO),
+            budget=BUDGET,
+            session_dir=str(tmp_path / "s"),
+            images=images,
+            camera_file=str(cam),
+        )
+        assert run_headless(opts, io.StringIO(), driver=robot) == 2
+        err = capsys.readouterr().err
+        assert want in err and "Traceback" not in err, err
+        assert not (tmp_path / "s").exists()
+    assert robot.connected is False
 
 
 @pytest.mark.parametrize("fault", ["missing", "corrupt"])
-def test_a_bad_weights_file_is_named_and_the_session_kept(tmp_path, capsys, fault):
+def test_a_bad_weights_file_is_named_before_a_session_is_made(tmp_path, capsys, fault):
     weights = tmp_path / "mine.pt"
     if fault == "corrupt":
         weights.write_bytes(b"not torch at all")
@@ -167,9 +194,9 @@ def test_a_bad_weights_file_is_named_and_the_session_kept(tmp_path, capsys, faul
         "corrupt": f"dbrp run: weights file {weights}: checksum mismatch",
     }[fault]
     assert want in err and "Traceback" not in err, err
-    review = read_recording(session_recordings(root))
-    assert any(e.kind == "error" and str(weights) in e.text for e in review.events)
-    assert json.loads((root / "session.json").read_text())["stage"] == "connect"
+    assert not root.exists()
+    # the rerun with a good file in the same folder is not refused
+    assert dbrp(args + ["--session-dir", str(root)]) == 0
 
 
 class _FixedPerceiver:
