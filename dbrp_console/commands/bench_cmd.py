@@ -130,6 +130,10 @@ def _run(args: argparse.Namespace) -> int:
         return _err("--out: give the folder for runs.csv")
     if args.engine == "local" and args.workers < 0:
         return _err("--workers must not be negative")
+    if args.buffers < 1:
+        return _err(f"--buffers must be at least 1, got {args.buffers}")
+    if args.budget is not None and args.budget < 1:
+        return _err(f"--budget must be a positive count, got {args.budget}")
     planners = parse_planners(args.planners)
     t0 = time.monotonic()
     with BenchProgress() as progress:
@@ -150,8 +154,9 @@ def _run(args: argparse.Namespace) -> int:
             on_row=progress,
             bounds=not args.no_bounds,
         )
+    before = f", {s.skipped_failed} of them invalid or failed" if s.skipped_failed else ""
     print(
-        f"{s.ran} runs in {time.monotonic() - t0:.1f} s ({s.skipped} already done), "
+        f"{s.ran} runs in {time.monotonic() - t0:.1f} s ({s.skipped} already done{before}), "
         f"{s.solved} solved, "
         f"{s.failed} invalid or failed; rows in {Path(args.out) / 'runs.csv'}"
     )
@@ -166,7 +171,7 @@ def _run(args: argparse.Namespace) -> int:
             bounds=not args.no_bounds,
         )
         print(f"report: {path}")
-    return EXIT_FAILED if s.failed else EXIT_OK
+    return EXIT_FAILED if s.failed or s.skipped_failed else EXIT_OK
 
 
 def _report(args: argparse.Namespace) -> int:

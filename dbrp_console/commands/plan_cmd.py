@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import json
 import sys
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from dbrp_console.commands.common import InputError, add_catalogue_arg, fail, load_inputs
@@ -56,6 +57,10 @@ def run(args) -> int:
         cat, scene, _ = load_inputs(args)
     except InputError as exc:
         return fail(str(exc))
+    if args.output and _same_file(args.output, args.scene):
+        return fail(f"-o {args.output}: that is the scene file; the plan goes in a file of its own")
+    if args.output and Path(args.output).is_dir():
+        return fail(f"-o {args.output}: a folder; give the plan file's path")
 
     show = not args.quiet and not args.json and sys.stderr.isatty()
     bar = _planning_bar() if show else None
@@ -126,3 +131,12 @@ def _planning_bar() -> Progress:
         TextColumn("expansions {task.fields[exp]:>7}  best {task.fields[best]}"),
         console=Console(stderr=True),
     )
+
+
+def _same_file(a: str, b: str) -> bool:
+    """Whether two paths name one file (a scene selector ``FILE#K`` names FILE)."""
+    pa, pb = Path(a), Path(b.split("#", 1)[0])
+    try:
+        return pa.exists() and pb.exists() and pa.samefile(pb)
+    except OSError:
+        return False

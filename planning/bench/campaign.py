@@ -5,6 +5,8 @@ See docs/architecture.md, "Benchmarks".
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import re
 from collections.abc import Iterable
@@ -13,7 +15,7 @@ from dataclasses import dataclass
 from planning.api import PLANNERS
 from planning.bench.runs_io import BenchError
 from planning.scene import Scene
-from planning.scene_io import iter_scene_files, load_scene
+from planning.scene_io import iter_scene_files, load_scene, scene_to_dict
 
 _PHI_RE = re.compile(r"phi_?([0-9]*\.?[0-9]+)")
 
@@ -78,6 +80,10 @@ class RunSpec:
     def key(self, mode: str) -> tuple:
         return run_key(self.scene, self.planner, self.seed, self.time_limit, self.budget, mode)
 
+    def setup(self) -> tuple[str, str]:
+        """The options a campaign folder holds one value of (``buffers``, ``refine``)."""
+        return (str(self.buffers), "1" if self.refine else "0")
+
 
 def run_key(scene: str, planner: str, seed, time_limit, budget, mode: str) -> tuple:
     """What makes two runs the same run (for resuming)."""
@@ -91,11 +97,46 @@ def row_key(row: dict) -> tuple:
     )
 
 
+def row_setup(row: dict) -> tuple[str, str]:
+    """A row's :meth:`RunSpec.setup` (an older runs.csv without the columns: 4, refined)."""
+    return (row.get("buffers") or "4", row.get("refine") or "1")
+
+
+def scene_digest(scene: Scene) -> str:
+    """The start of a sha256 of the scene's content: a scene file rewritten under the same
+    name (``dbrp scenes generate`` again) is not the scene its recorded runs planned."""
+    text = json.dumps(scene_to_dict(scene), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def check_resume(existing: list[dict], setup: tuple[str, str], digests: dict[str, str]) -> None:
+    """Refuse to add runs to a folder whose rows were made with other options or of scenes
+    whose files have changed since: one report would mix them. ``digests``: scene spec to
+    :func:`scene_digest`."""
+    for row in existing:
+        have = row_setup(row)
+        if have != setup:
+            raise BenchError(
+                f"runs.csv holds runs made with --buffers {have[0]}"
+                f"{'' if have[1] == '1' else ' --no-refine'}; this campaign asks --buffers "
+                f"{setup[0]}{'' if setup[1] == '1' else ' --no-refine'}: give the same "
+                "options or another --out folder"
+            )
+        sha = row.get("scene_sha") or ""
+        now = digests.get(row["scene"])
+        if sha and now and sha != now:
+            raise BenchError(
+                f"{row['scene']}: the scene file has changed since runs.csv recorded it: "
+                "give another --out folder (or restore the file)"
+            )
+
+
 @dataclass
 class Campaign:
     specs: list[RunSpec]  # still to run
     done: int  # already in runs.csv
     infos: dict[str, SceneInfo]
+    done_failed: int = 0  # of those, invalid plans and planner errors (not run again)
 
 
 def plan_campaign(
@@ -115,19 +156,26 @@ def plan_campaign(
     if not specs_all:
         raise BenchError(f"no scene files under {', '.join(map(str, scene_paths))}")
     infos: dict[str, SceneInfo] = {}
+    digests: dict[str, str] = {}
     for spec in specs_all:
-        infos[spec] = scene_info(spec, load_scene(spec, mode=mode))
-    done_keys = {row_key(r) for r in existing}
-    todo, done = [], 0
+        scene = load_scene(spec, mode=mode)
+        infos[spec] = scene_info(spec, scene)
+        digests[spec] = scene_digest(scene)
+    existing = list(existing)
+    check_resume(existing, (str(buffers), "1" if refine else "0"), digests)
+    status = {row_key(r): r.get("status", "") for r in existing}
+    todo, done, done_failed = [], 0, 0
     for spec in specs_all:
         for planner in planners:
             for seed in seeds:
                 rs = RunSpec(spec, planner, seed, time_limit, budget, buffers, mode, refine)
-                if rs.key(infos[spec].mode) in done_keys:
+                key = rs.key(infos[spec].mode)
+                if key in status:
                     done += 1
+                    done_failed += status[key] in ("invalid", "error")
                 else:
                     todo.append(rs)
-    return Campaign(todo, done, infos)
+    return Campaign(todo, done, infos, done_failed)
 
 
 def parse_planners(text: str, known: Iterable[str] | None = None) -> list[str]:

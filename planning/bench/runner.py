@@ -31,6 +31,7 @@ from planning.bench.campaign import (  # re-exported: the runner's public names
     plan_campaign,
     row_key,
     run_key,
+    scene_digest,
     scene_info,
 )
 from planning.bench.runs_io import (  # re-exported: the runner's public names
@@ -124,6 +125,8 @@ def execute(spec: RunSpec, planner_fn: PlannerFn | None = None) -> RunOutcome:
         "expansions": "",
         "reason": "",
         "plan": "",
+        "refine": "1" if spec.refine else "0",
+        "scene_sha": scene_digest(scene),
     }
     t0 = time.perf_counter()
     try:
@@ -281,6 +284,7 @@ class BenchSummary:
     skipped: int
     solved: int
     failed: int  # invalid plans and planner errors
+    skipped_failed: int = 0  # of the runs already done, invalid plans and planner errors
 
 
 def run_bench(
@@ -331,7 +335,7 @@ def run_bench(
                 on_row(oc.row, finished, len(camp.specs))
     if bounds:
         ensure_bounds(out, [(r["scene"], r["mode"]) for r in read_runs(out / RUNS_FILE)])
-    return BenchSummary(str(out), len(camp.specs), camp.done, solved, failed)
+    return BenchSummary(str(out), len(camp.specs), camp.done, solved, failed, camp.done_failed)
 
 
 def spec_dict(spec: RunSpec) -> dict:

@@ -43,6 +43,8 @@ RUN_COLUMNS = (
     "expansions",
     "reason",
     "plan",
+    "refine",  # "1" or "0" (--no-refine); an older runs.csv lacks it: refined
+    "scene_sha",  # the scene's content (planning.bench.campaign.scene_digest); older: none
 )
 
 
@@ -86,8 +88,10 @@ class RunLog:
         fresh = not self.runs_path.exists() or self.runs_path.stat().st_size == 0
         _end_with_newline(self.runs_path)
         _end_with_newline(self.history_path)
+        columns = RUN_COLUMNS if fresh else _header(self.runs_path)
         self._runs = self.runs_path.open("a", newline="")
-        self._writer = csv.DictWriter(self._runs, fieldnames=RUN_COLUMNS, extrasaction="ignore")
+        # an older runs.csv keeps its own columns (rows stay aligned with its header)
+        self._writer = csv.DictWriter(self._runs, fieldnames=columns, extrasaction="ignore")
         if fresh:
             self._writer.writeheader()
             self._runs.flush()
@@ -122,6 +126,11 @@ class RunLog:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _header(p: Path) -> tuple[str, ...]:
+    with p.open(newline="") as fh:
+        return tuple(next(csv.reader(fh), RUN_COLUMNS))
 
 
 def _end_with_newline(p: Path) -> None:

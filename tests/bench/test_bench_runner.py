@@ -87,6 +87,50 @@ def test_resume_skips_finished_runs(tmp_path):
     assert len(rows_of(out)) == 6
 
 
+def test_resume_refuses_other_options_and_changed_scenes(tmp_path):
+    scenes = one_object_scenes(tmp_path / "s", count=2)
+    out = tmp_path / "runs"
+    kw = dict(workers=0, planner_fn=toy.direct)
+    run_bench([str(scenes)], ["strap"], out, 1.0, **kw)
+    before = (out / RUNS_FILE).read_text()
+    with pytest.raises(BenchError, match="--buffers 4; this campaign asks --buffers 8"):
+        run_bench([str(scenes)], ["strap"], out, 1.0, buffers=8, **kw)
+    with pytest.raises(BenchError, match="asks --buffers 4 --no-refine"):
+        run_bench([str(scenes)], ["strap"], out, 1.0, refine=False, **kw)
+    # the same file name with other content (a generator run again) is not the same scene
+    again = generate_scene(GenerateConfig(phi=0.2, n=1), 7, 0)
+    changed = sorted(scenes.iterdir())[0]
+    write_json_atomic(changed, scene_to_paper(again, scene_id=0))
+    with pytest.raises(BenchError, match=f"{changed}: the scene file has changed"):
+        run_bench([str(scenes)], ["strap"], out, 1.0, **kw)
+    assert (out / RUNS_FILE).read_text() == before  # nothing written by a refused campaign
+
+
+def test_an_older_runs_csv_keeps_its_columns_on_resume(tmp_path):
+    scenes = one_object_scenes(tmp_path / "s", count=2)
+    out = tmp_path / "runs"
+    kw = dict(workers=0, planner_fn=toy.direct)
+    run_bench([str(scenes)], ["strap"], out, 1.0, **kw)
+    rows = rows_of(out)
+    old = [c for c in RUN_COLUMNS if c not in ("refine", "scene_sha")]
+    with (out / RUNS_FILE).open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=old, extrasaction="ignore")
+        w.writeheader()
+        w.writerow(rows[0])  # one run recorded before the columns existed
+    s = run_bench([str(scenes)], ["strap"], out, 1.0, **kw)
+    assert (s.ran, s.skipped) == (1, 1)
+    again = rows_of(out)
+    assert list(again[0].keys()) == old and len(again) == 2
+
+
+def test_earlier_failures_are_counted_on_resume(tmp_path):
+    scenes = one_object_scenes(tmp_path / "s", count=1)
+    out = tmp_path / "runs"
+    run_bench([str(scenes)], ["strap"], out, 1.0, workers=0, planner_fn=toy.crash)
+    s = run_bench([str(scenes)], ["strap"], out, 1.0, workers=0, planner_fn=toy.direct)
+    assert (s.ran, s.skipped, s.failed, s.skipped_failed) == (0, 1, 0, 1)
+
+
 def test_torn_last_row_is_rerun(tmp_path):
     scenes = one_object_scenes(tmp_path / "s", count=2)
     out = tmp_path / "runs"
