@@ -23,31 +23,33 @@ def paper_default_mode(grid: tuple[int, int]) -> str:
 def paper_to_scene(data: dict, catalogue: Catalogue, source: str) -> Scene:
     """A scene from one entry of the paper's benchmark JSON (``source`` names it in errors)."""
     try:
-        grid = (int(data["grid_size"][0]), int(data["grid_size"][1]))
-    except (TypeError, ValueError, IndexError, KeyError):
-        raise SceneError(
-            f"grid_size: expected [H, W], got {data.get('grid_size')!r}", source=source
-        ) from None
-    raw = data["objects"]
+        grid = _int_pair(data.get("grid_size"), "grid_size", "[H, W] in cells")
+    except SceneError as exc:
+        raise SceneError(str(exc), source=source) from None
+    raw = data.get("objects")
     if not isinstance(raw, list) or not raw:
         raise SceneError("objects: expected a non-empty list", source=source)
     problems: list[str] = []
     parsed = []
     for k, o in enumerate(raw):
         where = f"objects[{k}]"
+        if not isinstance(o, dict):
+            problems.append(f"{where}: expected an object, got {o!r}")
+            continue
         try:
-            oid = int(o.get("object_id", k))
-            label = int(o["label"])
+            oid = _whole(o.get("object_id", k), "object_id")
+            label = _whole(o.get("label"), "label")
             cls = catalogue.by_label(label).name
-            size = tuple(int(v) for v in o["size"])
-            ip = tuple(int(v) for v in o["initial_pos"])
-            tp = tuple(int(v) for v in o["target_pos"])
-            ib, tb = o.get("initial_base_id"), o.get("target_base_id")
+            size = _int_pair(o.get("size"), "size", "[h, w] in cells")
+            ip = _int_pair(o.get("initial_pos"), "initial_pos", "a cell [row, col]")
+            tp = _int_pair(o.get("target_pos"), "target_pos", "a cell [row, col]")
+            ib = _base(o.get("initial_base_id"), "initial_base_id")
+            tb = _base(o.get("target_base_id"), "target_base_id")
             parsed.append((oid, cls, size, ip, tp, ib, tb))
         except CatalogueError as exc:
             problems.append(f"{where}: {exc}")
-        except (KeyError, TypeError, ValueError) as exc:
-            problems.append(f"{where}: bad or missing field {exc}")
+        except SceneError as exc:
+            problems.append(f"{where}: {exc}")
     if problems:
         raise SceneError(problems, source=source)
     parsed.sort(key=lambda t: t[0])
@@ -84,6 +86,26 @@ def paper_to_scene(data: dict, catalogue: Catalogue, source: str) -> Scene:
         pick_place_cost=0.2,
         metadata=meta,
     )
+
+
+def _whole(value, name: str) -> int:
+    """A whole number field (``3`` or ``3.0``; not ``true``, ``"3"`` or ``3.5``)."""
+    if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value):
+        raise SceneError(f"{name}: expected a whole number, got {value!r}")
+    return int(value)
+
+
+def _int_pair(value, name: str, what: str) -> tuple[int, int]:
+    if not isinstance(value, list | tuple) or len(value) != 2:
+        raise SceneError(f"{name}: expected {what}, got {value!r}")
+    try:
+        return _whole(value[0], name), _whole(value[1], name)
+    except (SceneError, OverflowError, ValueError):
+        raise SceneError(f"{name}: expected {what}, got {value!r}") from None
+
+
+def _base(value, name: str) -> int | None:
+    return None if value is None else _whole(value, name)
 
 
 def scene_to_paper(scene: Scene, catalogue: Catalogue | None = None, scene_id: int = 0) -> dict:

@@ -302,6 +302,11 @@ def group_faults(scene: Scene) -> list[str]:
     return problems
 
 
+# cells a table may have: 2 m x 4 m at 2 mm (the planner keeps free-space maps of the grid
+# per state; at 0.1 mm a 1.5 m table would need gigabytes)
+MAX_GRID_CELLS = 2_000_000
+
+
 def check_scene(scene: Scene, catalogue: Catalogue | None = None) -> list[str]:
     """Every fault in a scene, each named by object and field; empty when valid."""
     catalogue = catalogue or default_catalogue()
@@ -309,6 +314,12 @@ def check_scene(scene: Scene, catalogue: Catalogue | None = None) -> list[str]:
     h, w = scene.grid
     if h < 1 or w < 1:
         problems.append(f"table: grid must be positive, got {h}x{w}")
+    elif h * w > MAX_GRID_CELLS:
+        problems.append(
+            f"table.resolution: {scene.resolution:g} m makes a grid of {h} x {w} cells, more "
+            f"than the {MAX_GRID_CELLS:,} the planner's free-space maps hold: use a coarser "
+            "resolution (0.01 m is the catalogue's)"
+        )
     if scene.mode not in MODES:
         problems.append(f"robot.mode: unknown mode {scene.mode!r} (expected stationary or mobile)")
     if scene.pick_place_cost < 0:

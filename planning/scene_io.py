@@ -138,6 +138,8 @@ def _from_dbrp(data: dict, catalogue: Catalogue, source: str) -> Scene:
         try:
             if o.get("size") is not None:
                 sz = _num_pair(o["size"], f"{where}.size")
+                if min(sz) <= 0:
+                    raise SceneError(f"{where}.size: must be positive (metres), got {o['size']!r}")
             else:
                 sz = catalogue.get(cls).footprint
             size = (max(1, int(round(sz[0] / res))), max(1, int(round(sz[1] / res))))

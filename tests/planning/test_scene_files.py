@@ -1,6 +1,8 @@
 """Scene files: both formats, and one clear message per fault."""
 
+import copy
 import json
+from pathlib import Path
 
 import pytest
 
@@ -243,3 +245,33 @@ def test_an_even_body_counts_one_cell_wider_and_cell_scenes_keep_their_cells():
 def test_an_unknown_footprints_value_is_named():
     with pytest.raises(SceneError, match="table.footprints: expected one of bodies, cells"):
         scene_from_dict(_spoon_and_basket("metres"))
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda d: d["objects"][1].update(size=[35]), "objects[1]: size: expected [h, w] in cells"),
+        (lambda d: d["objects"][0].update(label="bowl"), "objects[0]: label: expected a whole"),
+        (lambda d: d["objects"][2].update(initial_pos=None), "objects[2]: initial_pos: expected"),
+        (lambda d: d["objects"][0].update(target_base_id="x"), "target_base_id: expected a whole"),
+        (lambda d: d.update(grid_size="100"), "grid_size: expected [H, W] in cells, got '100'"),
+    ],
+)
+def test_a_bad_paper_field_is_named(change, message):
+    with open(Path(__file__).parents[1] / "data" / "paper_phi0.5_g100.100_n4.jsonl") as fh:
+        data = json.loads(fh.readline())
+    change(data)
+    with pytest.raises(SceneError) as exc:
+        scene_from_dict(data, source="bad.json")
+    assert message in str(exc.value) and str(exc.value).startswith("bad.json")
+
+
+def test_a_negative_size_and_a_huge_grid_are_named():
+    bad = with_objects(obj("x", "mug", {"at": [0.5, 0.5]}, {"at": [0.2, 0.2]}))
+    bad["objects"][0]["size"] = [-0.1, 0.1]
+    with pytest.raises(SceneError, match=r"object 'x'.size: must be positive \(metres\)"):
+        scene_from_dict(bad, source="bad.json")
+    fine = copy.deepcopy(with_objects(obj("x", "mug", {"at": [0.5, 0.5]}, {"at": [0.2, 0.2]})))
+    fine["table"]["resolution"] = 0.0001
+    with pytest.raises(SceneError, match="table.resolution: 0.0001 m makes a grid of"):
+        scene_from_dict(fine, source="fine.json")
