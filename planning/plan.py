@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -116,21 +117,33 @@ def plan_from_dict(data: dict, scene: Scene, source: str = "<plan>") -> Plan:
             to: Any = a.get("to")
             try:
                 xy = (float(to[0]), float(to[1]))
+                if not (math.isfinite(xy[0]) and math.isfinite(xy[1])):
+                    raise ValueError
             except (TypeError, ValueError, IndexError):
                 raise PlanFileError(
-                    f'{where}: a move action needs "to": [x, y] in metres'
+                    f'{where}: a move action needs "to": [x, y] in metres, got {to!r}'
                 ) from None
             actions.append(Action("move", obj, to=scene.m_to_cell(xy)))
     return Plan(
         scene=str(data.get("scene", scene.name)),
         mode=str(data.get("mode", scene.mode)),
         actions=actions,
-        cost=float(data.get("cost") or 0.0),
+        cost=_number(data, "cost", source),
         planner=str(data.get("planner", "")),
         seed=data.get("seed"),
         time_limit=data.get("time_limit"),
-        seconds=float(data.get("seconds") or 0.0),
+        seconds=_number(data, "seconds", source),
     )
+
+
+def _number(data: dict, name: str, source: str) -> float:
+    """An optional finite number field of a plan file (absent or null: 0)."""
+    v = data.get(name)
+    if v is None:
+        return 0.0
+    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+        raise PlanFileError(f'{source}: "{name}" must be a number, got {v!r}')
+    return float(v)
 
 
 def save_plan(plan: Plan, scene: Scene, path: str | os.PathLike) -> None:

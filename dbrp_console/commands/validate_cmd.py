@@ -59,6 +59,10 @@ def run(args) -> int:
         print(f"assignment reached: {describe(rep.assignment)}")
     if pl.cost and abs(pl.cost - rep.cost) > 1e-6 and not args.paper_metric:
         print(f"note: the plan file says cost {pl.cost:.6f}")
+    if pl.scene and pl.scene != scene.name:
+        print(f"note: the plan file was made for scene {pl.scene!r}, this is {scene.name!r}")
+    if pl.mode != scene.mode:
+        print(f"note: the plan file was made for the {pl.mode} robot, this scene is {scene.mode}")
     for w in rep.warnings:  # valid, but not good: the exit status stays 0
         print(f"warning: {w}")
     return 0

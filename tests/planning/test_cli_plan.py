@@ -1,6 +1,7 @@
 """``dbrp plan`` and ``dbrp validate``: output, files, exit codes, clear errors."""
 
 import json
+from pathlib import Path
 
 from dbrp_console.cli import main
 
@@ -88,3 +89,34 @@ def test_no_plan_is_exit_3(tmp_path, capsys):
     )
     assert main(["plan", str(f), "-t", "0.5"]) == 3
     assert "no plan" in capsys.readouterr().err
+
+
+def test_plan_file_fields_and_outputs_are_checked(tmp_path, capsys):
+    out = tmp_path / "p.plan.json"
+    assert main(["plan", f"{PAPER}#1", "--budget", "20", "-q", "-o", str(out)]) == 0
+    good = json.loads(out.read_text())
+    capsys.readouterr()
+    for change, message in (
+        ({"cost": "x"}, "\"cost\" must be a number, got 'x'"),
+        ({"seconds": float("inf")}, '"seconds" must be a number, got inf'),
+    ):
+        f = tmp_path / "bad.plan.json"
+        f.write_text(json.dumps({**good, **change}))
+        assert main(["validate", f"{PAPER}#1", str(f)]) == 2
+        assert message in capsys.readouterr().err
+    moved = json.loads(json.dumps(good))
+    first = next(a for a in moved["actions"] if a["kind"] == "move")
+    first["to"] = [float("nan"), 0.5]
+    f.write_text(json.dumps(moved))
+    assert main(["validate", f"{PAPER}#1", str(f)]) == 2
+    assert 'needs "to": [x, y] in metres, got [nan, 0.5]' in capsys.readouterr().err
+    f.write_text(json.dumps({**good, "scene": "another"}))
+    assert main(["validate", f"{PAPER}#1", str(f)]) == 0
+    assert "note: the plan file was made for scene 'another'" in capsys.readouterr().out
+    # the plan never overwrites its own scene file
+    scene = tmp_path / "s.jsonl"
+    text = Path(PAPER).read_text()
+    scene.write_text(text)
+    assert main(["plan", f"{scene}#1", "--budget", "20", "-q", "-o", str(scene)]) == 2
+    assert "that is the scene file" in capsys.readouterr().err
+    assert scene.read_text() == text
