@@ -56,10 +56,35 @@ def load_run(path: str | Path) -> Run:
         header = json.loads((path / RUN_FILE).read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise ValueError(f"{path / RUN_FILE}: not a pipeline run folder ({exc})") from None
-    rows = sorted(load_rows(path / ROWS_FILE), key=lambda r: r.get("index", 0))
+    rows = load_rows(path / ROWS_FILE)
+    for k, r in enumerate(rows):
+        _check_row(r, f"{path / ROWS_FILE}: row {k + 1}")
+    rows.sort(key=lambda r: r["index"])
     for r in rows:
         r["cause"] = row_cause(r) if not r.get("solved") else None
     return Run(path, header, rows)
+
+
+# a row's numeric fields (each a number or null) and its one required field
+NUMBER_FIELDS = (
+    "cost_true", "cost_planned", "cost_executed", "actions_true", "actions_planned",
+    "actions_executed", "replans", "perceived_objects",
+)  # fmt: skip
+
+
+def _check_row(row: object, where: str) -> None:
+    """A ``tasks.jsonl`` row the report can read, or ``ValueError`` naming the field."""
+    if not isinstance(row, dict):
+        raise ValueError(f"{where}: expected a JSON object, got {type(row).__name__}")
+    index = row.get("index")
+    if isinstance(index, bool) or not isinstance(index, int):
+        raise ValueError(f'{where}: "index" must be a task number, got {index!r}')
+    for name in NUMBER_FIELDS:
+        v = row.get(name)
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)):
+            raise ValueError(f'{where} (task {index}): "{name}" must be a number, got {v!r}')
+    if not isinstance(row.get("seconds", {}), dict):
+        raise ValueError(f'{where} (task {index}): "seconds" must be an object')
 
 
 def true_bounds(run: Run) -> dict[int, float]:

@@ -85,26 +85,35 @@ def _i(v: str | None) -> int | None:
 
 
 def typed_run(row: dict, where: str) -> Run:
-    try:
-        return Run(
-            scene=row["scene"],
-            scene_id=_i(row.get("scene_id")),
-            setting=(float(row["phi"]), row["mode"], parse_grid(row["grid"])),
-            n=int(row["n"]),
-            planner=row["planner"],
-            seed=int(row["seed"]),
-            time_limit=float(row["time_limit"]),
-            solved=row["solved"] == "1",
-            status=row.get("status", ""),
-            cost=_f(row.get("cost")),
-            cost_paper=_f(row.get("cost_paper")),
-            actions=_i(row.get("actions")),
-            seconds=_f(row.get("seconds")),
-            first_s=_f(row.get("first_solution_seconds")),
-            final_s=_f(row.get("final_cost_seconds")),
-        )
-    except (KeyError, ValueError) as exc:
-        raise BenchError(f"{where}: bad or missing column ({exc})") from None
+    """One ``runs.csv`` row as a :class:`Run`; :class:`BenchError` naming the column."""
+
+    def col(name: str, conv, required: bool = True):
+        if name not in row or row[name] is None:
+            if required:
+                raise BenchError(f"{where}: missing column {name!r}")
+            return None
+        try:
+            return conv(row[name])
+        except (TypeError, ValueError):
+            raise BenchError(f"{where}: column {name!r}: bad value {row[name]!r}") from None
+
+    return Run(
+        scene=col("scene", str),
+        scene_id=col("scene_id", _i, False),
+        setting=(col("phi", float), col("mode", str), col("grid", parse_grid)),
+        n=col("n", int),
+        planner=col("planner", str),
+        seed=col("seed", int),
+        time_limit=col("time_limit", float),
+        solved=col("solved", str) == "1",
+        status=col("status", str, False) or "",
+        cost=col("cost", _f, False),
+        cost_paper=col("cost_paper", _f, False),
+        actions=col("actions", _i, False),
+        seconds=col("seconds", _f, False),
+        first_s=col("first_solution_seconds", _f, False),
+        final_s=col("final_cost_seconds", _f, False),
+    )
 
 
 def load_report(

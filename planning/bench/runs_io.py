@@ -75,6 +75,8 @@ def read_runs(path: str | os.PathLike) -> list[dict]:
             return rows
     except OSError as exc:
         raise BenchError(f"{p}: cannot read file: {exc.strerror}") from None
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise BenchError(f"{p}: not a runs.csv (not CSV text: {exc})") from None
 
 
 class RunLog:

@@ -282,3 +282,20 @@ def test_bench_progress_plain_lines_on_a_file():
     assert len(out) == 2 and "1/2 solved 1 failed 0" in out[0]
     assert out[-1].startswith("bench ") and "2/2 solved 1 failed 1" in out[-1]
     assert "strap n=4 invalid" in out[-1]
+
+
+def test_a_bad_runs_csv_is_named_by_file_line_and_column(tmp_path):
+    from planning.bench.report_data import typed_run
+
+    (tmp_path / "bin").mkdir()
+    (tmp_path / "bin" / RUNS_FILE).write_bytes(b"scene,planner\n\xd0\xff\xfe\n")
+    with pytest.raises(BenchError, match="not a runs.csv \\(not CSV text"):
+        read_runs(tmp_path / "bin" / RUNS_FILE)
+    scenes = one_object_scenes(tmp_path / "s", count=1)
+    run_bench([str(scenes)], ["strap"], tmp_path / "runs", 1.0, workers=0, planner_fn=toy.direct)
+    row = rows_of(tmp_path / "runs")[0]
+    with pytest.raises(BenchError, match="line 2: column 'cost': bad value 'abc'"):
+        typed_run({**row, "cost": "abc"}, "line 2")
+    row.pop("phi")
+    with pytest.raises(BenchError, match="line 2: missing column 'phi'"):
+        typed_run(row, "line 2")

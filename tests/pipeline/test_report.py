@@ -144,3 +144,23 @@ def test_two_closed_loop_runs_of_the_same_tasks_each_get_a_row_beside_the_open_l
     }
     assert all(img is not None for img in sheets.values())
     assert "![](contact-5-both-s3-closed2-vision.png)" in text
+
+
+def test_a_bad_task_row_is_named_by_file_row_and_field(tmp_path):
+    import pytest
+
+    from dbrp_console.pipeline.report import load_run
+
+    for k, (change, message) in enumerate(
+        (
+            ({"cost_true": "abc"}, "row 2 (task 1): \"cost_true\" must be a number, got 'abc'"),
+            ({"index": "one"}, 'row 2: "index" must be a task number'),
+            ({"seconds": [1, 2]}, 'row 2 (task 1): "seconds" must be an object'),
+        )
+    ):
+        folder = tmp_path / f"r{k}"
+        _run(folder, False, [_row(0, True, 4), _row(1, True, 4)])
+        rows = [_row(0, True, 4), {**_row(1, True, 4), **change}]
+        (folder / "tasks.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+        with pytest.raises(ValueError, match=message.replace("(", r"\(").replace(")", r"\)")):
+            load_run(folder)
