@@ -74,8 +74,8 @@ def run_headless(opts: RunOptions, out: TextIO | None = None, driver: Driver | N
     """Exit 0 only when every step was acknowledged (and on the stand-in the goal check
     against the true task passed); 2 for bad input. A bad scene, profile, port, camera or
     camera file, image file or weights file is named before the session folder is made,
-    so none is left behind; a fault found later keeps the folder and its recording. ``driver`` overrides the one the
-    options name (tests pass a test double)."""
+    so none is left behind; a fault found later keeps the folder and its recording.
+    ``driver`` overrides the one the options name (tests pass a test double)."""
     out = out or sys.stdout
     scene = None
     if opts.scene:
