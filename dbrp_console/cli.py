@@ -1,14 +1,16 @@
 """The ``dbrp`` command line. Each subcommand lives in ``dbrp_console/commands/``
 and exposes ``register(subparsers)``; its handler returns the exit code.
 
-Exit codes: 0 success, 1 a run that did not succeed (no plan, failed step),
-2 bad input (the message names the file, object or field).
+Exit codes: 0 success, 1 a run that did not succeed (a failed step, or a fault in the
+code: one line, the traceback only with ``DBRP_TRACEBACK=1``), 2 bad input (the message
+names the file, object or field; a path that cannot be read or written), 3 no plan.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 COMMAND_MODULES = [
@@ -58,6 +60,19 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:  # a path the command could not read or write
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"dbrp: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Exception as exc:  # a fault no check foresaw: one line, never a traceback
+        if os.environ.get("DBRP_TRACEBACK"):
+            raise
+        print(
+            f"dbrp: internal error: {type(exc).__name__}: {exc} (a bug: please report it with "
+            "the command; DBRP_TRACEBACK=1 shows where it happened)",
+            file=sys.stderr,
+        )
+        return EXIT_FAILED
 
 
 if __name__ == "__main__":
