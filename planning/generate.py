@@ -57,7 +57,14 @@ def paper_side(n: int, phi: float, grid: tuple[int, int]) -> int:
     limit = min(grid)
     sides = np.arange(1, limit + 1, 2)
     dens = n * sides.astype(float) ** 2 / area
-    return int(sides[int(np.argmin(np.abs(dens - phi)))])
+    best = int(np.argmin(np.abs(dens - phi)))
+    if not 0.5 * phi <= dens[best] <= min(2.0 * phi, 0.95):
+        raise GenerateError(
+            f"phi: {n} square objects on a {grid[0]}x{grid[1]} grid cannot come near density "
+            f"{phi} (the nearest is {dens[best]:.3g}, with {int(sides[best])}-cell sides): "
+            "give fewer objects or a larger grid"
+        )
+    return int(sides[best])
 
 
 def class_footprint(catalogue: Catalogue, cls: str, resolution: float) -> tuple[int, int]:

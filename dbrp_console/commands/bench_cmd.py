@@ -84,7 +84,7 @@ def register(subparsers) -> None:
     from dbrp_console.commands import bench_pipeline_cmd
 
     bench_pipeline_cmd.add_arguments(p)
-    p.set_defaults(handler=handler)
+    p.set_defaults(handler=handler, bench_parser=p)
 
 
 def _err(msg: str) -> int:
@@ -101,6 +101,8 @@ def handler(args: argparse.Namespace) -> int:
     from planning.paper_results import PaperResultsError
     from planning.scene import SceneError
 
+    if (stray := stray_options(args)) is not None:
+        return _err(stray)
     if args.action in ("pipeline", "pipeline-report"):
         from dbrp_console.commands import bench_pipeline_cmd
 
@@ -115,6 +117,40 @@ def handler(args: argparse.Namespace) -> int:
         return _err(str(exc))
     except OSError as exc:
         return _err(f"{exc.filename or ''}: {exc.strerror}")
+
+
+# the options each action reads (the rest of the shared parser's would be ignored)
+_REPORT = {"paper_results", "title", "no_figures", "no_bounds"}
+USED_BY = {
+    "run": {
+        "scenes", "planners", "time_limit", "budget", "buffers", "no_refine", "workers",
+        "seed", "mode", "engine", "address", "max_tasks_per_child", "report", "out", *_REPORT,
+    },
+    "report": {"runs", "out", *_REPORT},
+    "paper-check": {"results", "scenes", "out", "tol"},
+    "pipeline": {
+        "tasks", "objects", "planner", "weights", "jitter", "verify_steps", "auto_replan",
+        "perception", "sim_hz", "solver_iterations", "no_record", "seed", "time_limit",
+        "budget", "workers", "out",
+    },
+    "pipeline-report": {"runs", "out", "notes"},
+}  # fmt: skip
+
+
+def stray_options(args: argparse.Namespace) -> str | None:
+    """A message naming the options given that ``args.action`` does not read, or None."""
+    given = [
+        a
+        for a in args.bench_parser._actions
+        if a.option_strings
+        and a.dest in vars(args)
+        and a.dest not in USED_BY[args.action]
+        and getattr(args, a.dest) != a.default
+    ]
+    if not given:
+        return None
+    names = ", ".join(a.option_strings[-1] for a in given)
+    return f"{names}: not an option of dbrp bench {args.action} (see dbrp bench --help)"
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -197,7 +197,10 @@ def test_cli_bad_input_exit_2(tmp_path, capsys):
         )
         == 2
     )
-    assert "no room" in capsys.readouterr().err
+    assert "cannot come near density 0.95" in capsys.readouterr().err  # refused at once
+    args = ["scenes", "generate", "--phi", "0.3", "--n", "100000", "-o", str(tmp_path)]
+    assert main(args) == 2
+    assert "100000 square objects on a 100x100 grid" in capsys.readouterr().err
     assert (
         main(
             ["scenes", "generate", "--phi", "0.2", "--n", "3", "--count", "0", "-o", str(tmp_path)]

@@ -299,3 +299,15 @@ def test_a_bad_runs_csv_is_named_by_file_line_and_column(tmp_path):
     row.pop("phi")
     with pytest.raises(BenchError, match="line 2: missing column 'phi'"):
         typed_run(row, "line 2")
+
+
+def test_an_option_the_action_does_not_read_is_refused(tmp_path, capsys):
+    from dbrp_console.cli import main
+
+    args = ["bench", "pipeline", "--tasks", "1", "--buffers", "3", "--engine", "ray"]
+    assert main([*args, "--out", str(tmp_path / "p")]) == 2
+    err = capsys.readouterr().err
+    assert "--buffers, --engine: not an option of dbrp bench pipeline" in err
+    assert not (tmp_path / "p").exists()
+    assert main(["bench", "report", "--runs", str(tmp_path), "--out", "r", "--tol", "1"]) == 2
+    assert "--tol: not an option of dbrp bench report" in capsys.readouterr().err
