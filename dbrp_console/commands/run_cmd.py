@@ -108,6 +108,12 @@ def run(args) -> int:
     if args.images and not args.camera_file:
         print("dbrp run: --images needs --camera-file FILE (dbrp-camera/1)", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if args.weights and args.perception == "oracle":
+        print(
+            "dbrp run: --weights: the oracle reads no weights (--perception vision does)",
+            file=sys.stderr,
+        )
+        return EXIT_BAD_INPUT
     if args.images and args.perception == "oracle":
         print("dbrp run: --perception oracle knows only the stand-in's table", file=sys.stderr)
         return EXIT_BAD_INPUT

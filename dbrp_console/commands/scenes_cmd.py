@@ -40,7 +40,7 @@ def register(subparsers) -> None:
     g.add_argument(
         "--stack-prob",
         type=float,
-        default=0.3,
+        default=None,
         help="with --stacks: chance each object stands on a valid base (default 0.3)",
     )
     g.add_argument(
@@ -76,6 +76,10 @@ def generate_handler(args: argparse.Namespace) -> int:
     if args.count < 1:
         print("dbrp scenes generate: --count must be at least 1", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if args.stack_prob is not None and not args.stacks:
+        print("dbrp scenes generate: --stack-prob needs --stacks", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    args.stack_prob = 0.3 if args.stack_prob is None else args.stack_prob
     if not 0.0 <= args.stack_prob <= 1.0:
         print("dbrp scenes generate: --stack-prob must lie in [0, 1]", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -201,6 +201,9 @@ def test_cli_bad_input_exit_2(tmp_path, capsys):
     args = ["scenes", "generate", "--phi", "0.3", "--n", "100000", "-o", str(tmp_path)]
     assert main(args) == 2
     assert "100000 square objects on a 100x100 grid" in capsys.readouterr().err
+    args = ["scenes", "generate", "--phi", "0.2", "--n", "3", "--stack-prob", "0.5"]
+    assert main([*args, "-o", str(tmp_path)]) == 2
+    assert "--stack-prob needs --stacks" in capsys.readouterr().err
     assert (
         main(
             ["scenes", "generate", "--phi", "0.2", "--n", "3", "--count", "0", "-o", str(tmp_path)]

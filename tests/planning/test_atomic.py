@@ -37,3 +37,19 @@ def test_a_failed_rename_keeps_the_old_file_and_removes_the_temporary(tmp_path, 
 
 def test_scene_io_re_exports_the_helper():
     assert scene_io.write_json_atomic is atomic.write_json_atomic
+
+
+def test_files_get_the_umask_permissions_and_a_folder_is_named(tmp_path):
+    import pytest
+
+    from planning import atomic
+    from planning.atomic import write_json_atomic
+
+    write_json_atomic(tmp_path / "a.json", {"x": 1})
+    # what open() would give (the umask read at import), not mkstemp's owner-only 0600
+    assert (tmp_path / "a.json").stat().st_mode & 0o777 == 0o666 & ~atomic._UMASK
+    (tmp_path / "d").mkdir()
+    with pytest.raises(IsADirectoryError) as exc:
+        write_json_atomic(tmp_path / "d", {"x": 1})
+    assert exc.value.filename == str(tmp_path / "d")
+    assert list((tmp_path / "d").iterdir()) == []  # no temporary file left behind
