@@ -250,4 +250,10 @@ def _paper_check(args: argparse.Namespace) -> int:
         f"{s.matching} match their "
         f"stored cost within {args.tol:g} (worst error {s.worst_error:.3g}); summary in {out}"
     )
+    for check in s.failures[:3]:  # the reasons on the terminal too, not only in the summary
+        r = check.run
+        what = f"{r.alg}, phi {r.phi:g}, n {r.n}, scene {r.scene_id} (results line {r.line})"
+        print(f"  not matching: {what}: {check.reason or 'another cost'}")
+    if len(s.failures) > 3:
+        print(f"  ... and {len(s.failures) - 3} more (all of them in {out})")
     return EXIT_OK if s.matching == s.checked else EXIT_FAILED
