@@ -103,6 +103,9 @@ def handler(args: argparse.Namespace) -> int:
 
     if (stray := stray_options(args)) is not None:
         return _err(stray)
+    out = getattr(args, "out", None)
+    if args.action != "paper-check" and out and Path(out).exists() and not Path(out).is_dir():
+        return _err(f"--out {out}: a file; give a folder (new, or one this command wrote)")
     if args.action in ("pipeline", "pipeline-report"):
         from dbrp_console.commands import bench_pipeline_cmd
 

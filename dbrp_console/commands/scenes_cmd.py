@@ -76,6 +76,9 @@ def generate_handler(args: argparse.Namespace) -> int:
     if args.count < 1:
         print("dbrp scenes generate: --count must be at least 1", file=sys.stderr)
         return EXIT_BAD_INPUT
+    if Path(args.out).exists() and not Path(args.out).is_dir():
+        print(f"dbrp scenes generate: -o {args.out}: a file; give a folder", file=sys.stderr)
+        return EXIT_BAD_INPUT
     if args.stack_prob is not None and not args.stacks:
         print("dbrp scenes generate: --stack-prob needs --stacks", file=sys.stderr)
         return EXIT_BAD_INPUT
