@@ -9,6 +9,7 @@ other module asks the catalogue, never a hard-coded class list.
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import dataclass
 from functools import lru_cache
@@ -81,30 +82,63 @@ def _parse(data: dict, source: str) -> Catalogue:
     classes: dict[str, ObjectClass] = {}
     for i, c in enumerate(raw_classes):
         where = f"{source}: classes[{i}]"
-        try:
-            name = str(c["name"])
-            group = str(c["group"])
-            fp = c["footprint"]
-            cls = ObjectClass(
-                name=name,
-                label=int(c.get("label", i)),
-                group=group,
-                footprint=(float(fp[0]), float(fp[1])),
-                height=float(c["height"]),
-                rest=float(c.get("rest", c["height"])),
-                colour=str(c.get("colour", "#888888")),
-                shape=str(c.get("shape", "box")),
-            )
-        except (KeyError, TypeError, ValueError, IndexError) as exc:
-            raise CatalogueError(f"{where}: bad or missing field ({exc})") from None
+        if not isinstance(c, dict):
+            raise CatalogueError(f"{where}: expected an object, got {c!r}")
+        name = str(c.get("name", f"#{i}"))
+        here = f"{where} ({name})"
+
+        def field(key: str, conv, default=None, _c=c, _here=here):
+            if key not in _c and default is None:
+                raise CatalogueError(f"{_here}: missing field {key!r}")
+            value = _c.get(key, default)
+            try:
+                return conv(value)
+            except (TypeError, ValueError, IndexError):
+                raise CatalogueError(f"{_here}: field {key!r}: bad value {value!r}") from None
+
+        if "name" not in c:
+            raise CatalogueError(f"{where}: missing field 'name'")
+        group = field("group", str)
+        height = field("height", float)
+        cls = ObjectClass(
+            name=name,
+            label=field("label", _whole, i),
+            group=group,
+            footprint=field("footprint", _pair),
+            height=height,
+            rest=field("rest", float, height),
+            colour=field("colour", str, "#888888"),
+            shape=field("shape", str, "box"),
+        )
         if group not in groups:
             raise CatalogueError(f"{where} ({name}): unknown group {group!r}")
         if min(cls.footprint) <= 0 or cls.height <= 0:
             raise CatalogueError(f"{where} ({name}): footprint and height must be positive")
         if name in classes:
             raise CatalogueError(f"{where}: duplicate class {name!r}")
+        same = [o.name for o in classes.values() if o.label == cls.label]
+        if same:  # the paper's files name classes by label: two would be one
+            raise CatalogueError(f"{here}: label {cls.label} is {same[0]!r}'s already")
         classes[name] = cls
     return Catalogue(classes=classes, may_stand_on=may_stand_on, source=source)
+
+
+def _pair(value) -> tuple[float, float]:
+    """A footprint ``[x, y]`` in metres (finite numbers, not strings)."""
+    if not isinstance(value, list | tuple) or len(value) != 2:
+        raise ValueError(value)
+    if any(isinstance(v, bool) or not isinstance(v, int | float) for v in value):
+        raise ValueError(value)
+    x, y = float(value[0]), float(value[1])
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise ValueError(value)
+    return x, y
+
+
+def _whole(value) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value):
+        raise ValueError(value)
+    return int(value)
 
 
 def load_catalogue(path: str | os.PathLike | None = None) -> Catalogue:

@@ -133,7 +133,11 @@ def _from_dbrp(data: dict, catalogue: Catalogue, source: str) -> Scene:
         where = f"object {oid!r}"
         cls = o.get("class")
         if not isinstance(cls, str):
-            problems.append(f'{where}: missing "class"')
+            problems.append(
+                f'{where}: missing "class"'
+                if cls is None
+                else f'{where}: "class" must be a class name, got {cls!r}'
+            )
             continue
         try:
             if o.get("size") is not None:

@@ -184,6 +184,19 @@ def test_catalogue_rules_and_override(tmp_path):
     f.write_text(json.dumps(data))
     with pytest.raises(CatalogueError, match="unknown group 'nowhere'"):
         load_catalogue(f)
+    data["classes"][0]["group"] = "low-mass"
+    for key, value, message in (
+        ("footprint", "big", r"classes\[0\] \(fork\): field 'footprint': bad value 'big'"),
+        ("height", None, r"classes\[0\] \(fork\): field 'height': bad value None"),
+        ("label", 3, r"classes\[0\] \(fork\): label 3 is 'apple'"),
+    ):
+        bad = json.loads(json.dumps(data))
+        bad["classes"][0][key] = value
+        if key == "label":  # apple comes later: the duplicate is found at apple, naming fork
+            message = r"classes\[3\] \(apple\): label 3 is 'fork'"
+        f.write_text(json.dumps(bad))
+        with pytest.raises(CatalogueError, match=message):
+            load_catalogue(f)
 
 
 def _spoon_and_basket(
