@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,6 +29,9 @@ from vision.relation import CROP, RelationNet
 WEIGHTS_FORMAT = "dbrp-vision-weights/1"
 DEFAULT_WEIGHTS = Path(__file__).resolve().parent / "weights" / "perception.pt"
 MIN_INPUT_SIZE = 32  # px: the detector's stride-16 encoder needs at least two cells a side
+# px: the networks read images a few hundred px a side; a long side of 20,000 would make
+# detect allocate gigabytes, so a sidecar (or --input-size) beyond this is refused
+MAX_INPUT_SIZE = 2048
 
 
 class WeightsError(ValueError):
@@ -111,8 +115,12 @@ def save_weights(p: Perception, path: str | Path, extra: dict | None = None) -> 
     buf = io.BytesIO()
     torch.save({"detector": p.detector.state_dict(), "relation": p.relation.state_dict()}, buf)
     tmp = path.with_suffix(".pt.tmp")
-    tmp.write_bytes(buf.getvalue())
-    os.replace(tmp, path)
+    try:
+        tmp.write_bytes(buf.getvalue())
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)  # no half-written file left beside the output
+        raise
     side = dict(p.sidecar)
     side.update(extra or {})
     side["file"] = path.name
@@ -179,15 +187,17 @@ def load_weights(path: str | Path | None = None, catalogue: Catalogue | None = N
         )
     if list(side["groups"]) != groups or list(side["class_groups"]) != class_groups:
         raise WeightsError(f"{sp}: trained for other stacking groups than the catalogue's")
-    try:
-        size = int(side["input_size"])
-        dw = int(side["detector"]["width"])
-        rw = int(side["relation"]["width"])
-        crop = int(side["relation"].get("crop", CROP))
-    except (TypeError, ValueError, KeyError) as exc:
-        raise WeightsError(f"{sp}: bad network settings ({exc})") from None
-    if crop != CROP or size < MIN_INPUT_SIZE:
-        raise WeightsError(f"{sp}: crop {crop} or input size {size} not supported")
+    size = _setting(side, sp, "input_size")
+    dw = _setting(side, sp, "detector", "width")
+    rw = _setting(side, sp, "relation", "width")
+    crop = _setting(side, sp, "relation", "crop", default=CROP)
+    if crop != CROP:
+        raise WeightsError(f"{sp}: field 'relation.crop' is {crop}, only {CROP} is supported")
+    if not MIN_INPUT_SIZE <= size <= MAX_INPUT_SIZE:
+        raise WeightsError(
+            f"{sp}: field 'input_size' is {size} px, expected {MIN_INPUT_SIZE}..{MAX_INPUT_SIZE}"
+        )
+    check_position_fusion(side, classes, sp)
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # noqa: BLE001 - any unpickling fault is "not a weights file"
@@ -210,3 +220,38 @@ def load_weights(path: str | Path | None = None, catalogue: Catalogue | None = N
     except HeadingError as exc:
         raise WeightsError(f"{sp}: {exc}") from None
     return Perception(det, rel, classes, groups, size, side, path, headings)
+
+
+def _setting(side: dict, where: Path, key: str, sub: str | None = None, default=None) -> int:
+    """An integer network setting (``key`` or ``key.sub``), named when missing or wrong."""
+    name = key if sub is None else f"{key}.{sub}"
+    value = side.get(key)
+    if sub is not None:
+        value = value.get(sub, default) if isinstance(value, dict) else None
+    number = isinstance(value, int | float) and not isinstance(value, bool)
+    if not number or not math.isfinite(value) or value != int(value):
+        raise WeightsError(f"{where}: field {name!r} must be an integer, got {value!r}")
+    return int(value)
+
+
+def check_position_fusion(side: dict, classes: list[str], where: Path) -> None:
+    """The sidecar's ``position_fusion`` (optional) must be ``{"weights": {class: w}}``
+    with known classes and finite weights in 0..1: checked at load time, so a bad entry
+    is named up front rather than failing once that class is seen mid-run."""
+    entry = side.get("position_fusion")
+    if entry is None:
+        return
+    field_ = "field 'position_fusion'"
+    if not isinstance(entry, dict):
+        raise WeightsError(f"{where}: {field_} must be an object, got {type(entry).__name__}")
+    weights = entry.get("weights", {})
+    if not isinstance(weights, dict):
+        raise WeightsError(f"{where}: {field_}.weights must be an object of class: weight")
+    for name, w in weights.items():
+        if name not in classes:
+            raise WeightsError(f"{where}: {field_}, class {name!r}: not a class of these weights")
+        ok = isinstance(w, int | float) and not isinstance(w, bool) and math.isfinite(w)
+        if not ok or not 0.0 <= w <= 1.0:
+            raise WeightsError(
+                f"{where}: {field_}, class {name!r}: weight must be a number in 0..1, got {w!r}"
+            )

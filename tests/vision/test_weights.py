@@ -89,3 +89,32 @@ def test_shipped_weights_load_and_are_small() -> None:
         assert key in side, key
     assert side["training"]["detector_steps"] > 0 and "seed" in side["training"]
     assert side["data"]["seed"] is not None
+
+
+@pytest.mark.parametrize("size", [20000, 8, "big"])
+def test_input_size_out_of_range_is_named(saved, size) -> None:
+    _rewrite_sidecar(saved, input_size=size)
+    with pytest.raises(WeightsError, match=r"w\.json: .*input.size"):
+        load_weights(saved)
+
+
+@pytest.mark.parametrize(
+    ("fusion", "why"),
+    [
+        ([0.5], "must be an object"),
+        ({"weights": [1]}, "class: weight"),
+        ({"weights": {"knife": "x"}}, "'knife': weight must be a number"),
+        ({"weights": {"knife": float("nan")}}, "'knife': weight must be a number"),
+        ({"weights": {"knife": 3.0}}, "in 0..1"),
+        ({"weights": {"teapot": 0.5}}, "'teapot': not a class"),
+    ],
+)
+def test_bad_position_fusion_is_refused_at_load(saved, fusion, why) -> None:
+    _rewrite_sidecar(saved, position_fusion=fusion)
+    with pytest.raises(WeightsError, match=rf"w\.json: field 'position_fusion'.*{why}"):
+        load_weights(saved)
+
+
+def test_good_position_fusion_loads(saved) -> None:
+    _rewrite_sidecar(saved, position_fusion={"weights": {"knife": 0.2, "fork": 1}})
+    assert load_weights(saved).sidecar["position_fusion"]["weights"]["knife"] == 0.2
