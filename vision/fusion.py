@@ -24,6 +24,7 @@ from vision.pipeline import Perceiver
 from vision.preprocess import read_image
 
 OUTLIER_M = 0.03  # readings further off than this are misdetections, not noise
+MIN_READINGS = 10  # a class's point weight from fewer readings is noise, not a fit
 
 
 def fit_fusion(perceiver: Perceiver, ds: Dataset, limit: int | None = None) -> dict:
@@ -86,3 +87,18 @@ def _fit_weight(P: np.ndarray, B: np.ndarray, T: np.ndarray) -> float:
     if den <= 0:
         return 0.5
     return float(np.clip(np.sum((B - T) * (B - P)) / den, 0.0, 1.0))
+
+
+def fit_shortfall(fit: dict, classes: list[str]) -> str | None:
+    """Why a :func:`fit_fusion` result is too thin to write, or None: every class of the
+    weights needs :data:`MIN_READINGS` readings (a class left out would fall back to the
+    default weight, silently dropping the one recorded)."""
+    n = {cls: int(e.get("n", 0)) for cls, e in fit.get("errors", {}).items()}
+    thin = [f"{c} ({n.get(c, 0)})" for c in classes if n.get(c, 0) < MIN_READINGS]
+    if not thin:
+        return None
+    pairs = fit.get("data", {}).get("pairs", "?")
+    return (
+        f"too few position readings to fit (need {MIN_READINGS} per class, {pairs} pairs "
+        f"used): {', '.join(thin)}"
+    )

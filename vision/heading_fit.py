@@ -107,3 +107,17 @@ def fit_headings(perceiver: Perceiver, ds: Dataset, limit: int | None = None) ->
         },
         "seconds": round(time.perf_counter() - t0, 1),
     }
+
+
+def fit_shortfall(fit: dict, classes: list[str]) -> str | None:
+    """Why a :func:`fit_headings` result is too thin to write, or None: at least one
+    class must have had :data:`MIN_PAIRS` pairs of each kind to be fitted."""
+    rows = fit.get("classes", {})
+    if any("separation" in r for r in rows.values()):
+        return None
+    seen = ", ".join(f"{c} {r['pairs'][0]}/{r['pairs'][1]}" for c, r in rows.items()) or "none"
+    pairs = fit.get("data", {}).get("pairs", "?")
+    return (
+        f"no class had {MIN_PAIRS} same and {MIN_PAIRS} turned pairs to fit the heading "
+        f"({pairs} pairs used; same/turned per class: {seen})"
+    )

@@ -122,7 +122,10 @@ def register_perception(vsub) -> None:
     for name, (short, long, handler) in fits.items():
         f = vsub.add_parser(name, help=short, description=long)
         f.add_argument("--data", required=True, metavar="DIR")
-        f.add_argument("--weights", metavar="FILE", help="weights (default: the shipped ones)")
+        # required: a default would write the fit into the installed package's own sidecar
+        f.add_argument(
+            "--weights", required=True, metavar="FILE", help="weights whose sidecar gets the fit"
+        )
         f.add_argument("--limit", type=int)
         f.add_argument("--threads", type=int, default=2)
         f.set_defaults(handler=handler)
@@ -389,10 +392,11 @@ def detect_cmd(args) -> int:
     return 0
 
 
-def _fit_into_sidecar(args, key: str, fit_fn) -> tuple[int, dict | None, Path | None]:
+def _fit_into_sidecar(args, key: str, fit_fn, shortfall_fn) -> tuple[int, dict | None, Path | None]:
     """Run ``fit_fn(perceiver, dataset, limit)`` on ``--data`` (never data of a seed behind
-    the networks) and write its result into the weights' sidecar under ``key``. Returns
-    the exit code, the fit and the sidecar written (None, None on a refusal)."""
+    the networks) and write its result into the weights' sidecar under ``key``, unless
+    ``shortfall_fn(fit, classes)`` says it is too thin (the recorded fit then stays).
+    Returns the exit code, the fit and the sidecar written (None, None on a refusal)."""
     from vision.data import Dataset
     from vision.pipeline import Perceiver
     from vision.weights import write_sidecar
@@ -400,6 +404,8 @@ def _fit_into_sidecar(args, key: str, fit_fn) -> tuple[int, dict | None, Path | 
     try:
         if args.limit is not None and args.limit < 1:
             return fail(f"--limit: must be at least 1 pair, got {args.limit}"), None, None
+        if args.threads < 1:
+            return fail(f"--threads: must be at least 1, got {args.threads}"), None, None
         per = Perceiver.load(args.weights, threads=args.threads)
         ds = Dataset(args.data)
         if ds.info.seed in training_seeds(per.p.sidecar):
@@ -411,6 +417,10 @@ def _fit_into_sidecar(args, key: str, fit_fn) -> tuple[int, dict | None, Path | 
         fit = fit_fn(per, ds, args.limit)
     except _errors() as exc:
         return fail(str(exc)), None, None
+    short = shortfall_fn(fit, per.p.classes)
+    if short:
+        kept = "the recorded fit is kept" if key in per.p.sidecar else "nothing written"
+        return fail(f"{args.data}: {short}; {kept} (fit on more pairs)"), None, None
     side = dict(per.p.sidecar)
     side[key] = fit
     write_sidecar(per.p.path, side)
@@ -418,9 +428,9 @@ def _fit_into_sidecar(args, key: str, fit_fn) -> tuple[int, dict | None, Path | 
 
 
 def fit_positions_cmd(args) -> int:
-    from vision.fusion import fit_fusion
+    from vision.fusion import fit_fusion, fit_shortfall
 
-    rc, fit, written = _fit_into_sidecar(args, "position_fusion", fit_fusion)
+    rc, fit, written = _fit_into_sidecar(args, "position_fusion", fit_fusion, fit_shortfall)
     if fit is None:
         return rc
     for cls, w in fit["weights"].items():
@@ -434,9 +444,9 @@ def fit_positions_cmd(args) -> int:
 
 
 def fit_headings_cmd(args) -> int:
-    from vision.heading_fit import fit_headings
+    from vision.heading_fit import fit_headings, fit_shortfall
 
-    rc, fit, written = _fit_into_sidecar(args, "headings", fit_headings)
+    rc, fit, written = _fit_into_sidecar(args, "headings", fit_headings, fit_shortfall)
     if fit is None:
         return rc
     for cls, row in fit["classes"].items():

@@ -217,9 +217,11 @@ def test_fit_headings_through_the_command_line(rendered, tmp_path, capsys, monke
     )
 
 
-def test_fit_positions_through_the_command_line(rendered, tmp_path, capsys) -> None:
+def test_fit_positions_through_the_command_line(rendered, tmp_path, capsys, monkeypatch) -> None:
     from dbrp_console.cli import main
+    from vision import fusion
 
+    monkeypatch.setattr(fusion, "MIN_READINGS", 0)  # two pairs: not every class has ten
     path = tmp_path / "perception.pt"
     shutil.copy(DEFAULT_WEIGHTS, path)
     shutil.copy(sidecar_path(DEFAULT_WEIGHTS), sidecar_path(path))
