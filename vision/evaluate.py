@@ -339,12 +339,15 @@ def summarise(c: Counts, n: int, classes: list[str]) -> dict:
     prec = c.tp / max(1, c.tp + c.fp)
     rec = c.tp / max(1, c.tp + c.fn)
     f1 = 2 * prec * rec / max(1e-12, prec + rec)
-    err_cm = np.array(c.errors_m) * 100 if c.errors_m else np.array([np.nan])
+    err_cm = np.array(c.errors_m) * 100
     out = {
         "object_f1": round(f1, 5),
         "class_accuracy": round(c.class_right / max(1, c.paired), 5),
-        "position_error_cm_median": round(float(np.median(err_cm)), 4),
-        "position_error_cm_p95": round(float(np.percentile(err_cm, 95)), 4),
+        # null, not NaN, when no object was paired: NaN is not valid JSON
+        "position_error_cm_median": round(float(np.median(err_cm)), 4) if len(err_cm) else None,
+        "position_error_cm_p95": round(float(np.percentile(err_cm, 95)), 4)
+        if len(err_cm)
+        else None,
         "relation_accuracy": round(c.rel_right / max(1, c.rel_pairs), 5),
         "matching_accuracy": round(c.matched_right / max(1, c.instances), 5),
         "scene_accuracy": round(c.scenes_right / max(1, n), 5),

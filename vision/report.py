@@ -62,8 +62,8 @@ def confusion_figure(result: dict, path: Path) -> Path:
     return path
 
 
-def _meets(key: str, value: float) -> str:
-    if key not in TARGETS:
+def _meets(key: str, value: float | None) -> str:
+    if key not in TARGETS or value is None:
         return ""
     op, ref = TARGETS[key]
     ok = value >= ref if op == ">=" else value <= ref

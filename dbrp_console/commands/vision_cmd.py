@@ -23,6 +23,27 @@ def _fail(msg: str) -> int:
     return EXIT_BAD_INPUT
 
 
+def output_problem(path: str | Path, option: str, folder: bool = False) -> str | None:
+    """Why ``path`` (given as ``option``) cannot be written, or None: checked before any
+    work starts, so a long run never ends in a traceback with nothing saved. A missing
+    parent is fine (it is made) as long as the nearest existing one is a writable folder;
+    ``folder``: the output is a folder (else a file)."""
+    path = Path(path)
+    if path.exists():
+        if folder and not path.is_dir():
+            return f"{option} {path}: exists and is not a folder"
+        if not folder and path.is_dir():
+            return f"{option} {path}: is a folder, expected a file name"
+    above = path.parent if not path.exists() or not folder else path
+    while not above.exists() and above != above.parent:
+        above = above.parent
+    if not above.is_dir():
+        return f"{option} {path}: {above} is a file, not a folder"
+    if not os.access(above, os.W_OK | os.X_OK):
+        return f"{option} {path}: cannot write in {above}"
+    return None
+
+
 def parse_objects(text: str) -> tuple[int, int]:
     """``"LO-HI"`` or ``"N"`` to (LO, HI); raises ValueError with the reason."""
     m = re.fullmatch(r"\s*(\d+)\s*(?:-\s*(\d+)\s*)?", text)

@@ -14,6 +14,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from dbrp_console.commands.common import fail
+from dbrp_console.commands.vision_cmd import output_problem
 from planning.camera import CameraFileError, load_camera
 from planning.catalogue import CatalogueError, load_catalogue
 
@@ -242,8 +243,10 @@ def eval_cmd(args) -> int:
     from vision.evaluate import evaluate, json_figures
     from vision.pipeline import Perceiver, Settings
     from vision.report import write_report
-    from vision.weights import write_sidecar
 
+    problem = _eval_option_problem(args) or output_problem(args.out, "--out", folder=True)
+    if problem:
+        return fail(problem)
     try:
         cat = load_catalogue(args.catalogue)
         settings = Settings(flip=not args.no_flip)
@@ -257,19 +260,18 @@ def eval_cmd(args) -> int:
     log = None if args.json else (lambda s: print(s, flush=True))
     try:
         result = evaluate(per, ds, args.limit, log)
-    except _errors() as exc:
+    except ValueError as exc:  # the module errors, and a pair image that cannot be read
         return fail(str(exc))
     data_info = {"root": str(ds.root), "seed": ds.info.seed, "jitter": ds.info.jitter}
     commands = _commands(per.p.sidecar, ds.info, " ".join(sys.argv[1:]))
-    report = write_report(result, args.out, args.title, data_info, per.p.sidecar, commands=commands)
-    if args.record and per.p.path is not None:
-        side = dict(per.p.sidecar)
-        metrics = dict(side.get("metrics") or {})
-        metrics[f"{Path(args.data).name} (seed {ds.info.seed}, jitter {ds.info.jitter})"] = (
-            json_figures(result)
+    try:
+        report = write_report(
+            result, args.out, args.title, data_info, per.p.sidecar, commands=commands
         )
-        side["metrics"] = metrics
-        write_sidecar(per.p.path, side)
+        if args.record and per.p.path is not None:
+            _record(per.p, ds, args.data, result)
+    except OSError as exc:
+        return fail(f"{exc.filename or args.out}: cannot write ({exc.strerror or exc})")
     if args.json:
         print(json.dumps(json_figures(result)))
     else:
@@ -277,6 +279,33 @@ def eval_cmd(args) -> int:
             print(f"{k:26s} {v}")
         print(f"report: {report}")
     return 0
+
+
+def _eval_option_problem(args) -> str | None:
+    """What is wrong with eval's numeric options, or None."""
+    if args.limit is not None and args.limit < 1:
+        return f"--limit: must be at least 1 pair, got {args.limit}"
+    if args.threads < 1:
+        return f"--threads: must be at least 1, got {args.threads}"
+    if args.keep is not None and not 0.0 < args.keep <= 1.0:
+        return f"--keep: must be a score in (0, 1], got {args.keep}"
+    return None
+
+
+def _record(p, ds, data_arg: str, result: dict) -> None:
+    """Write the figures into the weights' sidecar ``metrics``, under the data's name; a
+    run on the first N pairs only gets its own entry, never replacing the whole run's."""
+    from vision.evaluate import json_figures
+    from vision.weights import write_sidecar
+
+    side = dict(p.sidecar)
+    metrics = dict(side.get("metrics") or {})
+    key = f"{Path(data_arg).name} (seed {ds.info.seed}, jitter {ds.info.jitter})"
+    if result["pairs"] < len(ds):
+        key += f", first {result['pairs']} pairs"
+    metrics[key] = json_figures(result)
+    side["metrics"] = metrics
+    write_sidecar(p.path, side)
 
 
 def _generate_line(seed, count, jitter, root) -> str:
@@ -423,7 +452,10 @@ def _fit_into_sidecar(args, key: str, fit_fn, shortfall_fn) -> tuple[int, dict |
         return fail(f"{args.data}: {short}; {kept} (fit on more pairs)"), None, None
     side = dict(per.p.sidecar)
     side[key] = fit
-    write_sidecar(per.p.path, side)
+    try:
+        write_sidecar(per.p.path, side)
+    except OSError as exc:
+        return fail(f"{per.p.path}: cannot write the sidecar ({exc.strerror or exc})"), None, None
     return 0, fit, per.p.path.with_suffix(".json")
 
 

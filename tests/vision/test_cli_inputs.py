@@ -3,6 +3,8 @@ with exit code 2, no traceback, and nothing already recorded is lost."""
 
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from dbrp_console.cli import main
@@ -52,3 +54,63 @@ def test_a_thin_fit_keeps_the_recorded_one(data, weights, action, why, capsys) -
     assert sidecar_path(weights).read_text() == before
     assert main(args + ["--threads", "0"]) == 2
     assert "--threads" in _err(capsys)
+
+
+def _no_nan(text: str) -> object:
+    """Parse JSON, refusing NaN and Infinity (not JSON, though Python writes them)."""
+
+    def refuse(name: str) -> None:
+        raise AssertionError(f"{name} in JSON")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def _eval(data, weights, out, *more: str) -> list[str]:
+    args = ["vision", "eval", "--data", str(data), "--weights", str(weights)]
+    return args + ["--out", str(out), "--threads", "1", "--json", *more]
+
+
+@pytest.mark.parametrize(
+    ("more", "option"),
+    [
+        (["--limit", "0"], "--limit"),
+        (["--limit", "-1"], "--limit"),
+        (["--keep", "0"], "--keep"),
+        (["--keep", "1.5"], "--keep"),
+        (["--threads", "-4"], "--threads"),
+    ],
+)
+def test_eval_option_ranges(data, weights, tmp_path, more, option, capsys) -> None:
+    before = sidecar_path(weights).read_text()
+    assert main(_eval(data, weights, tmp_path / "r", "--record", *more)) == 2
+    assert option in _err(capsys)
+    assert sidecar_path(weights).read_text() == before and not (tmp_path / "r").exists()
+
+
+def test_eval_out_that_cannot_be_written(data, weights, tmp_path, capsys) -> None:
+    (tmp_path / "file").write_text("x")
+    assert main(_eval(data, weights, tmp_path / "file")) == 2
+    assert "--out" in _err(capsys)
+    assert main(_eval(data, weights, tmp_path / "file" / "r")) == 2
+    assert "is a file, not a folder" in _err(capsys)
+
+
+def test_eval_names_an_unreadable_pair_image(data, weights, tmp_path, capsys) -> None:
+    import shutil
+
+    bad = tmp_path / "d"
+    shutil.copytree(data, bad)
+    (bad / "pairs" / "000001" / "target.png").write_bytes(b"not a png")
+    assert main(_eval(bad, weights, tmp_path / "r")) == 2
+    assert "000001/target.png: not a readable image" in _err(capsys)
+
+
+def test_eval_records_null_not_nan_and_keeps_the_whole_run(data, weights, tmp_path, capsys):
+    # untrained networks detect nothing: no position error to take a median of
+    assert main(_eval(data, weights, tmp_path / "r", "--record")) == 0
+    full = _no_nan(capsys.readouterr().out.strip().splitlines()[-1])
+    assert full["position_error_cm_median"] is None
+    assert main(_eval(data, weights, tmp_path / "r", "--record", "--limit", "1")) == 0
+    _no_nan((tmp_path / "r" / "result.json").read_text())
+    metrics = _no_nan(sidecar_path(weights).read_text())["metrics"]
+    assert sorted(m["pairs"] for m in metrics.values()) == [1, 2]  # the full run is kept
