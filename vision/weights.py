@@ -135,8 +135,12 @@ def save_weights(p: Perception, path: str | Path, extra: dict | None = None) -> 
 def write_sidecar(path: str | Path, side: dict) -> None:
     sp = sidecar_path(path)
     tmp = sp.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(side, indent=1) + "\n")
-    os.replace(tmp, sp)
+    try:
+        tmp.write_text(json.dumps(side, indent=1) + "\n")
+        os.replace(tmp, sp)
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def read_sidecar(path: str | Path) -> dict:

@@ -47,7 +47,8 @@ def register_perception(vsub) -> None:
         "--crop",
         type=int,
         default=192,
-        help="detector trains on random windows of this many input px (0: whole)",
+        help="detector trains on random windows of this many input px, a multiple of 16 "
+        "(0, or the input size or more: whole images)",
     )
     t.add_argument("--init", metavar="WEIGHTS", help="fine-tune these weights")
     t.add_argument("--limit", type=int, help="use only the first N pairs / images")
@@ -173,18 +174,60 @@ def _samples(path: Path, names: list[str], limit: int | None):
     return samples, {"path": str(path), "format": "yolo", "seed": None, "images": len(samples)}
 
 
+def _train_option_problem(args) -> str | None:
+    """What is wrong with train's numeric options and its output, or None: checked
+    before any image is read, so a long run never ends in a refusal."""
+    import math
+
+    from vision.weights import MAX_INPUT_SIZE, MIN_INPUT_SIZE
+
+    out = Path(args.output)
+    if out.suffix != ".pt":
+        return f"-o/--output {out}: must end in .pt (the sidecar {out.stem}.json goes beside it)"
+    for name, value, low in (
+        ("--steps", args.steps, 1),
+        ("--relation-steps", args.relation_steps, 0),
+        ("--batch", args.batch, 1),
+        ("--threads", args.threads, 1),
+        ("--limit", args.limit, 1),
+    ):
+        if value is not None and value < low:
+            return f"{name}: must be at least {low}, got {value}"
+    size = args.input_size
+    if size is not None and not MIN_INPUT_SIZE <= size <= MAX_INPUT_SIZE:
+        return f"--input-size: must be {MIN_INPUT_SIZE}..{MAX_INPUT_SIZE} px, got {size}"
+    if args.lr is not None and not (math.isfinite(args.lr) and args.lr > 0):
+        return f"--lr: must be a positive number, got {args.lr}"
+    return (
+        _crop_problem(args.crop)
+        or output_problem(out, "-o/--output")
+        or output_problem(out.with_suffix(".json"), "-o/--output (its sidecar)")
+    )
+
+
+def _crop_problem(crop: int) -> str | None:
+    """``--crop`` is 0 (whole images) or a window the detector's grid divides; one as
+    large as the input trains on whole images too."""
+    from vision.preprocess import PAD_MULTIPLE
+    from vision.weights import MAX_INPUT_SIZE, MIN_INPUT_SIZE
+
+    if crop == 0 or (MIN_INPUT_SIZE <= crop <= MAX_INPUT_SIZE and crop % PAD_MULTIPLE == 0):
+        return None
+    return (
+        f"--crop: must be 0 (whole images) or a multiple of {PAD_MULTIPLE} from "
+        f"{MIN_INPUT_SIZE} to {MAX_INPUT_SIZE} px, got {crop}"
+    )
+
+
 def train_cmd(args) -> int:
     from vision.train import TrainConfig, train
-    from vision.weights import MIN_INPUT_SIZE, load_weights, new_perception, save_weights
+    from vision.weights import load_weights, new_perception, save_weights
 
+    problem = _train_option_problem(args)
+    if problem:
+        return fail(problem)
     try:
         cat = load_catalogue(args.catalogue)
-        if args.steps < 1:
-            return fail("--steps: must be at least 1")
-        if args.input_size is not None and args.input_size < MIN_INPUT_SIZE:
-            return fail(
-                f"--input-size: {args.input_size} px is too small (at least {MIN_INPUT_SIZE})"
-            )
         if args.init:
             p = load_weights(args.init, cat)
             if args.input_size is not None:
@@ -224,7 +267,10 @@ def train_cmd(args) -> int:
     }
     # the init's fits were measured on its networks' readings: they do not carry over
     dropped = [k for k in ("position_fusion", "headings") if p.sidecar.pop(k, None) is not None]
-    out = save_weights(p, args.output, extra)
+    try:
+        out = save_weights(p, args.output, extra)
+    except OSError as exc:
+        return fail(f"{exc.filename or args.output}: cannot write ({exc.strerror or exc})")
     if dropped:
         print(
             f"not carried over from --init (fitted on its networks): {', '.join(dropped)}; "

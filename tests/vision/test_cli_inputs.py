@@ -114,3 +114,46 @@ def test_eval_records_null_not_nan_and_keeps_the_whole_run(data, weights, tmp_pa
     _no_nan((tmp_path / "r" / "result.json").read_text())
     metrics = _no_nan(sidecar_path(weights).read_text())["metrics"]
     assert sorted(m["pairs"] for m in metrics.values()) == [1, 2]  # the full run is kept
+
+
+def _train(data, out, *more: str) -> list[str]:
+    args = ["vision", "train", "--data", str(data), "--steps", "1", "--relation-steps", "1"]
+    return args + ["--batch", "1", "--input-size", "64", "--threads", "1", "-o", str(out), *more]
+
+
+@pytest.mark.parametrize(
+    ("more", "option"),
+    [
+        (["--threads", "0"], "--threads"),
+        (["--batch", "0"], "--batch"),
+        (["--limit", "0"], "--limit"),
+        (["--relation-steps", "-1"], "--relation-steps"),
+        (["--crop", "-3"], "--crop"),
+        (["--crop", "100000"], "--crop"),
+        (["--crop", "33"], "--crop"),
+        (["--input-size", "100000"], "--input-size"),
+        (["--lr", "nan"], "--lr"),
+    ],
+)
+def test_train_option_ranges(data, tmp_path, more, option, capsys) -> None:
+    assert main(_train(data, tmp_path / "w.pt", *more)) == 2
+    assert option in _err(capsys)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_train_output_is_checked_before_training(data, tmp_path, capsys) -> None:
+    (tmp_path / "file").write_text("x")
+    (tmp_path / "dir.pt").mkdir()
+    for out, why in [
+        (tmp_path / "a.json", "must end in .pt"),
+        (tmp_path / "dir.pt", "is a folder"),
+        (tmp_path / "file" / "w.pt", "is a file, not a folder"),
+    ]:
+        assert main(_train(data, out)) == 2
+        err = _err(capsys)
+        assert why in err and "-o/--output" in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dir.pt", "file"]
+    # a missing folder is made
+    assert main(_train(data, tmp_path / "new" / "w.pt")) == 0
+    assert (tmp_path / "new" / "w.json").exists()
+    assert not list((tmp_path / "new").glob("*.tmp"))
