@@ -412,41 +412,117 @@ def _commands(side: dict, info, eval_args: str) -> list[str]:
     return out
 
 
-def detect_cmd(args) -> int:
+def parse_table_size(text: str) -> tuple[float, float]:
+    """``"XxY"`` in metres to ``(X, Y)``, both finite and positive; raises ValueError
+    naming ``--table-size``."""
+    import math
+
+    parts = text.lower().split("x")
+    try:
+        sx, sy = (float(v) for v in parts)
+    except ValueError:
+        raise ValueError(
+            f"--table-size: expected XxY in metres (e.g. 1.0x0.8), got {text!r}"
+        ) from None
+    if not all(math.isfinite(v) and v > 0 for v in (sx, sy)):
+        raise ValueError(f"--table-size: both sides must be positive metres, got {text!r}")
+    return sx, sy
+
+
+def _detect_option_problem(args) -> str | None:
+    """What is wrong with detect's sources and outputs, or None (checked before the
+    networks run)."""
+    import cv2
+
+    loose = [o for o, v in _LOOSE_IMAGE_OPTIONS.items() if getattr(args, v)]
+    if args.pair and loose:
+        return f"--pair: give either --pair or {', '.join(loose)}, not both"
+    if not args.pair and not (args.initial and args.target and args.camera):
+        return "detect: give --pair DIR, or --initial, --target and --camera"
+    if args.output:
+        problem = output_problem(args.output, "-o/--output")
+        if problem:
+            return problem
+        if not cv2.haveImageWriter(str(args.output)):
+            return f"-o/--output {args.output}: not an image type OpenCV writes (use .png)"
+    return output_problem(args.scene, "--scene") if args.scene else None
+
+
+_LOOSE_IMAGE_OPTIONS = {
+    "--initial": "initial",
+    "--target": "target",
+    "--camera": "camera",
+    "--camera-target": "camera_target",
+}
+
+
+def check_image_size(image, camera, image_name: str, camera_file: str) -> None:
+    """A camera file made for another image size would put every object in the wrong
+    place; the message is ``dbrp run``'s (``dbrp_console.capture``)."""
+    h, w = image.shape[:2]
+    if (w, h) != tuple(camera.size):
+        raise ValueError(
+            f"camera file {camera_file}: made for {camera.size[0]}x{camera.size[1]} images, "
+            f"but {image_name} is {w}x{h}"
+        )
+
+
+def _detect_inputs(args):
+    """(image paths, their camera files) of ``--pair`` or the loose images."""
+    if args.pair:
+        pair = Path(args.pair)
+        paths = [pair / "initial.png", pair / "target.png"]
+        return paths, [pair / "initial.camera.json", pair / "target.camera.json"]
+    paths = [Path(args.initial), Path(args.target)]
+    return paths, [Path(args.camera), Path(args.camera_target or args.camera)]
+
+
+def _write_detect_outputs(args, images, ps, size, cat) -> str | None:
+    """Draw and write ``-o`` and ``--scene``; the failure's message, or None."""
     import cv2
 
     from planning.scene_io import scene_to_dict, write_json_atomic
     from vision.draw import draw_pair
+
+    option = "-o/--output"
+    try:
+        if args.output:
+            Path(args.output).parent.mkdir(parents=True, exist_ok=True)
+            if not cv2.imwrite(str(args.output), draw_pair(images[0], images[1], ps)):
+                return f"{option} {args.output}: OpenCV could not write the image"
+        option = "--scene"
+        if args.scene:
+            write_json_atomic(Path(args.scene), scene_to_dict(ps.to_scene(size, catalogue=cat)))
+    except (OSError, cv2.error) as exc:
+        path = args.output if option == "-o/--output" else args.scene
+        return f"{option} {path}: cannot write ({getattr(exc, 'strerror', None) or exc})"
+    return None
+
+
+def detect_cmd(args) -> int:
     from vision.pipeline import Perceiver
     from vision.preprocess import read_image
 
+    problem = _detect_option_problem(args)
+    if problem:
+        return fail(problem)
     try:
+        size = parse_table_size(args.table_size)
         cat = load_catalogue(args.catalogue)
-        if args.pair:
-            pair = Path(args.pair)
-            paths = [pair / "initial.png", pair / "target.png"]
-            cams = [
-                load_camera(pair / "initial.camera.json"),
-                load_camera(pair / "target.camera.json"),
-            ]
-        else:
-            if not (args.initial and args.target and args.camera):
-                return fail("detect: give --pair DIR, or --initial, --target and --camera")
-            paths = [Path(args.initial), Path(args.target)]
-            cams = [load_camera(args.camera), load_camera(args.camera_target or args.camera)]
+        paths, cam_files = _detect_inputs(args)
+        cams = [load_camera(f) for f in cam_files]
         images = [read_image(p) for p in paths]
-        sx, sy = (float(v) for v in args.table_size.lower().split("x"))
+        for img, cam, path, cam_file in zip(images, cams, paths, cam_files):
+            check_image_size(img, cam, str(path), str(cam_file))
         per = Perceiver.load(args.weights, cat)
     except ValueError as exc:
         return fail(str(exc))
     t0 = time.perf_counter()
     ps = per.perceive(images[0], images[1], cams[0], cams[1])
     wall = time.perf_counter() - t0
-    if args.output:
-        Path(args.output).parent.mkdir(parents=True, exist_ok=True)
-        cv2.imwrite(str(args.output), draw_pair(images[0], images[1], ps))
-    if args.scene:
-        write_json_atomic(Path(args.scene), scene_to_dict(ps.to_scene((sx, sy), catalogue=cat)))
+    problem = _write_detect_outputs(args, images, ps, size, cat)
+    if problem:
+        return fail(problem)
     if args.json:
         print(json.dumps(ps.to_dict()))
         return 0

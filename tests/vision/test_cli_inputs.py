@@ -157,3 +157,48 @@ def test_train_output_is_checked_before_training(data, tmp_path, capsys) -> None
     assert main(_train(data, tmp_path / "new" / "w.pt")) == 0
     assert (tmp_path / "new" / "w.json").exists()
     assert not list((tmp_path / "new").glob("*.tmp"))
+
+
+def _detect(data, weights, *more: str) -> list[str]:
+    pair = data / "pairs" / "000000"
+    return ["vision", "detect", "--pair", str(pair), "--weights", str(weights), *more]
+
+
+@pytest.mark.parametrize(
+    ("more", "why"),
+    [
+        (["-o", "{tmp}"], "-o/--output"),
+        (["-o", "{tmp}/x.txt"], "not an image type"),
+        (["-o", "{tmp}/file/x.png"], "is a file, not a folder"),
+        (["--scene", "{tmp}/file/s.json"], "--scene"),
+        (["--scene", "{tmp}"], "--scene"),
+        (["--table-size", "0x0"], "--table-size"),
+        (["--table-size", "abc"], "--table-size"),
+        (["--initial", "{tmp}/a.png"], "--initial"),
+    ],
+)
+def test_detect_options_are_checked(data, weights, tmp_path, more, why, capsys) -> None:
+    (tmp_path / "file").write_text("x")
+    more = [m.replace("{tmp}", str(tmp_path)) for m in more]
+    assert main(_detect(data, weights, *more)) == 2
+    assert why in _err(capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file", "w.json", "w.pt"]
+
+
+def test_detect_refuses_a_camera_made_for_another_image_size(data, weights, tmp_path, capsys):
+    from planning.camera import load_camera, save_camera
+
+    pair = data / "pairs" / "000000"
+    cam = load_camera(pair / "initial.camera.json")
+    small = type(cam)(cam.K, cam.R, cam.t, (80, 80), cam.dist, cam.source, cam.error_px)
+    save_camera(small, tmp_path / "cam.json")
+    args = ["vision", "detect", "--initial", str(pair / "initial.png")]
+    args += ["--target", str(pair / "target.png"), "--camera", str(tmp_path / "cam.json")]
+    assert main([*args, "--weights", str(weights)]) == 2
+    assert "cam.json: made for 80x80 images, but" in _err(capsys)
+
+
+def test_detect_writes_what_it_is_asked(data, weights, tmp_path, capsys) -> None:
+    more = ["-o", str(tmp_path / "d" / "x.png"), "--scene", str(tmp_path / "s.json")]
+    assert main(_detect(data, weights, *more)) == 0
+    assert (tmp_path / "d" / "x.png").stat().st_size > 0 and (tmp_path / "s.json").exists()
