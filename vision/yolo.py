@@ -45,6 +45,8 @@ def export_yolo(ds: Dataset, out: str | Path, limit: int | None = None) -> int:
             lab = rec.view(view)
             w, h = lab.camera.size
             name = f"{rec.name}_{view}"
+            if not lab.image.is_file():
+                raise DatasetError(f"{lab.image}: missing image (named by {rec.folder})")
             shutil.copyfile(lab.image, out / "images" / f"{name}{lab.image.suffix}")
             kept = [o for o in lab.objects if o.box_visible is not None]
             line_of = {o.instance: i for i, o in enumerate(kept)}

@@ -619,13 +619,29 @@ def fit_headings_cmd(args) -> int:
     return 0
 
 
+def _export_problem(args) -> str | None:
+    """What is wrong with export's ``--limit`` and ``-o``, or None: the output must not be
+    the data folder or inside it (its files would mix into the data)."""
+    if args.limit is not None and args.limit < 1:
+        return f"--limit: must be at least 1 pair, got {args.limit}"
+    out, data = Path(args.output).resolve(), Path(args.data).resolve()
+    if out == data or data in out.parents:
+        return f"-o/--output {args.output}: is inside --data {args.data}; write elsewhere"
+    return output_problem(args.output, "-o/--output", folder=True)
+
+
 def export_cmd(args) -> int:
     from vision.data import Dataset
     from vision.yolo import export_yolo
 
+    problem = _export_problem(args)
+    if problem:
+        return fail(problem)
     try:
         n = export_yolo(Dataset(args.data), args.output, args.limit)
     except _errors() as exc:
         return fail(str(exc))
+    except OSError as exc:
+        return fail(f"{exc.filename or args.output}: cannot write ({exc.strerror or exc})")
     print(f"wrote {n} images with YOLO labels to {args.output}")
     return 0

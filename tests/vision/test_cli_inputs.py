@@ -202,3 +202,27 @@ def test_detect_writes_what_it_is_asked(data, weights, tmp_path, capsys) -> None
     more = ["-o", str(tmp_path / "d" / "x.png"), "--scene", str(tmp_path / "s.json")]
     assert main(_detect(data, weights, *more)) == 0
     assert (tmp_path / "d" / "x.png").stat().st_size > 0 and (tmp_path / "s.json").exists()
+
+
+def test_export_yolo_inputs(data, tmp_path, capsys) -> None:
+    import shutil
+
+    (tmp_path / "file").write_text("x")
+    export = ["vision", "export-yolo", "--data"]
+    for args, why in [
+        ([str(data), "-o", str(tmp_path / "file")], "not a folder"),
+        ([str(data), "-o", str(tmp_path / "file" / "y")], "is a file, not a folder"),
+        ([str(data), "-o", str(data)], "inside --data"),
+        ([str(data), "-o", str(data / "pairs" / "y")], "inside --data"),
+        ([str(data), "-o", str(tmp_path / "y"), "--limit", "0"], "--limit"),
+        ([str(data), "-o", str(tmp_path / "y"), "--limit", "-1"], "--limit"),
+    ]:
+        assert main(export + args) == 2
+        assert why in _err(capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+    assert sorted(p.name for p in data.iterdir()) == ["dataset.json", "pairs"]
+    bad = tmp_path / "d"
+    shutil.copytree(data, bad)
+    (bad / "pairs" / "000000" / "target.png").unlink()
+    assert main(export + [str(bad), "-o", str(tmp_path / "y")]) == 2
+    assert "000000/target.png: missing image" in _err(capsys)
