@@ -14,6 +14,12 @@ point at the image centre, square pixels, no lens distortion), or by
 A camera looking straight down at points that all lie on one plane cannot tell its
 focal length from its height; in that case the result says so (``warning``), and
 heights above the table will be off: give ``K`` or points at known heights.
+
+Points that cannot fix a camera (not finite, fewer than four distinct, all on one
+line) and a result that does not explain its own points (RMS reprojection error over
+:data:`MAX_ERROR_PX`, or a fitted focal length no lens has) are refused with a
+:class:`CalibrationError` rather than passed on with a warning: a camera file from
+mis-paired points would misplace every object it is used for.
 """
 
 from __future__ import annotations
@@ -30,6 +36,11 @@ from planning.camera import CameraFileError, PinholeCamera, load_camera
 
 POINTS_FORMAT = "dbrp-calibration-points/1"
 FLAT_TILT_DEG = 12.0  # below this tilt a single plane view does not fix the focal length
+# px RMS: hand-marked points land within a pixel or two; beyond this the points are
+# mis-paired or mistyped, and the camera they give would misplace every object
+MAX_ERROR_PX = 5.0
+# a focal length outside (0.2, 20) x the image's long side is no lens a table camera has
+FOCAL_RANGE = (0.2, 20.0)
 
 
 class CalibrationError(ValueError):
@@ -80,7 +91,9 @@ def from_points(
         raise CalibrationError(f"{len(px)} pixels but {len(obj)} table points")
     if len(px) < 4:
         raise CalibrationError(f"need at least 4 points, got {len(px)}")
+    check_spread(px, obj)
     w, h = image_size
+    focal_fitted = K is None
     flat = bool(np.ptp(obj[:, 2]) < 1e-9)
     warning = None
     d = np.zeros(5) if dist is None else np.asarray(dist, np.float64)
@@ -135,7 +148,43 @@ def from_points(
     cam = PinholeCamera(cam.K, cam.R, cam.t, cam.size, cam.dist, source, err)
     if cam.centre[2] <= 0:
         raise CalibrationError("the points put the camera below the table: check their order")
+    check_fit(cam, err, len(px), focal_fitted)
     return Calibration(cam, err, len(px), warning)
+
+
+def check_fit(cam: PinholeCamera, err: float, n: int, focal_fitted: bool) -> None:
+    """Refuse a camera that does not explain its own points (RMS error over
+    :data:`MAX_ERROR_PX`) or whose fitted focal length no lens has: mis-paired points
+    still "solve", and a refusal writes nothing, where a warning would leave a camera
+    file that misplaces every object."""
+    if err > MAX_ERROR_PX:
+        raise CalibrationError(
+            f"reprojection error {err:.1f} px over {n} points (at most {MAX_ERROR_PX:g}): "
+            "the pixels and table positions do not fit one camera; check that each pixel "
+            "is paired with its own table point"
+        )
+    f, side = float(cam.K[0, 0]), max(cam.size)
+    lo, hi = FOCAL_RANGE
+    if focal_fitted and not lo * side < f < hi * side:
+        raise CalibrationError(
+            f"the fitted focal length f = {f:.1f} px is implausible for a {cam.size[0]}x"
+            f"{cam.size[1]} image (expected {lo * side:.0f}..{hi * side:.0f}); check the "
+            "points, or give K (--intrinsics)"
+        )
+
+
+def check_spread(px: np.ndarray, table: np.ndarray) -> None:
+    """Finite points, at least 4 distinct pixels and table points, neither all on one
+    line: otherwise the solve returns a camera (even "error 0.000 px") that means nothing."""
+    if not (np.all(np.isfinite(px)) and np.all(np.isfinite(table))):
+        raise CalibrationError("every pixel and table coordinate must be a finite number")
+    for name, pts, tol in (("pixels", px, 0.5), ("table points", table, 1e-4)):
+        distinct = len(np.unique(np.round(pts / tol), axis=0))
+        if distinct < 4:
+            raise CalibrationError(f"only {distinct} distinct {name}; need at least 4")
+        spread = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)
+        if spread[1] < 1e-3 * spread[0]:
+            raise CalibrationError(f"the {name} all lie on one line; mark points spread out")
 
 
 def _initial_focal(obj: np.ndarray, px: np.ndarray, K0: np.ndarray) -> np.ndarray:
@@ -211,14 +260,28 @@ def read_points(
             raise CalibrationError(
                 f"{path}: points[{k}]: expected {{'pixel': [u, v], 'table': [x, y(, z)]}}"
             ) from None
+        if not all(math.isfinite(v) for v in u + xyz):
+            raise CalibrationError(f"{path}: points[{k}]: coordinates must be finite numbers")
         px.append(u)
         tb.append(xyz + [0.0] * (3 - len(xyz)))
-    K = None
-    if "K" in data:
-        K = np.asarray(data["K"], float)
-        if K.shape != (3, 3):
-            raise CalibrationError(f"{path}: field 'K' must be a 3x3 matrix")
+    K = _read_k(data["K"], path) if "K" in data else None
     return np.array(px), np.array(tb), (w, h), K
+
+
+def _read_k(value: object, path: Path) -> np.ndarray:
+    """A points file's ``K``: a 3x3 matrix of finite numbers with positive focal lengths."""
+    bad = CalibrationError(
+        f"{path}: field 'K' must be a 3x3 matrix of numbers [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]"
+    )
+    try:
+        K = np.asarray(value, float)
+    except (TypeError, ValueError):
+        raise bad from None
+    if K.shape != (3, 3) or not np.all(np.isfinite(K)):
+        raise bad
+    if K[0, 0] <= 0 or K[1, 1] <= 0:
+        raise CalibrationError(f"{path}: field 'K': focal lengths fx, fy must be positive")
+    return K
 
 
 # ----------------------------------------------------------------------------- board

@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from dbrp_console.commands.common import fail
+from dbrp_console.commands.vision_cmd import output_problem
 
 
 def register(sub) -> None:
@@ -39,12 +40,14 @@ def run(args) -> int:
         BoardSpec,
         CalibrationError,
         from_board,
-        from_points,
         from_sim,
         read_points,
     )
     from vision.preprocess import read_image
 
+    problem = _option_problem(args)
+    if problem:
+        return fail(problem)
     try:
         K = dist = None
         if args.intrinsics:
@@ -54,7 +57,9 @@ def run(args) -> int:
             cal = from_sim(args.from_sim)
         elif args.points:
             px, table, size, k_file = read_points(args.points)
-            cal = from_points(px, table, size, K if K is not None else k_file, dist)
+            cal = _from_points_file(
+                args.points, px, table, size, K if K is not None else k_file, dist
+            )
         else:
             if not args.board_spec:
                 return fail("--board needs --board-spec (squares, square, marker, dict, origin)")
@@ -62,7 +67,10 @@ def run(args) -> int:
             cal = from_board(read_image(args.board), spec, K, dist)
     except (CalibrationError, CameraFileError, ValueError) as exc:
         return fail(str(exc))
-    out = save_camera(cal.camera, Path(args.output))
+    try:
+        out = save_camera(cal.camera, Path(args.output))
+    except OSError as exc:
+        return fail(f"-o/--output {args.output}: cannot write ({exc.strerror or exc})")
     f = cal.camera.K[0, 0]
     c = cal.camera.centre
     where = "the stand-in's own camera, exact" if cal.points == 0 else f"over {cal.points} points"
@@ -74,3 +82,23 @@ def run(args) -> int:
         print(f"warning: {cal.warning}")
     print(f"wrote {out}")
     return 0
+
+
+def _option_problem(args) -> str | None:
+    """Options the chosen source would silently ignore, and an output that cannot be
+    written, or None (checked before anything is read)."""
+    if args.board_spec and not args.board:
+        return "--board-spec: only with --board (a points file or camera file has its own)"
+    if args.intrinsics and args.from_sim:
+        return "--intrinsics: not with --from-sim (the stand-in's camera file is exact)"
+    return output_problem(args.output, "-o/--output")
+
+
+def _from_points_file(path, px, table, size, K, dist):
+    """:func:`vision.calibrate.from_points`, its refusals naming the points file."""
+    from vision.calibrate import CalibrationError, from_points
+
+    try:
+        return from_points(px, table, size, K, dist)
+    except CalibrationError as exc:
+        raise CalibrationError(f"{path}: {exc}") from None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import cv2
 import numpy as np
@@ -175,3 +176,78 @@ def test_calibrate_command(tmp_path, capsys) -> None:
     assert load_camera(out).source == "board"
     assert main(["calibrate", "--board", str(tmp_path / "board.png"), "-o", str(out)]) == 2
     assert "--board-spec" in capsys.readouterr().err
+
+
+def _points_file(tmp_path, pixels, table, **extra) -> str:
+    f = tmp_path / "pts.json"
+    points = [{"pixel": list(p), "table": list(t)} for p, t in zip(pixels, table)]
+    body = {"format": "dbrp-calibration-points/1", "image_size": [640, 480], "points": points}
+    f.write_text(json.dumps(body | extra))
+    return str(f)
+
+
+def _six() -> tuple[np.ndarray, np.ndarray]:
+    table = np.array([[0.1, 0.1], [0.9, 0.1], [0.9, 0.9], [0.1, 0.9], [0.5, 0.3], [0.3, 0.6]])
+    return _oblique().project(np.c_[table, np.zeros(6)]), table
+
+
+@pytest.mark.parametrize(
+    ("case", "why"),
+    [
+        ("identical", "only 1 distinct pixels"),
+        ("collinear", "all lie on one line"),
+        ("mispaired", "do not fit one camera"),
+        ("nan", r"points\[5\]: coordinates must be finite"),
+        ("k", "field 'K' must be a 3x3 matrix"),
+    ],
+)
+def test_degenerate_points_are_refused(tmp_path, capsys, case, why) -> None:
+    from dbrp_console.cli import main
+
+    px, table = _six()
+    extra: dict = {}
+    if case == "identical":
+        px, table = np.tile(px[:1], (6, 1)), np.tile(table[:1], (6, 1))
+    elif case == "collinear":
+        table = np.c_[np.linspace(0, 1, 6), np.linspace(0, 1, 6)]
+    elif case == "mispaired":
+        px = px[[0, 1, 2, 3, 5, 4]]
+    elif case == "k":
+        extra = {"K": "x"}
+    elif case == "nan":  # json.dumps writes NaN, as a hand-edited file might hold it
+        table = table.copy()
+        table[5, 0] = np.nan
+    points = _points_file(tmp_path, px, table, **extra)
+    out = tmp_path / "camera.json"
+    assert main(["calibrate", "--points", points, "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "pts.json" in err and "Traceback" not in err
+    assert len(re.findall(why, err)) == 1 and not out.exists()
+
+
+def test_an_implausible_focal_length_is_refused() -> None:
+    from vision.calibrate import check_fit
+
+    cam = _oblique()
+    tiny = PinholeCamera(np.diag([3.2, 3.2, 1.0]), cam.R, cam.t, cam.size, cam.dist)
+    with pytest.raises(CalibrationError, match=r"f = 3\.2 px is implausible"):
+        check_fit(tiny, 0.5, 6, focal_fitted=True)
+    check_fit(tiny, 0.5, 6, focal_fitted=False)  # the user's own K is taken as given
+
+
+def test_calibrate_options_and_output(tmp_path, capsys) -> None:
+    from dbrp_console.cli import main
+
+    points = _points_file(tmp_path, *_six())
+    (tmp_path / "file").write_text("x")
+    spec = ["--board-spec", "squares=7x5,square=0.04,marker=0.03,dict=4X4_50"]
+    for args, why in [
+        (["--points", points, *spec, "-o", str(tmp_path / "c.json")], "--board-spec"),
+        (["--points", points, "-o", str(tmp_path)], "is a folder"),
+        (["--points", points, "-o", str(tmp_path / "file" / "c.json")], "is a file"),
+    ]:
+        assert main(["calibrate", *args]) == 2
+        err = capsys.readouterr().err
+        assert why in err and "Traceback" not in err
+    assert main(["calibrate", "--points", points, "-o", str(tmp_path / "c.json")]) == 0
+    assert "reprojection error 0.000 px" in capsys.readouterr().out
