@@ -14,6 +14,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from dbrp_console.commands.common import fail
+from dbrp_console.commands.vision_cmd import output_problem
 from planning.camera import CameraFileError, load_camera
 from planning.catalogue import CatalogueError, load_catalogue
 
@@ -46,7 +47,8 @@ def register_perception(vsub) -> None:
         "--crop",
         type=int,
         default=192,
-        help="detector trains on random windows of this many input px (0: whole)",
+        help="detector trains on random windows of this many input px, a multiple of 16 "
+        "(0, or the input size or more: whole images)",
     )
     t.add_argument("--init", metavar="WEIGHTS", help="fine-tune these weights")
     t.add_argument("--limit", type=int, help="use only the first N pairs / images")
@@ -122,7 +124,10 @@ def register_perception(vsub) -> None:
     for name, (short, long, handler) in fits.items():
         f = vsub.add_parser(name, help=short, description=long)
         f.add_argument("--data", required=True, metavar="DIR")
-        f.add_argument("--weights", metavar="FILE", help="weights (default: the shipped ones)")
+        # required: a default would write the fit into the installed package's own sidecar
+        f.add_argument(
+            "--weights", required=True, metavar="FILE", help="weights whose sidecar gets the fit"
+        )
         f.add_argument("--limit", type=int)
         f.add_argument("--threads", type=int, default=2)
         f.set_defaults(handler=handler)
@@ -169,18 +174,60 @@ def _samples(path: Path, names: list[str], limit: int | None):
     return samples, {"path": str(path), "format": "yolo", "seed": None, "images": len(samples)}
 
 
+def _train_option_problem(args) -> str | None:
+    """What is wrong with train's numeric options and its output, or None: checked
+    before any image is read, so a long run never ends in a refusal."""
+    import math
+
+    from vision.weights import MAX_INPUT_SIZE, MIN_INPUT_SIZE
+
+    out = Path(args.output)
+    if out.suffix != ".pt":
+        return f"-o/--output {out}: must end in .pt (the sidecar {out.stem}.json goes beside it)"
+    for name, value, low in (
+        ("--steps", args.steps, 1),
+        ("--relation-steps", args.relation_steps, 0),
+        ("--batch", args.batch, 1),
+        ("--threads", args.threads, 1),
+        ("--limit", args.limit, 1),
+    ):
+        if value is not None and value < low:
+            return f"{name}: must be at least {low}, got {value}"
+    size = args.input_size
+    if size is not None and not MIN_INPUT_SIZE <= size <= MAX_INPUT_SIZE:
+        return f"--input-size: must be {MIN_INPUT_SIZE}..{MAX_INPUT_SIZE} px, got {size}"
+    if args.lr is not None and not (math.isfinite(args.lr) and args.lr > 0):
+        return f"--lr: must be a positive number, got {args.lr}"
+    return (
+        _crop_problem(args.crop)
+        or output_problem(out, "-o/--output")
+        or output_problem(out.with_suffix(".json"), "-o/--output (its sidecar)")
+    )
+
+
+def _crop_problem(crop: int) -> str | None:
+    """``--crop`` is 0 (whole images) or a window the detector's grid divides; one as
+    large as the input trains on whole images too."""
+    from vision.preprocess import PAD_MULTIPLE
+    from vision.weights import MAX_INPUT_SIZE, MIN_INPUT_SIZE
+
+    if crop == 0 or (MIN_INPUT_SIZE <= crop <= MAX_INPUT_SIZE and crop % PAD_MULTIPLE == 0):
+        return None
+    return (
+        f"--crop: must be 0 (whole images) or a multiple of {PAD_MULTIPLE} from "
+        f"{MIN_INPUT_SIZE} to {MAX_INPUT_SIZE} px, got {crop}"
+    )
+
+
 def train_cmd(args) -> int:
     from vision.train import TrainConfig, train
-    from vision.weights import MIN_INPUT_SIZE, load_weights, new_perception, save_weights
+    from vision.weights import load_weights, new_perception, save_weights
 
+    problem = _train_option_problem(args)
+    if problem:
+        return fail(problem)
     try:
         cat = load_catalogue(args.catalogue)
-        if args.steps < 1:
-            return fail("--steps: must be at least 1")
-        if args.input_size is not None and args.input_size < MIN_INPUT_SIZE:
-            return fail(
-                f"--input-size: {args.input_size} px is too small (at least {MIN_INPUT_SIZE})"
-            )
         if args.init:
             p = load_weights(args.init, cat)
             if args.input_size is not None:
@@ -220,7 +267,10 @@ def train_cmd(args) -> int:
     }
     # the init's fits were measured on its networks' readings: they do not carry over
     dropped = [k for k in ("position_fusion", "headings") if p.sidecar.pop(k, None) is not None]
-    out = save_weights(p, args.output, extra)
+    try:
+        out = save_weights(p, args.output, extra)
+    except OSError as exc:
+        return fail(f"{exc.filename or args.output}: cannot write ({exc.strerror or exc})")
     if dropped:
         print(
             f"not carried over from --init (fitted on its networks): {', '.join(dropped)}; "
@@ -239,8 +289,10 @@ def eval_cmd(args) -> int:
     from vision.evaluate import evaluate, json_figures
     from vision.pipeline import Perceiver, Settings
     from vision.report import write_report
-    from vision.weights import write_sidecar
 
+    problem = _eval_option_problem(args) or output_problem(args.out, "--out", folder=True)
+    if problem:
+        return fail(problem)
     try:
         cat = load_catalogue(args.catalogue)
         settings = Settings(flip=not args.no_flip)
@@ -254,19 +306,18 @@ def eval_cmd(args) -> int:
     log = None if args.json else (lambda s: print(s, flush=True))
     try:
         result = evaluate(per, ds, args.limit, log)
-    except _errors() as exc:
+    except ValueError as exc:  # the module errors, and a pair image that cannot be read
         return fail(str(exc))
     data_info = {"root": str(ds.root), "seed": ds.info.seed, "jitter": ds.info.jitter}
     commands = _commands(per.p.sidecar, ds.info, " ".join(sys.argv[1:]))
-    report = write_report(result, args.out, args.title, data_info, per.p.sidecar, commands=commands)
-    if args.record and per.p.path is not None:
-        side = dict(per.p.sidecar)
-        metrics = dict(side.get("metrics") or {})
-        metrics[f"{Path(args.data).name} (seed {ds.info.seed}, jitter {ds.info.jitter})"] = (
-            json_figures(result)
+    try:
+        report = write_report(
+            result, args.out, args.title, data_info, per.p.sidecar, commands=commands
         )
-        side["metrics"] = metrics
-        write_sidecar(per.p.path, side)
+        if args.record and per.p.path is not None:
+            _record(per.p, ds, args.data, result)
+    except OSError as exc:
+        return fail(f"{exc.filename or args.out}: cannot write ({exc.strerror or exc})")
     if args.json:
         print(json.dumps(json_figures(result)))
     else:
@@ -274,6 +325,33 @@ def eval_cmd(args) -> int:
             print(f"{k:26s} {v}")
         print(f"report: {report}")
     return 0
+
+
+def _eval_option_problem(args) -> str | None:
+    """What is wrong with eval's numeric options, or None."""
+    if args.limit is not None and args.limit < 1:
+        return f"--limit: must be at least 1 pair, got {args.limit}"
+    if args.threads < 1:
+        return f"--threads: must be at least 1, got {args.threads}"
+    if args.keep is not None and not 0.0 < args.keep <= 1.0:
+        return f"--keep: must be a score in (0, 1], got {args.keep}"
+    return None
+
+
+def _record(p, ds, data_arg: str, result: dict) -> None:
+    """Write the figures into the weights' sidecar ``metrics``, under the data's name; a
+    run on the first N pairs only gets its own entry, never replacing the whole run's."""
+    from vision.evaluate import json_figures
+    from vision.weights import write_sidecar
+
+    side = dict(p.sidecar)
+    metrics = dict(side.get("metrics") or {})
+    key = f"{Path(data_arg).name} (seed {ds.info.seed}, jitter {ds.info.jitter})"
+    if result["pairs"] < len(ds):
+        key += f", first {result['pairs']} pairs"
+    metrics[key] = json_figures(result)
+    side["metrics"] = metrics
+    write_sidecar(p.path, side)
 
 
 def _generate_line(seed, count, jitter, root) -> str:
@@ -334,41 +412,117 @@ def _commands(side: dict, info, eval_args: str) -> list[str]:
     return out
 
 
-def detect_cmd(args) -> int:
+def parse_table_size(text: str) -> tuple[float, float]:
+    """``"XxY"`` in metres to ``(X, Y)``, both finite and positive; raises ValueError
+    naming ``--table-size``."""
+    import math
+
+    parts = text.lower().split("x")
+    try:
+        sx, sy = (float(v) for v in parts)
+    except ValueError:
+        raise ValueError(
+            f"--table-size: expected XxY in metres (e.g. 1.0x0.8), got {text!r}"
+        ) from None
+    if not all(math.isfinite(v) and v > 0 for v in (sx, sy)):
+        raise ValueError(f"--table-size: both sides must be positive metres, got {text!r}")
+    return sx, sy
+
+
+def _detect_option_problem(args) -> str | None:
+    """What is wrong with detect's sources and outputs, or None (checked before the
+    networks run)."""
+    import cv2
+
+    loose = [o for o, v in _LOOSE_IMAGE_OPTIONS.items() if getattr(args, v)]
+    if args.pair and loose:
+        return f"--pair: give either --pair or {', '.join(loose)}, not both"
+    if not args.pair and not (args.initial and args.target and args.camera):
+        return "detect: give --pair DIR, or --initial, --target and --camera"
+    if args.output:
+        problem = output_problem(args.output, "-o/--output")
+        if problem:
+            return problem
+        if not cv2.haveImageWriter(str(args.output)):
+            return f"-o/--output {args.output}: not an image type OpenCV writes (use .png)"
+    return output_problem(args.scene, "--scene") if args.scene else None
+
+
+_LOOSE_IMAGE_OPTIONS = {
+    "--initial": "initial",
+    "--target": "target",
+    "--camera": "camera",
+    "--camera-target": "camera_target",
+}
+
+
+def check_image_size(image, camera, image_name: str, camera_file: str) -> None:
+    """A camera file made for another image size would put every object in the wrong
+    place; the message is ``dbrp run``'s (``dbrp_console.capture``)."""
+    h, w = image.shape[:2]
+    if (w, h) != tuple(camera.size):
+        raise ValueError(
+            f"camera file {camera_file}: made for {camera.size[0]}x{camera.size[1]} images, "
+            f"but {image_name} is {w}x{h}"
+        )
+
+
+def _detect_inputs(args):
+    """(image paths, their camera files) of ``--pair`` or the loose images."""
+    if args.pair:
+        pair = Path(args.pair)
+        paths = [pair / "initial.png", pair / "target.png"]
+        return paths, [pair / "initial.camera.json", pair / "target.camera.json"]
+    paths = [Path(args.initial), Path(args.target)]
+    return paths, [Path(args.camera), Path(args.camera_target or args.camera)]
+
+
+def _write_detect_outputs(args, images, ps, size, cat) -> str | None:
+    """Draw and write ``-o`` and ``--scene``; the failure's message, or None."""
     import cv2
 
     from planning.scene_io import scene_to_dict, write_json_atomic
     from vision.draw import draw_pair
+
+    option = "-o/--output"
+    try:
+        if args.output:
+            Path(args.output).parent.mkdir(parents=True, exist_ok=True)
+            if not cv2.imwrite(str(args.output), draw_pair(images[0], images[1], ps)):
+                return f"{option} {args.output}: OpenCV could not write the image"
+        option = "--scene"
+        if args.scene:
+            write_json_atomic(Path(args.scene), scene_to_dict(ps.to_scene(size, catalogue=cat)))
+    except (OSError, cv2.error) as exc:
+        path = args.output if option == "-o/--output" else args.scene
+        return f"{option} {path}: cannot write ({getattr(exc, 'strerror', None) or exc})"
+    return None
+
+
+def detect_cmd(args) -> int:
     from vision.pipeline import Perceiver
     from vision.preprocess import read_image
 
+    problem = _detect_option_problem(args)
+    if problem:
+        return fail(problem)
     try:
+        size = parse_table_size(args.table_size)
         cat = load_catalogue(args.catalogue)
-        if args.pair:
-            pair = Path(args.pair)
-            paths = [pair / "initial.png", pair / "target.png"]
-            cams = [
-                load_camera(pair / "initial.camera.json"),
-                load_camera(pair / "target.camera.json"),
-            ]
-        else:
-            if not (args.initial and args.target and args.camera):
-                return fail("detect: give --pair DIR, or --initial, --target and --camera")
-            paths = [Path(args.initial), Path(args.target)]
-            cams = [load_camera(args.camera), load_camera(args.camera_target or args.camera)]
+        paths, cam_files = _detect_inputs(args)
+        cams = [load_camera(f) for f in cam_files]
         images = [read_image(p) for p in paths]
-        sx, sy = (float(v) for v in args.table_size.lower().split("x"))
+        for img, cam, path, cam_file in zip(images, cams, paths, cam_files):
+            check_image_size(img, cam, str(path), str(cam_file))
         per = Perceiver.load(args.weights, cat)
     except ValueError as exc:
         return fail(str(exc))
     t0 = time.perf_counter()
     ps = per.perceive(images[0], images[1], cams[0], cams[1])
     wall = time.perf_counter() - t0
-    if args.output:
-        Path(args.output).parent.mkdir(parents=True, exist_ok=True)
-        cv2.imwrite(str(args.output), draw_pair(images[0], images[1], ps))
-    if args.scene:
-        write_json_atomic(Path(args.scene), scene_to_dict(ps.to_scene((sx, sy), catalogue=cat)))
+    problem = _write_detect_outputs(args, images, ps, size, cat)
+    if problem:
+        return fail(problem)
     if args.json:
         print(json.dumps(ps.to_dict()))
         return 0
@@ -389,10 +543,11 @@ def detect_cmd(args) -> int:
     return 0
 
 
-def _fit_into_sidecar(args, key: str, fit_fn) -> tuple[int, dict | None, Path | None]:
+def _fit_into_sidecar(args, key: str, fit_fn, shortfall_fn) -> tuple[int, dict | None, Path | None]:
     """Run ``fit_fn(perceiver, dataset, limit)`` on ``--data`` (never data of a seed behind
-    the networks) and write its result into the weights' sidecar under ``key``. Returns
-    the exit code, the fit and the sidecar written (None, None on a refusal)."""
+    the networks) and write its result into the weights' sidecar under ``key``, unless
+    ``shortfall_fn(fit, classes)`` says it is too thin (the recorded fit then stays).
+    Returns the exit code, the fit and the sidecar written (None, None on a refusal)."""
     from vision.data import Dataset
     from vision.pipeline import Perceiver
     from vision.weights import write_sidecar
@@ -400,6 +555,8 @@ def _fit_into_sidecar(args, key: str, fit_fn) -> tuple[int, dict | None, Path | 
     try:
         if args.limit is not None and args.limit < 1:
             return fail(f"--limit: must be at least 1 pair, got {args.limit}"), None, None
+        if args.threads < 1:
+            return fail(f"--threads: must be at least 1, got {args.threads}"), None, None
         per = Perceiver.load(args.weights, threads=args.threads)
         ds = Dataset(args.data)
         if ds.info.seed in training_seeds(per.p.sidecar):
@@ -411,16 +568,23 @@ def _fit_into_sidecar(args, key: str, fit_fn) -> tuple[int, dict | None, Path | 
         fit = fit_fn(per, ds, args.limit)
     except _errors() as exc:
         return fail(str(exc)), None, None
+    short = shortfall_fn(fit, per.p.classes)
+    if short:
+        kept = "the recorded fit is kept" if key in per.p.sidecar else "nothing written"
+        return fail(f"{args.data}: {short}; {kept} (fit on more pairs)"), None, None
     side = dict(per.p.sidecar)
     side[key] = fit
-    write_sidecar(per.p.path, side)
+    try:
+        write_sidecar(per.p.path, side)
+    except OSError as exc:
+        return fail(f"{per.p.path}: cannot write the sidecar ({exc.strerror or exc})"), None, None
     return 0, fit, per.p.path.with_suffix(".json")
 
 
 def fit_positions_cmd(args) -> int:
-    from vision.fusion import fit_fusion
+    from vision.fusion import fit_fusion, fit_shortfall
 
-    rc, fit, written = _fit_into_sidecar(args, "position_fusion", fit_fusion)
+    rc, fit, written = _fit_into_sidecar(args, "position_fusion", fit_fusion, fit_shortfall)
     if fit is None:
         return rc
     for cls, w in fit["weights"].items():
@@ -434,9 +598,9 @@ def fit_positions_cmd(args) -> int:
 
 
 def fit_headings_cmd(args) -> int:
-    from vision.heading_fit import fit_headings
+    from vision.heading_fit import fit_headings, fit_shortfall
 
-    rc, fit, written = _fit_into_sidecar(args, "headings", fit_headings)
+    rc, fit, written = _fit_into_sidecar(args, "headings", fit_headings, fit_shortfall)
     if fit is None:
         return rc
     for cls, row in fit["classes"].items():
@@ -455,13 +619,29 @@ def fit_headings_cmd(args) -> int:
     return 0
 
 
+def _export_problem(args) -> str | None:
+    """What is wrong with export's ``--limit`` and ``-o``, or None: the output must not be
+    the data folder or inside it (its files would mix into the data)."""
+    if args.limit is not None and args.limit < 1:
+        return f"--limit: must be at least 1 pair, got {args.limit}"
+    out, data = Path(args.output).resolve(), Path(args.data).resolve()
+    if out == data or data in out.parents:
+        return f"-o/--output {args.output}: is inside --data {args.data}; write elsewhere"
+    return output_problem(args.output, "-o/--output", folder=True)
+
+
 def export_cmd(args) -> int:
     from vision.data import Dataset
     from vision.yolo import export_yolo
 
+    problem = _export_problem(args)
+    if problem:
+        return fail(problem)
     try:
         n = export_yolo(Dataset(args.data), args.output, args.limit)
     except _errors() as exc:
         return fail(str(exc))
+    except OSError as exc:
+        return fail(f"{exc.filename or args.output}: cannot write ({exc.strerror or exc})")
     print(f"wrote {n} images with YOLO labels to {args.output}")
     return 0
