@@ -72,6 +72,17 @@ def open_run(out: Path, opts: RunOptions, tasks: int, identity: dict) -> None:
             old = json.loads(meta.read_text())
         except (OSError, json.JSONDecodeError) as exc:
             raise PipelineError(f"{meta}: cannot read ({exc})") from None
+        was, now = old.get("options"), head["options"]
+        if isinstance(was, dict) and was != now:  # name the options that differ
+            diff = [
+                f"{k} {was.get(k)!r} there, {now.get(k)!r} here"
+                for k in sorted(set(was) | set(now))
+                if was.get(k) != now.get(k)
+            ]
+            raise PipelineError(
+                f"{meta}: this folder's run has other options ({'; '.join(diff)}): use "
+                "another folder, or the same options to resume"
+            )
         for key in ("format", "options", "sha256", "perception"):
             if old.get(key) != head.get(key):
                 raise PipelineError(

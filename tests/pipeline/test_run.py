@@ -55,7 +55,8 @@ def test_two_tasks_end_to_end_with_the_oracle_then_resume(tmp_path):
     # a rerun skips what is done; other options into the same folder are refused
     again = run_pipeline(out, opts, 2, workers=0, eyes=OracleEyes())
     assert (again.ran, again.skipped) == (0, 2)
-    with pytest.raises(PipelineError, match="run.json"):
+    other = r"run.json: this folder's run has other options \(objects 5 there, 4 here"
+    with pytest.raises(PipelineError, match=other):
         run_pipeline(out, small_options(perception="oracle", objects=4), 2, eyes=OracleEyes())
     report = write_report([out], tmp_path / "report")
     text = report.read_text()
