@@ -79,7 +79,7 @@ class ClosedLoop:
         state = self.host.state
         self.seen = self.host.capture.look(f"after-step-{number}")
         self.looks += 1
-        believed = believed_table(state.believed_scene())
+        believed = believed_table(state.believed_scene(), self.corrected_classes())
         if st.status is StepStatus.DONE:  # the robot held the object and let go there
             self.sighted |= {sighting(b) for b in believed if b.id == st.action.object}
         if self.faint is None:
@@ -117,6 +117,19 @@ class ClosedLoop:
         belief and nothing is sighted yet."""
         self.sighted = set()
         self.faint = set()
+
+    def corrected_classes(self) -> dict[str, set[str]]:
+        """Per initial object whose class the operator corrected, the class the capture's
+        detector gave it: a look (the same detector) sees it so, and must still know it
+        as the corrected object (an apple corrected to a pear is read as an apple)."""
+        draft = self.host.state.draft
+        if draft is None:
+            return {}
+        return {
+            o.id: {str(o.detected["cls"])}
+            for o in draft.initial
+            if o.detected is not None and o.detected.get("cls") not in (None, o.cls)
+        }
 
     def _capture_faint(self) -> set[Sighting]:
         """The objects that the capture's perception scored below a look's threshold in
@@ -157,7 +170,9 @@ class ClosedLoop:
         if not self.seen:
             raise SessionError("no look to replan from (look again: the step toggle on Execute)")
         try:
-            scene = scene_from_seen(self.host.state.believed_scene(), self.seen)
+            scene = scene_from_seen(
+                self.host.state.believed_scene(), self.seen, self.corrected_classes()
+            )
         except ValueError as exc:
             raise SessionError(str(exc)) from None
         scene, mended = separate(scene, "start")  # a look's few millimetres of overlap

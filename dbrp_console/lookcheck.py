@@ -12,12 +12,14 @@ benchmark (``dbrp_console/pipeline/verify.py``, which adds its second look) both
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from dbrp_console.wording import article
 from planning.catalogue import Catalogue, default_catalogue
 from planning.scene import Placement, Scene, resolve_positions
 
@@ -38,6 +40,9 @@ class TableObject:
     on: str | None = None
     size: tuple[float, float] = (0.0, 0.0)
     scores: dict[str, float] | None = None  # a detector's class scores, where it gave them
+    # a believed object whose class the operator corrected: the class(es) the capture's
+    # detector gave it, by which a look (the same detector) still knows it
+    also: frozenset[str] = frozenset()
 
     def could_be(self, cls: str) -> bool:
         """Its class, or one its detector scored at least half as high (a spoon the look
@@ -47,6 +52,20 @@ class TableObject:
         if not self.scores:
             return False
         return self.scores.get(cls, 0.0) >= CLASS_RATIO * max(self.scores.values())
+
+
+def known_as(believed: TableObject, seen: TableObject) -> bool:
+    """Whether ``seen`` may be ``believed`` by class: the look could call it the believed
+    class (:meth:`TableObject.could_be`), or the operator corrected the believed object's
+    class and the look's class, or any class it scored, is the corrected one or the one
+    the detector gave at capture (a pear the detector called an apple is still called
+    an apple by the look; the correction must not make it a stranger)."""
+    if seen.could_be(believed.cls):
+        return True
+    if not believed.also:
+        return False
+    names = {believed.cls, *believed.also}
+    return seen.cls in names or bool(names & set(seen.scores or ()))
 
 
 @dataclass(frozen=True)
@@ -64,10 +83,14 @@ class Difference:
     at: tuple[float, float] | None = None
 
 
-def believed_table(scene: Scene) -> list[TableObject]:
-    """A scene's start arrangement as table objects."""
+def believed_table(
+    scene: Scene, also: Mapping[str, AbstractSet[str]] | None = None
+) -> list[TableObject]:
+    """A scene's start arrangement as table objects; ``also``: per id, the classes the
+    capture's detector gave an object whose class the operator corrected."""
     cells = resolve_positions(scene, "start")
     res = scene.resolution
+    also = also or {}
     return [
         TableObject(
             o.id,
@@ -75,6 +98,7 @@ def believed_table(scene: Scene) -> list[TableObject]:
             scene.cell_to_m(cells[o.id]),
             o.start.on,
             (o.size[0] * res, o.size[1] * res),
+            also=frozenset(also.get(o.id, ())) - {o.cls},
         )
         for o in scene.objects
     ]
@@ -84,15 +108,15 @@ def match_objects(
     a: list[TableObject], b: list[TableObject], same_class: bool, radius: float
 ) -> list[tuple[int, int]]:
     """Index pairs ``(i, j)`` of ``a`` and ``b`` matched by position (Hungarian), no pair
-    further apart than ``radius`` m; with ``same_class`` only where ``b[j]`` could be
-    ``a[i]``'s class (:meth:`TableObject.could_be`)."""
+    further apart than ``radius`` m; with ``same_class`` only where ``b[j]`` may be
+    ``a[i]`` by class (:func:`known_as`)."""
     if not a or not b:
         return []
     big = 1e6
     cost = np.full((len(a), len(b)), big)
     for i, x in enumerate(a):
         for j, y in enumerate(b):
-            if same_class and not y.could_be(x.cls):
+            if same_class and not known_as(x, y):
                 continue
             d = math.dist(x.xy, y.xy)
             if d <= radius:
@@ -129,7 +153,9 @@ def compare(
         [believed[i] for i in left_b], [seen[j] for j in left_s], False, radius
     ):
         b, s = believed[left_b[bi]], seen[left_s[sj]]
-        msg = f"{b.id}: a {b.cls} was expected at {at_m(b.xy)}; a {s.cls} is seen there"
+        msg = (
+            f"{b.id}: {article(b.cls)} was expected at {at_m(b.xy)}; {article(s.cls)} is seen there"
+        )
         out.append(Difference("class", msg, b.id, s.id, serious=not _one_group(cat, b, s)))
     classed_b = {d.believed for d in out}
     classed_s = {d.seen for d in out}
@@ -141,7 +167,7 @@ def compare(
     for j in left_s:
         s = seen[j]
         if s.id not in classed_s:
-            msg = f"a {s.cls} is seen at {at_m(s.xy)} where nothing should be"
+            msg = f"{article(s.cls)} is seen at {at_m(s.xy)} where nothing should be"
             out.append(Difference("unexpected", msg, None, s.id, cls=s.cls, at=s.xy))
     to_seen = {believed[i].id: seen[j].id for i, j in pairs}
     to_believed = {seen[j].id: believed[i].id for i, j in pairs}
@@ -238,9 +264,9 @@ def faint_sightings(
 def far_matches(
     seen: list[TableObject], believed: list[TableObject]
 ) -> dict[str, TableObject] | None:
-    """Each believed object's seen counterpart, matched within its class (as
-    :meth:`TableObject.could_be` allows) by position at any distance (for a replan from
-    the seen table); None when the objects differ (a replan cannot say which is which)."""
+    """Each believed object's seen counterpart, matched by class (as :func:`known_as`
+    allows) and position at any distance (for a replan from the seen table); None when
+    the objects differ (a replan cannot say which is which)."""
     if len(seen) != len(believed):
         return None
     pairs = match_objects(believed, seen, True, math.inf)
@@ -249,15 +275,32 @@ def far_matches(
     return {believed[i].id: seen[j] for i, j in pairs}
 
 
-def scene_from_seen(scene: Scene, seen: list[TableObject]) -> Scene:
+def unmatched(seen: list[TableObject], believed: list[TableObject]) -> str:
+    """Which objects a replan cannot pair up, by name: the believed ones with no seen
+    counterpart of their class, and the seen ones no believed object accounts for."""
+    pairs = match_objects(believed, seen, True, math.inf)
+    got_b, got_s = {i for i, _ in pairs}, {j for _, j in pairs}
+    lost = [f"{b.id} ({b.cls})" for i, b in enumerate(believed) if i not in got_b]
+    extra = [f"{article(s.cls)} at {at_m(s.xy)}" for j, s in enumerate(seen) if j not in got_s]
+    parts = []
+    if lost:
+        parts.append("not seen: " + ", ".join(lost))
+    if extra:
+        parts.append("seen but not in the plan: " + ", ".join(extra))
+    return "; ".join(parts)
+
+
+def scene_from_seen(
+    scene: Scene, seen: list[TableObject], also: Mapping[str, AbstractSet[str]] | None = None
+) -> Scene:
     """``scene`` (the believed one) with its start moved to the seen table, goals kept;
-    :class:`ValueError` saying why when the seen objects are not the believed ones."""
-    believed = believed_table(scene)
+    :class:`ValueError` naming the objects that differ when the seen objects are not the
+    believed ones. ``also`` as for :func:`believed_table` (corrected classes)."""
+    believed = believed_table(scene, also)
     match = far_matches(seen, believed)
     if match is None:
-        got = ", ".join(sorted(o.cls for o in seen)) or "nothing"
         raise ValueError(
-            f"the camera sees other objects than the plan's ({got}): "
+            f"the camera sees other objects than the plan's ({unmatched(seen, believed)}): "
             "correct the scene by hand (capture again)"
         )
     seen_to_id = {s.id: oid for oid, s in match.items()}

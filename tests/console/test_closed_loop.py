@@ -301,3 +301,47 @@ def test_a_replan_from_a_look_mends_a_one_cell_overlap_and_says_so():
     spoon, bowl = start.obj("spoon-1").start.at, start.obj("bowl-1").start.at
     assert (spoon[0] - bowl[0]) == 24 - 15 + 1  # one cell apart more than the look read
     assert decided and "bowl-1 and spoon-1 overlapped by 1 cell(s) along x" in decided[0]
+
+
+def test_a_class_the_operator_corrected_is_the_same_object_to_the_look_and_the_replan():
+    """The detector read apple-1 as an apple; the operator corrected it to a pear. A look
+    (the same detector) reads an apple there again: that is the corrected pear, in the
+    comparison and in a replan from the seen table. Without the correction the same look
+    cannot be paired up, and the refusal names the objects that differ."""
+    from dataclasses import replace as dc_replace
+
+    from dbrp_console.closedloop import ClosedLoop
+    from dbrp_console.draft import Draft
+    from dbrp_console.lookcheck import believed_table, far_matches, scene_from_seen
+
+    base = load_scene(DEMO)
+    objs = tuple(dc_replace(o, cls="pear") if o.id == "apple-1" else o for o in base.objects)
+    scene = dc_replace(base, objects=objs)  # the scene the operator confirmed
+    seen = [  # the look: the apple where the pear stands, the spoon 6 cm off (a difference)
+        dc_replace(o, cls="apple", scores={"apple": 0.8})
+        if o.id == "apple-1"
+        else dc_replace(o, xy=(o.xy[0] + 0.06, o.xy[1]))
+        if o.id == "spoon-1"
+        else o
+        for o in believed_table(base)
+    ]
+    believed = believed_table(scene, {"apple-1": {"apple"}})
+    assert far_matches(seen, believed) is not None
+    assert far_matches(seen, believed_table(scene)) is None
+    try:
+        scene_from_seen(scene, seen)
+    except ValueError as exc:
+        assert "not seen: apple-1 (pear)" in str(exc)
+        assert "seen but not in the plan: an apple at" in str(exc)
+    else:
+        raise AssertionError("an uncorrected look must be refused")
+
+    draft = Draft.from_scene(scene)
+    for o in draft.initial:
+        o.detected = {"cls": "apple" if o.id == "apple-1" else o.cls, "x": o.x, "y": o.y}
+    host = _loop_host(scene, [seen], draft)
+    loop = ClosedLoop(host)
+    pending = StepState(0, Action("move", "none-such", (0, 0)), 0.0)
+    assert [(d.kind, d.believed) for d in loop.check(pending, 1)] == [("moved", "spoon-1")]
+    start = loop.seen_scene()  # the replan's start: the pear kept, where the look saw it
+    assert start.obj("apple-1").cls == "pear"
