@@ -26,7 +26,8 @@ from dbrp_console.lookcheck import (
     sighting,
     sightings,
 )
-from dbrp_console.model import SessionError, SessionState, StepState
+from dbrp_console.model import ORACLE_TAG, SessionError, SessionState, StepState
+from dbrp_console.wording import count
 from drivers.base import StepStatus
 from planning.scene import Scene, check_scene
 from planning.separate import separate
@@ -54,6 +55,9 @@ class ClosedLoop:
         self.host = host
         self.seen: list[TableObject] = []  # what the last look saw
         self.looks = 0
+        # the last look's differences that did not stop the run (shown, dimmed, on the
+        # Execute screen beside the serious ones; in memory only, as the sightings)
+        self.notes: list[str] = []
         # believed objects a look found at their believed place, or the robot set there,
         # since the last replan from the seen table (in memory only: a resumed session
         # starts with none, so it shows more differences, never fewer)
@@ -89,10 +93,11 @@ class ClosedLoop:
         diffs = [d for d in found if d.serious]
         state.mismatch = [asdict(d) for d in diffs]
         rec = self.host.recorder
+        who = self.who()
         if diffs:
             rec.event(
                 "verify",
-                f"after step {number}: the camera sees {len(diffs)} difference(s) from the "
+                f"after step {number}: {who} sees {count(len(diffs), 'difference')} from the "
                 "believed arrangement; stopped",
                 level="WARN",
                 differences=[d.message for d in diffs],
@@ -102,21 +107,30 @@ class ClosedLoop:
         else:
             rec.event(
                 "verify",
-                f"after step {number}: the camera sees the believed arrangement "
-                f"({len(self.seen)} objects)",
+                f"after step {number}: {who} sees the believed arrangement "
+                f"({count(len(self.seen), 'object')})",
             )
-        for d in found:
-            if not d.serious:
-                rec.event("verify", f"  not stopping for ({d.kind}): {d.message}")
+        tag = f" [{ORACLE_TAG}]" if self._oracle() else ""
+        self.notes = [f"not stopping for ({d.kind}): {d.message}" for d in found if not d.serious]
+        for note in self.notes:
+            rec.event("verify", f"  {note}{tag}")
         self.host.save()
         self.host.emit("step", index=st.index)
         return diffs
+
+    def _oracle(self) -> bool:
+        return getattr(self.host.state.config, "perception", "vision") == "oracle"
+
+    def who(self) -> str:
+        """Who looks, as the verify lines say it: the camera, or the named oracle."""
+        return f"the camera ({ORACLE_TAG})" if self._oracle() else "the camera"
 
     def forget(self) -> None:
         """Drop the sightings: after a replan from the seen table, its readings are the
         belief and nothing is sighted yet."""
         self.sighted = set()
         self.faint = set()
+        self.notes = []
 
     def corrected_classes(self) -> dict[str, set[str]]:
         """Per initial object whose class the operator corrected, the class the capture's

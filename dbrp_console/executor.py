@@ -164,6 +164,7 @@ class Executor:
             st.status = StepStatus.RUNNING
             st.attempts += 1
             self.running = st
+            self.robot_state = f"moving (step {st.index + 1})"
             self.host.save()
         return st, step, drv
 
@@ -194,6 +195,7 @@ class Executor:
             st.status, st.message = status, msg
             st.seconds = report.seconds or (time.monotonic() - t0)
             self.running = None
+            self.robot_state = "idle" if status is StepStatus.DONE else f"stopped ({status.value})"
             self.host.save()
         for sent, reply in report.exchanges:
             rec.event("sent", sent)
@@ -307,6 +309,7 @@ class Executor:
                 why = str(exc) if isinstance(exc, DriverError) else f"{type(exc).__name__}: {exc}"
                 rec.event("reply", f"release failed: {why}", level="ERROR")
                 raise SessionError(f"release: {why}") from None
+            self.robot_state = "idle, gripper open"
             rec.event("reply", "gripper open", position=self.robot_position)
             return held
 

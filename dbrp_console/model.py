@@ -14,12 +14,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 from dbrp_console.draft import Draft
+from dbrp_console.wording import count
 from drivers.base import StepStatus
 from planning.plan import Action, Plan
 from planning.scene import Placement, Scene
 from planning.validate import replay
 
 STAGES = ("connect", "capture", "correct", "plan", "execute", "finish")
+ORACLE_TAG = "ORACLE ground truth"  # how every screen, line and event names the oracle
 
 
 class SessionError(RuntimeError):
@@ -101,6 +103,7 @@ class Summary:
     recording: list[str]
     goal_reached: bool | None
     goal_message: str
+    oracle: str = ""  # what the named oracle gave ("the scene", "the looks"), "" if nothing
 
     def lines(self) -> list[str]:
         goal = (
@@ -110,9 +113,14 @@ class Summary:
             if self.goal_reached
             else "NOT reached"
         )
-        return [
+        oracle = (
+            [f"perception: {ORACLE_TAG} ({self.oracle} from the stand-in, not perceived)"]
+            if self.oracle
+            else []
+        )
+        return oracle + [
             f"actions: {self.actions_done} done, {self.actions_skipped} skipped, "
-            f"{self.actions_planned} planned ({self.replans} replans)",
+            f"{self.actions_planned} planned ({count(self.replans, 'replan')})",
             f"cost: planned {self.cost_planned:.3f}, executed {self.cost_executed:.3f}",
             f"time: {self.seconds:.1f} s",
             f"goal: {goal}{': ' + self.goal_message if self.goal_message else ''}",
@@ -168,6 +176,21 @@ class SessionState:
         )
         return replace(seg.scene, objects=objs)
 
+    def oracle_scene(self) -> bool:
+        """Whether the objects came from the named oracle (the stand-in's ground truth)."""
+        return (self.perception or {}).get("mode") == "oracle"
+
+    def oracle_looks(self) -> bool:
+        """Whether the closed loop's looks are the named oracle's."""
+        return self.config.perception == "oracle"
+
+    def oracle_note(self) -> str:
+        """What of the session the named oracle gave, for a label ("" where nothing)."""
+        parts = ["the scene"] if self.oracle_scene() else []
+        if self.oracle_looks() and self.config.verify_steps:
+            parts.append("the looks")
+        return " and ".join(parts)
+
     def current_start_scene(self) -> Scene | None:
         """Where a new plan starts: the believed arrangement once execution began."""
         return self.believed_scene() if self.segments else self.scene
@@ -200,6 +223,7 @@ class SessionState:
             recording=recordings,
             goal_reached=None if goal is None else goal[0],
             goal_message="" if goal is None else goal[1],
+            oracle=self.oracle_note(),
         )
 
     def step_number(self, st: StepState) -> int:

@@ -21,6 +21,7 @@ from dbrp_console.screens.base import StageScreen
 from dbrp_console.screens.dialogs import AskValue
 from dbrp_console.session import SessionError
 from dbrp_console.widgets.imagepair import ImagePair, ImagePanel
+from dbrp_console.wording import count
 
 # the key letter is the object's letter on the map; "on" shows the base's letter
 COLUMNS = [
@@ -216,7 +217,7 @@ class CorrectScreen(StageScreen):
             return
         self.refresh_view()
         self.say(
-            f"{change}" + (f"  ({len(problems)} problems)" if problems else "  (valid)"),
+            f"{change}" + (f"  ({count(len(problems), 'problem')})" if problems else "  (valid)"),
             bool(problems),
         )
 

@@ -22,6 +22,7 @@ from dbrp_console.imagemarks import (
     read_image,
 )
 from dbrp_console.mapview import before_after, items_from_scene, keys_for, legend
+from dbrp_console.model import ORACLE_TAG
 from dbrp_console.screens.base import FAILED, StageScreen
 from dbrp_console.screens.messages import Notice, WorkerDone
 from dbrp_console.session import SessionError
@@ -97,18 +98,8 @@ class ExecuteScreen(StageScreen):
         self.draw_step(cur.index if cur is not None else len(seg.steps) - 1)
         self.show_camera()
         look = self.query_one("#look-line", Static)
-        diffs = s.loop.differences
-        if diffs:
-            look.update(
-                "LOOK: the camera sees the table differ from the belief (l replans from what it "
-                "sees, g accepts the belief):\n" + "\n".join(f"  {d}" for d in diffs[:3])
-            )
-        else:
-            look.update(
-                "look after every step: "
-                + ("ON (v turns it off)" if s.loop.enabled else "off (v turns it on)")
-            )
-        look.set_class(bool(diffs), "mismatch")
+        look.update(self.look_text())
+        look.set_class(bool(s.loop.differences), "mismatch")
         p = s.robot_position
         done = sum(1 for x in seg.steps if x.status is StepStatus.DONE)
         held = s.held_object()
@@ -120,6 +111,28 @@ class ExecuteScreen(StageScreen):
             + ("   REPLANNING" if self.replanning else "")
             + (f"   HOLDING {held} (o releases)" if held else "")
         )
+
+    def look_text(self) -> Text:
+        """The closed loop's state: the look's serious differences (each in full), or
+        whether it looks at all; then, dimmed, what the last look noted without stopping
+        (a miss of an object seen there before), so the operator sees that too."""
+        s = self.session
+        oracle = f" ({ORACLE_TAG})" if s.state.oracle_looks() else ""
+        diffs = s.loop.differences
+        t = Text()
+        if diffs:
+            t.append(
+                f"LOOK{oracle}: the camera sees the table differ from the belief "
+                "(l replans from what it sees, g accepts the belief):"
+            )
+            for d in diffs:
+                t.append(f"\n  {d}")
+        else:
+            state = "ON (v turns it off)" if s.loop.enabled else "off (v turns it on)"
+            t.append(f"look after every step{oracle}: {state}")
+        for note in s.loop.notes:
+            t.append(f"\n  {note}", style="dim not bold")
+        return t
 
     def draw_step(self, index: int) -> None:
         """The map before and after step ``index`` of the segment, and the legend."""
@@ -152,7 +165,8 @@ class ExecuteScreen(StageScreen):
             return
         step = int(name.removeprefix("after-step-"))
         marks, how = self._believed_marks(name, step)
-        panel.show(View(name, img, marks, f"CAMERA after step {step}{how}"))
+        oracle = f" · {ORACLE_TAG}" if s.state.oracle_looks() else ""
+        panel.show(View(name, img, marks, f"CAMERA after step {step}{oracle}{how}"))
 
     def _believed_marks(self, name: str, step: int) -> tuple[tuple, str]:
         """Boxes where the belief puts each object, when the image was taken after the
@@ -256,7 +270,7 @@ class ExecuteScreen(StageScreen):
     def action_toggle_look(self) -> None:
         self.session.loop.set_enabled(not self.session.loop.enabled)
         self.refresh_view()
-        self.say(f"look after every step: {'on' if self.session.loop.enabled else 'off'}")
+        self.say("")  # the look line says it, once
 
     def action_accept(self) -> None:
         try:

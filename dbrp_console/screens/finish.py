@@ -29,6 +29,8 @@ class FinishScreen(StageScreen):
             style = ""
             if line.startswith("goal"):
                 style = "bold green" if summ.goal_reached else "bold red"
+            elif line.startswith("perception: ORACLE"):
+                style = "bold yellow"
             t.append(line + "\n", style=style)
         t.append(f"\nsession folder: {s.store.root}\n")
         t.append(f"review: dbrp review {s.store.root}\nviewer: rerun {' '.join(summ.recording)}\n")

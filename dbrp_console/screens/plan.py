@@ -16,6 +16,7 @@ from textual.containers import Horizontal, Vertical
 from textual.widgets import Button, DataTable, Input, Label, ProgressBar, Select, Static
 
 from dbrp_console.mapview import before_after, items_from_scene, keys_for, legend
+from dbrp_console.model import ORACLE_TAG
 from dbrp_console.planner import duplicates_line, gap_line
 from dbrp_console.screens.base import FAILED, StageScreen
 from dbrp_console.screens.messages import PlanFinished, PlanProgress, WorkerDone
@@ -112,6 +113,8 @@ class PlanScreen(StageScreen):
         plan, never here) and the offer to treat look-alike duplicates as interchangeable."""
         scene = self.session.current_start_scene()
         parts = [duplicates_line(scene)]
+        if self.session.state.oracle_scene():  # the plan is of the oracle's scene
+            parts.insert(0, f"scene: {ORACLE_TAG}")
         if scene is not None and self.shown in self.session.plans:
             bound = self.session.planner.known_bound(scene)
             try:

@@ -1,0 +1,134 @@
+"""What an operator audit of the console found, each pinned down: the named oracle
+labelled wherever its results show, the closed loop's non-stopping notes on screen, the
+robot's state after it moved, and the look's state said once. Deterministic: the
+test-double robot, budget-bounded plans, scripted looks."""
+
+from __future__ import annotations
+
+import asyncio
+
+from dbrp_console.app import ConsoleApp
+from dbrp_console.model import ORACLE_TAG
+from tests.console.conftest import DEMO
+from tests.console.fakes import FakeDriver
+
+
+def _render(app, selector: str) -> str:
+    return str(app.screen.query_one(selector).render())
+
+
+def _planned(s, oracle: bool = False):
+    s.load_scene_file(DEMO)
+    if oracle:  # as CaptureFlow._oracle leaves it
+        s.state.perception = {"mode": "oracle"}
+        s.config.perception = "oracle"
+    s.confirm_scene()
+    s.plan("strap+ds")
+    return s
+
+
+def test_the_oracle_is_named_on_plan_execute_finish_and_in_the_looks(make_session):
+    s = _planned(make_session(), oracle=True)
+    s.config.verify_steps = True
+    assert s.summary().lines()[0].startswith(f"perception: {ORACLE_TAG}")
+    assert "the scene and the looks" in s.summary().lines()[0]
+    asyncio.run(_oracle_screens(s))
+
+
+async def _oracle_screens(s) -> None:
+    app = ConsoleApp(s, driver_factory=lambda cfg, scene: FakeDriver(), start="plan")
+    async with app.run_test(size=(120, 40)) as pilot:
+        await pilot.pause()
+        assert ORACLE_TAG in _render(app, "#plan-gap")
+        await pilot.press("x")  # execute the shown plan
+        await pilot.pause()
+        assert app.current_mode == "execute"
+        assert f"look after every step ({ORACLE_TAG}): ON" in _render(app, "#look-line")
+
+
+def test_a_vision_session_names_no_oracle(make_session):
+    s = _planned(make_session())
+    assert not any("ORACLE" in line for line in s.summary().lines())
+
+
+def test_the_looks_verify_lines_name_the_oracle():
+    from dbrp_console.closedloop import ClosedLoop
+    from dbrp_console.lookcheck import believed_table
+    from dbrp_console.model import StepState
+    from planning.plan import Action
+    from planning.scene_io import load_scene
+    from tests.console.test_closed_loop import _loop_host
+
+    scene = load_scene(DEMO)
+    host = _loop_host(scene, [believed_table(scene)])
+    host.state.config.perception = "oracle"
+    ClosedLoop(host).check(StepState(0, Action("move", "none-such", (0, 0)), 0.0), 1)
+    assert host.recorder.events[-1][1].startswith(f"after step 1: the camera ({ORACLE_TAG}) sees")
+
+
+def test_the_execute_screen_shows_what_the_look_noted_without_stopping(make_session):
+    """A look's own miss of an object seen there before does not stop the run, but the
+    operator sees it (after the serious differences), not only the review."""
+    s = _planned(make_session())
+    s.choose_plan("strap+ds")
+    s.loop.notes = ["not stopping for (missing): bowl-1: not seen near (0.150, 0.150)"]
+    s.state.mismatch = [{"kind": "unexpected", "message": "a bowl is seen at (0.267, 0.267)"}]
+    asyncio.run(_notes(s))
+
+
+async def _notes(s) -> None:
+    app = ConsoleApp(s, driver_factory=lambda cfg, scene: FakeDriver(), start="execute")
+    async with app.run_test(size=(120, 40)) as pilot:
+        await pilot.pause()
+        text = _render(app, "#look-line")
+        assert text.index("a bowl is seen at") < text.index("not stopping for (missing): bowl-1")
+
+
+def test_the_robot_line_says_where_the_robot_is_after_a_step_and_the_look_once(make_session):
+    s = _planned(make_session())
+    s.choose_plan("strap+ds")
+    assert s.robot_state == "homed"
+    asyncio.run(_robot_line(s))
+
+
+async def _robot_line(s) -> None:
+    app = ConsoleApp(s, driver_factory=lambda cfg, scene: FakeDriver(), start="execute")
+    async with app.run_test(size=(120, 40)) as pilot:
+        await pilot.pause()
+        await pilot.press("s")
+        await app.workers.wait_for_complete()
+        await pilot.pause()
+        assert _render(app, "#robot-line").startswith("robot idle at (")
+        await pilot.press("v")
+        await pilot.pause()
+        assert "ON (v turns it off)" in _render(app, "#look-line")
+        assert "on" not in _render(app, "#message")  # said once, on the look line
+
+
+def test_long_messages_and_problems_wrap_rather_than_lose_their_instruction(make_session):
+    for k, size in enumerate(((120, 40), (80, 24))):
+        s = _planned(make_session(f"wrap-{k}"))
+        s.choose_plan("strap+ds")
+        asyncio.run(_wrapped(s, size))
+
+
+async def _wrapped(s, size) -> None:
+    from dbrp_console.model import holding_message
+
+    long = holding_message("bowl-1", 3)
+    app = ConsoleApp(s, driver_factory=lambda cfg, scene: FakeDriver(), start="execute")
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        app.screen.say(long, True)
+        await pilot.pause()
+        box = app.screen.query_one("#message")
+        need = -(-len(long) // (size[0] - 2))  # lines at the width, padding aside
+        assert box.size.height >= need, (size, box.size)
+        for oid in ("spoon-1", "fork-1", "mug-1"):
+            s.edit("set_field", "initial", oid, "x", "0.75")  # onto the box: problems
+        app.goto("correct")
+        await pilot.pause()
+        problems = s.problems()
+        assert len(problems) >= 3
+        box = app.screen.query_one("#problems")
+        assert box.size.height >= len(problems), (size, box.size, problems)
