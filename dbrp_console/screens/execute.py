@@ -286,12 +286,17 @@ class ExecuteScreen(StageScreen):
             return
         self.replanning = True  # no step, retry or skip until the new plan is in
         seen = bool(self.session.state.mismatch)
-        self.say(
-            "replanning from the table the camera sees…"
-            if seen
-            else "replanning from the believed arrangement…"
-        )
-        self.replan_worker(*self.app.planner_settings(), seen)
+        planner, t = self.replan_settings()
+        where = "the table the camera sees" if seen else "the believed arrangement"
+        self.say(f"replanning from {where} with {planner} (the executed plan's planner)…")
+        self.replan_worker(planner, t, seen)
+
+    def replan_settings(self) -> tuple[str, float]:
+        """The planner of the plan being executed (a replan continues its work, whatever
+        planner the Plan screen shows now) and the time limit last used."""
+        default, t = self.app.planner_settings()
+        seg = self.session.segment
+        return (seg.plan.planner if seg is not None and seg.plan.planner else default), t
 
     @work(thread=True, exclusive=True, group="planner")
     def replan_worker(self, planner: str, t: float, seen: bool = False) -> None:

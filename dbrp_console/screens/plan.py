@@ -104,6 +104,8 @@ class PlanScreen(StageScreen):
             cmp_.add_row(name, str(len(pl.actions)), cost, f"{pl.seconds:.2f}", key=name)
         if self.shown is None and s.plans:
             self.shown = next(reversed(s.plans))
+        if self.shown in s.plans:  # the cursor on the shown plan's row, never another's
+            cmp_.move_cursor(row=list(s.plans).index(self.shown))
         self.show_plan()
         self.show_other()
         self.show_gap()
@@ -113,15 +115,19 @@ class PlanScreen(StageScreen):
         plan, never here) and the offer to treat look-alike duplicates as interchangeable."""
         scene = self.session.current_start_scene()
         parts = [duplicates_line(scene)]
-        if self.session.state.oracle_scene():  # the plan is of the oracle's scene
-            parts.insert(0, f"scene: {ORACLE_TAG}")
+        shown = ""  # the shown plan's own cost, beside its own gap
         if scene is not None and self.shown in self.session.plans:
             bound = self.session.planner.known_bound(scene)
             try:
                 cost = replay(scene, self.session.plans[self.shown].actions).cost
+                shown = f"{self.shown}: cost {cost:.3f}"
                 parts.insert(0, gap_line(cost, bound))
             except PlanError:
-                pass  # a stale plan has no gap
+                shown = f"{self.shown}: stale"  # a stale plan has no gap
+        if self.session.state.oracle_scene():  # the plan is of the oracle's scene
+            parts.insert(0, f"scene: {ORACLE_TAG}")
+        if not self.planning:  # while planning the label shows the planner's progress
+            self.query_one("#incumbent", Label).update(shown)
         text = "  ".join(p for p in parts if p)
         label = self.query_one("#plan-gap", Label)
         label.update(text)
@@ -199,7 +205,11 @@ class PlanScreen(StageScreen):
     def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
         if event.data_table.id == "actions" and event.row_key.value not in (None, "home"):
             self.draw_before_after(int(event.row_key.value))
-        elif event.data_table.id == "compare" and event.row_key.value not in (None, self.shown):
+        elif (
+            event.data_table.id == "compare"
+            and event.cursor_row == event.data_table.cursor_row  # not a stale highlight
+            and event.row_key.value not in (None, self.shown)
+        ):
             self.shown = event.row_key.value
             self.show_plan()
             self.show_other()
@@ -330,7 +340,6 @@ class PlanScreen(StageScreen):
             self.say(f"{planner}: no plan ({result.message})", True)
             return
         self.shown = planner
-        self.query_one("#incumbent", Label).update(f"cost {result.plan.cost:.3f}")
         self.refresh_view()
         self.bound_worker()
         stopped = " (stopped: best so far)" if self._stop.is_set() else ""

@@ -132,3 +132,46 @@ async def _wrapped(s, size) -> None:
         assert len(problems) >= 3
         box = app.screen.query_one("#problems")
         assert box.size.height >= len(problems), (size, box.size, problems)
+
+
+def test_the_plan_screen_shows_the_gap_of_the_plan_it_shows(make_session):
+    """Plan strap+ds, switch to mcts (o) and plan again: the cost and the gap beside it
+    are both mcts's, from the same (per-scene) bound; a replan on Execute uses the
+    executed plan's planner, not the one the Plan screen shows now."""
+    s = make_session()
+    s.load_scene_file(DEMO)
+    s.confirm_scene()
+    asyncio.run(_gap(s))
+
+
+async def _gap(s) -> None:
+    from dbrp_console.planner import gap_line
+
+    app = ConsoleApp(s, driver_factory=lambda cfg, scene: FakeDriver(), start="plan")
+    async with app.run_test(size=(120, 40)) as pilot:
+        await pilot.pause()
+        await pilot.press("p")
+        await app.workers.wait_for_complete()
+        await pilot.pause()
+        bound = s.planner.known_bound(s.current_start_scene())
+        assert bound is not None
+        await pilot.press("o")  # strap+ds -> mcts
+        await pilot.press("p")
+        await app.workers.wait_for_complete()
+        await pilot.pause()
+        await pilot.pause()
+        assert app.screen.shown == "mcts"
+        cost = s.plans["mcts"].cost
+        assert _render(app, "#incumbent") == f"mcts: cost {cost:.3f}"
+        assert gap_line(cost, bound) in _render(app, "#plan-gap")
+        app.screen.query_one("#compare").focus()
+        await pilot.press("up")  # the operator selects strap+ds's row: its own cost and gap
+        await pilot.pause()
+        assert app.screen.shown == "strap+ds"
+        other = s.plans["strap+ds"].cost
+        assert _render(app, "#incumbent") == f"strap+ds: cost {other:.3f}"
+        assert gap_line(other, bound) in _render(app, "#plan-gap")
+        s.choose_plan("strap+ds")
+        app.goto("execute")
+        await pilot.pause()
+        assert app.screen.replan_settings()[0] == "strap+ds"
