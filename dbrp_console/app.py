@@ -182,16 +182,29 @@ class ConsoleApp(App):
             self.push_screen(HelpScreen())
 
     def action_quit_console(self) -> None:
-        if self.session.running is not None or self.robot_busy:
-
-            def answer(yes: bool | None) -> None:
-                if yes:
-                    self.session.abort()
-                    self.exit()
-
-            self.push_screen(Confirm("The robot is moving. Abort it and quit?"), answer)
-        else:
+        """Quit; while the robot moves, first pause the run (it stops after the current
+        step, not while the operator reads the question) and ask: yes aborts and quits,
+        no takes the pause back. Either answer is a decision in the session."""
+        s = self.session
+        if s.running is None and not self.robot_busy:
             self.exit()
+            return
+        s.pause("the operator asked to quit")
+
+        def answer(yes: bool | None) -> None:
+            if yes:
+                s.decide("quit: abort the robot and close the console")
+                s.abort()
+                self.exit()
+                return
+            if s.unpause("the operator chose not to quit") and isinstance(
+                self.screen, ExecuteScreen
+            ):
+                self.screen.action_run()  # the run stopped at a step's end: go on
+
+        self.push_screen(
+            Confirm("The robot is moving (paused after this step). Abort it and quit?"), answer
+        )
 
     # ------------------------------------------------------------------ session glue
 

@@ -55,6 +55,8 @@ class Executor:
         self.robot_state = "not connected"
         self.robot_position: tuple[float, float, float] | None = None  # last reported
         self.running: StepState | None = None
+        self.in_run = False  # run_all is going (between steps too)
+        self.paused_run = False  # run_all stopped for a pause (a resume starts it again)
         self.replanning = False
         self.lock = threading.RLock()
         self._cancel = threading.Event()
@@ -256,23 +258,43 @@ class Executor:
         before it starts a step or a run, so an abort pressed after it is never lost."""
         self._cancel.clear()
         self._pause.clear()
+        self.paused_run = False
 
     def run_all(self) -> StepState | None:
         """Execute steps until all are done, one does not finish, or a pause is asked."""
         last = None
-        while not self._pause.is_set():
-            st = self.state.current_step()
-            if st is None or st.status.stuck:
-                break
-            last = self.execute_next()
-            if last.status is not StepStatus.DONE or self.state.mismatch:
-                break
+        try:
+            while True:
+                with self.lock:  # a pause and a resume are decided against this check
+                    self.in_run = not self._pause.is_set()
+                    if not self.in_run:
+                        self.paused_run = True
+                        break
+                st = self.state.current_step()
+                if st is None or st.status.stuck:
+                    break
+                last = self.execute_next()
+                if last.status is not StepStatus.DONE or self.state.mismatch:
+                    break
+        finally:
+            with self.lock:
+                self.in_run = False
         return last
 
-    def pause(self) -> None:
-        """Stop after the running step finishes."""
+    def pause(self, why: str = "") -> None:
+        """Stop after the running step finishes (``why``: for the decision's record)."""
         self._pause.set()
-        self.host.decide("pause after the current step")
+        self.host.decide("pause after the current step" + (f": {why}" if why else ""))
+
+    def resume(self, why: str = "") -> bool:
+        """Take back a pause: a run still going simply goes on; True when a run has
+        already stopped for it at a step's end (the caller starts the run again)."""
+        with self.lock:
+            self._pause.clear()
+            restart = self.paused_run and not self.in_run
+            self.paused_run = False
+        self.host.decide("resume" + (f": {why}" if why else ""))
+        return restart
 
     def abort(self) -> None:
         """Stop the robot at once (safe from any thread)."""

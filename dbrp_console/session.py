@@ -350,8 +350,12 @@ class Session:
     def arm(self) -> None:
         self.executor.arm()
 
-    def pause(self) -> None:
-        self.executor.pause()
+    def pause(self, why: str = "") -> None:
+        self.executor.pause(why)
+
+    def unpause(self, why: str = "") -> bool:
+        """Take back a pause; True when the caller must start the stopped run again."""
+        return self.executor.resume(why)
 
     def abort(self) -> None:
         self.executor.abort()

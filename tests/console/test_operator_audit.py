@@ -175,3 +175,60 @@ async def _gap(s) -> None:
         app.goto("execute")
         await pilot.pause()
         assert app.screen.replan_settings()[0] == "strap+ds"
+
+
+class _GatedDriver(FakeDriver):
+    """The test double, except that each step ends only once ``gate`` is open."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        import threading
+
+        self.gate = threading.Event()
+
+    def execute(self, step, cancel=None):
+        self.started.set()
+        self.gate.wait(10.0)
+        return super().execute(step, cancel)
+
+
+def test_the_quit_dialog_pauses_the_run_and_no_resumes_it(make_session):
+    """While the question is up the run stops after the current step (not steps 2-4);
+    n takes the pause back and the run goes on; both are decisions in the session."""
+    robot = _GatedDriver()
+    s = _planned(make_session(driver=robot))
+    s.choose_plan("strap+ds")
+    decided: list[str] = []
+    record = s.decide
+    s.decide = lambda text, **data: (decided.append(text), record(text, **data))
+    asyncio.run(_quit_dialog(s, robot, decided))
+
+
+async def _quit_dialog(s, robot, decided) -> None:
+    from drivers.base import StepStatus
+
+    app = ConsoleApp(s, driver_factory=lambda cfg, scene: robot, start="execute")
+    async with app.run_test(size=(120, 40)) as pilot:
+        await pilot.pause()
+        await pilot.press("r")
+        for _ in range(500):
+            if robot.started.is_set():
+                break
+            await pilot.pause(0.01)
+        await pilot.press("ctrl+q")
+        await pilot.pause()
+        assert app.screen.__class__.__name__ == "Confirm"
+        robot.gate.set()  # step 1 ends while the question is up
+        for _ in range(500):
+            if not app.robot_busy:
+                break
+            await pilot.pause(0.01)
+        assert [st.status for st in s.segment.steps].count(StepStatus.DONE) == 1
+        assert any(
+            t.startswith("pause after the current step: the operator asked") for t in decided
+        )
+        await pilot.press("n")
+        await app.workers.wait_for_complete()
+        await pilot.pause()
+        assert all(st.status is StepStatus.DONE for st in s.segment.steps)
+        assert any(t.startswith("resume: the operator chose not to quit") for t in decided)
