@@ -17,6 +17,7 @@ from textual.command import DiscoveryHit, Hit, Hits, Provider
 from textual.theme import Theme
 
 from dbrp_console.calibration import CalibrationStep
+from dbrp_console.capture import quiet_opencv
 from dbrp_console.commands.live import add_viewer_options, viewer_options
 from dbrp_console.devices import preflight
 from dbrp_console.robot import capture_standin, open_robot
@@ -320,6 +321,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:  # a bad $DBRP_IMAGES
         print(f"dbrp-console: {exc}", file=sys.stderr)
         return 2
+    quiet_opencv()  # OpenCV's own warnings would print over the TUI
     try:
         session = make_session(args)
     except (SessionFileError, SceneError, SessionError, OSError) as exc:

@@ -62,6 +62,15 @@ class Host(Protocol):
     def decide(self, text: str, **data: object) -> None: ...
 
 
+def quiet_opencv() -> None:
+    """Keep OpenCV's own log (``[ WARN:0@52.7] ... can't open/read file``) off the
+    terminal: it prints over the TUI, and the console already says what went wrong
+    with a file in its own words. Errors only."""
+    import cv2
+
+    cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_ERROR)
+
+
 def frame_of(scene: Scene | None) -> Frame:
     """The table and robot settings of the task (the objects come from perception)."""
     if scene is None:
@@ -190,6 +199,7 @@ class CaptureFlow:
         """Two image files (initial, target) with the config's camera file."""
         import cv2
 
+        quiet_opencv()
         self._require_vision("image files")
         self.perceiver()  # a bad weights file is named before anything is stored
         cam = self._camera_file()

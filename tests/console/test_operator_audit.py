@@ -232,3 +232,15 @@ async def _quit_dialog(s, robot, decided) -> None:
         await pilot.pause()
         assert all(st.status is StepStatus.DONE for st in s.segment.steps)
         assert any(t.startswith("resume: the operator chose not to quit") for t in decided)
+
+
+def test_opencv_keeps_its_own_warnings_off_the_terminal(tmp_path, capfd):
+    """A non-image file read in Capture: OpenCV's [ WARN:...] line would print over the
+    TUI; the console's own message says what is wrong with the file."""
+    import cv2
+
+    from dbrp_console.capture import quiet_opencv
+
+    quiet_opencv()
+    assert cv2.imread(str(tmp_path / "no-such-image.png")) is None
+    assert "WARN" not in capfd.readouterr().err
