@@ -265,7 +265,10 @@ class ExecuteScreen(StageScreen):
             self.say(str(exc), True)
             return
         self.refresh_view()
-        self.say(f"step {st.index + 1} skipped")
+        self.say(
+            f"step {st.index + 1} skipped: not done, so the belief (look, goal check) keeps "
+            f"{st.action.object} where it was; l replans from there"
+        )
 
     def action_toggle_look(self) -> None:
         self.session.loop.set_enabled(not self.session.loop.enabled)

@@ -244,3 +244,16 @@ def test_opencv_keeps_its_own_warnings_off_the_terminal(tmp_path, capfd):
     quiet_opencv()
     assert cv2.imread(str(tmp_path / "no-such-image.png")) is None
     assert "WARN" not in capfd.readouterr().err
+
+
+def test_the_help_fits_its_box_and_names_every_execute_key():
+    import re
+
+    from dbrp_console.screens.help import HELP_TEXT
+
+    lines = [re.sub(r"\[/?b\]", "", line) for line in HELP_TEXT.splitlines()]
+    assert max(len(line) for line in lines) <= 73  # the box's text width at 80 columns
+    assert any("add CLS X Y" in line for line in lines)  # a command never split
+    text = "\n".join(lines)
+    for key in ("v look after every step", "g accept the belief", "k skip: the step is not done"):
+        assert key in text
