@@ -14,6 +14,7 @@ import numbers
 import re
 from dataclasses import asdict, dataclass, field, replace
 
+from dbrp_console.wording import article
 from planning.catalogue import Catalogue, default_catalogue
 from planning.scene import Placement, Scene, SceneObject, check_scene, resolve_positions
 from planning.separate import separate
@@ -203,7 +204,8 @@ class Draft:
                 out.append(f"initial object {o.id!r}: paired with unknown target object {t!r}")
             elif tgt[t].cls != o.cls:
                 out.append(
-                    f"initial object {o.id!r}: class {o.cls} but its target {t!r} is a {tgt[t].cls}"
+                    f"initial object {o.id!r}: class {o.cls} but its target {t!r} is "
+                    f"{article(tgt[t].cls)}"
                 )
         for o in self.target:
             if o.id not in paired_targets:

@@ -148,30 +148,52 @@ def items_from_scene(
 
 
 def before_after(
-    scene: Scene, actions: list, k: int, cols: int = 16, rows: int = 5, title: str = ""
+    scene: Scene,
+    actions: list,
+    k: int,
+    cols: int = 16,
+    rows: int = 5,
+    title: str = "",
+    skipped: frozenset[int] = frozenset(),
 ) -> Text:
     """The arrangement before and after action ``k`` of ``actions`` from ``scene``'s
     start, the moved object highlighted: the one drawing the Plan and Execute screens
-    share (``title`` names the action, e.g. ``step 3``; default ``k + 1``)."""
+    share (``title`` names the action, e.g. ``step 3``; default ``k + 1``). ``skipped``:
+    the indices of steps skipped on Execute: their actions are left out, as the belief
+    (the look, the goal check) leaves them out; where the rest no longer replays without
+    them, the plan's own arrangement is drawn and the title says so."""
     from planning.scene import resolve_positions
-    from planning.validate import replay
+    from planning.validate import PlanError, replay
 
     k = max(0, min(k, len(actions) - 1))
-    rp = replay(scene, actions[: k + 1], require_goal=False)
-    if k == 0:
-        pos_b = resolve_positions(scene, "start")
-        bas_b = {o.id: o.start.on for o in scene.objects}
-    else:
-        pos_b, bas_b = rp.positions[k - 1], rp.bases[k - 1]
+    kept = [i for i in range(k + 1) if i not in skipped]
+    note = ""
+    try:
+        rp = replay(scene, [actions[i] for i in kept], require_goal=False)
+        states = {i: j for j, i in enumerate(kept)}
+    except PlanError:
+        rp = replay(scene, actions[: k + 1], require_goal=False)
+        states, note = {i: i for i in range(k + 1)}, " (as planned: the skip breaks the rest)"
+    start = (resolve_positions(scene, "start"), {o.id: o.start.on for o in scene.objects})
+
+    def after_step(i: int) -> tuple[dict, dict]:
+        """The arrangement once steps 0..i are through (skipped ones left out)."""
+        done = [j for j in range(i + 1) if j in states]
+        if not done:
+            return start
+        j = states[done[-1]]
+        return rp.positions[j], rp.bases[j]
+
+    pos_b, bas_b = after_step(k - 1) if k > 0 else start
+    pos_a, bas_a = after_step(k)
     keys = keys_for(scene.ids)
     table = (scene.grid[0] * scene.resolution, scene.grid[1] * scene.resolution)
     mover = frozenset([actions[k].object])
     name = title or f"{k + 1}"
     before = render_map(items_from_scene(scene, pos_b, bas_b), table, cols, rows, keys, mover)
-    after = render_map(
-        items_from_scene(scene, rp.positions[k], rp.bases[k]), table, cols, rows, keys, mover
-    )
-    out = Text(f"before {name}", style="bold")
+    after = render_map(items_from_scene(scene, pos_a, bas_a), table, cols, rows, keys, mover)
+    out = Text(f"before {name}{note}", style="bold")
     out.append("\n").append_text(before).append("\n")
-    out.append(f"after {name}", style="bold").append("\n").append_text(after)
+    label = f"after {name}" + (" (skipped: not done, the belief as before)" if k in skipped else "")
+    out.append(label, style="bold").append("\n").append_text(after)
     return out

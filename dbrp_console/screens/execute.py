@@ -143,7 +143,10 @@ class ExecuteScreen(StageScreen):
             return
         st = seg.steps[max(0, min(index, len(seg.steps) - 1))]
         actions = [x.action for x in seg.steps]
-        m = before_after(seg.scene, actions, st.index, 20, 5, f"step {s.step_number(st)}")
+        skipped = frozenset(x.index for x in seg.steps if x.status is StepStatus.SKIPPED)
+        m = before_after(
+            seg.scene, actions, st.index, 20, 5, f"step {s.step_number(st)}", skipped=skipped
+        )
         scene = seg.scene
         items = items_from_scene(scene, resolve_positions(scene, "start"), {})
         m.append("\n").append_text(legend(items, keys_for(scene.ids), 23))

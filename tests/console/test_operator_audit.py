@@ -257,3 +257,25 @@ def test_the_help_fits_its_box_and_names_every_execute_key():
     text = "\n".join(lines)
     for key in ("v look after every step", "g accept the belief", "k skip: the step is not done"):
         assert key in text
+
+
+def test_the_map_leaves_a_skipped_step_out():
+    from dbrp_console.mapview import before_after
+    from planning import load_scene, plan
+
+    scene = load_scene("scenes/demo.scene.json")
+    actions = plan(scene, "strap+ds", budget=20, seed=0, time_limit=60).plan.actions
+    assert actions[0].object == "apple-1" and actions[1].object != "apple-1"
+
+    def halves(text) -> tuple[str, str]:
+        plain = text.plain
+        cut = plain.index("\nafter ")
+        return plain[:cut].split("\n", 1)[1], plain[cut + 1 :].split("\n", 1)[1]
+
+    before0, after0 = halves(before_after(scene, actions, 0, skipped=frozenset({0})))
+    assert before0 == after0  # skipped: nothing moved
+    assert "skipped: not done" in before_after(scene, actions, 0, skipped=frozenset({0})).plain
+    # the next step starts from the table the skip left, not from the plan's
+    before1, _ = halves(before_after(scene, actions, 1, skipped=frozenset({0})))
+    planned1, _ = halves(before_after(scene, actions, 1))
+    assert before1 == before0 != planned1
