@@ -57,7 +57,7 @@ class StageScreen(Screen):
         yield StageBar(id="stagebar")
         yield from self.body()
         yield Static("", id="message")
-        yield Footer()
+        yield Footer(compact=True, show_command_palette=False)
 
     def body(self) -> ComposeResult:
         yield from ()

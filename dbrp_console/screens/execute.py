@@ -11,6 +11,7 @@ from __future__ import annotations
 from rich.text import Text
 from textual import work
 from textual.app import ComposeResult
+from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.widgets import DataTable, Static
 
@@ -42,18 +43,19 @@ STATUS_STYLE = {
 
 class ExecuteScreen(StageScreen):
     stage = "execute"
+    # short labels, so that every key shows in the footer at 80 columns (F1 says more)
     BINDINGS = [
-        ("s", "step", "step"),
-        ("r", "run", "run"),
-        ("space", "pause", "pause"),
-        ("a", "abort", "ABORT"),
-        ("escape", "abort", "abort"),
-        ("t", "retry", "retry"),
-        ("k", "skip", "skip"),
-        ("l", "replan", "replan"),
-        ("o", "release", "release"),
-        ("v", "toggle_look", "look after steps"),
-        ("g", "accept", "accept belief"),
+        Binding("s", "step", "step"),
+        Binding("r", "run", "run"),
+        Binding("space", "pause", "pause", key_display="spc"),
+        Binding("a", "abort", "ABORT"),
+        Binding("escape", "abort", "abort", show=False),
+        Binding("t", "retry", "retry"),
+        Binding("k", "skip", "skip"),
+        Binding("l", "replan", "replan"),
+        Binding("o", "release", "release"),
+        Binding("v", "toggle_look", "look"),
+        Binding("g", "accept", "accept"),
     ]
 
     def __init__(self) -> None:
