@@ -29,6 +29,7 @@ from dbrp_console.perception import (
     look,
     perceived_record,
     read_camera_file,
+    size_fault,
     timings_line,
     weights_label,
 )
@@ -368,12 +369,8 @@ def _pinhole(cam: StandInCamera) -> PinholeCamera | None:
 
 
 def _check_size(img: np.ndarray, cam: PinholeCamera, image: str, camera_file: str) -> None:
-    h, w = img.shape[:2]
-    if (w, h) != tuple(cam.size):
-        raise PerceptionError(
-            f"camera file {camera_file}: made for {cam.size[0]}x{cam.size[1]} images, "
-            f"but {image} is {w}x{h}"
-        )
+    if (fault := size_fault(img, cam, image, camera_file)) is not None:
+        raise PerceptionError(fault)
 
 
 def _where(on: str | None, xy: tuple[float, float]) -> str:

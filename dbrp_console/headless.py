@@ -15,12 +15,14 @@ from dbrp_console.perception import (
     PerceptionError,
     load_perceiver,
     read_camera_file,
+    size_fault,
     weights_label,
 )
 from dbrp_console.robot import open_robot
 from dbrp_console.session import PlanSettings, Session, SessionError
 from dbrp_console.store import SessionFileError, default_session_dir
 from drivers.base import Driver, StepStatus
+from planning.camera import PinholeCamera
 from planning.scene import Scene, SceneError
 from planning.scene_io import load_scene
 
@@ -139,7 +141,7 @@ def _precheck(opts: RunOptions) -> str | None:
         if opts.images and opts.camera_file:
             cam = read_camera_file(opts.camera_file)
             for path in opts.images:
-                if (fault := image_fault(path, cam.size, opts.camera_file)) is not None:
+                if (fault := image_fault(path, cam, opts.camera_file)) is not None:
                     return fault
         if perceives and opts.perception == "vision":
             load_perceiver(opts.weights)
@@ -148,20 +150,15 @@ def _precheck(opts: RunOptions) -> str | None:
     return None
 
 
-def image_fault(path: str, size: tuple[int, int], camera_file: str) -> str | None:
-    """Why image file ``path`` cannot be perceived with a camera of ``size`` (width,
-    height) from ``camera_file``, or None."""
+def image_fault(path: str, camera: PinholeCamera, camera_file: str) -> str | None:
+    """Why image file ``path`` cannot be perceived with ``camera`` (from
+    ``camera_file``), or None."""
     import cv2
 
     img = cv2.imread(str(path), cv2.IMREAD_COLOR) if Path(path).is_file() else None
     if img is None:
         return f"image file {path}: not a readable image"
-    h, w = img.shape[:2]
-    if (w, h) != tuple(size):
-        return (
-            f"camera file {camera_file}: made for {size[0]}x{size[1]} images, but {path} is {w}x{h}"
-        )
-    return None
+    return size_fault(img, camera, path, camera_file)
 
 
 def _run(

@@ -68,6 +68,20 @@ def read_camera_file(path: str | Path) -> PinholeCamera:
         raise PerceptionError(f"camera file {exc}") from None
 
 
+def size_fault(
+    image: np.ndarray, camera: PinholeCamera, image_name: str, camera_file: str
+) -> str | None:
+    """Why ``image`` cannot be read with ``camera`` (from ``camera_file``), or None: a
+    camera file made for another image size would put every object in the wrong place."""
+    h, w = image.shape[:2]
+    if (w, h) == tuple(camera.size):
+        return None
+    return (
+        f"camera file {camera_file}: made for {camera.size[0]}x{camera.size[1]} images, "
+        f"but {image_name} is {w}x{h}"
+    )
+
+
 def weights_label(perceiver: Perceiver) -> str:
     """Which weights ran (file and the start of its checksum) for the record."""
     p = perceiver.p

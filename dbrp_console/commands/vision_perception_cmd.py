@@ -457,14 +457,12 @@ _LOOSE_IMAGE_OPTIONS = {
 
 
 def check_image_size(image, camera, image_name: str, camera_file: str) -> None:
-    """A camera file made for another image size would put every object in the wrong
-    place; the message is ``dbrp run``'s (``dbrp_console.capture``)."""
-    h, w = image.shape[:2]
-    if (w, h) != tuple(camera.size):
-        raise ValueError(
-            f"camera file {camera_file}: made for {camera.size[0]}x{camera.size[1]} images, "
-            f"but {image_name} is {w}x{h}"
-        )
+    """``ValueError`` with ``dbrp run``'s message for an image of another size than the
+    camera file's (``dbrp_console.perception.size_fault``)."""
+    from dbrp_console.perception import size_fault
+
+    if (fault := size_fault(image, camera, image_name, camera_file)) is not None:
+        raise ValueError(fault)
 
 
 def _detect_inputs(args):
