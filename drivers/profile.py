@@ -286,6 +286,16 @@ def profile_from_dict(data: dict, src: str = "<profile>") -> RobotProfile:
         close_angle=_num(grip, "gripper", "close_angle", src),
         dwell_ms=_num(grip, "gripper", "dwell_ms", src, default=300.0),
     )
+    for key in ("open_angle", "close_angle"):  # a hobby servo's range (M280 S0..S180)
+        angle = getattr(gripper, key)
+        if not 0.0 <= angle <= 180.0:
+            raise ProfileError(
+                f"{src}: gripper.{key}: expected servo degrees 0..180, got {angle!r}"
+            )
+    if gripper.dwell_ms < 0:
+        raise ProfileError(
+            f"{src}: gripper.dwell_ms: must not be negative, got {gripper.dwell_ms!r}"
+        )
     retries = _num(link, "link", "retries", src, default=3.0)
     if retries < 0 or retries != int(retries):
         raise ProfileError(f"{src}: link.retries: expected a whole number >= 0, got {retries!r}")

@@ -242,6 +242,8 @@ def _paper_check(args: argparse.Namespace) -> int:
         return _err("paper-check: --scenes: give the authors' scenes folder (one)")
     if not Path(args.scenes[0]).is_dir():
         return _err(f"paper-check: --scenes {args.scenes[0]}: not a folder")
+    if not args.tol >= 0:
+        return _err(f"paper-check: --tol must be 0 or more, got {args.tol}")
     out = Path(args.out or "docs/benchmarks/paper_replay.md")
     t0 = time.monotonic()
     s = replay_results(args.results, args.scenes[0], tol=args.tol)

@@ -82,6 +82,13 @@ def run(args) -> int:
     from drivers.emulator_io import start_emulator
     from drivers.profile import ProfileError, load_profile
 
+    blank = [c for c in args.error_on if not c.strip()]
+    if blank:
+        print(
+            "dbrp emulator: --error-on: give a command word (e.g. M280), not an empty one",
+            file=sys.stderr,
+        )
+        return 2
     try:
         profile = load_profile(args.profile)
         faults = Faults(

@@ -35,3 +35,11 @@ def test_an_unforeseen_fault_is_one_line_and_the_traceback_is_on_request(monkeyp
     monkeypatch.setenv("DBRP_TRACEBACK", "1")
     with pytest.raises(ZeroDivisionError):
         cli.main(["bound", "scenes/demo.scene.json"])
+
+
+def test_small_option_faults_are_refused(capsys, tmp_path):
+    assert cli.main(["emulator", "--error-on", " "]) == cli.EXIT_BAD_INPUT
+    assert "--error-on: give a command word" in capsys.readouterr().err
+    args = ["bench", "paper-check", "--results", "r.csv", "--scenes", str(tmp_path)]
+    assert cli.main([*args, "--tol", "-1"]) == cli.EXIT_BAD_INPUT
+    assert "--tol must be 0 or more, got -1.0" in capsys.readouterr().err

@@ -46,3 +46,19 @@ def test_table_faults_name_the_field(field, value, why):
     with pytest.raises(ProfileError) as err:
         profile_from_dict(data, "lab.toml")
     assert str(err.value).startswith("lab.toml: ") and why in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "why"),
+    [
+        ("close_angle", 500, "gripper.close_angle: expected servo degrees 0..180, got 500"),
+        ("open_angle", -5, "gripper.open_angle: expected servo degrees 0..180, got -5"),
+        ("dwell_ms", -1, "gripper.dwell_ms: must not be negative, got -1"),
+    ],
+)
+def test_gripper_faults_name_the_field(field, value, why):
+    data = _data()
+    data["gripper"][field] = value
+    with pytest.raises(ProfileError) as err:
+        profile_from_dict(data, "lab.toml")
+    assert str(err.value).startswith("lab.toml: ") and why in str(err.value)
