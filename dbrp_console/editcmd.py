@@ -25,6 +25,8 @@ HELP = (
 
 def apply_command(session, which: str, line: str) -> tuple[str, list[str]]:
     """Apply one command to ``session``'s draft; return (change, problems now)."""
+    # a leading ":" is the key that focuses the command line, typed once more (vi habit)
+    line = line.strip().lstrip(":")
     try:
         words = shlex.split(line)
     except ValueError as exc:

@@ -415,3 +415,10 @@ def test_image_that_cannot_be_written_names_the_file(make_session):
     with pytest.raises(SessionError, match=r"images/initial.png: cannot write the initial image"):
         s.capture_image("initial", np.zeros((0, 0, 3), dtype=np.uint8))
     assert "initial" not in s.images and not (s.store.root / "images" / "initial.png").exists()
+
+
+def test_a_command_typed_after_its_colon_is_read(make_session):
+    s = make_session()
+    s.load_scene_file(s.config.task)
+    apply_command(s, "initial", ":class mug-1 bowl")  # ":" focuses the line; typed again
+    assert {o.id: o.cls for o in s.draft.initial}["mug-1"] == "bowl"
