@@ -269,6 +269,7 @@ class Executor:
                     self.in_run = not self._pause.is_set()
                     if not self.in_run:
                         self.paused_run = True
+                        self.robot_state = "paused: r runs on, s steps"
                         break
                 st = self.state.current_step()
                 if st is None or st.status.stuck:

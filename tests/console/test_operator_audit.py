@@ -224,6 +224,7 @@ async def _quit_dialog(s, robot, decided) -> None:
                 break
             await pilot.pause(0.01)
         assert [st.status for st in s.segment.steps].count(StepStatus.DONE) == 1
+        assert s.robot_state.startswith("paused")  # said until the run goes on, not overwritten
         assert any(
             t.startswith("pause after the current step: the operator asked") for t in decided
         )
