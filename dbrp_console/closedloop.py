@@ -80,12 +80,32 @@ class ClosedLoop:
         serious differences are kept in the session (``state.mismatch``) until dealt
         with and returned; the others (a class read otherwise within its stacking group,
         a look's own miss of a sighted object) are recorded as notes only."""
+        placed = st.action.object if st.status is StepStatus.DONE else None
+        diffs = self._compare(f"after step {number}", f"after-step-{number}", placed)
+        self.host.emit("step", index=st.index)
+        return diffs
+
+    def look_now(self) -> list[Difference]:
+        """Look at the table on the operator's word (``w`` on Execute), whether or not
+        looking after steps is on: after an abort, a release or a hand that set something
+        right, the belief may be wrong where no step says so. Its differences are kept
+        just as a step's look's are, so a replan (``l``) then starts from the seen table
+        and ``g`` accepts the belief."""
+        taken = sum(name.startswith("look-") for name in self.host.state.images)
+        diffs = self._compare("on request", f"look-{taken + 1}", None)
+        self.host.emit("decision", text="looked on request")
+        return diffs
+
+    def _compare(self, when: str, image: str, placed: str | None) -> list[Difference]:
+        """One look (stored as ``images/IMAGE.png``) against the belief, recorded as
+        ``verify`` events that begin with ``when``; ``placed``: the object the robot has
+        just let go of, sighted where it stands."""
         state = self.host.state
-        self.seen = self.host.capture.look(f"after-step-{number}")
+        self.seen = self.host.capture.look(image)
         self.looks += 1
         believed = believed_table(state.believed_scene(), self.corrected_classes())
-        if st.status is StepStatus.DONE:  # the robot held the object and let go there
-            self.sighted |= {sighting(b) for b in believed if b.id == st.action.object}
+        if placed is not None:  # the robot held the object and let go there
+            self.sighted |= {sighting(b) for b in believed if b.id == placed}
         if self.faint is None:
             self.faint = self._capture_faint()
         found = as_misses(compare(self.seen, believed), believed, self.sighted, self.faint)
@@ -97,7 +117,7 @@ class ClosedLoop:
         if diffs:
             rec.event(
                 "verify",
-                f"after step {number}: {who} sees {count(len(diffs), 'difference')} from the "
+                f"{when}: {who} sees {count(len(diffs), 'difference')} from the "
                 "believed arrangement; stopped",
                 level="WARN",
                 differences=[d.message for d in diffs],
@@ -107,15 +127,13 @@ class ClosedLoop:
         else:
             rec.event(
                 "verify",
-                f"after step {number}: {who} sees the believed arrangement "
-                f"({count(len(self.seen), 'object')})",
+                f"{when}: {who} sees the believed arrangement ({count(len(self.seen), 'object')})",
             )
         tag = f" [{ORACLE_TAG}]" if self._oracle() else ""
         self.notes = [f"not stopping for ({d.kind}): {d.message}" for d in found if not d.serious]
         for note in self.notes:
             rec.event("verify", f"  {note}{tag}")
         self.host.save()
-        self.host.emit("step", index=st.index)
         return diffs
 
     def _oracle(self) -> bool:

@@ -60,7 +60,7 @@ class Mark:
 class View:
     """One image as the operator sees it: the BGR pixels, its marks, a caption."""
 
-    name: str  # initial, target, after-step-K
+    name: str  # initial, target, after-step-K, look-K
     image: np.ndarray
     marks: tuple[Mark, ...]
     caption: str
@@ -269,13 +269,16 @@ def capture_views(
 
 
 def latest_step_image(root: Path, images: dict[str, str]) -> str | None:
-    """The name of the last image taken after a step (``after-step-K``), if any."""
-    steps = []
-    for name in images:
-        tail = name.removeprefix("after-step-")
-        if tail != name and tail.isdigit():
-            steps.append((int(tail), name))
-    return max(steps)[1] if steps else None
+    """The name of the last image a look took (``after-step-K`` after a step, ``look-K``
+    on request), if any: the session's images are kept in the order they were taken."""
+    looks = [
+        name
+        for name in images
+        if any(
+            name.startswith(p) and name.removeprefix(p).isdigit() for p in ("after-step-", "look-")
+        )
+    ]
+    return looks[-1] if looks else None
 
 
 # ---------------------------------------------------------------- drawing

@@ -363,6 +363,19 @@ class Session:
     def held_object(self) -> str | None:
         return self.executor.held_object()
 
+    def look_now(self) -> list:
+        """The camera looks at the table on the operator's word and compares it with the
+        belief (``ClosedLoop.look_now``); refused while the robot moves or without a
+        plan or a robot."""
+        if self.running is not None or self.executor.in_run:
+            raise SessionError("the robot is moving: look when it has stopped")
+        if self.segment is None:
+            raise SessionError("no plan to compare with yet: plan first (F5)")
+        if self.driver is None:
+            raise SessionError("no robot connected: connect first (F2)")
+        self.decide("look at the table now")
+        return self.loop.look_now()
+
     def release(self) -> str:
         return self.executor.release()
 

@@ -28,6 +28,7 @@ from dbrp_console.screens.base import FAILED, StageScreen
 from dbrp_console.screens.messages import Notice, WorkerDone
 from dbrp_console.session import SessionError
 from dbrp_console.widgets.imagepair import ImagePanel
+from dbrp_console.wording import count
 from drivers.base import StepStatus
 from planning.scene import resolve_positions
 
@@ -43,7 +44,8 @@ STATUS_STYLE = {
 
 class ExecuteScreen(StageScreen):
     stage = "execute"
-    # short labels, so that every key shows in the footer at 80 columns (F1 says more)
+    # short labels, so that every key shows in the footer at 80 columns (F1 says more);
+    # retry, skip, release and accept show (and work) only when they apply (check_action)
     BINDINGS = [
         Binding("s", "step", "step"),
         Binding("r", "run", "run"),
@@ -55,6 +57,7 @@ class ExecuteScreen(StageScreen):
         Binding("l", "replan", "replan"),
         Binding("o", "release", "release"),
         Binding("v", "toggle_look", "look"),
+        Binding("w", "look_now", "look now"),
         Binding("g", "accept", "accept"),
     ]
 
@@ -77,7 +80,22 @@ class ExecuteScreen(StageScreen):
             t.add_column(c, key=c)
         super().on_mount()
 
+    def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
+        """Retry and skip only for a step that failed or was interrupted, release only
+        while the gripper holds something, accept only when a look differs: the footer
+        shows the keys that do something now."""
+        s = self.session
+        if action in ("retry", "skip"):
+            st = s.current_step()
+            return st is not None and st.status.stuck
+        if action == "release":
+            return s.held_object() is not None
+        if action == "accept":
+            return bool(s.state.mismatch)
+        return True
+
     def refresh_view(self) -> None:
+        self.refresh_bindings()
         s = self.session
         t = self.query_one("#steps", DataTable)
         t.clear()
@@ -159,7 +177,7 @@ class ExecuteScreen(StageScreen):
             self.draw_step(int(event.row_key.value))
 
     def show_camera(self) -> None:
-        """The last image taken after a step, if looking after steps took one."""
+        """The last image a look took: after a step, or on request (``w``)."""
         s = self.session
         name = latest_step_image(s.store.root, s.images)
         img = read_image(s.store.root / s.images[name]) if name else None
@@ -168,9 +186,15 @@ class ExecuteScreen(StageScreen):
         if img is None or name is None:
             panel.show(None)
             return
+        oracle = f" · {ORACLE_TAG}" if s.state.oracle_looks() else ""
+        if name.startswith("look-"):  # on request (w): of the belief as it stands now
+            steps = s.segment.steps if s.segment is not None else []
+            done = [s.step_number(x) for x in steps if x.status is StepStatus.DONE]
+            marks, how = self._believed_marks(name, max(done, default=0))
+            panel.show(View(name, img, marks, f"CAMERA on request{oracle}{how}"))
+            return
         step = int(name.removeprefix("after-step-"))
         marks, how = self._believed_marks(name, step)
-        oracle = f" · {ORACLE_TAG}" if s.state.oracle_looks() else ""
         panel.show(View(name, img, marks, f"CAMERA after step {step}{oracle}{how}"))
 
     def _believed_marks(self, name: str, step: int) -> tuple[tuple, str]:
@@ -279,6 +303,27 @@ class ExecuteScreen(StageScreen):
         self.session.loop.set_enabled(not self.session.loop.enabled)
         self.refresh_view()
         self.say("")  # the look line says it, once
+
+    def action_look_now(self) -> None:
+        if self._busy():
+            return
+        self.say("looking at the table…")
+        self.look_worker()
+
+    @work(thread=True, exclusive=True, group="robot")
+    def look_worker(self) -> None:
+        result = self.guarded("look", self.session.look_now)
+        if result is FAILED:
+            return
+        n = len(result)
+        said = (
+            f"the camera sees {count(n, 'difference')}: l replans from what it sees, "
+            "g accepts the belief"
+            if n
+            else "the camera sees the believed arrangement"
+        )
+        self.post_message(Notice(said, bool(n)))
+        self.changed()
 
     def action_accept(self) -> None:
         try:

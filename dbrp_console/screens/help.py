@@ -48,8 +48,9 @@ HELP_TEXT = f"""[b]DBRP operator console[/b]  (Esc closes this help)
 [b]Execute[/b]     s step · r run · space pause · a or esc ABORT (stops now)
             t retry · o release (open the gripper) · l replan
             k skip: the step is not done; the belief stays as it was
-            v look after every step (on/off) · g accept the belief
-            after the camera saw a difference (l replans from the look)
+            v look after every step (on/off) · w look now
+            g accept the belief after the camera saw a difference
+            (l replans from the look); t, k, o, g show when they apply
             up/down: a step, and the maps before and after it
 [b]Finish[/b]      summary, goal check, where the recording is
 

@@ -345,3 +345,36 @@ def test_a_class_the_operator_corrected_is_the_same_object_to_the_look_and_the_r
     assert [(d.kind, d.believed) for d in loop.check(pending, 1)] == [("moved", "spoon-1")]
     start = loop.seen_scene()  # the replan's start: the pear kept, where the look saw it
     assert start.obj("apple-1").cls == "pear"
+
+
+def test_a_look_on_request_finds_what_no_step_said_and_the_replan_starts_there(make_session):
+    """Looks after steps off; someone moves the box after step 1; ``w`` (look now) sees it,
+    keeps the difference as a step's look would, and the replan starts from the seen box."""
+    robot = NudgedStandIn(load_scene(DEMO), dx=-0.12)
+    s = make_session(driver=robot, perception="oracle")
+    s.capture_standin(load_scene(DEMO))
+    s.confirm_scene()
+    s.plan("strap+ds")
+    s.choose_plan("strap+ds")
+    assert s.execute_next().status is StepStatus.DONE and robot.nudged
+    assert not s.config.verify_steps and s.state.mismatch == []
+    diffs = s.look_now()
+    assert diffs and any(d.message.startswith("box-1: not seen near") for d in diffs)
+    assert s.state.mismatch and "look-1" in s.images
+    asyncio.run(_look_on_screen(s, robot))
+    s.replan_from_seen("strap+ds")
+    assert s.segment.scene.cell_to_m(s.segment.scene.obj("box-1").start.at) == (0.63, 0.25)
+    review = read_recording(session_recordings(s.store.root))
+    assert any(e.kind == "verify" and e.text.startswith("on request:") for e in review.events)
+    assert any(e.kind == "decision" and e.text == "look at the table now" for e in review.events)
+
+
+async def _look_on_screen(s, robot) -> None:
+    """Execute shows the look's image with its caption, and offers g (accept) now."""
+    app = ConsoleApp(s, driver_factory=lambda cfg, scene: robot, start="execute")
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.pause()
+        panel = app.screen.query_one("#exec-camera")
+        assert panel.view is not None and panel.view.caption.startswith("CAMERA on request")
+        assert app.screen.check_action("accept", ()) is True
+        assert app.screen.check_action("retry", ()) is False

@@ -155,10 +155,12 @@ def test_halfcells_fit_the_room_and_labels_never_overlap(session):
     assert [s.text for s in again] == [s.text for s in strips]  # deterministic
 
 
-def test_latest_step_image_is_the_highest_step():
+def test_latest_step_image_is_the_last_look_taken():
     names = {"initial": "a", "after-step-2": "b", "after-step-10": "c", "after-step-x": "d"}
     assert latest_step_image(None, names) == "after-step-10"
     assert latest_step_image(None, {"initial": "a"}) is None
+    # a look on request (w) after step 10 is the latest
+    assert latest_step_image(None, {**names, "look-1": "e"}) == "look-1"
 
 
 def test_halfcell_is_what_tests_get():
