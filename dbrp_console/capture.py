@@ -156,7 +156,8 @@ class CaptureFlow:
         if not self.config.camera_file:
             raise PerceptionError(
                 f"the {self.config.camera} camera needs its camera file (dbrp-camera/1; "
-                "dbrp calibrate makes one): give --camera-file FILE"
+                "dbrp calibrate makes one): give it in the camera file field (Connect or Capture), "
+                "or --camera-file FILE"
             )
         return read_camera_file(self.config.camera_file)
 
@@ -268,7 +269,8 @@ class CaptureFlow:
     def _require_vision(self, where: str) -> None:
         if self.config.perception != "vision":
             raise SessionError(
-                f"the oracle knows only the stand-in's table, not {where}: use --perception vision"
+                f"the oracle knows only the stand-in's table, not {where}: choose vision "
+                "perception (Capture's perception choice, or --perception vision)"
             )
 
     # ------------------------------------------------------------ objects
