@@ -358,7 +358,10 @@ class Draft:
             if c.on is None:
                 raise DraftError(f"{which} object {child!r}: stands on nothing already")
             old, c.on = c.on, None
-            return f"{which}: {child} no longer on {old}"
+            return (
+                f"{which}: {child} no longer on {old}; it is still drawn where {old} stands: "
+                f"move {child} X Y puts it where it is"
+            )
         if base == child:
             raise DraftError(f"{which} object {child!r}: cannot stand on itself")
         b = self.find(which, base)

@@ -422,3 +422,12 @@ def test_a_command_typed_after_its_colon_is_read(make_session):
     s.load_scene_file(s.config.task)
     apply_command(s, "initial", ":class mug-1 bowl")  # ":" focuses the line; typed again
     assert {o.id: o.cls for o in s.draft.initial}["mug-1"] == "bowl"
+
+
+def test_off_says_where_the_object_is_left_and_how_to_move_it(make_session):
+    s = make_session()
+    s.load_scene_file(s.config.task)
+    apply_command(s, "initial", "on apple-1 box-1")
+    said, _ = apply_command(s, "initial", "off apple-1")
+    assert said.startswith("initial: apple-1 no longer on box-1; it is still drawn where box-1")
+    assert "move apple-1 X Y" in said
