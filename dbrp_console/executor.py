@@ -135,8 +135,8 @@ class Executor:
             replay(seg.scene, done + [st.action], require_goal=False)
         except PlanError as exc:
             raise SessionError(
-                f"step {st.index + 1} ({st.describe(seg.scene)}) is not possible from the "
-                f"believed arrangement: {exc.reason}; replan"
+                f"step {self.state.step_number(st)} ({st.describe(seg.scene)}) is not possible "
+                f"from the believed arrangement: {exc.reason}; replan"
             ) from None
         steps = plan_to_steps(seg.scene, done + [st.action])
         return replace(steps[-1], index=st.index)
@@ -151,7 +151,8 @@ class Executor:
                 raise SessionError("every step is done")
             if st.status.stuck:
                 raise SessionError(
-                    f"step {st.index + 1} {st.status.value}: retry it, skip it or replan"
+                    f"step {self.state.step_number(st)} {st.status.value}: retry it, skip it or "
+                    "replan"
                 )
             self.refuse_busy()
             if self.state.mismatch:
@@ -179,7 +180,7 @@ class Executor:
         rec.set_step(self.state.step_number(st))
         rec.event(
             "sent",
-            f"step {st.index + 1}: {step.description or st.describe(seg.scene)}",
+            f"step {self.state.step_number(st)}: {step.description or st.describe(seg.scene)}",
             pick=step.pick,
             place=step.place,
             object=step.object,
@@ -207,7 +208,7 @@ class Executor:
             rec.position(report.position)
         rec.event(
             "step",
-            f"step {st.index + 1} {status.value}" + (f": {msg}" if msg else ""),
+            f"step {self.state.step_number(st)} {status.value}" + (f": {msg}" if msg else ""),
             level="INFO" if status is StepStatus.DONE else "WARN",
             cost=round(st.cost, 4),
             seconds=round(st.seconds, 3),

@@ -257,10 +257,11 @@ class ExecuteScreen(StageScreen):
                 self.say("every step done: F7 for the summary")
                 self.app.goto("finish")
             else:
-                self.say(f"step {st.index + 1} done")
+                self.say(f"step {self.session.step_number(st)} done")
         else:
             self.say(
-                f"step {st.index + 1} {st.status.value}: {st.message}  (t retry, k skip, l replan)",
+                f"step {self.session.step_number(st)} {st.status.value}: {st.message}  "
+                "(t retry, k skip, l replan)",
                 True,
             )
         if st is not None and self.session.state.mismatch:
@@ -295,8 +296,8 @@ class ExecuteScreen(StageScreen):
             return
         self.refresh_view()
         self.say(
-            f"step {st.index + 1} skipped: not done, so the belief (look, goal check) keeps "
-            f"{st.action.object} where it was; l replans from there"
+            f"step {self.session.step_number(st)} skipped: not done, so the belief (look, goal "
+            f"check) keeps {st.action.object} where it was; l replans from there"
         )
 
     def action_toggle_look(self) -> None:

@@ -431,3 +431,23 @@ def test_off_says_where_the_object_is_left_and_how_to_move_it(make_session):
     said, _ = apply_command(s, "initial", "off apple-1")
     assert said.startswith("initial: apple-1 no longer on box-1; it is still drawn where box-1")
     assert "move apple-1 X Y" in said
+
+
+def test_after_a_replan_a_step_is_named_by_its_number_in_the_session(make_session):
+    """The table, the review's timeline and the messages count steps across segments:
+    the first step of a replan made after two of five is step 6 (the first plan's five
+    rows stay in the record), not step 1."""
+    robot = FakeDriver()
+    s = make_session(driver=robot)
+    s.load_scene_file(s.config.task)
+    s.confirm_scene()
+    s.plan("strap+ds")
+    s.choose_plan("strap+ds")
+    for _ in range(2):
+        assert s.execute_next().status is StepStatus.DONE
+    s.replan("strap+ds")
+    robot.fail_at = {0}  # the replan's first step (its own index 0)
+    st = s.execute_next()
+    assert s.step_number(st) == 6 and st.status is StepStatus.FAILED
+    with pytest.raises(SessionError, match="step 6 failed: retry it, skip it or replan"):
+        s.execute_next()
