@@ -38,7 +38,7 @@ from dbrp_console.planner import PlannerFn, SessionPlanner, arm_paths
 from dbrp_console.recording import Recorder
 from dbrp_console.store import SessionStore
 from dbrp_console.viewer import ViewerURLError, check_viewer_url
-from drivers.base import Driver
+from drivers.base import Driver, StepStatus
 from planning.bound import Bound
 from planning.plan import Action, PlanResult, Progress
 from planning.scene import Scene
@@ -141,6 +141,16 @@ class Session:
         state = SessionStore(root).load_state()
         s = cls(root, state=state, **kw)
         s._open_recorder()
+        # the new part's events go where the session stopped on the step timeline (the
+        # last step begun), not under "setup" before step 1 where the review put them
+        begun = [
+            state.step_number(st)
+            for seg in state.segments
+            for st in seg.steps
+            if st.status is not StepStatus.PENDING
+        ]
+        if begun:
+            s.recorder.set_step(max(begun))
         interrupted = state.mark_interrupted()
         s.recorder.event(
             "decision", f"session resumed at stage {s.stage}", interrupted_steps=interrupted

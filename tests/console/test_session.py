@@ -115,6 +115,12 @@ def test_crash_while_running_resumes_as_interrupted(make_session):
     assert r.current_step().status is StepStatus.INTERRUPTED
     assert "session ended while this step ran" in r.current_step().message
     r.close()
+    # the resume is recorded where it happened on the step timeline (step 2), not as setup
+    from dbrp_console.review import read_recording, session_recordings
+
+    events = read_recording(session_recordings(root)).events
+    resumed = [e for e in events if e.text.startswith("session resumed")]
+    assert [e.step for e in resumed] == [2]
 
 
 def test_failure_then_skip_and_replan_from_believed_arrangement(make_session):
