@@ -218,8 +218,13 @@ def _check_goal(
         assert g.at is not None  # a placement is on an object or at a cell
         goal_at = (g.at[0], g.at[1])
         if base[ob.id] is not None or table_pos[ob.id] != goal_at:
-            now = f"on {base[ob.id]!r}" if base[ob.id] else f"at {table_pos[ob.id]}"
-            raise PlanError(None, f"{ob.id!r} should be at {goal_at} but is {now}")
+
+            def where(cell: tuple[int, int]) -> str:  # metres, as every other message
+                x, y = scene.cell_to_m(cell)
+                return f"({x:.2f}, {y:.2f}) m (cell {cell[0]}, {cell[1]})"
+
+            now = f"on {base[ob.id]!r}" if base[ob.id] else f"at {where(table_pos[ob.id])}"
+            raise PlanError(None, f"{ob.id!r} should be at {where(goal_at)} but is {now}")
 
 
 def wasted_actions(

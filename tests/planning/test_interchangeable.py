@@ -136,7 +136,7 @@ def test_validator_accepts_any_assignment_and_names_the_one_reached():
     sc = scene_of("stack-on-member")
     rep = replay(sc, [Action("stack", "fork", on="bowl-2")])
     assert rep.assignment == {"bowl-1": "bowl-2", "bowl-2": "bowl-1", "fork": "fork"}
-    with pytest.raises(PlanError, match="'bowl-1' should be at"):
+    with pytest.raises(PlanError, match=r"'bowl-1' should be at \([0-9.]+, [0-9.]+\) m \(cell"):
         replay(replace(sc, interchangeable=()), [Action("stack", "fork", on="bowl-2")])
 
 
