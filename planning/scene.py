@@ -322,6 +322,14 @@ def check_scene(scene: Scene, catalogue: Catalogue | None = None) -> list[str]:
         )
     if scene.mode not in MODES:
         problems.append(f"robot.mode: unknown mode {scene.mode!r} (expected stationary or mobile)")
+    if scene.home is not None and h >= 1 and w >= 1:
+        hx, hy = scene.home
+        if not (-h / 2 <= hx <= 1.5 * h and -w / 2 <= hy <= 1.5 * w):  # a typo, not a robot
+            x, y = scene.cell_to_m(scene.home)
+            problems.append(
+                f"robot.home: ({x:g}, {y:g}) m lies more than half a table away from the "
+                f"{h * scene.resolution:g} x {w * scene.resolution:g} m table"
+            )
     if scene.pick_place_cost < 0:
         problems.append("robot.pick_place_cost: must not be negative")
     seen: set[str] = set()

@@ -288,3 +288,13 @@ def test_a_negative_size_and_a_huge_grid_are_named():
     fine["table"]["resolution"] = 0.0001
     with pytest.raises(SceneError, match="table.resolution: 0.0001 m makes a grid of"):
         scene_from_dict(fine, source="fine.json")
+
+
+def test_a_home_far_off_the_table_is_named():
+    far = copy.deepcopy(with_objects(obj("x", "mug", {"at": [0.5, 0.5]}, {"at": [0.2, 0.2]})))
+    far["robot"] = {"home": [5.0, 5.0]}
+    with pytest.raises(SceneError, match=r"robot.home: \(5, 5\) m lies more than half a table"):
+        scene_from_dict(far, source="far.json")
+    near = copy.deepcopy(far)
+    near["robot"]["home"] = [1.2, -0.1]  # beside the table, as a mobile base stands
+    assert scene_from_dict(near, source="near.json").home is not None
