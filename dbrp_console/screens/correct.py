@@ -32,8 +32,8 @@ COLUMNS = [
     ("size cm", "size"),
     ("on", "on"),
     ("conf", "conf"),
+    ("check first", "check"),  # before pair: it is what a narrow terminal must still show
     ("pair", "pair"),
-    ("check first", "check"),
 ]
 
 
@@ -102,8 +102,8 @@ class CorrectScreen(StageScreen):
                 f"{o.w * 100:.0f}x{o.h * 100:.0f}",
                 keys.get(o.on, o.on or ""),
                 conf,
-                pair,
                 Text("! " + "; ".join(flags), style="bold red") if low else "",
+                pair,
                 key=o.id,
             )
         if objs:

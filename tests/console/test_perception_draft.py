@@ -20,6 +20,7 @@ from dbrp_console.cli import main as dbrp
 from dbrp_console.headless import RunOptions, run_headless
 from dbrp_console.perception import draft_from_perceived
 from dbrp_console.review import read_recording, session_recordings
+from dbrp_console.screens.correct import COLUMNS
 from planning.camera import look_at, save_camera
 from planning.scene import resolve_positions
 from planning.scene_io import load_scene
@@ -99,7 +100,8 @@ async def _correct_screen(s) -> None:
         table = app.screen.query_one("DataTable")
         ids = [str(table.get_row_at(k)[0]).split()[1] for k in range(table.row_count)]
         assert set(ids[:3]) == set(UNSURE) and ids[0] == "apple-1"  # least sure first
-        check = [str(table.get_row_at(k)[-1]) for k in range(table.row_count)]
+        col = [key for _, key in COLUMNS].index("check")
+        check = [str(table.get_row_at(k)[col]) for k in range(table.row_count)]
         assert check[0] == "! match 0.50"
         assert check[3:] == ["", "", ""]
         assert "3 to check first" in str(app.screen.query_one("#which").render())
