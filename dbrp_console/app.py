@@ -190,13 +190,18 @@ class ConsoleApp(App):
         if s.running is None and not self.robot_busy:
             self.exit()
             return
-        s.pause("the operator asked to quit")
+        paused_already = s.pause_pending  # the operator's own pause is theirs to take back
+        if not paused_already:
+            s.pause("the operator asked to quit")
 
         def answer(yes: bool | None) -> None:
             if yes:
                 s.decide("quit: abort the robot and close the console")
                 s.abort()
                 self.exit()
+                return
+            if paused_already:
+                s.decide("not quitting: the run stays paused, as the operator paused it")
                 return
             if s.unpause("the operator chose not to quit") and isinstance(
                 self.screen, ExecuteScreen

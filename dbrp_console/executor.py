@@ -108,7 +108,8 @@ class Executor:
     def refuse_busy(self) -> None:
         if self.running is not None:
             raise SessionError(
-                f"a step is running (step {self.running.index + 1}): wait for it or abort it"
+                f"a step is running (step {self.state.step_number(self.running)}): wait for it "
+                "or abort it"
             )
         if self.replanning:
             raise SessionError("a replan is running: wait for it to finish")
@@ -167,7 +168,7 @@ class Executor:
             st.status = StepStatus.RUNNING
             st.attempts += 1
             self.running = st
-            self.robot_state = f"moving (step {st.index + 1})"
+            self.robot_state = f"moving (step {self.state.step_number(st)})"
             self.host.save()
         return st, step, drv
 
@@ -282,6 +283,11 @@ class Executor:
             with self.lock:
                 self.in_run = False
         return last
+
+    @property
+    def pause_pending(self) -> bool:
+        """Whether a pause was asked and not yet taken back."""
+        return self._pause.is_set()
 
     def pause(self, why: str = "") -> None:
         """Stop after the running step finishes (``why``: for the decision's record)."""

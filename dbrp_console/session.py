@@ -363,6 +363,12 @@ class Session:
     def pause(self, why: str = "") -> None:
         self.executor.pause(why)
 
+    @property
+    def pause_pending(self) -> bool:
+        """Whether a pause was asked (by the operator, or by the quit question) and not
+        yet taken back."""
+        return self.executor.pause_pending
+
     def unpause(self, why: str = "") -> bool:
         """Take back a pause; True when the caller must start the stopped run again."""
         return self.executor.resume(why)

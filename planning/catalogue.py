@@ -136,7 +136,8 @@ def _pair(value) -> tuple[float, float]:
 
 
 def _whole(value) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value):
+    whole = isinstance(value, int) and not isinstance(value, bool)
+    if not (whole or (isinstance(value, float) and value.is_integer())):  # not inf, nan
         raise ValueError(value)
     return int(value)
 

@@ -90,7 +90,8 @@ def paper_to_scene(data: dict, catalogue: Catalogue, source: str) -> Scene:
 
 def _whole(value, name: str) -> int:
     """A whole number field (``3`` or ``3.0``; not ``true``, ``"3"`` or ``3.5``)."""
-    if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value):
+    whole = isinstance(value, int) and not isinstance(value, bool)
+    if not (whole or (isinstance(value, float) and value.is_integer())):  # not inf, nan
         raise SceneError(f"{name}: expected a whole number, got {value!r}")
     return int(value)
 

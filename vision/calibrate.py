@@ -36,9 +36,11 @@ from planning.camera import CameraFileError, PinholeCamera, load_camera
 
 POINTS_FORMAT = "dbrp-calibration-points/1"
 FLAT_TILT_DEG = 12.0  # below this tilt a single plane view does not fix the focal length
-# px RMS: hand-marked points land within a pixel or two; beyond this the points are
-# mis-paired or mistyped, and the camera they give would misplace every object
-MAX_ERROR_PX = 5.0
+# RMS: hand-marked points land within a pixel or two, and a lens's plain barrel
+# distortion (which a fit without K cannot model) adds a few more on a large image; beyond
+# this the points are mis-paired or mistyped, and the camera would misplace every object
+MAX_ERROR_PX = 5.0  # px, or MAX_ERROR_SHARE of the image's long side where that is more
+MAX_ERROR_SHARE = 0.005
 # a focal length outside (0.2, 20) x the image's long side is no lens a table camera has
 FOCAL_RANGE = (0.2, 20.0)
 
@@ -154,16 +156,18 @@ def from_points(
 
 def check_fit(cam: PinholeCamera, err: float, n: int, focal_fitted: bool) -> None:
     """Refuse a camera that does not explain its own points (RMS error over
-    :data:`MAX_ERROR_PX`) or whose fitted focal length no lens has: mis-paired points
-    still "solve", and a refusal writes nothing, where a warning would leave a camera
-    file that misplaces every object."""
-    if err > MAX_ERROR_PX:
-        raise CalibrationError(
-            f"reprojection error {err:.1f} px over {n} points (at most {MAX_ERROR_PX:g}): "
-            "the pixels and table positions do not fit one camera; check that each pixel "
-            "is paired with its own table point"
-        )
+    :data:`MAX_ERROR_PX`, or :data:`MAX_ERROR_SHARE` of a large image's side) or whose
+    fitted focal length no lens has: mis-paired points still "solve", and a refusal writes
+    nothing, where a warning would leave a camera file that misplaces every object."""
     f, side = float(cam.K[0, 0]), max(cam.size)
+    limit = max(MAX_ERROR_PX, MAX_ERROR_SHARE * side)
+    if err > limit:
+        raise CalibrationError(
+            f"reprojection error {err:.1f} px over {n} points (at most {limit:.1f} for a "
+            f"{cam.size[0]}x{cam.size[1]} image): the pixels and table positions do not fit "
+            "one camera; check that each pixel is paired with its own table point, or, for "
+            "a lens with strong distortion, give its K and distortion (--intrinsics)"
+        )
     lo, hi = FOCAL_RANGE
     if focal_fitted and not lo * side < f < hi * side:
         raise CalibrationError(

@@ -134,7 +134,7 @@ USED_BY = {
     "pipeline": {
         "tasks", "objects", "planner", "weights", "jitter", "verify_steps", "auto_replan",
         "perception", "sim_hz", "solver_iterations", "no_record", "seed", "time_limit",
-        "budget", "workers", "out",
+        "budget", "workers", "out", "report",
     },
     "pipeline-report": {"runs", "out", "notes"},
 }  # fmt: skip

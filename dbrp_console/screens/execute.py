@@ -308,13 +308,18 @@ class ExecuteScreen(StageScreen):
     def action_look_now(self) -> None:
         if self._busy():
             return
+        self.app.robot_busy = True  # set here, in the UI thread: no step may start meanwhile
         self.say("looking at the table…")
         self.look_worker()
 
     @work(thread=True, exclusive=True, group="robot")
     def look_worker(self) -> None:
-        result = self.guarded("look", self.session.look_now)
+        try:
+            result = self.guarded("look", self.session.look_now)
+        finally:
+            self.app.robot_busy = False
         if result is FAILED:
+            self.changed()
             return
         n = len(result)
         said = (

@@ -97,15 +97,23 @@ def row_key(row: dict) -> tuple:
     )
 
 
-def row_setup(row: dict) -> tuple[str, str]:
-    """A row's :meth:`RunSpec.setup` (an older runs.csv without the columns: 4, refined)."""
-    return (row.get("buffers") or "4", row.get("refine") or "1")
+def row_setup(row: dict) -> tuple[str, str | None]:
+    """A row's :meth:`RunSpec.setup`; an older runs.csv has no ``refine`` column, so that
+    half is unknown (None) and not compared."""
+    return (row.get("buffers") or "4", row.get("refine") or None)
 
 
 def scene_digest(scene: Scene) -> str:
     """The start of a sha256 of the scene's content: a scene file rewritten under the same
-    name (``dbrp scenes generate`` again) is not the scene its recorded runs planned."""
-    text = json.dumps(scene_to_dict(scene), sort_keys=True, separators=(",", ":"))
+    name (``dbrp scenes generate`` again) is not the scene its recorded runs planned. The
+    robot mode is left out (``--mode`` overrides it, and it is in the run key already), and
+    so is a home the file does not give (its default follows the mode)."""
+    data = scene_to_dict(scene)
+    robot = data.get("robot", {})
+    robot.pop("mode", None)
+    if not scene.metadata.get("explicit_home"):
+        robot.pop("home", None)
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -115,10 +123,10 @@ def check_resume(existing: list[dict], setup: tuple[str, str], digests: dict[str
     :func:`scene_digest`."""
     for row in existing:
         have = row_setup(row)
-        if have != setup:
+        if have[0] != setup[0] or (have[1] is not None and have[1] != setup[1]):
             raise BenchError(
                 f"runs.csv holds runs made with --buffers {have[0]}"
-                f"{'' if have[1] == '1' else ' --no-refine'}; this campaign asks --buffers "
+                f"{' --no-refine' if have[1] == '0' else ''}; this campaign asks --buffers "
                 f"{setup[0]}{'' if setup[1] == '1' else ' --no-refine'}: give the same "
                 "options or another --out folder"
             )

@@ -71,6 +71,8 @@ def read_runs(path: str | os.PathLike) -> list[dict]:
             for row in reader:
                 if None in row.values() or row.get("plan") is None:
                     continue  # torn row
+                if not _whole_row(row):
+                    continue  # torn inside its last columns (a crash mid-write)
                 rows.append(row)
             return rows
     except OSError as exc:
@@ -128,6 +130,17 @@ class RunLog:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _whole_row(row: dict) -> bool:
+    """A row's last columns are whole: ``refine`` is 0 or 1 and ``scene_sha`` a whole
+    digest, where the file has them (a row cut inside them still has every field)."""
+    refine, sha = row.get("refine") or "", row.get("scene_sha") or ""
+    if refine not in ("", "0", "1"):
+        return False
+    if sha == "":
+        return refine == ""  # the runner writes both; an old file or a hand-made row neither
+    return len(sha) == 16 and all(c in "0123456789abcdef" for c in sha)
 
 
 def _header(p: Path) -> tuple[str, ...]:

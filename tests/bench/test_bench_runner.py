@@ -311,3 +311,34 @@ def test_an_option_the_action_does_not_read_is_refused(tmp_path, capsys):
     assert not (tmp_path / "p").exists()
     assert main(["bench", "report", "--runs", str(tmp_path), "--out", "r", "--tol", "1"]) == 2
     assert "--tol: not an option of dbrp bench report" in capsys.readouterr().err
+
+
+def test_resume_keeps_both_modes_a_torn_digest_and_an_older_folder(tmp_path):
+    scenes = one_object_scenes(tmp_path / "s", count=2)
+    out = tmp_path / "runs"
+    kw = dict(workers=0, planner_fn=toy.direct)
+    run_bench([str(scenes)], ["strap"], out, 1.0, mode="stationary", **kw)
+    s = run_bench([str(scenes)], ["strap"], out, 1.0, mode="mobile", **kw)  # not "changed"
+    assert (s.ran, s.skipped) == (2, 0)
+    # a crash cut the last row inside its digest: that run is run again, nothing refused
+    text = (out / RUNS_FILE).read_text()
+    (out / RUNS_FILE).write_text(text[: len(text) - 7])
+    s = run_bench([str(scenes)], ["strap"], out, 1.0, mode="mobile", **kw)
+    assert (s.ran, s.skipped) == (1, 1)
+    # a folder from before the refine column, made with --no-refine, resumes with it
+    old = tmp_path / "old"
+    run_bench([str(scenes)], ["strap"], old, 1.0, refine=False, **kw)
+    rows = rows_of(old)
+    legacy = [c for c in RUN_COLUMNS if c not in ("refine", "scene_sha")]
+    with (old / RUNS_FILE).open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=legacy, extrasaction="ignore")
+        w.writeheader()
+        w.writerows(rows)
+    s = run_bench([str(scenes)], ["strap"], old, 1.0, refine=False, **kw)
+    assert (s.ran, s.skipped) == (0, 2)
+
+
+def test_bench_pipeline_takes_its_report_option(tmp_path, capsys):
+    from dbrp_console.commands.bench_cmd import USED_BY
+
+    assert "report" in USED_BY["pipeline"]

@@ -280,3 +280,103 @@ def test_the_map_leaves_a_skipped_step_out():
     before1, _ = halves(before_after(scene, actions, 1, skipped=frozenset({0})))
     planned1, _ = halves(before_after(scene, actions, 1))
     assert before1 == before0 != planned1
+
+
+def test_declining_to_quit_keeps_the_operators_own_pause(make_session):
+    """Space (pause), then ctrl+q while the step runs, then n: the run stays paused, as
+    the operator asked before the question; n takes back only a pause the question made."""
+    from drivers.base import StepStatus
+
+    robot = _GatedDriver()
+    s = _planned(make_session(driver=robot))
+    s.choose_plan("strap+ds")
+
+    async def go() -> tuple[int, int]:
+        app = ConsoleApp(s, driver_factory=lambda cfg, scene: robot, start="execute")
+        async with app.run_test(size=(120, 40)) as pilot:
+            await pilot.pause()
+            await pilot.press("r")
+            for _ in range(500):
+                if robot.started.is_set():
+                    break
+                await pilot.pause(0.01)
+            await pilot.press("space")
+            await pilot.press("ctrl+q")
+            await pilot.pause()
+            robot.gate.set()
+            for _ in range(500):
+                if not app.robot_busy:
+                    break
+                await pilot.pause(0.01)
+            before = [st.status for st in s.segment.steps].count(StepStatus.DONE)
+            await pilot.press("n")
+            await app.workers.wait_for_complete()
+            await pilot.pause()
+            return before, [st.status for st in s.segment.steps].count(StepStatus.DONE)
+
+    before, after = asyncio.run(go())
+    assert before == after == 1 and s.pause_pending
+
+
+def test_no_step_starts_while_the_camera_looks_on_request(make_session):
+    """w, then s while the look is still going: the step is refused (robot busy)."""
+    import threading
+
+    from drivers.base import StepStatus
+    from drivers.sim import SimDriver
+    from planning.scene_io import load_scene
+
+    robot = SimDriver(load_scene(DEMO))
+    s = make_session(driver=robot, perception="oracle")
+    s.capture_standin(load_scene(DEMO))
+    s.confirm_scene()
+    s.plan("strap+ds")
+    s.choose_plan("strap+ds")
+    in_look, go_on = threading.Event(), threading.Event()
+    real = s.loop.look_now
+
+    def slow_look():
+        in_look.set()
+        go_on.wait(5)
+        return real()
+
+    s.loop.look_now = slow_look
+
+    async def go() -> StepStatus:
+        app = ConsoleApp(s, driver_factory=lambda cfg, scene: robot, start="execute")
+        async with app.run_test(size=(120, 40)) as pilot:
+            await pilot.pause()
+            await pilot.press("w")
+            for _ in range(500):
+                if in_look.is_set():
+                    break
+                await pilot.pause(0.01)
+            await pilot.press("s")
+            await pilot.pause(0.2)
+            status = s.segment.steps[0].status
+            go_on.set()
+            await app.workers.wait_for_complete()
+            await pilot.pause()
+            return status
+
+    assert asyncio.run(go()) is StepStatus.PENDING
+
+
+def test_the_robot_line_names_the_step_by_its_number_in_the_session(make_session):
+    import threading
+
+    robot = _GatedDriver()
+    robot.gate.set()
+    s = _planned(make_session(driver=robot))
+    s.choose_plan("strap+ds")
+    s.execute_next()
+    s.replan("strap+ds")  # the first plan's rows stay: the replan's first step is row 6
+    robot.gate.clear()
+    robot.started.clear()
+    worker = threading.Thread(target=s.execute_next)
+    worker.start()
+    robot.started.wait(5)
+    line, number = s.robot_state, s.step_number(s.executor.running)
+    robot.gate.set()
+    worker.join(10)
+    assert number == 6 and line == "moving (step 6)"

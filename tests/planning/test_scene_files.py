@@ -265,6 +265,7 @@ def test_an_unknown_footprints_value_is_named():
     [
         (lambda d: d["objects"][1].update(size=[35]), "objects[1]: size: expected [h, w] in cells"),
         (lambda d: d["objects"][0].update(label="bowl"), "objects[0]: label: expected a whole"),
+        (lambda d: d["objects"][0].update(label=float("inf")), "label: expected a whole number"),
         (lambda d: d["objects"][2].update(initial_pos=None), "objects[2]: initial_pos: expected"),
         (lambda d: d["objects"][0].update(target_base_id="x"), "target_base_id: expected a whole"),
         (lambda d: d.update(grid_size="100"), "grid_size: expected [H, W] in cells, got '100'"),

@@ -251,3 +251,21 @@ def test_calibrate_options_and_output(tmp_path, capsys) -> None:
         assert why in err and "Traceback" not in err
     assert main(["calibrate", "--points", points, "-o", str(tmp_path / "c.json")]) == 0
     assert "reprojection error 0.000 px" in capsys.readouterr().out
+
+
+def test_the_error_limit_grows_with_the_image_and_names_distortion():
+    """7.4 px RMS (a plain barrel lens on a 1920 px image, fitted without K) is accepted
+    there; on a 640 px image it is refused, and the message names --intrinsics."""
+    import numpy as np
+    import pytest
+
+    from planning.camera import PinholeCamera
+    from vision.calibrate import CalibrationError, check_fit
+
+    def cam(w: int, h: int) -> PinholeCamera:
+        K = np.array([[w * 0.8, 0, w / 2], [0, w * 0.8, h / 2], [0, 0, 1.0]])
+        return PinholeCamera(K, np.eye(3), np.array([0, 0, 1.0]), (w, h), np.zeros(5), "t")
+
+    check_fit(cam(1920, 1080), 7.4, 20, True)
+    with pytest.raises(CalibrationError, match=r"at most 5.0 for a 640x480 image.*--intrinsics"):
+        check_fit(cam(640, 480), 7.4, 20, True)
