@@ -185,7 +185,7 @@ def before_after(
         return rp.positions[j], rp.bases[j]
 
     pos_b, bas_b = after_step(k - 1) if k > 0 else start
-    pos_a, bas_a = after_step(k)
+    pos_a, bas_a = (pos_b, bas_b) if k in skipped else after_step(k)  # skipped: as before
     keys = keys_for(scene.ids)
     table = (scene.grid[0] * scene.resolution, scene.grid[1] * scene.resolution)
     mover = frozenset([actions[k].object])
