@@ -37,9 +37,9 @@ class ConnectScreen(StageScreen):
                 id="driver",
             )
             yield Label("profile")
-            yield Input(cfg.profile or "", placeholder="default: bundled delta.toml", id="profile")
+            yield Input(cfg.profile or "", placeholder="empty: delta.toml", id="profile")
             yield Label("port URL")
-            yield Input(cfg.port or "", placeholder="/dev/ttyUSB0, socket://host:port", id="port")
+            yield Input(cfg.port or "", placeholder="/dev/ttyUSB0 or socket://", id="port")
             yield Label("found")
             yield Select([], prompt="serial ports found", id="found-ports")
             yield Label("camera")
@@ -50,12 +50,12 @@ class ConnectScreen(StageScreen):
                 id="camera",
             )
             yield Label("device")
-            yield Input(cfg.device or "", placeholder="index, URL or video file", id="device")
+            yield Input(cfg.device or "", placeholder="index, URL or video", id="device")
             yield Label("found")
             yield Select([], prompt="cameras found", id="found-cameras")
             yield Label("cam file")
             yield Input(
-                cfg.camera_file or "", placeholder="none: Calibrate makes one", id="camera-file"
+                cfg.camera_file or "", placeholder="F8 Calibrate makes one", id="camera-file"
             )
             yield Label("task scene")
             yield Input(
