@@ -439,6 +439,8 @@ def _detect_option_problem(args) -> str | None:
         return f"--pair: give either --pair or {', '.join(loose)}, not both"
     if not args.pair and not (args.initial and args.target and args.camera):
         return "detect: give --pair DIR, or --initial, --target and --camera"
+    if args.pair and not Path(args.pair).is_dir():
+        return f"--pair {args.pair}: no such pair folder (one of DATA/pairs/NNNNNN)"
     if args.output:
         problem = output_problem(args.output, "-o/--output")
         if problem:

@@ -226,3 +226,9 @@ def test_export_yolo_inputs(data, tmp_path, capsys) -> None:
     (bad / "pairs" / "000000" / "target.png").unlink()
     assert main(export + [str(bad), "-o", str(tmp_path / "y")]) == 2
     assert "000000/target.png: missing image" in _err(capsys)
+
+
+def test_detect_names_a_missing_pair_folder(data, weights, tmp_path, capsys) -> None:
+    args = ["vision", "detect", "--pair", str(tmp_path / "none"), "--weights", str(weights)]
+    assert main(args) == 2
+    assert f"--pair {tmp_path / 'none'}: no such pair folder" in _err(capsys)
