@@ -9,12 +9,12 @@ other module asks the catalogue, never a hard-coded class list.
 from __future__ import annotations
 
 import json
-import math
 import os
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+from planning.numbers import is_number, is_whole
 from planning.resources import bundled_file
 
 
@@ -125,19 +125,13 @@ def _parse(data: dict, source: str) -> Catalogue:
 
 def _pair(value) -> tuple[float, float]:
     """A footprint ``[x, y]`` in metres (finite numbers, not strings)."""
-    if not isinstance(value, list | tuple) or len(value) != 2:
+    if not isinstance(value, list | tuple) or len(value) != 2 or not all(map(is_number, value)):
         raise ValueError(value)
-    if any(isinstance(v, bool) or not isinstance(v, int | float) for v in value):
-        raise ValueError(value)
-    x, y = float(value[0]), float(value[1])
-    if not (math.isfinite(x) and math.isfinite(y)):
-        raise ValueError(value)
-    return x, y
+    return float(value[0]), float(value[1])
 
 
 def _whole(value) -> int:
-    whole = isinstance(value, int) and not isinstance(value, bool)
-    if not (whole or (isinstance(value, float) and value.is_integer())):  # not inf, nan
+    if not is_whole(value):
         raise ValueError(value)
     return int(value)
 

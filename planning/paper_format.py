@@ -7,6 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from planning.catalogue import Catalogue, CatalogueError, default_catalogue
+from planning.numbers import is_whole
 from planning.scene import Placement, Scene, SceneError, SceneObject
 
 PAPER_MOBILE_GRIDS = {(101, 201), (100, 200)}
@@ -90,8 +91,7 @@ def paper_to_scene(data: dict, catalogue: Catalogue, source: str) -> Scene:
 
 def _whole(value, name: str) -> int:
     """A whole number field (``3`` or ``3.0``; not ``true``, ``"3"`` or ``3.5``)."""
-    whole = isinstance(value, int) and not isinstance(value, bool)
-    if not (whole or (isinstance(value, float) and value.is_integer())):  # not inf, nan
+    if not is_whole(value):
         raise SceneError(f"{name}: expected a whole number, got {value!r}")
     return int(value)
 
@@ -99,10 +99,9 @@ def _whole(value, name: str) -> int:
 def _int_pair(value, name: str, what: str) -> tuple[int, int]:
     if not isinstance(value, list | tuple) or len(value) != 2:
         raise SceneError(f"{name}: expected {what}, got {value!r}")
-    try:
-        return _whole(value[0], name), _whole(value[1], name)
-    except (SceneError, OverflowError, ValueError):
-        raise SceneError(f"{name}: expected {what}, got {value!r}") from None
+    if not (is_whole(value[0]) and is_whole(value[1])):
+        raise SceneError(f"{name}: expected {what}, got {value!r}")
+    return int(value[0]), int(value[1])
 
 
 def _base(value, name: str) -> int | None:

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from planning.atomic import write_json_atomic
+from planning.numbers import is_number
 from planning.scene import Scene
 
 PLAN_FORMAT = "dbrp-plan/1"
@@ -141,7 +142,7 @@ def _number(data: dict, name: str, source: str) -> float:
     v = data.get(name)
     if v is None:
         return 0.0
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+    if not is_number(v):
         raise PlanFileError(f'{source}: "{name}" must be a number, got {v!r}')
     return float(v)
 

@@ -14,7 +14,6 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +21,7 @@ from pathlib import Path
 import torch
 
 from planning.catalogue import Catalogue, default_catalogue
+from planning.numbers import is_number, is_whole
 from vision.detector import CentreDetector
 from vision.heading import HeadingError, HeadingModel
 from vision.relation import CROP, RelationNet
@@ -232,10 +232,9 @@ def _setting(side: dict, where: Path, key: str, sub: str | None = None, default=
     value = side.get(key)
     if sub is not None:
         value = value.get(sub, default) if isinstance(value, dict) else None
-    number = isinstance(value, int | float) and not isinstance(value, bool)
-    if not number or not math.isfinite(value) or value != int(value):
+    if not is_whole(value):
         raise WeightsError(f"{where}: field {name!r} must be an integer, got {value!r}")
-    return int(value)
+    return int(value)  # type: ignore[arg-type]
 
 
 def check_position_fusion(side: dict, classes: list[str], where: Path) -> None:
@@ -254,8 +253,7 @@ def check_position_fusion(side: dict, classes: list[str], where: Path) -> None:
     for name, w in weights.items():
         if name not in classes:
             raise WeightsError(f"{where}: {field_}, class {name!r}: not a class of these weights")
-        ok = isinstance(w, int | float) and not isinstance(w, bool) and math.isfinite(w)
-        if not ok or not 0.0 <= w <= 1.0:
+        if not is_number(w) or not 0.0 <= w <= 1.0:
             raise WeightsError(
                 f"{where}: {field_}, class {name!r}: weight must be a number in 0..1, got {w!r}"
             )

@@ -18,6 +18,7 @@ import numpy as np
 
 from dbrp_console.pipeline.artifacts import load_rows, task_dir
 from dbrp_console.pipeline.bench import ROWS_FILE, RUN_FILE
+from planning.numbers import is_number
 
 # the paper's full-pipeline results (Experiments: the full system)
 PAPER = {10: ("39/40 simulated tasks", 7.6), 5: ("18/20 real tasks", 5.1)}
@@ -81,7 +82,7 @@ def _check_row(row: object, where: str) -> None:
         raise ValueError(f'{where}: "index" must be a task number, got {index!r}')
     for name in NUMBER_FIELDS:
         v = row.get(name)
-        if v is not None and (isinstance(v, bool) or not isinstance(v, int | float)):
+        if v is not None and not is_number(v):
             raise ValueError(f'{where} (task {index}): "{name}" must be a number, got {v!r}')
     if not isinstance(row.get("seconds", {}), dict):
         raise ValueError(f'{where} (task {index}): "seconds" must be an object')
