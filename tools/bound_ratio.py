@@ -8,12 +8,12 @@ bound is :func:`planning.bound.lower_bound` in the scene's own (true) metric.
 from __future__ import annotations
 
 import argparse
-import json
 import time
 
 from planning import load_scene, plan
 from planning.bound import lower_bound
 from planning.problem import compile_problem
+from planning.scene_io import iter_scene_files
 
 
 def main() -> None:
@@ -22,8 +22,7 @@ def main() -> None:
     ap.add_argument("--count", type=int, default=10)
     ap.add_argument("--budget", type=int, default=2000)
     args = ap.parse_args()
-    with open(args.file) as fh:
-        ids = [json.loads(line)["scene_id"] for line in fh if line.strip()][: args.count]
+    ids = [spec.rsplit("#", 1)[1] for spec in iter_scene_files([args.file])][: args.count]
     rows = []
     for sid in ids:
         scene = load_scene(f"{args.file}#{sid}")

@@ -10,11 +10,11 @@ A wide spread says the plans, not only the bound, leave room (docs/benchmarks/bo
 from __future__ import annotations
 
 import argparse
-import json
 
 from planning import load_scene, plan
 from planning.bound import lower_bound
 from planning.problem import compile_problem
+from planning.scene_io import iter_scene_files
 
 
 def main() -> None:
@@ -24,8 +24,7 @@ def main() -> None:
     ap.add_argument("--budget", type=int, default=1000)
     ap.add_argument("--seeds", type=int, default=6)
     args = ap.parse_args()
-    with open(args.file) as fh:
-        ids = [json.loads(line)["scene_id"] for line in fh if line.strip()][: args.count]
+    ids = [spec.rsplit("#", 1)[1] for spec in iter_scene_files([args.file])][: args.count]
     first, best = [], []
     for sid in ids:
         scene = load_scene(f"{args.file}#{sid}")

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import math
 
 import numpy as np
@@ -33,6 +32,7 @@ import numpy as np
 from planning import load_scene, plan
 from planning.bound import _events, lower_bound
 from planning.problem import Problem, compile_problem
+from planning.scene_io import iter_scene_files
 from planning.state import State, initial_state, remaining
 
 Point = tuple[float, float]
@@ -127,8 +127,7 @@ def main() -> None:
     ap.add_argument("--first", type=int, default=0)
     ap.add_argument("--budget", type=int, default=2000)
     args = ap.parse_args()
-    with open(args.file) as fh:
-        ids = [json.loads(line)["scene_id"] for line in fh if line.strip()]
+    ids = [spec.rsplit("#", 1)[1] for spec in iter_scene_files([args.file])]
     for sid in ids[args.first : args.first + args.count]:
         scene = load_scene(f"{args.file}#{sid}")
         res = plan(scene, "strap+ds", budget=args.budget, seed=0, time_limit=600)

@@ -24,13 +24,13 @@ those objects could add. It is a measurement, not part of the product's bound
 from __future__ import annotations
 
 import argparse
-import json
 import math
 
 from planning import load_scene, plan
 from planning.bound import _buffer_extra, _dp_tracked, _Events, _events, _Step, _steps
 from planning.heuristic import Heuristic
 from planning.problem import Problem, compile_problem
+from planning.scene_io import iter_scene_files
 from planning.state import initial_state, remaining
 
 Tau = tuple[tuple[int, int], ...]  # tracked objects and their ``e`` (-1: not yet seen)
@@ -122,8 +122,7 @@ def main() -> None:
     ap.add_argument("--carried-as-parked", action="store_true")
     args = ap.parse_args()
     slots = [int(v) for v in args.slots.split(",")]
-    with open(args.file) as fh:
-        ids = [json.loads(line)["scene_id"] for line in fh if line.strip()][: args.count]
+    ids = [spec.rsplit("#", 1)[1] for spec in iter_scene_files([args.file])][: args.count]
     sums = dict.fromkeys(slots, 0.0)
     best = 0.0
     shipped = 0.0
