@@ -187,25 +187,22 @@ class ExecuteScreen(StageScreen):
             panel.show(None)
             return
         oracle = f" · {ORACLE_TAG}" if s.state.oracle_looks() else ""
-        if name.startswith("look-"):  # on request (w): of the belief as it stands now
-            steps = s.segment.steps if s.segment is not None else []
-            done = [s.step_number(x) for x in steps if x.status is StepStatus.DONE]
-            marks, how = self._believed_marks(name, max(done, default=0))
-            panel.show(View(name, img, marks, f"CAMERA on request{oracle}{how}"))
-            return
-        step = int(name.removeprefix("after-step-"))
+        on_request = name.startswith("look-")  # w: of the belief as it stands now
+        step = None if on_request else int(name.removeprefix("after-step-"))
         marks, how = self._believed_marks(name, step)
-        panel.show(View(name, img, marks, f"CAMERA after step {step}{oracle}{how}"))
+        when = "on request" if step is None else f"after step {step}"
+        panel.show(View(name, img, marks, f"CAMERA {when}{oracle}{how}"))
 
-    def _believed_marks(self, name: str, step: int) -> tuple[tuple, str]:
+    def _believed_marks(self, name: str, step: int | None) -> tuple[tuple, str]:
         """Boxes where the belief puts each object, when the image was taken after the
-        last step done (so the belief and the picture are of the same moment)."""
+        last step done (``step``; None: a look on request, of the belief as it is now),
+        so that the belief and the picture are of the same moment."""
         s = self.session
         seg = s.segment
         done = [s.step_number(x) for x in seg.steps if x.status is StepStatus.DONE] if seg else []
         cam_file = s.state.cameras.get(name)
         cam = read_camera(s.store.root / cam_file) if cam_file else None
-        if cam is None or not done or max(done) != step:
+        if cam is None or not done or (step is not None and max(done) != step):
             return (), ""
         scene = s.believed_scene()
         bases = {o.id: o.start.on for o in scene.objects}
