@@ -16,19 +16,7 @@ from dbrp_console.session import ConnectConfig, Session
 from drivers.base import StepStatus
 from tests.console.conftest import DEMO
 from tests.console.fakes import FailingConnectDriver, FakeDriver
-
-
-def message(app) -> str:
-    return str(app.screen.query_one("#message").render())
-
-
-async def started(pilot, robot, timeout: float = 5.0) -> None:
-    """Wait, without blocking the app's loop, until the robot is inside a step."""
-    for _ in range(int(timeout / 0.01)):
-        if robot.started.is_set():
-            return
-        await pilot.pause(0.01)
-    raise AssertionError("the step never started")
+from tests.console.pilot import message, settle, started, until
 
 
 async def running(pilot, session, timeout: float = 5.0) -> None:
@@ -223,19 +211,6 @@ async def _test_palette_and_help(tmp_path):
         await pilot.press("enter")
         await pilot.pause(0.3)
         assert app.current_mode == "plan"
-
-
-async def until(pilot, cond, what: str, timeout: float = 10.0) -> None:
-    for _ in range(int(timeout / 0.01)):
-        if cond():
-            return
-        await pilot.pause(0.01)
-    raise AssertionError(f"{what} never happened: {message(pilot.app)}")
-
-
-async def settle(pilot) -> None:
-    await pilot.app.workers.wait_for_complete()
-    await pilot.pause()
 
 
 def test_failures_keep_the_console_up(tmp_path):

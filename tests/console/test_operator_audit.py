@@ -11,6 +11,7 @@ from dbrp_console.app import ConsoleApp
 from dbrp_console.model import ORACLE_TAG
 from tests.console.conftest import DEMO
 from tests.console.fakes import FakeDriver
+from tests.console.pilot import started, until
 
 
 def _render(app, selector: str) -> str:
@@ -211,18 +212,12 @@ async def _quit_dialog(s, robot, decided) -> None:
     async with app.run_test(size=(120, 40)) as pilot:
         await pilot.pause()
         await pilot.press("r")
-        for _ in range(500):
-            if robot.started.is_set():
-                break
-            await pilot.pause(0.01)
+        await started(pilot, robot)
         await pilot.press("ctrl+q")
         await pilot.pause()
         assert app.screen.__class__.__name__ == "Confirm"
         robot.gate.set()  # step 1 ends while the question is up
-        for _ in range(500):
-            if not app.robot_busy:
-                break
-            await pilot.pause(0.01)
+        await until(pilot, lambda: not app.robot_busy, "the step's end")
         assert [st.status for st in s.segment.steps].count(StepStatus.DONE) == 1
         assert s.robot_state.startswith("paused")  # said until the run goes on, not overwritten
         assert any(
@@ -296,18 +291,12 @@ def test_declining_to_quit_keeps_the_operators_own_pause(make_session):
         async with app.run_test(size=(120, 40)) as pilot:
             await pilot.pause()
             await pilot.press("r")
-            for _ in range(500):
-                if robot.started.is_set():
-                    break
-                await pilot.pause(0.01)
+            await started(pilot, robot)
             await pilot.press("space")
             await pilot.press("ctrl+q")
             await pilot.pause()
             robot.gate.set()
-            for _ in range(500):
-                if not app.robot_busy:
-                    break
-                await pilot.pause(0.01)
+            await until(pilot, lambda: not app.robot_busy, "the step's end")
             before = [st.status for st in s.segment.steps].count(StepStatus.DONE)
             await pilot.press("n")
             await app.workers.wait_for_complete()
@@ -347,10 +336,7 @@ def test_no_step_starts_while_the_camera_looks_on_request(make_session):
         async with app.run_test(size=(120, 40)) as pilot:
             await pilot.pause()
             await pilot.press("w")
-            for _ in range(500):
-                if in_look.is_set():
-                    break
-                await pilot.pause(0.01)
+            await until(pilot, in_look.is_set, "the look")
             await pilot.press("s")
             await pilot.pause(0.2)
             status = s.segment.steps[0].status
