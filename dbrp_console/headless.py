@@ -95,7 +95,7 @@ def run_headless(opts: RunOptions, out: TextIO | None = None, driver: Driver | N
             "with --camera-file FILE)"
         )
         return EXIT_BAD_INPUT
-    fault = _precheck(opts)
+    fault, checked = _precheck(opts)
     if fault:  # before the session folder exists: a bad input leaves nothing to clear away
         _err(fault)
         return EXIT_BAD_INPUT
@@ -115,7 +115,7 @@ def run_headless(opts: RunOptions, out: TextIO | None = None, driver: Driver | N
         return EXIT_BAD_INPUT
     print(f"session: {session.store.root}", file=out)
     try:
-        return _run(session, opts, scene, out, driver)
+        return _run(session, opts, scene, out, driver, checked)
     except PerceptionError as exc:
         session.recorder.event("error", f"perception: {exc}", level="ERROR")
         _err(str(exc))
@@ -127,27 +127,27 @@ def run_headless(opts: RunOptions, out: TextIO | None = None, driver: Driver | N
         session.close()
 
 
-def _precheck(opts: RunOptions) -> str | None:
+def _precheck(opts: RunOptions) -> tuple[str | None, list[str]]:
     """What is wrong with the run's own inputs (profile, port, camera and camera file, the
-    image files and their size, the weights), or None; nothing is created or moved.
-    The session checks them again as it goes, so that a resumed one is checked too."""
-    config = opts.connect_config()
+    image files and their size, the weights), or None, and the connection's checks said
+    (``devices.preflight``, which may open a camera: done once); nothing is created or
+    moved."""
     try:
-        preflight(config)
+        checked = preflight(opts.connect_config())
     except SessionError as exc:
-        return str(exc)
+        return str(exc), []
     perceives = opts.driver == "sim" or bool(opts.images) or bool(opts.camera)
     try:
         if opts.images and opts.camera_file:
             cam = read_camera_file(opts.camera_file)
             for path in opts.images:
                 if (fault := image_fault(path, cam, opts.camera_file)) is not None:
-                    return fault
+                    return fault, checked
         if perceives and opts.perception == "vision":
             load_perceiver(opts.weights)
     except PerceptionError as exc:
-        return str(exc)
-    return None
+        return str(exc), checked
+    return None, checked
 
 
 def image_fault(path: str, camera: PinholeCamera, camera_file: str) -> str | None:
@@ -162,16 +162,16 @@ def image_fault(path: str, camera: PinholeCamera, camera_file: str) -> str | Non
 
 
 def _run(
-    session: Session, opts: RunOptions, scene: Scene | None, out: TextIO, driver: Driver | None
+    session: Session,
+    opts: RunOptions,
+    scene: Scene | None,
+    out: TextIO,
+    driver: Driver | None,
+    checked: list[str],
 ) -> int:
     perceives = opts.driver == "sim" or bool(opts.images) or bool(opts.camera)
-    try:  # profile, port, camera and camera file, before anything moves
-        for line in preflight(session.config):
-            print(f"check: {line}", file=out)
-    except SessionError as exc:
-        session.recorder.event("error", f"connect: {exc}", level="ERROR")
-        _err(str(exc))
-        return EXIT_BAD_INPUT
+    for line in checked:  # profile, port, camera and camera file (_precheck)
+        print(f"check: {line}", file=out)
     if perceives:  # weights and camera file checked before the robot moves
         session.capture.check_inputs()
         if opts.perception == "vision":
