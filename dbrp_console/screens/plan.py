@@ -132,7 +132,8 @@ class PlanScreen(StageScreen):
         label = self.query_one("#plan-gap", Label)
         label.update(text)
         label.display = bool(text)
-        self.query_one("#bar", ProgressBar).styles.width = 20 if text else 40  # room for it
+        # room beside it for the cost and the gap at 80 columns
+        self.query_one("#bar", ProgressBar).styles.width = 12 if text else 40
 
     @work(thread=True, exclusive=True, group="bound")
     def bound_worker(self) -> None:
