@@ -133,7 +133,7 @@ USED_BY = {
     "paper-check": {"results", "scenes", "out", "tol"},
     "pipeline": {
         "tasks", "objects", "planner", "weights", "jitter", "verify_steps", "auto_replan",
-        "perception", "sim_hz", "solver_iterations", "no_record", "seed", "time_limit",
+        "settle", "perception", "sim_hz", "solver_iterations", "no_record", "seed", "time_limit",
         "budget", "workers", "out", "report",
     },
     "pipeline-report": {"runs", "out", "notes"},

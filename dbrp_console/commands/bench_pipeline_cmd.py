@@ -2,7 +2,8 @@
 
 dbrp bench pipeline --tasks 40 --objects 10 --seed S [--planner strap+ds] [--time-limit 5]
     [--budget N] [--weights FILE] [--jitter none|camera|light|both] [--workers W]
-    [--verify-steps] [--auto-replan K] [--perception vision|oracle] --out DIR [--report DIR]
+    [--verify-steps] [--auto-replan K] [--settle] [--perception vision|oracle] --out DIR
+    [--report DIR]
 dbrp bench pipeline-report --runs DIR... --out docs/benchmarks/pipeline
 
 Each task: draw a start and goal, lay both out on the stand-in and photograph them,
@@ -41,6 +42,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=0,
         metavar="K",
         help="with --verify-steps: replan from the perceived table up to K times",
+    )
+    g.add_argument(
+        "--settle",
+        action="store_true",
+        help="after the plan: align each object with the target image by its pixels and "
+        "set down again one that lies off (docs/architecture.md, 'Settling')",
     )
     g.add_argument(
         "--perception",
@@ -126,6 +133,7 @@ def _run(args: argparse.Namespace, command: str) -> int:
         budget=args.budget,
         verify_steps=args.verify_steps,
         auto_replan=args.auto_replan,
+        settle=args.settle,
         perception=args.perception,
         sim_hz=args.sim_hz,
         solver_iterations=args.solver_iterations,

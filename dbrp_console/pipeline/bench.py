@@ -73,6 +73,8 @@ def open_run(out: Path, opts: RunOptions, tasks: int, identity: dict) -> None:
         except (OSError, json.JSONDecodeError) as exc:
             raise PipelineError(f"{meta}: cannot read ({exc})") from None
         was, now = old.get("options"), head["options"]
+        if isinstance(was, dict):  # an option added since that folder was written
+            was = {**RunOptions().to_dict(), **was}
         if isinstance(was, dict) and was != now:  # name the options that differ
             diff = [
                 f"{k} {was.get(k)!r} there, {now.get(k)!r} here"
@@ -83,7 +85,9 @@ def open_run(out: Path, opts: RunOptions, tasks: int, identity: dict) -> None:
                 f"{meta}: this folder's run has other options ({'; '.join(diff)}): use "
                 "another folder, or the same options to resume"
             )
-        for key in ("format", "options", "sha256", "perception"):
+        if not isinstance(was, dict):
+            raise PipelineError(f"{meta}: field 'options' is {was!r}, not an object")
+        for key in ("format", "sha256", "perception"):
             if old.get(key) != head.get(key):
                 raise PipelineError(
                     f"{meta}: field {key!r} is {old.get(key)!r}, this run's is {head.get(key)!r} "

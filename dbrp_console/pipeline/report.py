@@ -43,6 +43,7 @@ class Run:
             f"{o.get('objects')} objects, jitter {o.get('jitter')}, {o.get('perception')}, "
             f"{'closed' if o.get('verify_steps') else 'open'} loop"
             + (f" (auto-replan {o['auto_replan']})" if o.get("auto_replan") else "")
+            + (", settled to the target image" if o.get("settle") else "")
         )
 
     @property

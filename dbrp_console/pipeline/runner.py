@@ -18,6 +18,7 @@ import numpy as np
 
 from dbrp_console.pipeline.classify import Fault, first_cause, perception_faults
 from dbrp_console.pipeline.monitor import executed_cost, step_faults
+from dbrp_console.pipeline.settle import settle
 from dbrp_console.pipeline.stage import StagedTask, stage_task
 from dbrp_console.pipeline.tasks import TaskSpec, draw_task_scene, task_seed
 from dbrp_console.pipeline.verify import (
@@ -57,6 +58,7 @@ class RunOptions:
     budget: int | None = None
     verify_steps: bool = False
     auto_replan: int = 0
+    settle: bool = False  # after the plan, align with the target image and mend (settle.py)
     perception: str = "vision"  # "vision" or "oracle"
     speed: float = 0.3  # m/s travel (the bundled delta profile's travel speed)
     sim_hz: int = 240  # the stand-in's physics steps per second (SimDriver's default)
@@ -246,6 +248,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
     row["actions_planned"] = len(seg.actions) if seg else 0
     row["cost_planned"] = round(seg.cost, 6) if seg else None
     executed = replans = 0
+    pair = perceived  # the pair reading the current plan was made from
     sighted: set[Sighting] = set()  # believed objects a look has seen where they stand
     stopped: str | None = plan_fault.message if plan_fault else None
     secs["execute"] = secs["verify"] = 0.0
@@ -332,14 +335,29 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
                     secs["verify"] += time.perf_counter() - t
                     break
                 trace.segments.append(seg)
+                pair = perceived2
                 sighted = set()  # the replan's objects are new ones
                 faint = _faint(seg, perceived2)
                 i = 0
             secs["verify"] += time.perf_counter() - t
         complete = stopped is None
+        planned_contacts = list(sim.contacts)
+        if complete and opts.settle:
+            t = time.perf_counter()
+            log = settle(
+                sim, staged.rigs["initial"], staged.rng, staged.images["target"], cam_t,
+                seg.scene, seg.actions, seg.steps, pair,
+            )  # fmt: skip
+            secs["settle"] = time.perf_counter() - t
+            row["settle"] = [s.to_dict() for s in log]
+            row["settle_actions"] = sum(s.acted for s in log)
         if complete:
             sim.home()
-        row["cost_executed"] = round(executed_cost(truth, sim.contacts, complete), 6)
+        # the plan's steps as they ran; the settle pass's moves are costed apart
+        row["cost_executed"] = round(executed_cost(truth, planned_contacts, complete), 6)
+        if opts.settle:
+            whole = executed_cost(truth, sim.contacts, complete)
+            row["settle_cost"] = round(whole - row["cost_executed"], 6) if complete else 0.0
     else:
         row["cost_executed"] = None
     row["actions_executed"] = executed
