@@ -3,6 +3,8 @@ to place, how high to travel. Heights come from the catalogue (see ``heights``).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from drivers.base import Step
 from drivers.heights import bottoms, size_m, support_height, tops
 from planning.catalogue import Catalogue, default_catalogue
@@ -85,3 +87,32 @@ def plan_to_steps(
         positions = dict(rep.positions[k])
         bases = dict(rep.bases[k])
     return steps
+
+
+def shift_step(
+    scene: Scene,
+    actions: list[Action],
+    oid: str,
+    pick: tuple[float, float],
+    shift: tuple[float, float],
+    index: int,
+    speed: float = 0.2,
+) -> Step:
+    """The pick-and-place that moves ``oid`` (with what stands on it) by ``shift`` (m)
+    once ``actions`` have run: gripped at ``pick``, set down at ``pick + shift``, at the
+    heights of a move to the cell where it stands (a gripper that keeps its grip's
+    offset moves the object by exactly ``shift``; the settle pass,
+    docs/architecture.md, "Settling to the target image")."""
+    if actions:
+        cell = replay(scene, list(actions), require_goal=False).positions[-1][oid]
+    else:
+        cell = resolve_positions(scene, "start")[oid]
+    step = plan_to_steps(scene, [*actions, Action("move", oid, to=cell)], speed=speed)[-1]
+    place = (pick[0] + shift[0], pick[1] + shift[1])
+    return replace(
+        step,
+        index=index,
+        pick=(float(pick[0]), float(pick[1])),
+        place=(float(place[0]), float(place[1])),
+        description=f"settle {oid} by ({shift[0] * 100:+.1f}, {shift[1] * 100:+.1f}) cm",
+    )

@@ -13,8 +13,8 @@ in the target image, moved by ``d``.
 So both images are rectified onto the plane of the object's top, around the target
 image's reading, at :data:`RESOLUTION` (metres per pixel; each image through its own
 camera, so two camera poses compare). The template is the target patch's *object
-pixels*: those inside the footprint grown by :data:`RIM` whose colour lies far from the
-table's (robust distance over the patch's table pixels), less the silhouettes of the
+pixels*: those inside the footprint grown by :data:`RIM` whose colour the table around
+it does not show, less the silhouettes of the
 other objects (their footprint prisms projected). Without that, the table's own pattern,
 which does not move, pins the search to no shift. The template is searched in the look's
 patch over shifts up to :data:`SEARCH` and small turns (:data:`TURNS`: a target image's
@@ -29,16 +29,23 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from scipy import ndimage
 
 from planning.camera import PinholeCamera
+from planning.catalogue import Catalogue, default_catalogue
+from vision.perceived import PerceivedObject, PerceivedScene
 
 RESOLUTION = 0.001  # m per rectified pixel
 MARGIN = 0.03  # m of table around the footprint in the patch (for the table's colour)
 RIM = 0.015  # m around the footprint in which the object's own pixels are looked for
 SEARCH = 0.02  # m the search reaches each way
 TURNS = tuple(float(t) for t in range(-6, 7))  # degrees tried
-FOREGROUND = 6.0  # robust distance from the table's colour (in spreads) of an object pixel
+TABLE_BIN = 8.0  # Lab units (OpenCV's 8-bit scale) of a bin of the table's colours
+BINS = int(256 // TABLE_BIN)
+TABLE_COUNT = 3  # pixels that make a bin one of the table's colours
 MIN_PIXELS = 40  # object pixels a template needs (a knife's visible handle has hundreds)
+MIN_SHIFT = 0.005  # m: a shift below half the goal check's 1 cm is left alone
+MIN_SCORE = 0.7  # least correlation of the object's pixels for a shift to be acted on
 
 
 @dataclass(frozen=True)
@@ -66,6 +73,17 @@ class Alignment:
     @property
     def distance(self) -> float:
         return float(np.hypot(*self.shift))
+
+    @property
+    def trusted(self) -> bool:
+        """Sure enough, and far enough, to move the object for: at least
+        :data:`MIN_SHIFT`, a correlation of at least :data:`MIN_SCORE`, and off the
+        search's border (a best shift there is a sign of a wrong match, not of a far
+        move)."""
+        if self.score < MIN_SCORE or self.distance < MIN_SHIFT:
+            return False
+        edge = SEARCH - 2 * RESOLUTION
+        return abs(self.shift[0]) < edge and abs(self.shift[1]) < edge
 
 
 def rectify(
@@ -112,21 +130,25 @@ def silhouettes(
 
 def object_pixels(patch_lab: np.ndarray, free: np.ndarray, size: tuple[float, float]) -> np.ndarray:
     """Which pixels of a rectified patch (Lab, float) are the object's: inside its
-    footprint grown by :data:`RIM`, in ``free`` (no other object), and far from the
-    table's colour, which is read robustly (median and spread) from the free pixels
-    outside that rim. Grown by two pixels so that the object's edges are in."""
+    footprint grown by :data:`RIM`, in ``free`` (no other object), and of a colour the
+    table does not show. The table's colours are those of the free pixels outside that
+    rim, binned (:data:`TABLE_BIN` Lab units, a bin's neighbours included), so that a
+    pattern of several colours (stripes, a weave) is all table. Grown by two pixels so
+    that the object's edges are in."""
     h, w = free.shape
     yy, xx = np.mgrid[0:h, 0:w]
     rim = RIM / RESOLUTION
     inner = (np.abs(xx - (w - 1) / 2) < size[0] / 2 / RESOLUTION + rim) & (
         np.abs(yy - (h - 1) / 2) < size[1] / 2 / RESOLUTION + rim
     )
-    table = patch_lab[free & ~inner]
-    if len(table) < 50:
+    ring = free & ~inner
+    if ring.sum() < 50:
         return np.zeros_like(free)
-    med = np.median(table, axis=0)
-    spread = np.median(np.abs(table - med), axis=0) * 1.4826 + 1.0
-    far = np.sqrt((((patch_lab - med) / spread) ** 2).sum(axis=2)) > FOREGROUND
+    bins = np.clip((patch_lab / TABLE_BIN).astype(np.int32), 0, BINS - 1)
+    flat = (bins[..., 0] * BINS + bins[..., 1]) * BINS + bins[..., 2]
+    seen = np.bincount(flat[ring], minlength=BINS**3).reshape(BINS, BINS, BINS) >= TABLE_COUNT
+    table = ndimage.binary_dilation(seen, structure=np.ones((3, 3, 3), bool))
+    far = ~table.reshape(-1)[flat]
     far = cv2.dilate(far.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
     return far & free & inner
 
@@ -192,3 +214,29 @@ def _peak(r: np.ndarray, u: int, v: int) -> tuple[float, float]:
     du = off(r[v, u - 1], r[v, u], r[v, u + 1]) if 0 < u < w - 1 else 0.0
     dv = off(r[v - 1, u], r[v, u], r[v + 1, u]) if 0 < v < h - 1 else 0.0
     return du, dv
+
+
+def footprint(o: PerceivedObject, cat: Catalogue) -> Footprint:
+    """Where the target image shows ``o``: its reading, footprint and heights."""
+    v = o.target
+    return Footprint(tuple(v.xy), tuple(o.size), max(0.0, v.top_z - cat.get(o.cls).height), v.top_z)
+
+
+def align_pair(
+    pair: PerceivedScene,
+    target: np.ndarray,
+    target_camera: PinholeCamera,
+    look: np.ndarray,
+    look_camera: PinholeCamera,
+    cat: Catalogue | None = None,
+) -> dict[str, Alignment | None]:
+    """Every object of ``pair`` that stands on the table in the target image, aligned
+    between the target image and ``look`` (None: too little of it shows there)."""
+    cat = cat or default_catalogue()
+    feet = {o.id: footprint(o, cat) for o in pair.objects}
+    out: dict[str, Alignment | None] = {}
+    for o in pair.objects:
+        if o.target.on is None:
+            others = [f for k, f in feet.items() if k != o.id]
+            out[o.id] = align(target, target_camera, look, look_camera, feet[o.id], others)
+    return out
