@@ -23,7 +23,7 @@ from planning.numbers import is_number
 # the paper's full-pipeline results (Experiments: the full system)
 PAPER = {10: ("39/40 simulated tasks", 7.6), 5: ("18/20 real tasks", 5.1)}
 COST_TOLERANCE = 1e-6
-STAGES = ("stage", "perceive", "plan", "execute", "verify", "readback")
+STAGES = ("stage", "perceive", "plan", "execute", "verify", "settle", "readback")
 
 
 @dataclass
@@ -283,9 +283,12 @@ def contact_sheet(run: Run, out: Path, width: int = 200) -> Path | None:
                 run.opts.get("objects"),
                 run.opts.get("jitter"),
                 f"s{run.opts.get('seed')}",
-                f"closed{run.opts.get('auto_replan') or 0}"
-                if run.opts.get("verify_steps")
-                else "open",
+                (
+                    f"closed{run.opts.get('auto_replan') or 0}"
+                    if run.opts.get("verify_steps")
+                    else "open"
+                )
+                + ("-settle" if run.opts.get("settle") else ""),
                 run.opts.get("perception"),
             )
         )
@@ -294,6 +297,45 @@ def contact_sheet(run: Run, out: Path, width: int = 200) -> Path | None:
     if not cv2.imwrite(str(out / name), sheet, [cv2.IMWRITE_PNG_COMPRESSION, 9]):
         raise OSError(f"{out / name}: OpenCV could not write the contact sheet")
     return out / name
+
+
+def _settle_table(runs: list[Run]) -> list[str]:
+    """The settle pass per run (``settle.py``): which tasks it moved objects in, how
+    far, at what cost, and how those tasks ended."""
+    if not runs:
+        return []
+    lines = [
+        "",
+        "## The settle pass (`--settle`)",
+        "",
+        "After the plan, each object on the table is aligned with the target image by its "
+        "pixels, and one that lies at least 5 mm off (and is matched surely) is set down "
+        'again by the shift (docs/architecture.md, "Settling to the target image"). '
+        "Settle moves are not in the executed cost above; their own cost is here.",
+        "",
+        "| run | tasks settled | moves | moved (task: object by cm, score) | settle cost (mean) "
+        "| settled tasks solved | alignments (not acted on / too little in view) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in runs:
+        settled = [x for x in r.rows if x.get("settle_actions")]
+        moved = [
+            f"{x['index']}: {m['object']} by ({-m['shift_cm'][0]:+.2f}, "
+            f"{-m['shift_cm'][1]:+.2f}), {m['score']:.2f}"
+            for x in settled
+            for m in x.get("settle", [])
+            if m.get("acted")
+        ]
+        every = [m for x in r.rows for m in x.get("settle", [])]
+        blind = sum(m.get("shift_cm") is None for m in every)
+        lines.append(
+            f"| {r.label} | {len(settled)}/{len(r.rows)} | "
+            f"{sum(x['settle_actions'] for x in settled)} | {'; '.join(moved) or 'none'} | "
+            f"{_f(_mean(x.get('settle_cost') for x in settled), 3)} | "
+            f"{sum(bool(x.get('solved')) for x in settled)}/{len(settled)} | "
+            f"{len(every)} ({len(every) - blind - len(moved)} / {blind}) |"
+        )
+    return lines
 
 
 def write_report(
@@ -410,6 +452,7 @@ def write_report(
                 f"{stops} | {incidents(oi)} / {incidents(ci)} | "
                 f"{count(oi, 'silent')} / {count(ci, 'silent')} |"
             )
+    lines += _settle_table([r for r in loaded if r.opts.get("settle")])
     lines += ["", "## Failures", ""]
     causes: Counter = Counter()
     any_failed = False

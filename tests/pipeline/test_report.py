@@ -12,8 +12,9 @@ from dbrp_console.pipeline.artifacts import task_dir
 from dbrp_console.pipeline.report import CAPTION_LINES, FONT, caption, wrap, write_report
 
 
-def _run(folder, closed: bool, rows: list[dict], replans: int = 1) -> None:
+def _run(folder, closed: bool, rows: list[dict], replans: int = 1, settle: bool = False) -> None:
     opts = {
+        "settle": settle,
         "objects": 5,
         "jitter": "both",
         "seed": 3,
@@ -144,6 +145,30 @@ def test_two_closed_loop_runs_of_the_same_tasks_each_get_a_row_beside_the_open_l
     }
     assert all(img is not None for img in sheets.values())
     assert "![](contact-5-both-s3-closed2-vision.png)" in text
+
+
+def test_the_settle_pass_gets_its_own_table_and_contact_sheet(tmp_path):
+    knife = {"object": "knife-1", "look": 1, "shift_cm": [-1.02, -1.04], "score": 0.93}
+    off = {"stage": "perception", "kind": "position", "message": "knife-1 1.4 cm off"}
+    settled = _row(0, True, 4) | {
+        "settle": [knife | {"acted": True, "status": "done"},
+                   {"object": "pot-1", "look": 1, "shift_cm": [0.01, 0.08], "score": 0.9,
+                    "acted": False, "status": ""},
+                   {"object": "fork-1", "look": 1, "shift_cm": None, "score": None,
+                    "acted": False, "status": "too little of it in view"}],
+        "settle_actions": 1,
+        "settle_cost": 1.128,
+    }  # fmt: skip
+    _run(tmp_path / "c", True, [_row(1, False, 4, off)], replans=2)
+    _run(tmp_path / "cs", True, [settled, _row(1, False, 4, off)], replans=2, settle=True)
+    text = write_report([tmp_path / "c", tmp_path / "cs"], tmp_path / "docs").read_text()
+    assert "auto-replan 2), settled to the target image |" in text
+    row = next(x for x in text.splitlines() if x.startswith("| 5 objects") and "settled to" in x
+               and "0: knife-1" in x)  # fmt: skip
+    assert "| 1/2 | 1 | 0: knife-1 by (+1.02, +1.04), 0.93 | 1.128 | 1/1 | 3 (1 / 1) |" in row
+    # a settled run's contact sheet does not overwrite the unsettled run's
+    for name in ("closed2", "closed2-settle"):
+        assert (tmp_path / "docs" / f"contact-5-both-s3-{name}-vision.png").exists()
 
 
 def test_a_bad_task_row_is_named_by_file_row_and_field(tmp_path):

@@ -106,3 +106,19 @@ def test_task_scenes_are_valid_scene_files(tmp_path):
     for p in paths:
         scene = load_scene(p)
         assert len(scene.objects) == 5 and not check_scene(scene)
+
+
+def test_a_folder_written_before_an_option_existed_resumes(tmp_path):
+    from dbrp_console.pipeline.bench import open_run
+    from dbrp_console.pipeline.runner import RunOptions
+
+    opts = small_options(perception="oracle")
+    open_run(tmp_path, opts, 2, {"perception": "oracle"})
+    head = json.loads((tmp_path / "run.json").read_text())
+    del head["options"]["settle"]  # as written before --settle
+    (tmp_path / "run.json").write_text(json.dumps(head))
+    open_run(tmp_path, opts, 2, {"perception": "oracle"})  # the default: the same run
+    with pytest.raises(PipelineError, match=r"settle False there, True here"):
+        open_run(
+            tmp_path, RunOptions(**{**opts.to_dict(), "settle": True}), 2, {"perception": "oracle"}
+        )

@@ -90,3 +90,62 @@ def test_an_over_exposed_pair_is_read_through_the_tone_curve():
     cup = next(o for o in ps.objects if o.cls == "paper-cup")
     true_cup = truth.cell_to_m(start["paper-cup-1"])
     assert math.dist(cup.initial.scene_xy, true_cup) < 0.01
+
+
+def _off_goal_eyes():
+    """The shipped perception, except that its first pair reading puts the goal of one
+    object that moves on the table 1.2 cm off, as a half-hidden knife's reading does."""
+    from dataclasses import replace
+
+    from dbrp_console.pipeline.eyes import VisionEyes
+
+    class OffGoalEyes(VisionEyes):
+        moved: str | None = None
+
+        def pair(self, initial, target, camera_initial, camera_target):
+            got = super().pair(initial, target, camera_initial, camera_target)
+            if self.moved is not None:
+                return got
+            bases = {o.target.on for o in got.objects}
+            o = next(
+                o
+                for o in got.objects
+                if o.target.on is None and o.initial.on is None and o.id not in bases
+            )
+            x, y = o.target.xy
+            view = replace(o.target, xy=(x + 0.012, y), scene_xy=(x + 0.012, y))
+            got.objects = [replace(p, target=view) if p is o else p for p in got.objects]
+            self.moved = o.id
+            return got
+
+    return OffGoalEyes(VisionEyes.load().perceiver)
+
+
+@pytest.mark.parametrize("settle", [False, True])
+def test_a_goal_read_off_is_set_right_by_the_settle_pass_and_only_by_it(settle):
+    from dbrp_console.pipeline.runner import TaskTrace, run_task
+    from drivers.render import KitchenRenderer
+    from tests.pipeline.helpers import small_options
+
+    eyes = _off_goal_eyes()
+    trace = TaskTrace()
+    opts = small_options(verify_steps=True, settle=settle)
+    with KitchenRenderer() as r:
+        try:
+            row = run_task(0, opts, eyes, r, trace)
+        finally:
+            if trace.staged is not None:
+                trace.staged.close()
+    if not settle:  # the plan set it where the reading said: 1.2 cm off, and missed
+        assert not row["solved"]  # the goal check names true ids: the class is the same
+        assert row["goal"].startswith(eyes.moved.rsplit("-", 1)[0])
+        assert "settle" not in row
+        return
+    assert row["solved"], row["goal"]
+    acted = [m for m in row["settle"] if m["acted"]]
+    assert [m["object"] for m in acted] == [eyes.moved]
+    assert acted[0]["shift_cm"][0] == pytest.approx(1.2, abs=0.3)
+    assert row["settle_actions"] == 1 and row["settle_cost"] > 0
+    # the look after the move finds it where the target image shows it
+    last = [m for m in row["settle"] if m["object"] == eyes.moved][-1]
+    assert not last["acted"] and abs(last["shift_cm"][0]) < 0.3
