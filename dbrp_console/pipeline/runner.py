@@ -134,6 +134,18 @@ def _plan(scene: Scene, opts: RunOptions, seed: int, checker=None, perceived=Non
     return Segment(scene, list(res.plan.actions), steps, float(res.plan.cost))
 
 
+def _execute(sim, truth: Scene, step) -> tuple:
+    """Run ``step`` on the stand-in and referee it from the physics: its report, what
+    the gripper picked, and the faults (``monitor.step_faults``)."""
+    before = sim.read_arrangement()
+    rep = sim.execute(step)
+    picked = sim.last_picked
+    if sim.holding is not None:
+        sim.release()
+    after = sim.read_arrangement()
+    return rep, picked, step_faults(truth, step, rep, picked, before, after)
+
+
 def precise_points(steps: list, perceived) -> list:
     """Grip and stack on what has not moved yet at perception's own estimate of where it
     stands (sub-centimetre), not at the centre of the 1 cm cell the planner rounded it
@@ -261,13 +273,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
         while i < len(seg.steps):
             step = seg.steps[i]
             t = time.perf_counter()
-            before = sim.read_arrangement()
-            rep = sim.execute(step)
-            picked = sim.last_picked
-            if sim.holding is not None:
-                sim.release()
-            after = sim.read_arrangement()
-            faults = step_faults(truth, step, rep, picked, before, after)
+            rep, picked, faults = _execute(sim, truth, step)
             secs["execute"] += time.perf_counter() - t
             exec_faults += faults
             trace.step_log.append(
@@ -344,9 +350,28 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
         planned_contacts = list(sim.contacts)
         if complete and opts.settle:
             t = time.perf_counter()
+
+            def run_settle_step(step):  # refereed and logged as the plan's steps are
+                rep, picked, faults = _execute(sim, truth, step)
+                exec_faults.extend(faults)
+                trace.step_log.append(
+                    {
+                        "step": executed
+                        + sum(e["segment"] == "settle" for e in trace.step_log)
+                        + 1,
+                        "segment": "settle",
+                        "action": step.description,
+                        "status": rep.status.value,
+                        "message": rep.message,
+                        "picked": picked,
+                        "faults": [str(f) for f in faults],
+                    }
+                )
+                return rep
+
             log = settle(
                 sim, staged.rigs["initial"], staged.rng, staged.images["target"], cam_t,
-                seg.scene, seg.actions, seg.steps, pair,
+                seg.scene, seg.actions, seg.steps, pair, run_settle_step,
             )  # fmt: skip
             secs["settle"] = time.perf_counter() - t
             row["settle"] = [s.to_dict() for s in log]

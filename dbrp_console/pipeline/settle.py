@@ -16,11 +16,12 @@ moves it by ``-shift``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from drivers.base import DriverError, Step, StepStatus
+from drivers.base import DriverError, Step, StepReport, StepStatus
 from drivers.steps import shift_step
 from planning.catalogue import default_catalogue
 from planning.plan import Action
@@ -75,9 +76,11 @@ def settle(
     actions: list[Action],
     steps: list[Step],
     pair: PerceivedScene,
+    run_step: Callable[[Step], StepReport],
 ) -> list[Settled]:
-    """Align, move what is trusted, and look again: up to :data:`ROUNDS` looks that
-    move, then one that only checks. Returns every alignment."""
+    """Align, move what is trusted (each move through ``run_step``, which runs and
+    referees it as the plan's steps are), and look again: up to :data:`ROUNDS` looks
+    that move, then one that only checks. Returns every alignment."""
     cat = default_catalogue()
     log: list[Settled] = []
     done: list[Step] = list(steps)
@@ -99,9 +102,7 @@ def settle(
             except DriverError as exc:  # the workspace refuses it
                 log.append(Settled(oid, look_no, a.shift, a.score, False, f"refused: {exc}"))
                 continue
-            rep = sim.execute(step)
-            if sim.holding is not None:
-                sim.release()
+            rep = run_step(step)
             log.append(Settled(oid, look_no, a.shift, a.score, True, rep.status.value))
             if rep.status != StepStatus.DONE:
                 return log

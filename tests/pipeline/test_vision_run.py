@@ -146,6 +146,10 @@ def test_a_goal_read_off_is_set_right_by_the_settle_pass_and_only_by_it(settle):
     assert [m["object"] for m in acted] == [eyes.moved]
     assert acted[0]["shift_cm"][0] == pytest.approx(1.2, abs=0.3)
     assert row["settle_actions"] == 1 and row["settle_cost"] > 0
+    # refereed and logged as the plan's steps are (steps.json, the recording)
+    (logged,) = [e for e in trace.step_log if e["segment"] == "settle"]
+    assert logged["status"] == "done" and logged["faults"] == []
+    assert logged["step"] == row["actions_executed"] + 1
     # the look after the move finds it where the target image shows it
     last = [m for m in row["settle"] if m["object"] == eyes.moved][-1]
     assert not last["acted"] and abs(last["shift_cm"][0]) < 0.3
