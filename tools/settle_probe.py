@@ -1,5 +1,8 @@
-"""Would settling each object to the target image's reading mend a pipeline task? (A
-probe, not a product feature: docs/benchmarks/pipeline/report.md, notes.)
+"""Would settling each object to the target image's *reading* mend a pipeline task? (A
+probe, not a product feature: docs/benchmarks/pipeline/report.md, notes. It does not:
+a half-hidden object's reading is biased by what hides it, and servoing on readings
+stalls. The settle pass that was built aligns pixels instead: ``bench pipeline --settle``,
+``vision/align.py``.)
 
     PYTHONPATH=$PWD python tools/settle_probe.py [--seed 12] [--task 20] [--objects 10] [--servo N]
 
