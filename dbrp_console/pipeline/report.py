@@ -313,19 +313,23 @@ def _settle_table(runs: list[Run]) -> list[str]:
         'again by the shift (docs/architecture.md, "Settling to the target image"). '
         "Settle moves are not in the executed cost above; their own cost is here.",
         "",
-        "| run | tasks settled | moves | moved (task: object by cm, score) | settle cost (mean) "
+        "| run | tasks settled | moves | moved (task: object by cm, score; the truth, read only "
+        "to report: how far from a goal of its class before and after) | settle cost (mean) "
         "| settled tasks solved | alignments (not acted on / too little in view) |",
         "|---|---|---|---|---|---|---|",
     ]
     for r in runs:
         settled = [x for x in r.rows if x.get("settle_actions")]
-        moved = [
-            f"{x['index']}: {m['object']} by ({-m['shift_cm'][0]:+.2f}, "
-            f"{-m['shift_cm'][1]:+.2f}), {m['score']:.2f}"
-            for x in settled
-            for m in x.get("settle", [])
-            if m.get("acted")
-        ]
+        moved = []
+        for x in settled:
+            acted = [m for m in x.get("settle", []) if m.get("acted")]
+            truth = x.get("settle_truth") or [None] * len(acted)
+            for m, t in zip(acted, truth):
+                said = f"{x['index']}: {m['object']} by ({-m['shift_cm'][0]:+.2f}, "
+                said += f"{-m['shift_cm'][1]:+.2f}), {m['score']:.2f}"
+                if t is not None:
+                    said += f" (truly {t['before_cm']:.2f} -> {t['after_cm']:.2f} cm off)"
+                moved.append(said)
         every = [m for x in r.rows for m in x.get("settle", [])]
         blind = sum(m.get("shift_cm") is None for m in every)
         lines.append(

@@ -38,7 +38,7 @@ from drivers.render import KitchenRenderer, variation
 from drivers.steps import plan_to_steps
 from planning.api import plan as run_planner
 from planning.plan import Action
-from planning.scene import Scene, SceneError
+from planning.scene import Scene, SceneError, resolve_positions
 from planning.separate import separate
 from planning.validate import PlanError
 from vision.consensus import KEEP
@@ -144,6 +144,19 @@ def _execute(sim, truth: Scene, step) -> tuple:
         sim.release()
     after = sim.read_arrangement()
     return rep, picked, step_faults(truth, step, rep, picked, before, after)
+
+
+def _off_goal(truth: Scene, oid: str, positions: dict) -> float:
+    """How far (m) ``oid`` stands from the nearest goal of its class (the goal check
+    fills goals by class, not by id)."""
+    cls = truth.obj(oid).cls
+    goals = resolve_positions(truth, "goal")
+    xy = positions[oid][:2]
+    return min(
+        float(np.hypot(*(np.array(xy) - np.array(truth.cell_to_m(goals[o.id])))))
+        for o in truth.objects
+        if o.cls == cls
+    )
 
 
 def precise_points(steps: list, perceived) -> list:
@@ -352,8 +365,18 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
             t = time.perf_counter()
 
             def run_settle_step(step):  # refereed and logged as the plan's steps are
+                was = sim.read_arrangement().positions
                 rep, picked, faults = _execute(sim, truth, step)
                 exec_faults.extend(faults)
+                if picked in was:  # the truth, to report only: how far from a goal of its class
+                    now = sim.read_arrangement().positions
+                    truth_cm.append(
+                        {
+                            "object": picked,
+                            "before_cm": round(_off_goal(truth, picked, was) * 100, 2),
+                            "after_cm": round(_off_goal(truth, picked, now) * 100, 2),
+                        }
+                    )
                 trace.step_log.append(
                     {
                         "step": executed
@@ -369,6 +392,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
                 )
                 return rep
 
+            truth_cm: list[dict] = []
             log = settle(
                 sim, staged.rigs["initial"], staged.rng, staged.images["target"], cam_t,
                 seg.scene, seg.actions, seg.steps, pair, run_settle_step,
@@ -376,6 +400,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
             secs["settle"] = time.perf_counter() - t
             row["settle"] = [s.to_dict() for s in log]
             row["settle_actions"] = sum(s.acted for s in log)
+            row["settle_truth"] = truth_cm
         if complete:
             sim.home()
         # the plan's steps as they ran; the settle pass's moves are costed apart

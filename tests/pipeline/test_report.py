@@ -158,6 +158,7 @@ def test_the_settle_pass_gets_its_own_table_and_contact_sheet(tmp_path):
                     "acted": False, "status": "too little of it in view"}],
         "settle_actions": 1,
         "settle_cost": 1.128,
+        "settle_truth": [{"object": "knife-2", "before_cm": 1.42, "after_cm": 0.22}],
     }  # fmt: skip
     _run(tmp_path / "c", True, [_row(1, False, 4, off)], replans=2)
     _run(tmp_path / "cs", True, [settled, _row(1, False, 4, off)], replans=2, settle=True)
@@ -165,7 +166,8 @@ def test_the_settle_pass_gets_its_own_table_and_contact_sheet(tmp_path):
     assert "auto-replan 2), settled to the target image |" in text
     row = next(x for x in text.splitlines() if x.startswith("| 5 objects") and "settled to" in x
                and "0: knife-1" in x)  # fmt: skip
-    assert "| 1/2 | 1 | 0: knife-1 by (+1.02, +1.04), 0.93 | 1.128 | 1/1 | 3 (1 / 1) |" in row
+    moved = "0: knife-1 by (+1.02, +1.04), 0.93 (truly 1.42 -> 0.22 cm off)"
+    assert f"| 1/2 | 1 | {moved} | 1.128 | 1/1 | 3 (1 / 1) |" in row
     # a settled run's contact sheet does not overwrite the unsettled run's
     for name in ("closed2", "closed2-settle"):
         assert (tmp_path / "docs" / f"contact-5-both-s3-{name}-vision.png").exists()

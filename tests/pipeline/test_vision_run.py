@@ -150,6 +150,8 @@ def test_a_goal_read_off_is_set_right_by_the_settle_pass_and_only_by_it(settle):
     (logged,) = [e for e in trace.step_log if e["segment"] == "settle"]
     assert logged["status"] == "done" and logged["faults"] == []
     assert logged["step"] == row["actions_executed"] + 1
+    (truth,) = row["settle_truth"]  # to report only: 1.2 cm off before, near its goal after
+    assert truth["before_cm"] == pytest.approx(1.2, abs=0.3) and truth["after_cm"] < 0.4
     # the look after the move finds it where the target image shows it
     last = [m for m in row["settle"] if m["object"] == eyes.moved][-1]
     assert not last["acted"] and abs(last["shift_cm"][0]) < 0.3
