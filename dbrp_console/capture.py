@@ -27,6 +27,7 @@ from dbrp_console.perception import (
     draft_from_perceived,
     load_perceiver,
     look,
+    perceived_from_record,
     perceived_record,
     read_camera_file,
     size_fault,
@@ -42,6 +43,7 @@ if TYPE_CHECKING:
     from dbrp_console.editing import DraftEditor
     from dbrp_console.recording import Recorder
     from dbrp_console.store import SessionStore
+    from vision.perceived import PerceivedScene
     from vision.pipeline import Perceiver
 
 VIEWS = ("initial", "target")
@@ -120,6 +122,9 @@ class CaptureFlow:
         self._loaded: str | None = None
         self._grabbed: dict[str, np.ndarray] = {}  # OpenCV images waiting for their pair
         self._opencv_cam: OpenCVCamera | None = None
+        # the pair reading of the last capture by perception (the settle pass aligns
+        # with its target views); None before one, after the oracle, or after a resume
+        self.perceived: PerceivedScene | None = None
 
     @property
     def config(self):
@@ -285,6 +290,7 @@ class CaptureFlow:
             "ORACLE: the objects are the stand-in's ground truth, not perceived",
             level="WARN",
         )
+        self.perceived = None
         self.host.editor.load_draft(draft, "the ORACLE (the stand-in's ground truth)")
 
     def _perceive(
@@ -314,6 +320,7 @@ class CaptureFlow:
                 level="INFO" if o.confidence >= 0.8 else "WARN",
             )
         self.host.store.write("perception.json", perceived_record(ps, label))
+        self.perceived = ps
         self.host.state.perception = {
             "mode": "vision",
             "weights": label,
@@ -333,6 +340,31 @@ class CaptureFlow:
         said = [f"{len(mended)} overlap(s) mended, see the log"] if mended else []
         return "; ".join([done, *ps.warnings, *said])
 
+    def pair_reading(self) -> PerceivedScene:
+        """The capture's pair reading by perception: kept since the capture, or read back
+        from ``perception.json`` (a resumed session); a :class:`SessionError` where there
+        is none to read (the oracle, a scene file, a file without every object's views)."""
+        if self.perceived is not None:
+            return self.perceived
+        record = self.host.state.perception or {}
+        if record.get("mode") != "vision":
+            raise SessionError("no capture by vision perception in this session: capture again")
+        name = str(record.get("file", "perception.json"))
+        try:
+            data = self.host.store.read(name)
+        except (OSError, ValueError) as exc:
+            data, why = None, str(exc)
+        else:
+            why = "it does not hold every object's views in both images"
+        ps = perceived_from_record(data)
+        if ps is None:
+            raise SessionError(
+                f"{self.host.store.path(name)}: the capture's reading cannot be read back "
+                f"({why}): a resumed session must capture again to settle"
+            )
+        self.perceived = ps
+        return ps
+
     # ------------------------------------------------------------ the closed loop's look
 
     def look(self, name: str) -> list[TableObject]:
@@ -345,6 +377,14 @@ class CaptureFlow:
             cam = StandInCamera(drv)
             self.host.editor.capture_image(name, cam.grab(), cam.boxes(), _pinhole(cam))
             return oracle_table(cam.detections())
+        img, pin = self.snapshot(name, "looking after each step")
+        return look(self.perceiver(), img, pin)
+
+    def snapshot(self, name: str, why: str) -> tuple[np.ndarray, PinholeCamera]:
+        """The table as the live camera sees it now (the stand-in's, or the OpenCV one
+        with its camera file), stored as ``images/NAME.png`` with its camera; nothing is
+        read from it here. ``why`` says what needs it, for the refusal of image files."""
+        drv = self.host.driver
         if self.config.camera == "stand-in":
             if drv is None or drv.camera is None:
                 raise SessionError("the stand-in camera needs the connected stand-in")
@@ -357,13 +397,12 @@ class CaptureFlow:
                 raise SessionError(str(exc)) from None
         else:
             raise SessionError(
-                "looking after each step needs a live camera (the stand-in's or an OpenCV one), "
-                "not image files"
+                f"{why} needs a live camera (the stand-in's or an OpenCV one), not image files"
             )
         if pin is None:
             raise SessionError("this camera has no camera model to perceive with")
         self.host.editor.capture_image(name, img, (), pin)
-        return look(self.perceiver(), img, pin)
+        return img, pin
 
 
 def _pinhole(cam: StandInCamera) -> PinholeCamera | None:

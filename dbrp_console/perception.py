@@ -133,6 +133,61 @@ def perceived_record(ps: PerceivedScene, weights: str) -> dict[str, Any]:
     return data
 
 
+def perceived_from_record(data: object) -> PerceivedScene | None:
+    """The :class:`PerceivedScene` that :func:`perceived_record` wrote, rebuilt (a resumed
+    session's pair reading, for the settle pass); None where the record does not hold
+    every field of every object (the oracle's label, an older or damaged file)."""
+    from vision.perceived import ObjectView, PerceivedObject, PerceivedScene
+
+    if not isinstance(data, dict) or not isinstance(data.get("objects"), list):
+        return None
+
+    def view(v: dict) -> ObjectView:
+        return ObjectView(
+            box=_floats(v["box"], 4),
+            box_full=_floats(v["box_full"], 4),
+            point_px=_floats(v["point_px"], 2),
+            xy=_floats(v["xy"], 2),
+            scene_xy=_floats(v["scene_xy"], 2),
+            on=None if v["on"] is None else str(v["on"]),
+            score=float(v["score"]),
+            relation_confidence=float(v["relation_confidence"]),
+            top_z=float(v["top_z"]),
+        )
+
+    try:
+        objects = [
+            PerceivedObject(
+                id=str(o["id"]),
+                cls=str(o["cls"]),
+                class_scores={str(k): float(s) for k, s in dict(o["class_scores"]).items()},
+                size=_floats(o["size"], 2),
+                initial=view(o["initial"]),
+                target=view(o["target"]),
+                match_confidence=float(o["match_confidence"]),
+            )
+            for o in data["objects"]
+        ]
+        size = data.get("image_size") or (0, 0)
+        return PerceivedScene(
+            objects,
+            timings={str(k): float(v) for k, v in dict(data.get("timings") or {}).items()},
+            dropped=[(str(w), str(c), float(s)) for w, c, s in data.get("dropped") or []],
+            image_size=(int(size[0]), int(size[1])),
+            warnings=[str(w) for w in data.get("warnings") or []],
+        )
+    except (KeyError, TypeError, ValueError, IndexError):
+        return None
+
+
+def _floats(values: Any, n: int) -> Any:
+    """``n`` numbers as a tuple (a JSON list read back); ValueError for another count."""
+    out = tuple(float(v) for v in values)
+    if len(out) != n:
+        raise ValueError(f"expected {n} numbers, got {len(out)}")
+    return out
+
+
 def timings_line(ps: PerceivedScene) -> str:
     t = ps.timings
     stages = ", ".join(f"{k} {v:.3f} s" for k, v in t.items() if k != "total")

@@ -18,7 +18,7 @@ from dbrp_console.app import ConsoleApp
 from dbrp_console.capture import frame_of
 from dbrp_console.cli import main as dbrp
 from dbrp_console.headless import RunOptions, run_headless
-from dbrp_console.perception import draft_from_perceived
+from dbrp_console.perception import draft_from_perceived, perceived_from_record, perceived_record
 from dbrp_console.review import read_recording, session_recordings
 from dbrp_console.screens.correct import COLUMNS
 from planning.camera import look_at, save_camera
@@ -246,3 +246,14 @@ def test_a_first_draft_with_a_reading_a_cell_into_its_neighbour_is_mended(tmp_pa
     assert f"{len(notes)} overlap(s) mended, see the log" in said
     assert s.problems() == []
     assert any("draft mended: bowl-1 and apple-1 overlapped by" in n for n in notes)
+
+
+def test_a_perceived_record_reads_back_as_the_pair_reading():
+    """perception.json holds the whole pair reading: a resumed session rebuilds it (the
+    settle pass aligns with its target views); a record short of a field gives None."""
+    ps = demo_perceived()
+    record = json.loads(json.dumps(perceived_record(ps, "test weights")))
+    assert perceived_from_record(record) == ps
+    del record["objects"][2]["target"]["top_z"]  # an older or damaged file
+    assert perceived_from_record(record) is None
+    assert perceived_from_record({"format": "dbrp-perception/1", "mode": "oracle"}) is None
