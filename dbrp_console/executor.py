@@ -58,6 +58,7 @@ class Executor:
         self.in_run = False  # run_all is going (between steps too)
         self.paused_run = False  # run_all stopped for a pause (a resume starts it again)
         self.replanning = False
+        self.extra: str | None = None  # a move outside the plan is running (the settle pass)
         self.lock = threading.RLock()
         self._cancel = threading.Event()
         self._pause = threading.Event()
@@ -113,6 +114,8 @@ class Executor:
             )
         if self.replanning:
             raise SessionError("a replan is running: wait for it to finish")
+        if self.extra is not None:
+            raise SessionError(f"{self.extra} is running: wait for it or abort it")
 
     def held_object(self) -> str | None:
         """What the driver says its gripper holds: an object id, ``"?"`` when the
@@ -189,7 +192,7 @@ class Executor:
         )
         self.host.emit("step", index=st.index)
         t0 = time.monotonic()
-        report = self._send(st, step, drv)
+        report = self._send(st.index, step, drv)
         with self.lock:
             status, msg = report.status, report.message
             if status is StepStatus.DONE and self._cancel.is_set():
@@ -237,16 +240,68 @@ class Executor:
             self.host.recorder.event("verify", self.state.mismatch[0]["message"], level="ERROR")
             self.host.save()
 
-    def _send(self, st: StepState, step: Step, drv: Driver) -> StepReport:
+    def _send(self, index: int, step: Step, drv: Driver) -> StepReport:
         if self._cancel.is_set():  # abort pressed before the robot was told anything
-            return StepReport(st.index, StepStatus.INTERRUPTED, "aborted before the step was sent")
+            return StepReport(index, StepStatus.INTERRUPTED, "aborted before the step was sent")
         try:
             return drv.execute(step, self._cancel)
         except DriverError as exc:
-            return StepReport(st.index, StepStatus.FAILED, str(exc))
+            return StepReport(index, StepStatus.FAILED, str(exc))
         except Exception as exc:  # noqa: BLE001 - a driver bug must not lose the session
             why = f"driver raised {type(exc).__name__}: {exc}"
-            return StepReport(st.index, StepStatus.FAILED, why)
+            return StepReport(index, StepStatus.FAILED, why)
+
+    def run_extra(self, step: Step, what: str) -> StepReport:
+        """Send one move that is not a step of the plan (``what``: the settle pass's
+        "settle knife-1") as a step is sent (the caller has run the workspace check):
+        refused while the robot is busy or the gripper holds something, stopped by an
+        abort as a step is, every exchange recorded. Blocking; the caller records the
+        outcome."""
+        with self.lock:
+            drv = self.driver
+            if drv is None:
+                raise SessionError("no robot connected")
+            self.refuse_busy()
+            held = self.held_object()
+            if held is not None:
+                raise SessionError(
+                    f"{what}: the gripper holds {held!r}: press o to open it (hold the object) "
+                    "first"
+                )
+            self.extra = what
+            self.robot_state = f"moving ({what})"
+        rec = self.host.recorder
+        rec.event(
+            "sent",
+            step.description or what,
+            pick=[round(v, 4) for v in step.pick],
+            place=[round(v, 4) for v in step.place],
+            object=step.object,
+            action=step.kind,
+        )
+        self.host.emit("step", index=-1)
+        t0 = time.monotonic()
+        report = self._send(step.index, step, drv)
+        if report.status not in _ENDS:
+            report = replace(
+                report,
+                status=StepStatus.FAILED,
+                message=f"driver reported {report.status.value} at the end: {report.message}",
+            )
+        with self.lock:
+            self.extra = None
+            done = report.status is StepStatus.DONE
+            self.robot_state = "idle" if done else f"stopped ({report.status.value})"
+        for sent, reply in report.exchanges:
+            rec.event("sent", sent)
+            rec.event("reply", reply)
+        if report.position is not None:
+            self.robot_position = report.position
+            rec.position(report.position)
+        if not report.seconds:
+            report = replace(report, seconds=time.monotonic() - t0)
+        self.host.emit("step", index=-1)
+        return report
 
     def _maybe_finished(self) -> None:
         seg = self.state.segment

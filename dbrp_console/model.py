@@ -104,6 +104,9 @@ class Summary:
     goal_reached: bool | None
     goal_message: str
     oracle: str = ""  # what the named oracle gave ("the scene", "the looks"), "" if nothing
+    settled: bool = False  # a settle pass ran after the plan
+    settle_moves: int = 0  # its moves the robot reported done (not among the actions)
+    settle_cost: float = 0.0  # their cost, apart from ``cost_executed`` (the plan's steps)
 
     def lines(self) -> list[str]:
         goal = (
@@ -122,6 +125,14 @@ class Summary:
             f"actions: {self.actions_done} done, {self.actions_skipped} skipped, "
             f"{self.actions_planned} planned ({count(self.replans, 'replan')})",
             f"cost: planned {self.cost_planned:.3f}, executed {self.cost_executed:.3f}",
+            *(
+                [
+                    f"settle: {count(self.settle_moves, 'move')} after the plan, cost "
+                    f"{self.settle_cost:.3f} (extra: not in the executed cost)"
+                ]
+                if self.settled
+                else []
+            ),
             f"time: {self.seconds:.1f} s",
             f"goal: {goal}{': ' + self.goal_message if self.goal_message else ''}",
             "recording: " + ", ".join(self.recording),
@@ -143,6 +154,7 @@ class SessionState:
     cameras: dict[str, str] = field(default_factory=dict)  # which -> its camera file
     perception: dict | None = None  # what perception found ({"source", "file", ...})
     mismatch: list[dict] = field(default_factory=list)  # the last look's differences
+    settled: list[dict] = field(default_factory=list)  # every settle alignment (settle.py)
     draft: Draft | None = None
     corrections: list[dict] = field(default_factory=list)
     scene: Scene | None = None
@@ -207,6 +219,8 @@ class SessionState:
         return home, by the same replay as planning), replans, and the goal check."""
         steps = [s for seg in self.segments for s in seg.steps]
         first = self.segments[0] if self.segments else None
+        # the settle moves the robot reported done, costed apart from the plan's steps
+        moves = [r for r in self.settled if r.get("acted") and r.get("status") == "done"]
         executed = sum(
             replay(sg.scene, self.done_actions(sg), require_goal=False).cost
             for sg in self.segments
@@ -224,6 +238,9 @@ class SessionState:
             goal_reached=None if goal is None else goal[0],
             goal_message="" if goal is None else goal[1],
             oracle=self.oracle_note(),
+            settled=bool(self.settled),
+            settle_moves=len(moves),
+            settle_cost=sum(float(r.get("cost") or 0.0) for r in moves),
         )
 
     def step_number(self, st: StepState) -> int:

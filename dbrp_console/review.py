@@ -27,8 +27,9 @@ ORDER = {
     "reply": 6,
     "step": 7,
     "verify": 8,
-    "finish": 9,
-    "error": 10,
+    "settle": 9,
+    "finish": 10,
+    "error": 11,
 }
 # the session's stages as the review tells them, each with the event kinds it shows
 STAGE_KINDS = (
@@ -38,6 +39,7 @@ STAGE_KINDS = (
     ("plan", "plan"),
     ("steps", "step"),
     ("looks", "verify"),
+    ("settle", "settle"),
     ("goal", "finish"),
 )
 
@@ -220,6 +222,10 @@ def format_review(review: Review) -> str:
             head = "setup (before execution)"
         elif all(e.kind == "finish" for e in events):
             head = "finish"
+        elif any(e.kind == "settle" for e in events) and not any(e.kind == "step" for e in events):
+            head = "settle (after the plan's steps)"
+            if any(e.kind == "finish" for e in events):
+                head += " and finish"
         else:
             head = f"step {step}"
         if step in review.action_costs:

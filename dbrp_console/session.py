@@ -36,6 +36,7 @@ from dbrp_console.model import (
 )
 from dbrp_console.planner import PlannerFn, SessionPlanner, arm_paths
 from dbrp_console.recording import Recorder
+from dbrp_console.settle import Settler, SettleResult
 from dbrp_console.store import SessionStore
 from dbrp_console.viewer import ViewerURLError, check_viewer_url
 from drivers.base import Driver, StepStatus
@@ -84,6 +85,7 @@ class Session:
         self.editor = DraftEditor(self)
         self.capture = CaptureFlow(self)
         self.loop = ClosedLoop(self)
+        self.settler = Settler(self)
         self.goal_result: tuple[bool, str] | None = None
         self._connect_viewer = connect_viewer
         self._viewer_port = viewer_port
@@ -400,6 +402,19 @@ class Session:
 
     def skip(self) -> StepState:
         return self.executor.skip()
+
+    def settle_refusal(self) -> str | None:
+        """Why the settle pass cannot run now (None: it can; see :meth:`settle`)."""
+        return self.settler.refusal()
+
+    def settle(self) -> SettleResult:
+        """Once every step is done: align the table with the target image and set down
+        again what lies off (``dbrp_console.settle``; blocking, call from a worker). Its
+        moves are extra to the plan's steps: costed apart, never among the actions. The
+        goal is checked afresh at the finish."""
+        result = self.settler.run()
+        self.goal_result = None
+        return result
 
     # ------------------------------------------------------------ 6. finish
 

@@ -11,7 +11,8 @@ DIR/scene.scene.json       the confirmed scene (dbrp-scene/1)
 DIR/segment-K.scene.json   the scene each (re)plan started from
 DIR/segment-K.plan.json    the plan being executed in segment K (dbrp-plan/1)
 DIR/plans/P.N.plan.json    every plan planner P made (N = 1, 2, ...), none overwritten
-DIR/images/W.png           camera captures (W = initial, target, after-step-K)
+DIR/images/W.png           camera captures (W = initial, target, after-step-K, look-K,
+                           settle-K)
 DIR/images/W.camera.json   the camera of each capture (dbrp-camera/1)
 DIR/perception.json        what perception found (dbrp-perception/1), or the oracle's label
 DIR/camera.json            the camera file the Calibrate step made (the config names it)
@@ -128,6 +129,7 @@ class SessionStore:
                 "cameras": state.cameras,
                 "perception": state.perception,
                 "mismatch": state.mismatch,
+                "settled": state.settled,
                 "scene": "scene.scene.json" if state.scene is not None else None,
                 "plans": dict(state.plan_files),
                 "segments": segs,
@@ -203,6 +205,8 @@ class SessionStore:
         state.perception = dict(data["perception"]) if data.get("perception") else None
         reading.append("mismatch")
         state.mismatch = [dict(m) for m in data.get("mismatch") or []]
+        reading.append("settled")
+        state.settled = [dict(r) for r in data.get("settled") or []]
         if self.exists("draft.json"):
             reading.append("draft.json")
             draft, where_d = self.read("draft.json"), self.path("draft.json")

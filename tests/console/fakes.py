@@ -1,12 +1,16 @@
 """Test doubles for the robot: subclasses of ``drivers.base.Driver`` that move
-nothing, answer each step after ``step_seconds`` unless cancelled. Not product code."""
+nothing, answer each step after ``step_seconds`` unless cancelled; and the stand-in with
+a hand that moves an object after a step (:class:`NudgedStandIn`). Not product code."""
 
 from __future__ import annotations
 
 import threading
 import time
 
+import pybullet as p
+
 from drivers.base import Driver, DriverError, Gripper, GripperState, Step, StepReport, StepStatus
+from drivers.sim import SimDriver
 
 
 class FakeDriver(Driver):
@@ -122,3 +126,43 @@ class ReachDriver(FakeDriver):
 
         self.checked.append(len(steps))
         check_steps(steps, self.profile)
+
+
+def nudge(robot, oid: str, dx: float, dy: float = 0.0) -> tuple[float, float]:
+    """Move ``oid`` on the stand-in's table by hand (``dx``, ``dy`` m) and let it come to
+    rest; returns where its footprint centre stood before."""
+    body = robot.bodies[oid]
+    pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=robot.client)
+    new = (pos[0] + dx, pos[1] + dy, pos[2])
+    p.resetBasePositionAndOrientation(body, new, orn, physicsClientId=robot.client)
+    robot.settle(0.3)
+    return (pos[0], pos[1])
+
+
+class NudgedStandIn(SimDriver):
+    """The stand-in, except that after step ``after`` someone moves ``oid`` by
+    (``dx``, ``dy``) m."""
+
+    def __init__(
+        self, scene, after: int = 0, oid: str = "box-1", dx: float = -0.12, dy: float = 0.0
+    ) -> None:
+        super().__init__(scene)
+        self.after, self.oid, self.dx, self.dy = after, oid, dx, dy
+        self.nudged = False
+        self.before: tuple[float, float] | None = None  # where ``oid`` stood before it
+        self.closed_at: tuple[float, float] | None = None  # where it stood at the close
+
+    def execute(self, step, cancel=None):
+        report = super().execute(step, cancel)
+        if step.index == self.after and report.status is StepStatus.DONE and not self.nudged:
+            self.before = nudge(self, self.oid, self.dx, self.dy)
+            self.nudged = True
+        return report
+
+    def close(self) -> None:
+        if p.isConnected(self.client):
+            pos, _ = p.getBasePositionAndOrientation(
+                self.bodies[self.oid], physicsClientId=self.client
+            )
+            self.closed_at = (pos[0], pos[1])
+        super().close()

@@ -10,39 +10,16 @@ import asyncio
 import io
 import json
 
-import pybullet as p
-
 from dbrp_console.app import ConsoleApp
 from dbrp_console.headless import RunOptions, run_headless
 from dbrp_console.lookcheck import TableObject, compare
 from dbrp_console.model import StepState
 from dbrp_console.review import read_recording, session_recordings
 from drivers.base import StepStatus
-from drivers.sim import SimDriver
 from planning.plan import Action
 from planning.scene_io import load_scene
 from tests.console.conftest import BUDGET, DEMO
-from tests.console.fakes import FakeDriver
-
-
-class NudgedStandIn(SimDriver):
-    """The stand-in, except that after step ``after`` someone moves ``oid`` by ``dx`` m."""
-
-    def __init__(self, scene, after: int = 0, oid: str = "box-1", dx: float = -0.12) -> None:
-        super().__init__(scene)
-        self.after, self.oid, self.dx = after, oid, dx
-        self.nudged = False
-
-    def execute(self, step, cancel=None):
-        report = super().execute(step, cancel)
-        if step.index == self.after and report.status is StepStatus.DONE and not self.nudged:
-            body = self.bodies[self.oid]
-            pos, orn = p.getBasePositionAndOrientation(body, physicsClientId=self.client)
-            new = (pos[0] + self.dx, pos[1], pos[2])
-            p.resetBasePositionAndOrientation(body, new, orn, physicsClientId=self.client)
-            self.settle(0.3)
-            self.nudged = True
-        return report
+from tests.console.fakes import FakeDriver, NudgedStandIn
 
 
 def _run(tmp_path, name: str, auto_replan: int, dx: float):

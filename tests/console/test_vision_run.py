@@ -56,7 +56,7 @@ def test_vision_run_on_the_demo_reaches_the_true_goal_and_reads_back(tmp_path, c
     ):
         assert entity in review.entities, entity
     text = format_review(review)
-    stages = text.split("stages:")[1].split("\n")[1:8]
+    stages = text.split("stages:")[1].split("\n")[1:9]
     assert [line.split()[0] for line in stages] == [
         "capture",
         "perception",
@@ -64,10 +64,12 @@ def test_vision_run_on_the_demo_reaches_the_true_goal_and_reads_back(tmp_path, c
         "plan",
         "steps",
         "looks",
+        "settle",
         "goal",
     ]
     assert "detect" in stages[1] and " s" in stages[1]  # the stage times
-    assert "goal reached" in stages[6]
+    assert stages[6].split() == ["settle", "-"]  # no --settle: no pass
+    assert "goal reached" in stages[7]
 
 
 def test_vision_run_on_a_seeded_task_with_stacks(tmp_path, capsys):

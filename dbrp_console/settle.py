@@ -1,0 +1,531 @@
+"""The settle pass in a session (docs/architecture.md, "Settling to the target image"):
+once every step of the plan is done, the live camera looks, each object standing on the
+table in the target image is aligned between the target image and the look by its
+pixels (``vision.align``), and one that lies visibly off is picked where the robot last
+let it go and set down again by the shift, through the driver as a step is sent (the
+workspace check first). Up to :data:`ROUNDS` looks move objects, one more only checks.
+
+Why: the plan puts each object at perception's reading of the target image, and a
+reading of a partly hidden object is biased by what hides it (a knife behind a basket's
+wall, read 1.4 cm off); the pixels of the two images are not. An object the operator
+corrected on Correct is left alone and named: there the target image disagrees with the
+operator on purpose. Plain Python, no Textual: ``Session.settle`` (the Execute screen's
+key, ``dbrp run --settle``) runs it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+from typing import TYPE_CHECKING, Any, Protocol
+
+import numpy as np
+
+from dbrp_console.model import ConnectConfig, SessionError, SessionState
+from dbrp_console.wording import count
+from drivers.base import DriverError, StepStatus
+from planning.cost import make_metric, normaliser
+from planning.scene import Scene
+
+if TYPE_CHECKING:
+    from dbrp_console.capture import CaptureFlow
+    from dbrp_console.draft import Draft
+    from dbrp_console.executor import Executor
+    from dbrp_console.recording import Recorder
+    from dbrp_console.store import SessionStore
+    from planning.camera import PinholeCamera
+    from planning.plan import Action
+    from vision.align import Alignment
+    from vision.perceived import PerceivedScene
+
+ROUNDS = 2  # looks that may move objects; the look after them only checks
+
+ORACLE_REFUSAL = (
+    "settling needs vision perception: the oracle gives the stand-in's ground truth, not a "
+    "reading of the target image, so there is nothing to align the table to "
+    "(--perception vision, or Capture's perception choice)"
+)
+FILES_REFUSAL = (
+    "settling needs a live camera to look at the table after the plan (the stand-in's, or "
+    "an OpenCV one with its camera file); image files hold only the two captures"
+)
+SCENE_FILE_REFUSAL = (
+    "settling aligns the table with the target image, but the objects came from a scene "
+    "file: there is no reading of a target image to align to (capture with the camera)"
+)
+
+
+def config_refusal(config: ConnectConfig) -> str | None:
+    """Why a session of ``config`` can never settle (the oracle, image files), or None:
+    what ``dbrp run --settle`` checks before the robot moves."""
+    if config.perception == "oracle":
+        return ORACLE_REFUSAL
+    if config.camera == "files":
+        return FILES_REFUSAL
+    return None
+
+
+class Host(Protocol):
+    """What the settle pass needs from the session that owns it."""
+
+    state: SessionState
+    store: SessionStore
+    recorder: Recorder
+    capture: CaptureFlow
+    executor: Executor
+
+    def save(self) -> None: ...
+
+    def decide(self, text: str, **data: object) -> None: ...
+
+    def emit(self, kind: str, **data: object) -> None: ...
+
+
+def _cm(v: tuple[float, float]) -> str:
+    return f"({v[0] * 100:+.1f}, {v[1] * 100:+.1f}) cm"
+
+
+@dataclass(frozen=True)
+class Settled:
+    """One object's alignment in one look of a pass: ``shift`` (m) is where it stands in
+    the look less where the target image shows it (None: too little of it in view);
+    ``acted``: a move was sent for it, ``status`` how that ended (``done``, ``failed``,
+    ``interrupted``; ``refused`` by the workspace check), ``pick`` and ``place`` (m) and
+    its ``cost`` in the plan's cost model (extra to the plan's)."""
+
+    object: str
+    look: int
+    shift: tuple[float, float] | None
+    score: float | None
+    trusted: bool = False  # sure and far enough to move for (``Alignment.trusted``)
+    acted: bool = False
+    status: str = ""
+    message: str = ""
+    pick: tuple[float, float] | None = None
+    place: tuple[float, float] | None = None
+    cost: float = 0.0
+    pass_no: int = 1
+
+    @property
+    def distance(self) -> float | None:
+        return None if self.shift is None else float(np.hypot(*self.shift))
+
+    def line(self) -> str:
+        """What was done about it (a move's line; the pass prints one per move)."""
+        assert self.shift is not None  # only an alignment is acted on
+        back = (-self.shift[0], -self.shift[1])
+        said = f"{self.object} moved by {_cm(back)} (score {self.score:.2f})"
+        if self.status == "done":
+            return said
+        return f"{self.object} NOT moved by {_cm(back)}: {self.status}: {self.message}"
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["shift_cm"] = None if self.shift is None else [round(v * 100, 2) for v in self.shift]
+        d["score"] = None if self.score is None else round(self.score, 3)
+        d["cost"] = round(self.cost, 6)
+        return d
+
+
+@dataclass
+class SettleResult:
+    """A pass: every alignment, the objects left alone (id -> what the operator
+    corrected) and why it stopped early (a move that did not end done), if it did."""
+
+    records: list[Settled]
+    corrected: dict[str, str]
+    stopped: str | None = None
+
+    @property
+    def moves(self) -> list[Settled]:
+        return [r for r in self.records if r.acted]
+
+    def lines(self) -> list[str]:
+        """One line per move, then the summary."""
+        return [f"settle: {r.line()}" for r in self.moves] + [self.summary()]
+
+    def summary(self) -> str:
+        """How the table stands against the target image in the pass's last look."""
+        last = max((r.look for r in self.records), default=0)
+        final = [r for r in self.records if r.look == last]
+        within = [r for r in final if _within(r)]
+        off = [r for r in final if r.trusted]
+        unsure = [r for r in final if r.shift is not None and not r.trusted and not _within(r)]
+        hidden = [r for r in final if r.shift is None]
+        done = sum(r.status == "done" for r in self.moves)
+        parts = [f"{count(done, 'move')} done" if self.moves else "nothing to move"]
+        if final:
+            parts.append(f"{count(len(within), 'object')} within 5 mm of the target image")
+        if off:
+            parts.append(
+                "still off: " + ", ".join(f"{r.object} {_cm(r.shift or (0, 0))}" for r in off)
+            )
+        if unsure:
+            parts.append(
+                "not sure enough to move (score below 0.7, or at the search's edge): "
+                + ", ".join(f"{r.object} (score {r.score:.2f})" for r in unsure)
+            )
+        if hidden:
+            parts.append("too little in view: " + ", ".join(r.object for r in hidden))
+        if self.corrected:
+            parts.append("not settled (corrected by the operator): " + ", ".join(self.corrected))
+        head = "settle STOPPED" if self.stopped else "settle"
+        return f"{head}: " + "; ".join(parts) + (f" ({self.stopped})" if self.stopped else "")
+
+
+def _within(r: Settled) -> bool:
+    from vision.align import MIN_SCORE, MIN_SHIFT
+
+    d = r.distance
+    return d is not None and r.score is not None and d < MIN_SHIFT and r.score >= MIN_SCORE
+
+
+def corrected_objects(corrections: list[dict], draft: Draft | None) -> dict[str, str]:
+    """Each object the operator changed on Correct, with what was changed (the
+    correction record keeps the before and after of every edit), and each object no
+    detector gave (added by the operator)."""
+    out: dict[str, str] = {}
+    for c in corrections:
+        oid = c.get("object")
+        if oid is not None and oid not in out:
+            out[str(oid)] = _what(str(c.get("which", "")), c.get("before"), c.get("after"))
+    if draft is not None:
+        for o in [*draft.initial, *draft.target]:
+            if o.detected is None:
+                out.setdefault(o.id, "added it")
+    return out
+
+
+def _what(which: str, before: dict | None, after: dict | None) -> str:
+    if before is None:
+        return "added it"
+    if after is None:
+        return "deleted it"
+    where = "goal" if which == "target" else "start"
+    if before.get("cls") != after.get("cls"):
+        return "its class"
+    if (before.get("x"), before.get("y")) != (after.get("x"), after.get("y")):
+        return f"its {where} position"
+    if (before.get("w"), before.get("h")) != (after.get("w"), after.get("h")):
+        return "its size"
+    if before.get("on") != after.get("on"):
+        return f"what it stands on at the {where}"
+    if before.get("pair") != after.get("pair"):
+        return "its pairing"
+    return "it"
+
+
+class Settler:
+    """The settle pass of one session (see the module docstring)."""
+
+    def __init__(self, host: Host) -> None:
+        self.host = host
+
+    def refusal(self) -> str | None:
+        """Why the pass cannot run now, or None (from the session's state only, so the
+        Execute screen's footer may ask at every redraw)."""
+        state = self.host.state
+        ex = self.host.executor
+        if state.oracle_scene() or state.oracle_looks():
+            return ORACLE_REFUSAL
+        if (fault := config_refusal(state.config)) is not None:
+            return fault
+        draft = state.draft
+        if draft is None or not any(o.detected is not None for o in draft.target):
+            return SCENE_FILE_REFUSAL
+        seg = state.segment
+        if seg is None:
+            return "no plan executed yet: settling follows the plan's last step"
+        st = state.current_step()
+        if st is not None:
+            return (
+                f"step {state.step_number(st)} is {st.status.value}: settle once every step "
+                "of the plan is done (or skipped)"
+            )
+        if state.mismatch:
+            return "the camera saw a difference: replan (l) or accept the belief (g) first"
+        if ex.driver is None:
+            return "no robot connected: connect first"
+        if ex.running is not None or ex.in_run or ex.extra is not None or ex.replanning:
+            return "the robot is busy: settle when it has stopped"
+        return None
+
+    def run(self) -> SettleResult:
+        """The pass (blocking; call from a worker): look, align, move what is trusted,
+        look again; recorded as ``settle`` events and kept in ``state.settled``."""
+        if (why := self.refusal()) is not None:
+            raise SessionError(why)
+        host, state = self.host, self.host.state
+        pair = host.capture.pair_reading()
+        target, target_cam = self._target()
+        corrected = corrected_objects(state.corrections, state.draft)
+        seg = state.segment
+        assert seg is not None  # refusal() saw a plan
+        scene, actions = seg.scene, state.done_actions(seg)
+        believed = state.believed_scene()
+        rec = host.recorder
+        rec.set_step(sum(len(sg.steps) for sg in state.segments) + 1)
+        pass_no = 1 + max((int(r.get("pass_no", 1)) for r in state.settled), default=0)
+        host.decide(f"settle to the target image (pass {pass_no})")
+        for oid, what in corrected.items():
+            rec.event(
+                "settle",
+                f"not settling {oid}: the operator corrected {what} (the target image "
+                "disagrees on purpose)",
+                object=oid,
+            )
+        places = self._settled_places()
+        arm = self._arm_cell(scene)
+        result = SettleResult([], corrected)
+        ids = {o.id for o in believed.objects if o.start.on is None}
+        first_index = sum(len(sg.steps) for sg in state.segments) + sum(
+            bool(x.get("acted")) for x in state.settled
+        )  # a settle move's step index follows the plan's and the earlier passes' moves
+        for look_no in range(1, ROUNDS + 2):
+            look, cam = host.capture.snapshot(self._image_name(), "settling")
+            found = self._align(pair, target, target_cam, look, cam, ids - set(corrected))
+            self._record_look(look_no, found)
+            moved = 0
+            for oid, a in found.items():
+                if a is None:
+                    result.records.append(Settled(oid, look_no, None, None, pass_no=pass_no))
+                    continue
+                r = Settled(oid, look_no, a.shift, a.score, a.trusted, pass_no=pass_no)
+                if look_no > ROUNDS or not a.trusted:
+                    result.records.append(r)
+                    continue
+                index = first_index + len(result.moves)
+                r, arm = self._move(r, scene, actions, self._pick(oid, pair, places), index, arm)
+                result.records.append(r)
+                if r.status == "refused":  # the robot did not move: the others may still
+                    continue
+                if r.status != "done" or r.place is None:
+                    result.stopped = f"{oid}: {r.status}: {r.message}"
+                    break
+                places[oid] = r.place
+                moved += 1
+            if result.stopped or not moved:
+                break
+        state.settled.extend(r.to_dict() for r in result.records)
+        rec.event(
+            "settle",
+            result.summary(),
+            level="WARN" if result.stopped else "INFO",
+            moves=len(result.moves),
+            cost=round(sum(r.cost for r in result.moves if r.status == "done"), 6),
+        )
+        host.save()
+        host.emit("step", index=-1)
+        return result
+
+    # ------------------------------------------------------------ parts
+
+    def _target(self) -> tuple[np.ndarray, PinholeCamera]:
+        """The captured target image and its camera, from the session folder."""
+        import cv2
+
+        from planning.camera import CameraFileError, load_camera
+
+        state, store = self.host.state, self.host.store
+        image, camera = state.images.get("target"), state.cameras.get("target")
+        if image is None or camera is None:
+            raise SessionError(
+                "the target image or its camera is not in the session: capture again to settle"
+            )
+        img = cv2.imread(str(store.path(image)), cv2.IMREAD_COLOR)
+        if img is None:
+            raise SessionError(f"{store.path(image)}: the target image cannot be read")
+        try:
+            return img, load_camera(store.path(camera))
+        except (CameraFileError, OSError) as exc:
+            raise SessionError(f"the target image's camera: {exc}") from None
+
+    def _image_name(self) -> str:
+        taken = sum(name.startswith("settle-") for name in self.host.state.images)
+        return f"settle-{taken + 1}"
+
+    def _align(
+        self,
+        pair: PerceivedScene,
+        target: np.ndarray,
+        target_cam: PinholeCamera,
+        look: np.ndarray,
+        cam: PinholeCamera,
+        ids: set[str],
+    ) -> dict[str, Alignment | None]:
+        """The alignments of the objects in ``ids`` (every object of the pair still
+        hides what it hides, so all of them are the others)."""
+        from vision.align import align_pair
+
+        found = align_pair(pair, target, target_cam, look, cam)
+        return {oid: a for oid, a in found.items() if oid in ids}
+
+    def _record_look(self, look_no: int, found: dict[str, Alignment | None]) -> None:
+        """One ``settle`` event per look: every object's shift and score."""
+        parts, data = [], {}
+        for oid, a in found.items():
+            if a is None:
+                parts.append(f"{oid}: too little in view")
+                data[oid] = None
+                continue
+            parts.append(f"{oid} {_cm(a.shift)} (score {a.score:.2f})")
+            shift = [round(v * 100, 2) for v in a.shift]
+            data[oid] = {"shift_cm": shift, "score": round(a.score, 3), "trusted": a.trusted}
+        self.host.recorder.event(
+            "settle",
+            f"look {look_no} against the target image: " + ("; ".join(parts) or "nothing to align"),
+            alignments=data,
+        )
+
+    def _move(
+        self,
+        r: Settled,
+        scene: Scene,
+        actions: list[Action],
+        pick: tuple[float, float],
+        index: int,
+        arm: tuple[int, int],
+    ) -> tuple[Settled, tuple[int, int]]:
+        """Set ``r.object`` down ``-shift`` from ``pick`` (where it was let go), once the
+        workspace check allows the move; the record of how it ended, and the arm's cell
+        after it."""
+        from drivers.steps import shift_step
+
+        assert r.shift is not None and r.score is not None
+        back = (-r.shift[0], -r.shift[1])
+        step = shift_step(scene, actions, r.object, pick, back, index)
+        drv = self.host.executor.driver
+        if drv is None:
+            raise SessionError("no robot connected: connect first")
+        cost, after = 0.0, arm
+        try:
+            drv.check_steps([step])
+        except DriverError as exc:  # the workspace refuses it: nothing moved
+            status, message = "refused", f"the workspace check refuses it: {exc}"
+        else:
+            report = self.host.executor.run_extra(step, f"settle {r.object}")
+            status, message = report.status.value, report.message
+            if report.status is StepStatus.DONE:
+                cost, after = _move_cost(scene, arm, step.pick, step.place)
+        r = replace(
+            r, acted=True, status=status, message=message, pick=step.pick, place=step.place,
+            cost=cost,
+        )  # fmt: skip
+        self.host.recorder.event(
+            "settle",
+            r.line(),
+            level="INFO" if status == "done" else "WARN",
+            object=r.object,
+            shift_cm=[round(v * 100, 2) for v in r.shift],
+            score=round(r.score, 3),
+            status=status,
+            cost=round(cost, 6),
+        )
+        return r, after
+
+    def _pick(
+        self, oid: str, pair: PerceivedScene, places: dict[str, tuple[float, float]]
+    ) -> tuple[float, float]:
+        """Where the robot last let ``oid`` go: an earlier settle move's place, else the
+        place of its last done move (gripped there again, it is held with the same
+        offset); never moved, where the capture read it (or, after a replan from a look,
+        the cell the look put it in)."""
+        from drivers.steps import plan_to_steps
+
+        if oid in places:
+            return places[oid]
+        state = self.host.state
+        for seg in reversed(state.segments):
+            done = state.done_actions(seg)
+            ks = [k for k, a in enumerate(done) if a.object == oid and a.kind == "move"]
+            if ks:
+                return plan_to_steps(seg.scene, done)[ks[-1]].place
+        first, last = state.segments[0].scene, state.segments[-1].scene
+        if first.obj(oid).start == last.obj(oid).start:
+            o = next((p for p in pair.objects if p.id == oid), None)
+            if o is not None:
+                return (float(o.initial.xy[0]), float(o.initial.xy[1]))
+        cell = last.obj(oid).start.at
+        assert cell is not None  # only objects standing on the table are settled
+        return last.cell_to_m(cell)
+
+    def _settled_places(self) -> dict[str, tuple[float, float]]:
+        """Where earlier passes set each object down (a second pass picks it there)."""
+        out: dict[str, tuple[float, float]] = {}
+        for r in self.host.state.settled:
+            if r.get("acted") and r.get("status") == "done" and r.get("place"):
+                out[str(r["object"])] = (float(r["place"][0]), float(r["place"][1]))
+        return out
+
+    def _arm_cell(self, scene: Scene) -> tuple[int, int]:
+        """Where the plan's cost leaves the arm before it goes home: the last place of an
+        earlier pass, else of the last done step, else home."""
+        from drivers.steps import plan_to_steps
+
+        state = self.host.state
+        done_settles = [r for r in state.settled if r.get("acted") and r.get("status") == "done"]
+        if done_settles:
+            return _cell(scene, tuple(done_settles[-1]["place"]))  # type: ignore[arg-type]
+        for seg in reversed(state.segments):
+            done = state.done_actions(seg)
+            if done:
+                return _cell(scene, plan_to_steps(seg.scene, done)[-1].place)
+        return scene.home_cell
+
+
+def _cell(scene: Scene, xy: tuple[float, float]) -> tuple[int, int]:
+    res = scene.resolution
+    return (int(round(xy[0] / res)), int(round(xy[1] / res)))
+
+
+def _move_cost(
+    scene: Scene, arm: tuple[int, int], pick: tuple[float, float], place: tuple[float, float]
+) -> tuple[float, tuple[int, int]]:
+    """A settle move's cost in the plan's model (docs/architecture.md, "Cost"), at the
+    planner's resolution: the way from the arm to the pick and on to the place, the
+    pick-and-place, and the longer (or shorter) way home from there, so that the moves
+    of a pass sum to what they add to the plan's cost. Returns it and the arm's cell."""
+    metric = make_metric(scene.mode, scene.grid)
+    nu = normaliser(scene.grid)
+    a, b, home = _cell(scene, pick), _cell(scene, place), scene.home_cell
+    cost = nu * (metric.d(arm, a) + metric.d(a, b)) + scene.pick_place_cost
+    cost += nu * (metric.d(b, home) - metric.d(arm, home))
+    return cost, b
+
+
+def settle_rows(settled: list[dict]) -> list[dict]:
+    """The settle moves of every pass, in order (the Execute screen's extra rows)."""
+    return [r for r in settled if r.get("acted")]
+
+
+def last_summary(settled: list[dict], corrected: dict[str, str]) -> str | None:
+    """The summary line of the last pass (None before one), from the session record;
+    ``corrected``: the objects left alone (:func:`corrected_objects`)."""
+    if not settled:
+        return None
+    last = max(int(r.get("pass_no", 1)) for r in settled)
+    records = [_from_dict(r) for r in settled if int(r.get("pass_no", 1)) == last]
+    return SettleResult(records, corrected, _stopped(records)).summary()
+
+
+def _stopped(records: list[Settled]) -> str | None:
+    bad = [r for r in records if r.acted and r.status != "done"]
+    return f"{bad[-1].object}: {bad[-1].status}: {bad[-1].message}" if bad else None
+
+
+def _from_dict(d: dict) -> Settled:
+    shift = d.get("shift")
+    pick, place = d.get("pick"), d.get("place")
+    return Settled(
+        object=str(d["object"]),
+        look=int(d["look"]),
+        shift=None if shift is None else (float(shift[0]), float(shift[1])),
+        score=None if d.get("score") is None else float(d["score"]),
+        trusted=bool(d.get("trusted")),
+        acted=bool(d.get("acted")),
+        status=str(d.get("status", "")),
+        message=str(d.get("message", "")),
+        pick=None if pick is None else (float(pick[0]), float(pick[1])),
+        place=None if place is None else (float(place[0]), float(place[1])),
+        cost=float(d.get("cost") or 0.0),
+        pass_no=int(d.get("pass_no", 1)),
+    )

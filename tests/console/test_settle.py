@@ -1,0 +1,176 @@
+"""The settle pass in the console (``Session.settle``): on the stand-in with vision
+perception, an object moved by hand about 1 cm after the plan is set back where the
+target image shows it, by moves recorded as ``settle`` events and costed apart from the
+plan; an object the operator corrected is left alone; the oracle, image files and a
+scene file are refused with their reasons; a resumed session that cannot read its pair
+reading back says so. Plans under an expansion budget, never the clock."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+
+import pybullet as p
+import pytest
+
+from dbrp_console.perception import perceived_record
+from dbrp_console.review import format_review, read_recording, session_recordings
+from dbrp_console.session import ConnectConfig, Session, SessionError
+from dbrp_console.settle import (
+    FILES_REFUSAL,
+    ORACLE_REFUSAL,
+    SCENE_FILE_REFUSAL,
+    SettleResult,
+)
+from drivers.base import StepStatus
+from drivers.sim import SimDriver
+from planning.scene_io import load_scene
+from tests.console.conftest import DEMO, SETTINGS
+from tests.console.fakes import nudge
+from tests.console.imaging import capture_painted
+from tests.console.test_perception_draft import demo_perceived
+
+NUDGED = "mug-1"  # moved by hand after the plan, about 1 cm
+CORRECTED = "apple-1"  # its goal moved 1 cm by the operator on Correct
+
+
+def xy(robot: SimDriver, oid: str) -> tuple[float, float]:
+    pos, _ = p.getBasePositionAndOrientation(robot.bodies[oid], physicsClientId=robot.client)
+    return (pos[0], pos[1])
+
+
+@dataclass
+class Settled:
+    session: Session
+    robot: SimDriver
+    result: SettleResult
+    before: dict[str, tuple[float, float]]  # after the plan, before the hand
+    after: dict[str, tuple[float, float]]  # after the settle pass
+
+
+@pytest.fixture(scope="module")
+def settled(tmp_path_factory, budget_planner):
+    """One session on the stand-in, by vision: the operator moves apple-1's goal 1 cm,
+    the plan runs to its end, a hand moves the mug (7, 7) mm, then the settle pass."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(SimDriver, "default_time_step", 1.0 / 120.0)  # as the console tests run
+        scene = load_scene(DEMO)
+        robot = SimDriver(scene)
+        root = tmp_path_factory.mktemp("settle") / "s"
+        s = Session.create(
+            root,
+            ConnectConfig(driver="sim", task=str(DEMO)),
+            planner_fn=budget_planner,
+            planning=SETTINGS,
+        )
+        s.attach_driver(robot)
+        s.capture_standin(scene)
+        goal = s.draft.find("target", CORRECTED)
+        s.edit("set_field", "target", CORRECTED, "x", str(round(goal.x + 0.01, 4)))
+        s.confirm_scene()
+        s.plan("strap+ds")
+        s.choose_plan("strap+ds")
+        s.run_all()
+        assert all(st.status is StepStatus.DONE for st in s.segment.steps)
+        assert s.settle_refusal() is None
+        before = {oid: xy(robot, oid) for oid in (NUDGED, CORRECTED)}
+        nudge(robot, NUDGED, 0.007, 0.007)
+        result = s.settle()
+        after = {oid: xy(robot, oid) for oid in (NUDGED, CORRECTED)}
+        yield Settled(s, robot, result, before, after)
+        s.close()
+        robot.close()
+
+
+def test_an_object_moved_by_hand_is_set_back_where_the_target_image_shows_it(settled):
+    s, result = settled.session, settled.result
+    moved = [r for r in result.moves if r.object == NUDGED]
+    assert moved and all(r.status == "done" for r in moved), result.lines()
+    assert result.stopped is None
+    assert math.dist(settled.after[NUDGED], settled.before[NUDGED]) < 0.005
+    assert math.dist(settled.after[NUDGED], (0.20, 0.80)) < 0.005  # the true goal
+    assert {r.object for r in result.moves} == {NUDGED}  # nothing else was moved
+    lines = result.lines()
+    assert lines[0].startswith(f"settle: {NUDGED} moved by (-0.7, -0.7) cm (score ")
+    assert "5 objects within 5 mm of the target image" in lines[-1]
+    # kept in the session folder, costed apart from the plan's steps
+    record = json.loads((s.store.root / "session.json").read_text())["settled"]
+    assert [r["object"] for r in record if r["acted"]] == [r.object for r in moved]
+    summary = s.summary()
+    assert summary.settle_moves == len(moved) and summary.settle_cost > 0.2 * len(moved)
+    assert summary.cost_executed == pytest.approx(summary.cost_planned)
+    assert any(line.startswith("settle: ") and "extra" in line for line in summary.lines())
+    assert (s.store.root / "images" / "settle-1.png").is_file()
+    assert (s.store.root / "images" / "settle-1.camera.json").is_file()
+    # recorded, and told by dbrp review
+    review = read_recording(session_recordings(s.store.root))
+    texts = [e.text for e in review.events if e.kind == "settle"]
+    assert any(t.startswith(f"{NUDGED} moved by") and '"status": "done"' in t for t in texts)
+    assert any(t.startswith("look 1 against the target image") for t in texts)
+    assert any(e.kind == "sent" and e.text.startswith(f"settle {NUDGED} by") for e in review.events)
+    text = format_review(review)
+    assert "\n  settle  " in text and "== settle (after the plan's steps)" in text
+
+
+def test_an_object_the_operator_corrected_is_not_settled(settled):
+    s, result = settled.session, settled.result
+    assert CORRECTED in result.corrected and result.corrected[CORRECTED] == "its goal position"
+    assert all(r.object != CORRECTED for r in result.records)
+    # it stays where the operator's goal put it, 1 cm from where the target image shows it
+    assert math.dist(settled.after[CORRECTED], settled.before[CORRECTED]) < 0.001
+    assert f"not settled (corrected by the operator): {CORRECTED}" in result.summary()
+    review = read_recording(session_recordings(s.store.root))
+    assert any(
+        e.kind == "settle"
+        and e.text.startswith(f"not settling {CORRECTED}: the operator corrected")
+        for e in review.events
+    )
+
+
+def test_a_resumed_session_that_cannot_read_its_pair_reading_back_says_so(make_session):
+    record = json.loads(json.dumps(perceived_record(demo_perceived(), "test weights")))
+    del record["objects"][2]["target"]["top_z"]  # an older or damaged file
+    s = make_session()
+    s.store.write("perception.json", record)
+    s.state.perception = {"mode": "vision", "file": "perception.json"}
+    with pytest.raises(SessionError, match="a resumed session must capture again to settle"):
+        s.capture.pair_reading()
+
+
+def _done_on_fake(s: Session) -> None:
+    s.confirm_scene()
+    s.plan("strap+ds")
+    s.choose_plan("strap+ds")
+    s.run_all()
+    assert s.current_step() is None
+
+
+def test_the_oracle_image_files_and_a_scene_file_are_refused_with_their_reasons(make_session):
+    oracle = make_session("oracle", perception="oracle")
+    oracle.load_scene_file(DEMO)
+    _done_on_fake(oracle)
+    with pytest.raises(SessionError) as err:
+        oracle.settle()
+    assert str(err.value) == ORACLE_REFUSAL
+    assert "the oracle gives the stand-in's ground truth" in ORACLE_REFUSAL
+    assert "nothing to align the table to" in ORACLE_REFUSAL
+    files = make_session("files", camera="files")
+    files.load_scene_file(DEMO)
+    capture_painted(files, perceived=True)
+    _done_on_fake(files)
+    assert files.settle_refusal() == FILES_REFUSAL and "image files" in FILES_REFUSAL
+    scene_file = make_session("scene-file")
+    scene_file.load_scene_file(DEMO)
+    _done_on_fake(scene_file)
+    assert scene_file.settle_refusal() == SCENE_FILE_REFUSAL
+    assert "came from a scene file" in SCENE_FILE_REFUSAL
+    pending = make_session("pending")
+    pending.load_scene_file(DEMO)
+    capture_painted(pending, perceived=True)
+    pending.confirm_scene()
+    pending.plan("strap+ds")
+    pending.choose_plan("strap+ds")
+    assert pending.settle_refusal() == (
+        "step 1 is pending: settle once every step of the plan is done (or skipped)"
+    )
