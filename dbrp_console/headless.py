@@ -1,6 +1,7 @@
 """The whole session end to end without the TUI (``dbrp run``): connect, capture and
 perceive, confirm, plan, execute every step (looking after each with
-``--verify-steps``), finish. Prints one line per stage."""
+``--verify-steps``), settle to the target image (``--settle``), finish. Prints one line
+per stage."""
 
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ from dbrp_console.perception import (
 )
 from dbrp_console.robot import open_robot
 from dbrp_console.session import PlanSettings, Session, SessionError
+from dbrp_console.settle import SCENE_FILE_REFUSAL, config_refusal
 from dbrp_console.store import SessionFileError, default_session_dir
 from drivers.base import Driver, StepStatus
 from planning.camera import PinholeCamera
@@ -50,6 +52,7 @@ class RunOptions:
     viewer_port: int | None = None  # spawn (or use) the local Rerun viewer on this port
     camera: str | None = None  # OpenCV device index, stream URL or video file
     interchangeable: bool = False  # look-alike duplicates may fill each other's goals
+    settle: bool = False  # after the plan, align with the target image and set down again
 
     def plan_settings(self) -> PlanSettings:
         return PlanSettings(self.planner, self.time_limit, self.seed, self.budget)
@@ -137,6 +140,10 @@ def _precheck(opts: RunOptions) -> tuple[str | None, list[str]]:
     except SessionError as exc:
         return str(exc), []
     perceives = opts.driver == "sim" or bool(opts.images) or bool(opts.camera)
+    if opts.settle:  # before anything moves: a run that cannot settle is refused whole
+        why = config_refusal(opts.connect_config()) if perceives else SCENE_FILE_REFUSAL
+        if why is not None:
+            return f"--settle: {why}", checked
     try:
         if opts.images and opts.camera_file:
             cam = read_camera_file(opts.camera_file)
@@ -267,12 +274,28 @@ def _run(
             break
         if opts.verify_steps and not session.state.mismatch:
             print("    look: the table matches the belief", file=out)
+    settled = _settle(session, out) if opts.settle else True
     summary = session.finish()
     for line in summary.lines():
         print(line, file=out)
     all_done = all(s.status is StepStatus.DONE for s in session.segment.steps)
     goal_ok = summary.goal_reached is not False
-    return EXIT_OK if all_done and goal_ok else EXIT_FAILED
+    return EXIT_OK if all_done and goal_ok and settled else EXIT_FAILED
+
+
+def _settle(session: Session, out: TextIO) -> bool:
+    """The settle pass after the plan's steps (``--settle``): a line per move and a
+    summary; False where it could not run or a move did not end done."""
+    try:
+        result = session.settle()
+    except SessionError as exc:  # refused (a step not done, a difference) or no reading
+        _err(f"settle: not run: {exc}")
+        return False
+    for line in result.lines():
+        print(line, file=out)
+    if result.stopped:
+        _err(f"settle stopped: {result.stopped}")
+    return result.stopped is None
 
 
 def _capture_camera(session: Session, opts: RunOptions, out: TextIO) -> None:

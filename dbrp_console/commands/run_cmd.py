@@ -67,6 +67,17 @@ def register(sub) -> None:
         metavar="K",
         help="with --verify-steps: replan from the seen table up to K times without asking",
     )
+    p.add_argument(
+        "--settle",
+        action="store_true",
+        help="after the plan's steps, the camera looks and each object on the table is "
+        "aligned with the target image by its pixels; one that lies 5 mm or more off (and "
+        "is matched surely) is set down again by that shift, up to two rounds, then one "
+        "look checks. Prints a line per move and a summary; its moves are costed apart "
+        "from the plan's. Needs vision perception and a live camera (the stand-in's, or "
+        "--camera with --camera-file); refused before the robot moves with --images, "
+        "--perception oracle, or a robot's objects from --scene alone",
+    )
     p.add_argument("--planner", default=DEFAULT_PLANNER, choices=PLANNERS)
     p.add_argument("-t", "--time-limit", type=float, default=5.0, metavar="SECONDS")
     p.add_argument("--seed", type=int, default=0)
@@ -159,5 +170,6 @@ def run(args) -> int:
             verify_steps=args.verify_steps,
             auto_replan=args.auto_replan,
             interchangeable=args.interchangeable,
+            settle=args.settle,
         )
     )

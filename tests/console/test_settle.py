@@ -1,12 +1,14 @@
-"""The settle pass in the console (``Session.settle``): on the stand-in with vision
-perception, an object moved by hand about 1 cm after the plan is set back where the
-target image shows it, by moves recorded as ``settle`` events and costed apart from the
-plan; an object the operator corrected is left alone; the oracle, image files and a
-scene file are refused with their reasons; a resumed session that cannot read its pair
-reading back says so. Plans under an expansion budget, never the clock."""
+"""The settle pass in the console (``Session.settle``, ``dbrp run --settle``): on the
+stand-in with vision perception, an object moved by hand about 1 cm after the plan is set
+back where the target image shows it, by moves recorded as ``settle`` events and costed
+apart from the plan; an object the operator corrected is left alone; the oracle, image
+files and a scene file are refused with their reasons (by ``dbrp run`` before anything
+moves); a resumed session that cannot read its pair reading back says so. Plans under an
+expansion budget, never the clock."""
 
 from __future__ import annotations
 
+import io
 import json
 import math
 from dataclasses import dataclass
@@ -14,6 +16,8 @@ from dataclasses import dataclass
 import pybullet as p
 import pytest
 
+from dbrp_console.cli import main as dbrp
+from dbrp_console.headless import RunOptions, run_headless
 from dbrp_console.perception import perceived_record
 from dbrp_console.review import format_review, read_recording, session_recordings
 from dbrp_console.session import ConnectConfig, Session, SessionError
@@ -25,10 +29,11 @@ from dbrp_console.settle import (
 )
 from drivers.base import StepStatus
 from drivers.sim import SimDriver
+from planning.camera import save_camera
 from planning.scene_io import load_scene
-from tests.console.conftest import DEMO, SETTINGS
-from tests.console.fakes import nudge
-from tests.console.imaging import capture_painted
+from tests.console.conftest import BUDGET, DEMO, SETTINGS
+from tests.console.fakes import NudgedStandIn, nudge
+from tests.console.imaging import camera, capture_painted
 from tests.console.test_perception_draft import demo_perceived
 
 NUDGED = "mug-1"  # moved by hand after the plan, about 1 cm
@@ -174,3 +179,46 @@ def test_the_oracle_image_files_and_a_scene_file_are_refused_with_their_reasons(
     assert pending.settle_refusal() == (
         "step 1 is pending: settle once every step of the plan is done (or skipped)"
     )
+
+
+def test_dbrp_run_refuses_settle_before_anything_moves(tmp_path, capsys):
+    base = ["run", "--yes", "--settle", "--budget", str(BUDGET)]
+    root = tmp_path / "oracle"
+    code = dbrp(
+        base + ["--driver", "sim", "--perception", "oracle", "--scene", str(DEMO)]
+        + ["--session-dir", str(root)]
+    )  # fmt: skip
+    assert code == 2
+    assert f"dbrp run: --settle: {ORACLE_REFUSAL}" in capsys.readouterr().err
+    assert not root.exists()
+    cam = tmp_path / "camera.json"
+    save_camera(camera(), cam)
+    root = tmp_path / "files"
+    code = dbrp(
+        base + ["--driver", "sim", "--scene", str(DEMO), "--images", "a.png", "b.png"]
+        + ["--camera-file", str(cam), "--session-dir", str(root)]
+    )  # fmt: skip
+    assert code == 2
+    assert f"dbrp run: --settle: {FILES_REFUSAL}" in capsys.readouterr().err
+    assert not root.exists()
+
+
+def test_dbrp_run_settle_prints_each_move_and_a_summary(tmp_path):
+    """The hand moves the mug 8 mm just after the plan's last step set it down."""
+    scene = load_scene(DEMO)
+    robot = NudgedStandIn(scene, after=4, oid=NUDGED, dx=0.008)
+    out, root = io.StringIO(), tmp_path / "run"
+    opts = RunOptions(
+        driver="sim", scene=str(DEMO), session_dir=str(root), budget=BUDGET, settle=True
+    )
+    code = run_headless(opts, out, driver=robot)
+    text = out.getvalue()
+    assert robot.nudged and code == 0, text
+    lines = text.splitlines()
+    first = lines.index(next(x for x in lines if x.startswith("settle: ")))
+    assert lines[first].startswith(f"settle: {NUDGED} moved by (-0.8, ")
+    summary = next(x for x in lines[first:] if "within 5 mm" in x)
+    assert summary.startswith("settle: ") and "6 objects within 5 mm of the target image" in summary
+    assert lines.index(summary) < lines.index(next(x for x in lines if x.startswith("goal: ")))
+    assert "goal: reached" in text
+    assert math.dist(robot.closed_at, robot.before) < 0.005  # closed by the run's end
