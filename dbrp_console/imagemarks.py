@@ -268,15 +268,17 @@ def capture_views(
     return out
 
 
+LOOK_PREFIXES = ("after-step-", "look-", "settle-")
+
+
 def latest_step_image(root: Path, images: dict[str, str]) -> str | None:
     """The name of the last image a look took (``after-step-K`` after a step, ``look-K``
-    on request), if any: the session's images are kept in the order they were taken."""
+    on request, ``settle-K`` by the settle pass), if any: the session's images are kept
+    in the order they were taken."""
     looks = [
         name
         for name in images
-        if any(
-            name.startswith(p) and name.removeprefix(p).isdigit() for p in ("after-step-", "look-")
-        )
+        if any(name.startswith(p) and name.removeprefix(p).isdigit() for p in LOOK_PREFIXES)
     ]
     return looks[-1] if looks else None
 

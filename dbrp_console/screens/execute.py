@@ -1,9 +1,11 @@
 """5. Execute: step, run, pause, abort (driver.stop() from the UI thread while the step
 runs in a worker); each step's state; retry, skip or replan after a failure or abort, and
-release (open the gripper) when an abort left something held. The UI thread never talks
-to the robot: the position shown is the last one the driver reported. Beside the steps,
-the map before and after the selected step (the Plan screen's drawing); under them the
-last camera image taken after a step (looking after steps, v), so the operator sees the
+release (open the gripper) when an abort left something held; once every step is done,
+settle (e: the table aligned with the target image, what lies off set down again; its
+moves are extra rows after the plan's steps). The UI thread never talks to the robot: the
+position shown is the last one the driver reported. Beside the steps, the map before and
+after the selected step (the Plan screen's drawing); under them the last camera image a
+look took (after a step with v, on request with w, or settling), so the operator sees the
 table itself, not only the believed state."""
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from dbrp_console.model import ORACLE_TAG
 from dbrp_console.screens.base import FAILED, StageScreen
 from dbrp_console.screens.messages import Notice, WorkerDone
 from dbrp_console.session import SessionError
+from dbrp_console.settle import corrected_objects, last_summary, settle_rows
 from dbrp_console.widgets.imagepair import ImagePanel
 from dbrp_console.wording import count
 from drivers.base import StepStatus
@@ -45,7 +48,8 @@ STATUS_STYLE = {
 class ExecuteScreen(StageScreen):
     stage = "execute"
     # short labels, so that every key shows in the footer at 80 columns (F1 says more);
-    # retry, skip, release and accept show (and work) only when they apply (check_action)
+    # retry, skip, release, accept and settle show (and work) only when they apply
+    # (check_action)
     BINDINGS = [
         Binding("s", "step", "step"),
         Binding("r", "run", "run"),
@@ -59,6 +63,7 @@ class ExecuteScreen(StageScreen):
         Binding("v", "toggle_look", "look"),
         Binding("w", "look_now", "look now"),
         Binding("g", "accept", "accept"),
+        Binding("e", "settle", "settle"),
     ]
 
     def __init__(self) -> None:
@@ -81,10 +86,14 @@ class ExecuteScreen(StageScreen):
         super().on_mount()
 
     def check_action(self, action: str, parameters: tuple[object, ...]) -> bool | None:
-        """Retry and skip only for a step that failed or was interrupted, release only
-        while the gripper holds something, accept only when a look differs: the footer
-        shows the keys that do something now."""
+        """Step and run only while a step is left, retry and skip only for a step that
+        failed or was interrupted, release only while the gripper holds something, accept
+        only when a look differs, settle only once every step is done with vision
+        perception and a live camera: the footer shows the keys that do something now
+        (all of them fit at 80 columns)."""
         s = self.session
+        if action in ("step", "run"):  # nothing left to execute once every step is done
+            return s.segment is None or s.current_step() is not None
         if action in ("retry", "skip"):
             st = s.current_step()
             return st is not None and st.status.stuck
@@ -92,6 +101,8 @@ class ExecuteScreen(StageScreen):
             return s.held_object() is not None
         if action == "accept":
             return bool(s.state.mismatch)
+        if action == "settle":
+            return s.settle_refusal() is None
         return True
 
     def refresh_view(self) -> None:
@@ -112,9 +123,24 @@ class ExecuteScreen(StageScreen):
                 "" if st.status is StepStatus.DONE else st.message[:24],
                 key=str(st.index),
             )
+        for k, r in enumerate(settle_rows(s.state.settled), start=1):
+            status = str(r.get("status", ""))
+            shift = r.get("shift") or (0.0, 0.0)
+            t.add_row(
+                f"S{k}",
+                f"settle {r['object']} by ({-shift[0] * 100:+.1f}, {-shift[1] * 100:+.1f}) cm",
+                f"{float(r.get('cost') or 0.0):.3f}",
+                Text(status, style="green" if status == "done" else "bold red"),
+                f"score {float(r.get('score') or 0.0):.2f}"
+                if status == "done"
+                else str(r.get("message", ""))[:24],
+                key=f"settle-{k}",
+            )
         cur = s.current_step()
         if cur is not None:
             t.move_cursor(row=cur.index)
+        elif t.row_count > len(seg.steps):  # the last settle move, in view
+            t.move_cursor(row=t.row_count - 1)
         self.draw_step(cur.index if cur is not None else len(seg.steps) - 1)
         self.show_camera()
         look = self.query_one("#look-line", Static)
@@ -152,6 +178,9 @@ class ExecuteScreen(StageScreen):
             t.append(f"look after every step{oracle}: {state}")
         for note in s.loop.notes:
             t.append(f"\n  {note}", style="dim not bold")
+        settled = last_summary(s.state.settled, corrected_objects(s.corrections, s.draft))
+        if settled is not None:
+            t.append(f"\n{settled} (extra moves: S rows)")
         return t
 
     def draw_step(self, index: int) -> None:
@@ -173,8 +202,9 @@ class ExecuteScreen(StageScreen):
         box.update(m)
 
     def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
-        if event.data_table.id == "steps" and event.row_key.value is not None:
-            self.draw_step(int(event.row_key.value))
+        key = event.row_key.value
+        if event.data_table.id == "steps" and key is not None and key.isdigit():
+            self.draw_step(int(key))  # a plan step (a settle row has no map of its own)
 
     def show_camera(self) -> None:
         """The last image a look took: after a step, or on request (``w``)."""
@@ -187,10 +217,13 @@ class ExecuteScreen(StageScreen):
             panel.show(None)
             return
         oracle = f" · {ORACLE_TAG}" if s.state.oracle_looks() else ""
-        on_request = name.startswith("look-")  # w: of the belief as it stands now
-        step = None if on_request else int(name.removeprefix("after-step-"))
+        after_step = name.startswith("after-step-")  # else w, or settling: the belief now
+        step = int(name.removeprefix("after-step-")) if after_step else None
         marks, how = self._believed_marks(name, step)
-        when = "on request" if step is None else f"after step {step}"
+        if name.startswith("settle-"):
+            when = f"settle look {name.removeprefix('settle-')}"
+        else:
+            when = "on request" if step is None else f"after step {step}"
         panel.show(View(name, img, marks, f"CAMERA {when}{oracle}{how}"))
 
     def _believed_marks(self, name: str, step: int | None) -> tuple[tuple, str]:
@@ -394,3 +427,28 @@ class ExecuteScreen(StageScreen):
                 "where the step picks it from, then t retries"
             )
         )
+
+    def action_settle(self) -> None:
+        if self._busy():
+            return
+        why = self.session.settle_refusal()
+        if why is not None:
+            self.say(why, True)
+            return
+        self.session.arm()
+        self.app.robot_busy = True  # set here, in the UI thread: no step may start meanwhile
+        self.say("settling: aligning the table with the target image…")
+        self.settle_worker()
+
+    @work(thread=True, exclusive=True, group="robot")
+    def settle_worker(self) -> None:
+        try:
+            result = self.guarded("settle", self.session.settle)
+        finally:
+            self.app.robot_busy = False
+            self.changed()
+        if result is FAILED:
+            return
+        moves = "; ".join(r.line() for r in result.moves)
+        said = result.summary() + (f" ({moves})" if moves else "")
+        self.post_message(Notice(said, result.stopped is not None))

@@ -32,6 +32,11 @@ class FinishScreen(StageScreen):
             elif line.startswith("perception: ORACLE"):
                 style = "bold yellow"
             t.append(line + "\n", style=style)
+        if s.settle_refusal() is None:
+            t.append(
+                "\nsettle: on Execute (F6), e aligns the table with the target image and "
+                "sets down again what lies 5 mm or more off\n"
+            )
         t.append(f"\nsession folder: {s.store.root}\n")
         t.append(f"review: dbrp review {s.store.root}\nviewer: rerun {' '.join(summ.recording)}\n")
         self.query_one("#summary", Static).update(t)

@@ -50,7 +50,11 @@ HELP_TEXT = f"""[b]DBRP operator console[/b]  (Esc closes this help)
             k skip: the step is not done; the belief stays as it was
             v look after every step (on/off) · w look now
             g accept the belief after the camera saw a difference
-            (l replans from the look); t, k, o, g show when they apply
+            (l replans from the look)
+            e settle, once every step is done (vision, live camera):
+            align the table with the target image, set down again
+            what lies off (not what you corrected); moves: S rows
+            s, r, t, k, o, g, e show when they apply
             up/down: a step, and the maps before and after it
 [b]Finish[/b]      summary, goal check, where the recording is
 

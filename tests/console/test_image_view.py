@@ -161,6 +161,8 @@ def test_latest_step_image_is_the_last_look_taken():
     assert latest_step_image(None, {"initial": "a"}) is None
     # a look on request (w) after step 10 is the latest
     assert latest_step_image(None, {**names, "look-1": "e"}) == "look-1"
+    # and a settle pass's look after both
+    assert latest_step_image(None, {**names, "look-1": "e", "settle-1": "f"}) == "settle-1"
 
 
 def test_halfcell_is_what_tests_get():

@@ -1,13 +1,15 @@
-"""The settle pass in the console (``Session.settle``, ``dbrp run --settle``): on the
-stand-in with vision perception, an object moved by hand about 1 cm after the plan is set
-back where the target image shows it, by moves recorded as ``settle`` events and costed
-apart from the plan; an object the operator corrected is left alone; the oracle, image
-files and a scene file are refused with their reasons (by ``dbrp run`` before anything
-moves); a resumed session that cannot read its pair reading back says so. Plans under an
-expansion budget, never the clock."""
+"""The settle pass in the console (``Session.settle``, ``dbrp run --settle``, ``e`` on
+Execute): on the stand-in with vision perception, an object moved by hand about 1 cm after
+the plan is set back where the target image shows it, by moves recorded as ``settle``
+events and costed apart from the plan; an object the operator corrected is left alone;
+the oracle, image files and a scene file are refused with their reasons (by ``dbrp run``
+before anything moves); a resumed session that cannot read its pair reading back says
+so; the key shows only when it applies. Plans under an expansion budget, never the
+clock."""
 
 from __future__ import annotations
 
+import asyncio
 import io
 import json
 import math
@@ -15,7 +17,9 @@ from dataclasses import dataclass
 
 import pybullet as p
 import pytest
+from textual.widgets._footer import FooterKey
 
+from dbrp_console.app import ConsoleApp
 from dbrp_console.cli import main as dbrp
 from dbrp_console.headless import RunOptions, run_headless
 from dbrp_console.perception import perceived_record
@@ -32,8 +36,9 @@ from drivers.sim import SimDriver
 from planning.camera import save_camera
 from planning.scene_io import load_scene
 from tests.console.conftest import BUDGET, DEMO, SETTINGS
-from tests.console.fakes import NudgedStandIn, nudge
+from tests.console.fakes import FakeDriver, NudgedStandIn, nudge
 from tests.console.imaging import camera, capture_painted
+from tests.console.pilot import message, until
 from tests.console.test_perception_draft import demo_perceived
 
 NUDGED = "mug-1"  # moved by hand after the plan, about 1 cm
@@ -222,3 +227,40 @@ def test_dbrp_run_settle_prints_each_move_and_a_summary(tmp_path):
     assert lines.index(summary) < lines.index(next(x for x in lines if x.startswith("goal: ")))
     assert "goal: reached" in text
     assert math.dist(robot.closed_at, robot.before) < 0.005  # closed by the run's end
+
+
+def test_the_settle_key_shows_only_when_it_applies(make_session):
+    s = make_session()
+    s.load_scene_file(DEMO)
+    capture_painted(s, perceived=True)  # a draft and images as vision perception gives
+    s.confirm_scene()
+    s.plan("strap+ds")
+    s.choose_plan("strap+ds")
+    asyncio.run(_settle_key(s))
+
+
+async def _settle_key(s: Session) -> None:
+    app = ConsoleApp(s, driver_factory=lambda cfg, scene: FakeDriver(), start="execute")
+
+    def keys() -> list[str]:
+        return [k.description for k in app.screen.query(FooterKey)]
+
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        assert "settle" not in keys() and "step" in keys()  # steps still to run
+        await pilot.press("r")
+        await until(pilot, lambda: s.current_step() is None, "the run")
+        await app.workers.wait_for_complete()
+        await pilot.press("f6")  # the run ends on Finish
+        await until(pilot, lambda: "settle" in keys(), "the settle key")
+        assert "step" not in keys() and "help" in keys()  # all fit at 80 columns
+        s.config.perception = "oracle"
+        app.screen.refresh_bindings()
+        await until(pilot, lambda: "settle" not in keys(), "the key hidden for the oracle")
+        s.config.perception = "vision"
+        app.screen.refresh_bindings()
+        await until(pilot, lambda: "settle" in keys(), "the key back")
+        # the test double has no camera: the worker's refusal is shown, the console stays up
+        await pilot.press("e")
+        await until(pilot, lambda: "needs the connected stand-in" in message(app), "the refusal")
+        assert not app.robot_busy
