@@ -145,6 +145,8 @@ class SettleResult:
 
     def summary(self) -> str:
         """How the table stands against the target image in the pass's last look."""
+        from vision.align import MIN_SCORE, MIN_SHIFT
+
         last = max((r.look for r in self.records), default=0)
         final = [r for r in self.records if r.look == last]
         within = [r for r in final if _within(r)]
@@ -154,14 +156,15 @@ class SettleResult:
         done = sum(r.status == "done" for r in self.moves)
         parts = [f"{count(done, 'move')} done" if self.moves else "nothing to move"]
         if final:
-            parts.append(f"{count(len(within), 'object')} within 5 mm of the target image")
+            near = f"{MIN_SHIFT * 1000:.0f} mm"
+            parts.append(f"{count(len(within), 'object')} within {near} of the target image")
         if off:
             parts.append(
                 "still off: " + ", ".join(f"{r.object} {_cm(r.shift or (0, 0))}" for r in off)
             )
         if unsure:
             parts.append(
-                "not sure enough to move (score below 0.7, or at the search's edge): "
+                f"not sure enough to move (score below {MIN_SCORE}, or at the search's edge): "
                 + ", ".join(f"{r.object} (score {r.score:.2f})" for r in unsure)
             )
         if hidden:
@@ -251,17 +254,15 @@ class Settler:
 
     def run(self) -> SettleResult:
         """The pass (blocking; call from a worker): look, align, move what is trusted,
-        look again; recorded as ``settle`` events and kept in ``state.settled``."""
+        look again; recorded as ``settle`` events and kept in ``state.settled``. A look
+        or a move that cannot be sent once something has moved ends the pass with that
+        reason; before, it is raised (:class:`SessionError`)."""
         if (why := self.refusal()) is not None:
             raise SessionError(why)
         host, state = self.host, self.host.state
         pair = host.capture.pair_reading()
         target, target_cam = self._target()
         corrected = corrected_objects(state.corrections, state.draft)
-        seg = state.segment
-        assert seg is not None  # refusal() saw a plan
-        scene, actions = seg.scene, state.done_actions(seg)
-        believed = state.believed_scene()
         rec = host.recorder
         rec.set_step(sum(len(sg.steps) for sg in state.segments) + 1)
         pass_no = 1 + max((int(r.get("pass_no", 1)) for r in state.settled), default=0)
@@ -273,16 +274,50 @@ class Settler:
                 "disagrees on purpose)",
                 object=oid,
             )
+        result = SettleResult([], corrected)
+        try:
+            self._rounds(result, pair, target, target_cam, pass_no)
+        except SessionError as exc:  # the camera or the robot refused
+            if not result.moves:
+                raise
+            result.stopped = str(exc)
+        finally:  # whatever moved is kept
+            state.settled.extend(r.to_dict() for r in result.records)
+            host.save()
+            host.emit("step", index=-1)
+        rec.event(
+            "settle",
+            result.summary(),
+            level="WARN" if result.stopped else "INFO",
+            moves=len(result.moves),
+            cost=round(sum(r.cost for r in result.moves if r.status == "done"), 6),
+        )
+        return result
+
+    def _rounds(
+        self,
+        result: SettleResult,
+        pair: PerceivedScene,
+        target: np.ndarray,
+        target_cam: PinholeCamera,
+        pass_no: int,
+    ) -> None:
+        """Up to :data:`ROUNDS` looks that move what is trusted, then one that only
+        checks; over at a look that moves nothing, or at a move that did not end done."""
+        state = self.host.state
+        seg = state.segment
+        assert seg is not None  # refusal() saw a plan
+        scene, actions = seg.scene, state.done_actions(seg)
+        ids = {o.id for o in state.believed_scene().objects if o.start.on is None}
+        ids -= set(result.corrected)
         places = self._settled_places()
         arm = self._arm_cell(scene)
-        result = SettleResult([], corrected)
-        ids = {o.id for o in believed.objects if o.start.on is None}
         first_index = sum(len(sg.steps) for sg in state.segments) + sum(
             bool(x.get("acted")) for x in state.settled
         )  # a settle move's step index follows the plan's and the earlier passes' moves
         for look_no in range(1, ROUNDS + 2):
-            look, cam = host.capture.snapshot(self._image_name(), "settling")
-            found = self._align(pair, target, target_cam, look, cam, ids - set(corrected))
+            look, cam = self.host.capture.snapshot(self._image_name(), "settling")
+            found = self._align(pair, target, target_cam, look, cam, ids)
             self._record_look(look_no, found)
             moved = 0
             for oid, a in found.items():
@@ -300,22 +335,11 @@ class Settler:
                     continue
                 if r.status != "done" or r.place is None:
                     result.stopped = f"{oid}: {r.status}: {r.message}"
-                    break
+                    return
                 places[oid] = r.place
                 moved += 1
-            if result.stopped or not moved:
-                break
-        state.settled.extend(r.to_dict() for r in result.records)
-        rec.event(
-            "settle",
-            result.summary(),
-            level="WARN" if result.stopped else "INFO",
-            moves=len(result.moves),
-            cost=round(sum(r.cost for r in result.moves if r.status == "done"), 6),
-        )
-        host.save()
-        host.emit("step", index=-1)
-        return result
+            if not moved:
+                return
 
     # ------------------------------------------------------------ parts
 

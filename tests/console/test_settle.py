@@ -15,11 +15,13 @@ import json
 import math
 from dataclasses import dataclass
 
+import cv2
 import pybullet as p
 import pytest
 from textual.widgets._footer import FooterKey
 
 from dbrp_console.app import ConsoleApp
+from dbrp_console.capture import CaptureFlow
 from dbrp_console.cli import main as dbrp
 from dbrp_console.headless import RunOptions, run_headless
 from dbrp_console.perception import perceived_record
@@ -29,6 +31,7 @@ from dbrp_console.settle import (
     FILES_REFUSAL,
     ORACLE_REFUSAL,
     SCENE_FILE_REFUSAL,
+    Settler,
     SettleResult,
 )
 from drivers.base import StepStatus
@@ -40,6 +43,7 @@ from tests.console.fakes import FakeDriver, NudgedStandIn, nudge
 from tests.console.imaging import camera, capture_painted
 from tests.console.pilot import message, until
 from tests.console.test_perception_draft import demo_perceived
+from vision.align import Alignment
 
 NUDGED = "mug-1"  # moved by hand after the plan, about 1 cm
 CORRECTED = "apple-1"  # its goal moved 1 cm by the operator on Correct
@@ -93,6 +97,7 @@ def settled(tmp_path_factory, budget_planner):
         robot.close()
 
 
+@pytest.mark.xdist_group("settle-session")  # one worker sets the session up
 def test_an_object_moved_by_hand_is_set_back_where_the_target_image_shows_it(settled):
     s, result = settled.session, settled.result
     moved = [r for r in result.moves if r.object == NUDGED]
@@ -123,6 +128,7 @@ def test_an_object_moved_by_hand_is_set_back_where_the_target_image_shows_it(set
     assert "\n  settle  " in text and "== settle (after the plan's steps)" in text
 
 
+@pytest.mark.xdist_group("settle-session")
 def test_an_object_the_operator_corrected_is_not_settled(settled):
     s, result = settled.session, settled.result
     assert CORRECTED in result.corrected and result.corrected[CORRECTED] == "its goal position"
@@ -146,6 +152,38 @@ def test_a_resumed_session_that_cannot_read_its_pair_reading_back_says_so(make_s
     s.state.perception = {"mode": "vision", "file": "perception.json"}
     with pytest.raises(SessionError, match="a resumed session must capture again to settle"):
         s.capture.pair_reading()
+
+
+def test_a_failed_settle_move_stops_the_pass_with_its_reason(make_session, monkeypatch):
+    """On the test double (no camera, no physics): the look is the target image again and
+    the alignment says the mug and the box lie 1 cm off; the mug's move fails."""
+    robot = FakeDriver()
+    s = make_session(driver=robot)
+    s.load_scene_file(DEMO)
+    capture_painted(s, perceived=True)  # its reading is read back from perception.json
+    _done_on_fake(s)
+    target = cv2.imread(str(s.store.path("images/target.png")))
+    looks: list[str] = []
+
+    def snapshot(self, name: str, why: str):
+        looks.append(name)
+        return target, camera(s.draft.table)
+
+    monkeypatch.setattr(CaptureFlow, "snapshot", snapshot)
+    off = {oid: Alignment((0.01, 0.0), 0.0, 0.95, 400) for oid in ("mug-1", "box-1")}
+    monkeypatch.setattr(Settler, "_align", lambda self, *args: off)
+    robot.fail_at = {len(s.segment.steps)}  # the first move after the plan's steps
+    result = s.settle()
+    assert [(r.object, r.status) for r in result.moves] == [("mug-1", "failed")]
+    assert result.stopped == "mug-1: failed: gripper lost the object"
+    assert result.summary().startswith("settle STOPPED: 0 moves done")
+    assert looks == ["settle-1"]  # no look after it
+    assert s.summary().settle_moves == 0 and s.summary().settle_cost == 0.0
+    review = read_recording(session_recordings(s.store.root))
+    assert any(
+        e.kind == "settle" and e.level == "WARN" and e.text.startswith("mug-1 NOT moved by")
+        for e in review.events
+    )
 
 
 def _done_on_fake(s: Session) -> None:
