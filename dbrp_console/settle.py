@@ -81,7 +81,9 @@ class Host(Protocol):
 
 
 def _cm(v: tuple[float, float]) -> str:
-    return f"({v[0] * 100:+.1f}, {v[1] * 100:+.1f}) cm"
+    """A shift in cm, to a millimetre (``+0.0``, never ``-0.0``)."""
+    x, y = (round(c * 100, 1) + 0.0 for c in v)
+    return f"({x:+.1f}, {y:+.1f}) cm"
 
 
 @dataclass(frozen=True)
@@ -109,14 +111,22 @@ class Settled:
     def distance(self) -> float | None:
         return None if self.shift is None else float(np.hypot(*self.shift))
 
+    @property
+    def back(self) -> tuple[float, float]:
+        """The move that sets it where the target image shows it (m): ``-shift``."""
+        assert self.shift is not None  # only an alignment is acted on
+        return (-self.shift[0], -self.shift[1])
+
+    @property
+    def label(self) -> str:
+        """The move as a step names it (the Execute screen's row)."""
+        return f"settle {self.object} by {_cm(self.back)}"
+
     def line(self) -> str:
         """What was done about it (a move's line; the pass prints one per move)."""
-        assert self.shift is not None  # only an alignment is acted on
-        back = (-self.shift[0], -self.shift[1])
-        said = f"{self.object} moved by {_cm(back)} (score {self.score:.2f})"
         if self.status == "done":
-            return said
-        return f"{self.object} NOT moved by {_cm(back)}: {self.status}: {self.message}"
+            return f"{self.object} moved by {_cm(self.back)} (score {self.score:.2f})"
+        return f"{self.object} NOT moved by {_cm(self.back)}: {self.status}: {self.message}"
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -516,9 +526,10 @@ def _move_cost(
     return cost, b
 
 
-def settle_rows(settled: list[dict]) -> list[dict]:
-    """The settle moves of every pass, in order (the Execute screen's extra rows)."""
-    return [r for r in settled if r.get("acted")]
+def settle_rows(settled: list[dict]) -> list[Settled]:
+    """The settle moves of every pass, in order (the Execute screen's extra rows), from
+    the session record."""
+    return [_from_dict(r) for r in settled if r.get("acted")]
 
 
 def last_summary(settled: list[dict], corrected: dict[str, str]) -> str | None:

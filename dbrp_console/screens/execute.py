@@ -124,16 +124,13 @@ class ExecuteScreen(StageScreen):
                 key=str(st.index),
             )
         for k, r in enumerate(settle_rows(s.state.settled), start=1):
-            status = str(r.get("status", ""))
-            shift = r.get("shift") or (0.0, 0.0)
+            done = r.status == "done"
             t.add_row(
                 f"S{k}",
-                f"settle {r['object']} by ({-shift[0] * 100:+.1f}, {-shift[1] * 100:+.1f}) cm",
-                f"{float(r.get('cost') or 0.0):.3f}",
-                Text(status, style="green" if status == "done" else "bold red"),
-                f"score {float(r.get('score') or 0.0):.2f}"
-                if status == "done"
-                else str(r.get("message", ""))[:24],
+                r.label,
+                f"{r.cost:.3f}",
+                Text(r.status, style="green" if done else "bold red"),
+                f"score {r.score or 0.0:.2f}" if done else r.message[:24],
                 key=f"settle-{k}",
             )
         cur = s.current_step()

@@ -184,6 +184,20 @@ def test_a_failed_settle_move_stops_the_pass_with_its_reason(make_session, monke
         e.kind == "settle" and e.level == "WARN" and e.text.startswith("mug-1 NOT moved by")
         for e in review.events
     )
+    asyncio.run(_settle_rows(s, robot))
+
+
+async def _settle_rows(s: Session, robot: FakeDriver) -> None:
+    """Execute shows the move as a row after the plan's steps, and the pass's summary."""
+    app = ConsoleApp(s, driver_factory=lambda cfg, scene: robot, start="execute")
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        table = app.screen.query_one("#steps")
+        row = [str(c) for c in table.get_row_at(table.row_count - 1)]
+        assert table.row_count == len(s.segment.steps) + 1
+        assert row[:2] == ["S1", "settle mug-1 by (-1.0, +0.0) cm"] and row[3] == "failed"
+        look = str(app.screen.query_one("#look-line").render())
+        assert "settle STOPPED: 0 moves done" in look
 
 
 def _done_on_fake(s: Session) -> None:
