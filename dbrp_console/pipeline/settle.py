@@ -17,10 +17,10 @@ moves it by ``-shift``.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
+from dbrp_console.settle import ROUNDS, Settled
 from drivers.base import DriverError, Step, StepReport, StepStatus
 from drivers.steps import shift_step
 from planning.catalogue import default_catalogue
@@ -28,32 +28,6 @@ from planning.plan import Action
 from planning.scene import Scene
 from vision.align import align_pair
 from vision.perceived import PerceivedScene
-
-ROUNDS = 2  # looks that may move objects (the last look only checks)
-
-
-@dataclass(frozen=True)
-class Settled:
-    """One object's alignment in one look: the shift (m) and how sure it is, and
-    whether it was acted on (and how that step ended)."""
-
-    object: str
-    look: int
-    shift: tuple[float, float] | None
-    score: float | None
-    acted: bool
-    status: str = ""
-
-    def to_dict(self) -> dict:
-        shift = None if self.shift is None else [round(v * 100, 2) for v in self.shift]
-        return {
-            "object": self.object,
-            "look": self.look,
-            "shift_cm": shift,
-            "score": None if self.score is None else round(self.score, 3),
-            "acted": self.acted,
-            "status": self.status,
-        }
 
 
 def pick_point(steps: list[Step], oid: str, pair: PerceivedScene) -> tuple[float, float]:
@@ -80,7 +54,8 @@ def settle(
 ) -> list[Settled]:
     """Align, move what is trusted (each move through ``run_step``, which runs and
     referees it as the plan's steps are), and look again: up to :data:`ROUNDS` looks
-    that move, then one that only checks. Returns every alignment."""
+    that move, then one that only checks. Returns every alignment (``acted``: the move
+    ran; one the workspace check refuses is ``refused`` and did not)."""
     cat = default_catalogue()
     log: list[Settled] = []
     done: list[Step] = list(steps)
@@ -90,20 +65,26 @@ def settle(
         moved = 0
         for oid, a in found.items():
             if a is None:
-                log.append(Settled(oid, look_no, None, None, False, "too little of it in view"))
+                log.append(Settled(oid, look_no, None, None, status="too little of it in view"))
                 continue
             if look_no > ROUNDS or not a.trusted:
-                log.append(Settled(oid, look_no, a.shift, a.score, False))
+                log.append(Settled(oid, look_no, a.shift, a.score, a.trusted))
                 continue
             back = (-a.shift[0], -a.shift[1])
             step = shift_step(scene, actions, oid, pick_point(done, oid, pair), back, len(done))
             try:
                 sim.check_steps([step])
             except DriverError as exc:  # the workspace refuses it
-                log.append(Settled(oid, look_no, a.shift, a.score, False, f"refused: {exc}"))
+                said = f"the workspace check refuses it: {exc}"
+                log.append(Settled(oid, look_no, a.shift, a.score, True, False, "refused", said))
                 continue
             rep = run_step(step)
-            log.append(Settled(oid, look_no, a.shift, a.score, True, rep.status.value))
+            log.append(
+                Settled(
+                    oid, look_no, a.shift, a.score, True, True, rep.status.value, rep.message,
+                    step.pick, step.place,
+                )
+            )  # fmt: skip
             if rep.status != StepStatus.DONE:
                 return log
             done.append(step)
