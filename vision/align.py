@@ -92,19 +92,24 @@ def rectify(
     centre: tuple[float, float],
     shape: tuple[int, int],
     z: float,
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray]:
     """``image`` resampled onto a table-frame grid of ``shape`` (rows, columns) centred
     on ``centre`` at height ``z``: columns along x, rows along y, :data:`RESOLUTION`
-    apart."""
+    apart; and which of its pixels the image saw (a grid point that projects off the
+    image, or nowhere, is not seen: black, and False)."""
     rows, cols = shape
     xs = centre[0] + (np.arange(cols) - (cols - 1) / 2) * RESOLUTION
     ys = centre[1] + (np.arange(rows) - (rows - 1) / 2) * RESOLUTION
     gx, gy = np.meshgrid(xs, ys)
     pts = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, z)], axis=1)
-    uv = camera.project(pts).reshape(gx.shape + (2,)).astype(np.float32)
-    return cv2.remap(
-        image, uv[..., 0], uv[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
-    )
+    with np.errstate(all="ignore"):
+        uv = camera.project(pts).reshape(gx.shape + (2,))
+    h, w = image.shape[:2]
+    seen = np.isfinite(uv).all(axis=2)
+    seen &= (uv[..., 0] >= 0) & (uv[..., 0] <= w - 1) & (uv[..., 1] >= 0) & (uv[..., 1] <= h - 1)
+    uv = np.where(seen[..., None], uv, -1.0).astype(np.float32)
+    out = cv2.remap(image, uv[..., 0], uv[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
+    return out, seen
 
 
 def silhouettes(
@@ -167,18 +172,27 @@ def align(
         int(round((obj.size[1] + 2 * MARGIN) / RESOLUTION)),
         int(round((obj.size[0] + 2 * MARGIN) / RESOLUTION)),
     )
-    tpatch = rectify(target, target_camera, obj.xy, shape, obj.top)
-    shown = silhouettes(target.shape, target_camera, others)
-    hidden = rectify(shown, target_camera, obj.xy, shape, obj.top)
-    free = cv2.erode((hidden < 128).astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+    tpatch, tseen = rectify(target, target_camera, obj.xy, shape, obj.top)
+    hidden, _ = rectify(
+        silhouettes(target.shape, target_camera, others), target_camera, obj.xy, shape, obj.top
+    )
+    free = (hidden < 128) & tseen
+    free = cv2.erode(free.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
     tlab = cv2.cvtColor(tpatch, cv2.COLOR_BGR2LAB).astype(np.float32)
     mine = object_pixels(tlab, free, obj.size)
     if int(mine.sum()) < MIN_PIXELS:
         return None
     reach = int(round(SEARCH / RESOLUTION))
     h, w = shape
-    lpatch = rectify(look, look_camera, obj.xy, (h + 2 * reach, w + 2 * reach), obj.top)
+    wide = (h + 2 * reach, w + 2 * reach)
+    lpatch, lseen = rectify(look, look_camera, obj.xy, wide, obj.top)
     llab = cv2.cvtColor(lpatch, cv2.COLOR_BGR2LAB).astype(np.float32)
+    # what the look did not see (past the image's edge) is painted with the table's
+    # colour, not copied from the edge
+    blank = ~lseen
+    if blank.all():
+        return None
+    llab[blank] = np.median(llab[~blank], axis=0)
     centre = ((w - 1) / 2, (h - 1) / 2)
     best: tuple[float, float, np.ndarray, tuple[int, int], int] | None = None
     for turn in TURNS:

@@ -323,8 +323,9 @@ def _settle_table(runs: list[Run]) -> list[str]:
         moved = []
         for x in settled:
             acted = [m for m in x.get("settle", []) if m.get("acted")]
-            truth = x.get("settle_truth") or [None] * len(acted)
-            for m, t in zip(acted, truth):
+            truth = x.get("settle_truth") or []
+            for k, m in enumerate(acted):
+                t = truth[k] if k < len(truth) else None
                 said = f"{x['index']}: {m['object']} by ({-m['shift_cm'][0]:+.2f}, "
                 said += f"{-m['shift_cm'][1]:+.2f}), {m['score']:.2f}"
                 if t is not None:
@@ -409,7 +410,9 @@ def write_report(
         )
     # each closed-loop run beside the open-loop run of the same tasks (a run folder each;
     # two closed-loop runs that allow different numbers of replans get a row each)
-    opened = {r.key: r for r in loaded if not r.opts.get("verify_steps")}
+    opened = {
+        r.key: r for r in loaded if not r.opts.get("verify_steps") and not r.opts.get("settle")
+    }
     pairs = [
         (r.key, {"open": opened[r.key], "closed": r})
         for r in loaded
@@ -450,7 +453,7 @@ def write_report(
             replan = c.opts.get("auto_replan") or 0
             lines.append(
                 f"| {k[0]} objects, jitter {k[1]}, seed {k[2]}: {len(common)} tasks "
-                f"(auto-replan {replan}) | "
+                f"(auto-replan {replan}{', settled' if c.opts.get('settle') else ''}) | "
                 f"{count(oi, 'solved')}/{len(common)} | {count(ci, 'solved')}/{len(common)} | "
                 f"{_f(_mean(extra), 2)} | {sum(r.get('replans', 0) or 0 for r in ci.values())} | "
                 f"{stops} | {incidents(oi)} / {incidents(ci)} | "

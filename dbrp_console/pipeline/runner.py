@@ -134,6 +134,53 @@ def _plan(scene: Scene, opts: RunOptions, seed: int, checker=None, perceived=Non
     return Segment(scene, list(res.plan.actions), steps, float(res.plan.cost))
 
 
+def _settle_pass(
+    sim, staged, truth: Scene, seg, pair, earlier: list, executed: int, trace
+) -> tuple:
+    """The settle pass after a complete plan (``settle.py``): each move run and refereed
+    as the plan's steps are, and logged after them in ``trace.step_log``. Returns the
+    alignments, the moves' faults and, per move that ran, the truth to report (how far
+    the picked object stood from a goal of its class before and after; None where it
+    picked nothing), never used to decide."""
+    truth_cm: list[dict | None] = []
+    faults_all: list[Fault] = []
+
+    def run_step(step):
+        was = sim.read_arrangement().positions
+        rep, picked, faults = _execute(sim, truth, step)
+        faults_all.extend(faults)
+        if picked in was:
+            now = sim.read_arrangement().positions
+            truth_cm.append(
+                {
+                    "object": picked,
+                    "before_cm": round(_off_goal(truth, picked, was) * 100, 2),
+                    "after_cm": round(_off_goal(truth, picked, now) * 100, 2),
+                }
+            )
+        else:
+            truth_cm.append(None)
+        settled = sum(e["segment"] == "settle" for e in trace.step_log)
+        trace.step_log.append(
+            {
+                "step": executed + settled + 1,
+                "segment": "settle",
+                "action": step.description,
+                "status": rep.status.value,
+                "message": rep.message,
+                "picked": picked,
+                "faults": [str(f) for f in faults],
+            }
+        )
+        return rep
+
+    log = settle(
+        sim, staged.rigs["initial"], staged.rng, staged.images["target"],
+        staged.rigs["target"].camera, seg.scene, seg.actions, seg.steps, pair, run_step, earlier,
+    )  # fmt: skip
+    return log, faults_all, truth_cm
+
+
 def _execute(sim, truth: Scene, step) -> tuple:
     """Run ``step`` on the stand-in and referee it from the physics: its report, what
     the gripper picked, and the faults (``monitor.step_faults``)."""
@@ -274,6 +321,8 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
     row["cost_planned"] = round(seg.cost, 6) if seg else None
     executed = replans = 0
     pair = perceived  # the pair reading the current plan was made from
+    earlier: list = []  # the steps done under earlier plans (before a replan)
+    seg_done: list = []  # the steps done under the current plan
     sighted: set[Sighting] = set()  # believed objects a look has seen where they stand
     stopped: str | None = plan_fault.message if plan_fault else None
     secs["execute"] = secs["verify"] = 0.0
@@ -304,6 +353,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
                 stopped = f"step {executed + 1} {rep.status.value}: {rep.message}"
                 break
             executed += 1
+            seg_done.append(step)
             i += 1
             if not opts.verify_steps:
                 continue
@@ -355,6 +405,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
                     break
                 trace.segments.append(seg)
                 pair = perceived2
+                earlier, seg_done = earlier + seg_done, []
                 sighted = set()  # the replan's objects are new ones
                 faint = _faint(seg, perceived2)
                 i = 0
@@ -363,49 +414,24 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
         planned_contacts = list(sim.contacts)
         if complete and opts.settle:
             t = time.perf_counter()
-
-            def run_settle_step(step):  # refereed and logged as the plan's steps are
-                was = sim.read_arrangement().positions
-                rep, picked, faults = _execute(sim, truth, step)
-                exec_faults.extend(faults)
-                if picked in was:  # the truth, to report only: how far from a goal of its class
-                    now = sim.read_arrangement().positions
-                    truth_cm.append(
-                        {
-                            "object": picked,
-                            "before_cm": round(_off_goal(truth, picked, was) * 100, 2),
-                            "after_cm": round(_off_goal(truth, picked, now) * 100, 2),
-                        }
-                    )
-                trace.step_log.append(
-                    {
-                        "step": executed
-                        + sum(e["segment"] == "settle" for e in trace.step_log)
-                        + 1,
-                        "segment": "settle",
-                        "action": step.description,
-                        "status": rep.status.value,
-                        "message": rep.message,
-                        "picked": picked,
-                        "faults": [str(f) for f in faults],
-                    }
-                )
-                return rep
-
-            truth_cm: list[dict] = []
-            log = settle(
-                sim, staged.rigs["initial"], staged.rng, staged.images["target"], cam_t,
-                seg.scene, seg.actions, seg.steps, pair, run_settle_step,
-            )  # fmt: skip
+            log, faults, truth_cm = _settle_pass(
+                sim, staged, truth, seg, pair, earlier, executed, trace
+            )
+            exec_faults += faults
             secs["settle"] = time.perf_counter() - t
             row["settle"] = [s.to_dict() for s in log]
             row["settle_actions"] = sum(s.acted for s in log)
             row["settle_truth"] = truth_cm
-        if complete:
+            failed = [s for s in log if s.acted and s.status != "done"]
+            if failed:  # a settle move that did not end done stops the run with its reason
+                stopped = (
+                    f"settle move for {failed[-1].object} {failed[-1].status}: {failed[-1].message}"
+                )
+        if stopped is None:
             sim.home()
         # the plan's steps as they ran; the settle pass's moves are costed apart
         row["cost_executed"] = round(executed_cost(truth, planned_contacts, complete), 6)
-        if opts.settle:
+        if opts.settle:  # as though home after the moves, as the plan's cost is
             whole = executed_cost(truth, sim.contacts, complete)
             row["settle_cost"] = round(whole - row["cost_executed"], 6) if complete else 0.0
     else:

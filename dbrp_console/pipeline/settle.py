@@ -16,7 +16,7 @@ moves it by ``-shift``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -29,14 +29,32 @@ from planning.scene import Scene
 from vision.align import align_pair
 from vision.perceived import PerceivedScene
 
+SAME_PLACE = 0.015  # m: a reading this close to a release point is of what was let go there
 
-def pick_point(steps: list[Step], oid: str, pair: PerceivedScene) -> tuple[float, float]:
-    """Where the robot last let ``oid`` go (where it was read at the start, if no step
-    moved it): gripped there again, it is held with the same offset."""
+
+def pick_point(
+    steps: list[Step], earlier: Sequence[Step], oid: str, pair: PerceivedScene
+) -> tuple[float, float]:
+    """Where the robot last let ``oid`` go, gripped there again so that it is held with
+    the same offset: the place of its last move in ``steps`` (the current plan's, and
+    the pass's own moves); else, for an object the current plan never moved, a release
+    point of ``earlier`` plans' steps that nothing picked from since and that lies within
+    :data:`SAME_PLACE` of where ``pair`` reads it (a replan renames the objects, so an
+    earlier step knows it by another id); else that reading."""
     moved = [s for s in steps if s.object == oid and s.kind == "move"]
     if moved:
         return moved[-1].place
     x, y = next(o.initial.xy for o in pair.objects if o.id == oid)
+    released: list[tuple[float, float]] = []
+    for s in [*earlier, *steps]:
+        released = [
+            p for p in released if np.hypot(p[0] - s.pick[0], p[1] - s.pick[1]) > SAME_PLACE
+        ]
+        if s.kind == "move":
+            released.append(s.place)
+    near = [p for p in released if np.hypot(p[0] - x, p[1] - y) <= SAME_PLACE]
+    if near:
+        return min(near, key=lambda p: np.hypot(p[0] - x, p[1] - y))
     return (x, y)
 
 
@@ -51,6 +69,7 @@ def settle(
     steps: list[Step],
     pair: PerceivedScene,
     run_step: Callable[[Step], StepReport],
+    earlier: Sequence[Step] = (),
 ) -> list[Settled]:
     """Align, move what is trusted (each move through ``run_step``, which runs and
     referees it as the plan's steps are), and look again: up to :data:`ROUNDS` looks
@@ -71,7 +90,8 @@ def settle(
                 log.append(Settled(oid, look_no, a.shift, a.score, a.trusted))
                 continue
             back = (-a.shift[0], -a.shift[1])
-            step = shift_step(scene, actions, oid, pick_point(done, oid, pair), back, len(done))
+            pick = pick_point(done, earlier, oid, pair)
+            step = shift_step(scene, actions, oid, pick, back, len(done))
             try:
                 sim.check_steps([step])
             except DriverError as exc:  # the workspace refuses it

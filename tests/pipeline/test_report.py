@@ -160,9 +160,26 @@ def test_the_settle_pass_gets_its_own_table_and_contact_sheet(tmp_path):
         "settle_cost": 1.128,
         "settle_truth": [{"object": "knife-2", "before_cm": 1.42, "after_cm": 0.22}],
     }  # fmt: skip
+    nothing = _row(2, False, 4) | {  # a first move that picked nothing: its truth is None
+        "settle": [
+            {"object": "pot-1", "look": 1, "shift_cm": [0.6, 0.0], "score": 0.8, "acted": True,
+             "status": "done"},
+            {"object": "box-1", "look": 1, "shift_cm": [0.0, 0.7], "score": 0.9, "acted": True,
+             "status": "done"},
+        ],
+        "settle_actions": 2,
+        "settle_cost": 2.0,
+        "settle_truth": [None, {"object": "box-1", "before_cm": 0.7, "after_cm": 0.1}],
+    }  # fmt: skip
     _run(tmp_path / "c", True, [_row(1, False, 4, off)], replans=2)
     _run(tmp_path / "cs", True, [settled, _row(1, False, 4, off)], replans=2, settle=True)
-    text = write_report([tmp_path / "c", tmp_path / "cs"], tmp_path / "docs").read_text()
+    _run(tmp_path / "cs2", True, [nothing], replans=1, settle=True)
+    runs = [tmp_path / "c", tmp_path / "cs", tmp_path / "cs2"]
+    text = write_report(runs, tmp_path / "docs").read_text()
+    assert (
+        "2: pot-1 by (-0.60, -0.00), 0.80; 2: box-1 by (-0.00, -0.70), 0.90 (truly 0.70 -> 0.10"
+        in text
+    )
     assert "auto-replan 2), settled to the target image |" in text
     row = next(x for x in text.splitlines() if x.startswith("| 5 objects") and "settled to" in x
                and "0: knife-1" in x)  # fmt: skip

@@ -122,3 +122,27 @@ def test_a_folder_written_before_an_option_existed_resumes(tmp_path):
         open_run(
             tmp_path, RunOptions(**{**opts.to_dict(), "settle": True}), 2, {"perception": "oracle"}
         )
+
+
+def test_the_settle_pass_picks_an_object_where_an_earlier_plan_let_it_go():
+    from dbrp_console.pipeline.settle import pick_point
+    from drivers.base import Step
+    from vision.perceived import ObjectView, PerceivedObject, PerceivedScene
+
+    def move(oid, pick, place):
+        return Step(0, oid, "move", pick, place, 0.01, 0.0, 0.2)
+
+    def read(oid, xy):
+        v = ObjectView((0, 0, 0, 0), (0, 0, 0, 0), (0, 0), xy, xy, None, 1.0, 1.0, 0.02)
+        return PerceivedObject(oid, "knife", {"knife": 1.0}, (0.03, 0.19), v, v, 1.0)
+
+    # before a replan the robot let knife-1 go at (0.40, 0.30); the replan's reading calls
+    # it knife-2 and reads it 8 mm off: it is gripped where it was let go, not at the reading
+    earlier = [move("knife-1", (0.10, 0.10), (0.40, 0.30))]
+    now = [move("fork-1", (0.70, 0.70), (0.60, 0.60))]
+    pair = PerceivedScene([read("knife-2", (0.408, 0.30)), read("fork-1", (0.60, 0.60))])
+    assert pick_point(now, earlier, "knife-2", pair) == (0.40, 0.30)
+    assert pick_point(now, earlier, "fork-1", pair) == (0.60, 0.60)  # this plan's own move
+    # something was picked from there since: the release point no longer says anything
+    later = [*now, move("spoon-1", (0.401, 0.30), (0.20, 0.80))]
+    assert pick_point(later, earlier, "knife-2", pair) == (0.408, 0.30)

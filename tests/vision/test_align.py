@@ -110,9 +110,9 @@ def test_the_template_is_the_object_s_own_pixels_not_the_table_s_pattern():
     target = _draw(TARGET_CAM, GOAL)
     obj = _knife_at(GOAL)
     shape = (int(round(KNIFE[1] / RESOLUTION)) + 60, int(round(KNIFE[0] / RESOLUTION)) + 60)
-    patch = rectify(target, TARGET_CAM, GOAL, shape, obj.top)
+    patch, _ = rectify(target, TARGET_CAM, GOAL, shape, obj.top)
     lab = cv2.cvtColor(patch, cv2.COLOR_BGR2LAB).astype(np.float32)
-    box = rectify(silhouettes(target.shape, TARGET_CAM, [BOX]), TARGET_CAM, GOAL, shape, obj.top)
+    box, _ = rectify(silhouettes(target.shape, TARGET_CAM, [BOX]), TARGET_CAM, GOAL, shape, obj.top)
     mine = object_pixels(lab, box < 128, KNIFE)
     rows, cols = np.mgrid[0 : shape[0], 0 : shape[1]]
     knife = (np.abs(cols - (shape[1] - 1) / 2) <= KNIFE[0] / 2 / RESOLUTION) & (
@@ -122,3 +122,15 @@ def test_the_template_is_the_object_s_own_pixels_not_the_table_s_pattern():
     near = cv2.dilate((knife | (box > 0)).astype(np.uint8), np.ones((9, 9), np.uint8))
     assert mine[knife].mean() > 0.5  # the knife's visible part
     assert not (mine & (near == 0)).any()  # no stripe of the table
+
+
+def test_an_object_at_the_image_s_edge_is_read_from_what_the_image_shows():
+    # a knife half past the image's edge: the unseen half is neither copied from the
+    # edge nor taken for the object, and a move of the half in view is still found
+    cam = look_at((0.5, 0.45, 1.6), (0.5, 0.5, 0.0), (0, 1, 0), (640, 640), 40.0)
+    edge = float(cam.pixel_to_table(np.array([[639.0, 320.0]]), 0.02)[0][0])
+    at = (edge - 0.005, 0.5)  # its right half past the edge
+    target = _draw(cam, at)
+    look = _draw(cam, (at[0] - 0.008, at[1]))
+    a = align(target, cam, look, cam, _knife_at(at), [BOX])
+    assert a is not None and a.shift == pytest.approx((-0.008, 0.0), abs=0.0015)
