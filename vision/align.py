@@ -25,7 +25,7 @@ cross-correlation; the best shift is refined to a fraction of a pixel.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -46,6 +46,7 @@ TABLE_COUNT = 3  # pixels that make a bin one of the table's colours
 MIN_PIXELS = 40  # object pixels a template needs (a knife's visible handle has hundreds)
 MIN_SHIFT = 0.005  # m: a shift below half the goal check's 1 cm is left alone
 MIN_SCORE = 0.7  # least correlation of the object's pixels for a shift to be acted on
+CONFIRM = 0.5  # a move is confirmed when the next look finds at most this share of its shift
 
 
 @dataclass(frozen=True)
@@ -133,19 +134,28 @@ def silhouettes(
     return mask
 
 
-def object_pixels(patch_lab: np.ndarray, free: np.ndarray, size: tuple[float, float]) -> np.ndarray:
+def object_pixels(
+    patch_lab: np.ndarray,
+    free: np.ndarray,
+    size: tuple[float, float],
+    own: np.ndarray | None = None,
+) -> np.ndarray:
     """Which pixels of a rectified patch (Lab, float) are the object's: inside its
-    footprint grown by :data:`RIM`, in ``free`` (no other object), and of a colour the
-    table does not show. The table's colours are those of the free pixels outside that
-    rim, binned (:data:`TABLE_BIN` Lab units, a bin's neighbours included), so that a
-    pattern of several colours (stripes, a weave) is all table. Grown by two pixels so
-    that the object's edges are in."""
+    footprint grown by :data:`RIM` (and inside its own silhouette ``own``, grown alike: a
+    tall object's sides show beyond its footprint), in ``free`` (no other object), and of
+    a colour the table does not show. The table's colours are those of the free pixels
+    outside all that, binned (:data:`TABLE_BIN` Lab units, a bin's neighbours included),
+    so that a pattern of several colours (stripes, a weave) is all table. Grown by two
+    pixels so that the object's edges are in."""
     h, w = free.shape
     yy, xx = np.mgrid[0:h, 0:w]
     rim = RIM / RESOLUTION
     inner = (np.abs(xx - (w - 1) / 2) < size[0] / 2 / RESOLUTION + rim) & (
         np.abs(yy - (h - 1) / 2) < size[1] / 2 / RESOLUTION + rim
     )
+    if own is not None:
+        k = 2 * int(round(rim)) + 1
+        inner |= cv2.dilate(own.astype(np.uint8), np.ones((k, k), np.uint8)).astype(bool)
     ring = free & ~inner
     if ring.sum() < 50:
         return np.zeros_like(free)
@@ -168,18 +178,22 @@ def align(
 ) -> Alignment | None:
     """How far ``obj`` (as the target image shows it, among ``others``) has moved in
     ``look``; None where the target image shows too little of it to compare."""
+    margin = MARGIN + _sides(target_camera, obj)
     shape = (
-        int(round((obj.size[1] + 2 * MARGIN) / RESOLUTION)),
-        int(round((obj.size[0] + 2 * MARGIN) / RESOLUTION)),
+        int(round((obj.size[1] + 2 * margin) / RESOLUTION)),
+        int(round((obj.size[0] + 2 * margin) / RESOLUTION)),
     )
     tpatch, tseen = rectify(target, target_camera, obj.xy, shape, obj.top)
+    own, _ = rectify(
+        silhouettes(target.shape, target_camera, [obj]), target_camera, obj.xy, shape, obj.top
+    )
     hidden, _ = rectify(
         silhouettes(target.shape, target_camera, others), target_camera, obj.xy, shape, obj.top
     )
     free = (hidden < 128) & tseen
     free = cv2.erode(free.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
     tlab = cv2.cvtColor(tpatch, cv2.COLOR_BGR2LAB).astype(np.float32)
-    mine = object_pixels(tlab, free, obj.size)
+    mine = object_pixels(tlab, free, obj.size, own >= 128)
     if int(mine.sum()) < MIN_PIXELS:
         return None
     reach = int(round(SEARCH / RESOLUTION))
@@ -217,6 +231,20 @@ def align(
     return Alignment(shift, turn, float(score), count)
 
 
+def _sides(camera: PinholeCamera, obj: Footprint) -> float:
+    """How far (m) a tall object's sides show beyond its footprint on the plane of its
+    top: its bottom corners, seen through ``camera``, taken to that plane."""
+    hx, hy = obj.size[0] / 2, obj.size[1] / 2
+    corners = np.array(
+        [[obj.xy[0] + sx * hx, obj.xy[1] + sy * hy] for sx in (-1, 1) for sy in (-1, 1)]
+    )
+    bottom = np.c_[corners, np.full(4, obj.bottom)]
+    with np.errstate(all="ignore"):
+        seen = camera.pixel_to_table(camera.project(bottom), obj.top)
+    d = np.abs(seen - corners).max() if np.isfinite(seen).all() else 0.0
+    return float(min(d, 0.1))
+
+
 def _peak(r: np.ndarray, u: int, v: int) -> tuple[float, float]:
     """A parabola's offset through the correlation's peak and its neighbours, per axis."""
 
@@ -228,6 +256,16 @@ def _peak(r: np.ndarray, u: int, v: int) -> tuple[float, float]:
     du = off(r[v, u - 1], r[v, u], r[v, u + 1]) if 0 < u < w - 1 else 0.0
     dv = off(r[v - 1, u], r[v, u], r[v + 1, u]) if 0 < v < h - 1 else 0.0
     return du, dv
+
+
+def confirmed(before: float, after: Alignment | None) -> bool:
+    """Whether the look after a move of ``before`` (m) confirms it: the object is found,
+    and within :data:`MIN_SHIFT` of where the target image shows it or at least
+    :data:`CONFIRM` nearer than before. A move the next look does not confirm was made on
+    a wrong match and is undone (the settle passes)."""
+    if after is None:
+        return False
+    return after.distance < MIN_SHIFT or after.distance <= CONFIRM * before
 
 
 def footprint(o: PerceivedObject, cat: Catalogue) -> Footprint:
@@ -245,12 +283,30 @@ def align_pair(
     cat: Catalogue | None = None,
 ) -> dict[str, Alignment | None]:
     """Every object of ``pair`` that stands on the table in the target image, aligned
-    between the target image and ``look`` (None: too little of it shows there)."""
+    between the target image and ``look`` (None: too little of it shows there). The
+    other objects are masked where the target image shows them, and what stands on it
+    also where the robot stacks it: centred (the planner's model)."""
     cat = cat or default_catalogue()
     feet = {o.id: footprint(o, cat) for o in pair.objects}
+    base = {o.id: o.target.on for o in pair.objects}
     out: dict[str, Alignment | None] = {}
     for o in pair.objects:
         if o.target.on is None:
             others = [f for k, f in feet.items() if k != o.id]
+            # what stands on it is off-centre in the target image as set down by hand,
+            # and centred on it where the robot stacked it: masked at both places
+            others += [replace(feet[k], xy=feet[o.id].xy) for k in feet if _rests_on(k, o.id, base)]
             out[o.id] = align(target, target_camera, look, look_camera, feet[o.id], others)
     return out
+
+
+def _rests_on(oid: str, root: str, base: dict[str, str | None]) -> bool:
+    """Whether ``oid`` stands, directly or higher up, on ``root``."""
+    seen: set[str] = set()
+    b = base.get(oid)
+    while b is not None and b not in seen:
+        if b == root:
+            return True
+        seen.add(b)
+        b = base.get(b)
+    return False

@@ -326,8 +326,11 @@ def _settle_table(runs: list[Run]) -> list[str]:
             truth = x.get("settle_truth") or []
             for k, m in enumerate(acted):
                 t = truth[k] if k < len(truth) else None
-                said = f"{x['index']}: {m['object']} by ({-m['shift_cm'][0]:+.2f}, "
-                said += f"{-m['shift_cm'][1]:+.2f}), {m['score']:.2f}"
+                if m.get("status") == "undone":
+                    said = f"{x['index']}: {m['object']} set back (the next look did not confirm)"
+                else:
+                    said = f"{x['index']}: {m['object']} by ({-m['shift_cm'][0]:+.2f}, "
+                    said += f"{-m['shift_cm'][1]:+.2f}), {m['score']:.2f}"
                 if t is not None:
                     said += f" (truly {t['before_cm']:.2f} -> {t['after_cm']:.2f} cm off)"
                 moved.append(said)

@@ -422,7 +422,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
             row["settle"] = [s.to_dict() for s in log]
             row["settle_actions"] = sum(s.acted for s in log)
             row["settle_truth"] = truth_cm
-            failed = [s for s in log if s.acted and s.status != "done"]
+            failed = [s for s in log if s.acted and s.status not in ("done", "undone")]
             if failed:  # a settle move that did not end done stops the run with its reason
                 stopped = (
                     f"settle move for {failed[-1].object} {failed[-1].status}: {failed[-1].message}"

@@ -17,6 +17,7 @@ moves it by ``-shift``.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -26,7 +27,7 @@ from drivers.steps import shift_step
 from planning.catalogue import default_catalogue
 from planning.plan import Action
 from planning.scene import Scene
-from vision.align import align_pair
+from vision.align import align_pair, confirmed
 from vision.perceived import PerceivedScene
 
 SAME_PLACE = 0.015  # m: a reading this close to a release point is of what was let go there
@@ -73,20 +74,46 @@ def settle(
 ) -> list[Settled]:
     """Align, move what is trusted (each move through ``run_step``, which runs and
     referees it as the plan's steps are), and look again: up to :data:`ROUNDS` looks
-    that move, then one that only checks. Returns every alignment (``acted``: the move
-    ran; one the workspace check refuses is ``refused`` and did not)."""
+    that move, then one that only checks. Each look first checks the moves of the one
+    before (``vision.align.confirmed``): a move it does not confirm is undone, picked
+    where it was set down and set back where it was picked, and that object is not
+    moved again. Returns every alignment (``acted``: a move ran; ``refused`` by the
+    workspace check, it did not; an undo is ``undone``)."""
     cat = default_catalogue()
     log: list[Settled] = []
     done: list[Step] = list(steps)
+    unsure: dict[str, tuple[float, Step]] = {}  # moved by the last look: (how far, step)
+    left: set[str] = set()  # undone: not moved again
     for look_no in range(1, ROUNDS + 2):
         look = sim.shoot(rig, rng)
         found = align_pair(pair, target, target_camera, look, rig.camera, cat)
-        moved = 0
+        for oid, (far, step) in unsure.items():
+            a = found.pop(oid, None)
+            if confirmed(far, a):
+                found[oid] = a  # type: ignore[assignment]  (confirmed: a is not None)
+                continue
+            back = replace(step, pick=step.place, place=step.pick, index=len(done))
+            back = replace(back, description=f"undo: {step.description}")
+            rep = run_step(back)
+            shift, score = (None, None) if a is None else (a.shift, a.score)
+            why = "the look after the move does not confirm it: set back"
+            if rep.status != StepStatus.DONE:
+                why, status = rep.message, f"undo {rep.status.value}"
+            else:
+                status = "undone"
+            log.append(
+                Settled(oid, look_no, shift, score, False, True, status, why, back.pick, back.place)
+            )
+            if rep.status != StepStatus.DONE:
+                return log
+            done.append(back)
+            left.add(oid)
+        unsure = {}
         for oid, a in found.items():
             if a is None:
                 log.append(Settled(oid, look_no, None, None, status="too little of it in view"))
                 continue
-            if look_no > ROUNDS or not a.trusted:
+            if look_no > ROUNDS or not a.trusted or oid in left:
                 log.append(Settled(oid, look_no, a.shift, a.score, a.trusted))
                 continue
             back = (-a.shift[0], -a.shift[1])
@@ -108,7 +135,7 @@ def settle(
             if rep.status != StepStatus.DONE:
                 return log
             done.append(step)
-            moved += 1
-        if not moved:
+            unsure[oid] = (a.distance, step)
+        if not unsure:
             break
     return log

@@ -146,3 +146,54 @@ def test_the_settle_pass_picks_an_object_where_an_earlier_plan_let_it_go():
     # something was picked from there since: the release point no longer says anything
     later = [*now, move("spoon-1", (0.401, 0.30), (0.20, 0.80))]
     assert pick_point(later, earlier, "knife-2", pair) == (0.408, 0.30)
+
+
+def _scripted_settle(monkeypatch, looks):
+    """The pipeline's settle pass on a scripted table: ``looks[k]`` is what the
+    alignment of look k+1 says of one object on the table; the moves are recorded."""
+    from dbrp_console.pipeline import settle as pass_
+    from drivers.base import StepReport, StepStatus
+    from planning.plan import Action
+    from tests.pipeline.helpers import task_scene
+
+    scene = task_scene(0, 0, objects=3)
+    oid = next(o.id for o in scene.objects if o.start.on is None and o.goal.on is None)
+    said = iter(looks)
+    monkeypatch.setattr(pass_, "align_pair", lambda *a, **k: {oid: next(said)})
+    moves = []
+
+    class Sim:
+        def shoot(self, rig, rng):
+            return None
+
+        def check_steps(self, steps):
+            pass
+
+    def run_step(step):
+        moves.append(step)
+        return StepReport(step.index, StepStatus.DONE)
+
+    class Pair:
+        objects = []
+
+    rig = type("Rig", (), {"camera": None})()
+    goal = [Action("move", oid, to=scene.obj(oid).goal.at)]
+    steps = [pass_.shift_step(scene, [], oid, (0.3, 0.3), (0.0, 0.0), 0)]
+    steps[0] = type(steps[0])(**{**steps[0].__dict__, "kind": "move"})
+    log = pass_.settle(Sim(), rig, None, None, None, scene, goal, steps, Pair(), run_step)
+    return oid, log, moves
+
+
+def test_a_settle_move_the_next_look_does_not_confirm_is_set_back(monkeypatch):
+    from vision.align import Alignment
+
+    first = Alignment((0.01, 0.0), 0.0, 0.9, 500)  # trusted: 1 cm off
+    worse = Alignment((-0.012, 0.0), 0.0, 0.8, 500)  # after the move: off the other way
+    oid, log, moves = _scripted_settle(monkeypatch, [first, worse, worse])
+    assert [m.description.split(" ")[0] for m in moves] == ["settle", "undo:"]
+    assert moves[1].pick == moves[0].place and moves[1].place == moves[0].pick
+    assert [r.status for r in log if r.acted] == ["done", "undone"]
+    # confirmed: the look after finds it where the target image shows it, no undo
+    near = Alignment((0.001, 0.0), 0.0, 0.9, 500)
+    _, log, moves = _scripted_settle(monkeypatch, [first, near])
+    assert len(moves) == 1 and [r.status for r in log if r.acted] == ["done"]
