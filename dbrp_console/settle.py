@@ -90,9 +90,10 @@ def _cm(v: tuple[float, float]) -> str:
 class Settled:
     """One object's alignment in one look of a pass: ``shift`` (m) is where it stands in
     the look less where the target image shows it (None: too little of it in view);
-    ``acted``: a move was sent for it, ``status`` how that ended (``done``, ``failed``,
-    ``interrupted``; ``refused`` by the workspace check), ``pick`` and ``place`` (m) and
-    its ``cost`` in the plan's cost model (extra to the plan's)."""
+    ``acted``: a move was sent to the robot for it, ``status`` how that ended (``done``,
+    ``failed``, ``interrupted``), or ``refused`` with ``acted`` False where the workspace
+    check refused the move (nothing was sent, nothing moved); ``pick`` and ``place`` (m)
+    and its ``cost`` in the plan's cost model (extra to the plan's)."""
 
     object: str
     look: int
@@ -147,11 +148,18 @@ class SettleResult:
 
     @property
     def moves(self) -> list[Settled]:
+        """The moves sent to the robot (not those the workspace check refused)."""
         return [r for r in self.records if r.acted]
 
+    @property
+    def refused(self) -> list[Settled]:
+        """The moves the workspace check refused (nothing was sent)."""
+        return [r for r in self.records if r.status == "refused"]
+
     def lines(self) -> list[str]:
-        """One line per move, then the summary."""
-        return [f"settle: {r.line()}" for r in self.moves] + [self.summary()]
+        """One line per move sent or refused, then the summary."""
+        tried = [r for r in self.records if r.acted or r.status == "refused"]
+        return [f"settle: {r.line()}" for r in tried] + [self.summary()]
 
     def summary(self) -> str:
         """How the table stands against the target image in the pass's last look."""
@@ -164,7 +172,8 @@ class SettleResult:
         unsure = [r for r in final if r.shift is not None and not r.trusted and not _within(r)]
         hidden = [r for r in final if r.shift is None]
         done = sum(r.status == "done" for r in self.moves)
-        parts = [f"{count(done, 'move')} done" if self.moves else "nothing to move"]
+        tried = self.moves or self.refused
+        parts = [f"{count(done, 'move')} done" if tried else "nothing to move"]
         if final:
             near = f"{MIN_SHIFT * 1000:.0f} mm"
             parts.append(f"{count(len(within), 'object')} within {near} of the target image")
@@ -179,6 +188,9 @@ class SettleResult:
             )
         if hidden:
             parts.append("too little in view: " + ", ".join(r.object for r in hidden))
+        if self.refused:
+            names = dict.fromkeys(r.object for r in self.refused)
+            parts.append("refused by the workspace check: " + ", ".join(names))
         if self.corrected:
             parts.append("not settled (corrected by the operator): " + ", ".join(self.corrected))
         head = "settle STOPPED" if self.stopped else "settle"
@@ -322,8 +334,8 @@ class Settler:
         ids -= set(result.corrected)
         places = self._settled_places()
         arm = self._arm_cell(scene)
-        first_index = sum(len(sg.steps) for sg in state.segments) + sum(
-            bool(x.get("acted")) for x in state.settled
+        first_index = sum(len(sg.steps) for sg in state.segments) + len(
+            settle_rows(state.settled)
         )  # a settle move's step index follows the plan's and the earlier passes' moves
         for look_no in range(1, ROUNDS + 2):
             look, cam = self.host.capture.snapshot(self._image_name(), "settling")
@@ -441,8 +453,8 @@ class Settler:
             if report.status is StepStatus.DONE:
                 cost, after = _move_cost(scene, arm, step.pick, step.place)
         r = replace(
-            r, acted=True, status=status, message=message, pick=step.pick, place=step.place,
-            cost=cost,
+            r, acted=status != "refused", status=status, message=message, pick=step.pick,
+            place=step.place, cost=cost,
         )  # fmt: skip
         self.host.recorder.event(
             "settle",
@@ -529,7 +541,7 @@ def _move_cost(
 def settle_rows(settled: list[dict]) -> list[Settled]:
     """The settle moves of every pass, in order (the Execute screen's extra rows), from
     the session record."""
-    return [_from_dict(r) for r in settled if r.get("acted")]
+    return [r for r in map(_from_dict, settled) if r.acted]
 
 
 def last_summary(settled: list[dict], corrected: dict[str, str]) -> str | None:
@@ -543,7 +555,9 @@ def last_summary(settled: list[dict], corrected: dict[str, str]) -> str | None:
 
 
 def _stopped(records: list[Settled]) -> str | None:
-    bad = [r for r in records if r.acted and r.status != "done"]
+    """Why the pass stopped early: its move that was sent and did not end done (a move
+    the workspace check refused stops nothing: the pass goes on)."""
+    bad = [r for r in records if r.acted and r.status not in ("done", "refused")]
     return f"{bad[-1].object}: {bad[-1].status}: {bad[-1].message}" if bad else None
 
 
@@ -556,7 +570,8 @@ def _from_dict(d: dict) -> Settled:
         shift=None if shift is None else (float(shift[0]), float(shift[1])),
         score=None if d.get("score") is None else float(d["score"]),
         trusted=bool(d.get("trusted")),
-        acted=bool(d.get("acted")),
+        # a refused move was never sent (records written before that was so said acted)
+        acted=bool(d.get("acted")) and d.get("status") != "refused",
         status=str(d.get("status", "")),
         message=str(d.get("message", "")),
         pick=None if pick is None else (float(pick[0]), float(pick[1])),

@@ -33,8 +33,11 @@ from dbrp_console.settle import (
     SCENE_FILE_REFUSAL,
     Settler,
     SettleResult,
+    corrected_objects,
+    last_summary,
+    settle_rows,
 )
-from drivers.base import StepStatus
+from drivers.base import DriverError, Step, StepStatus
 from drivers.sim import SimDriver
 from planning.camera import save_camera
 from planning.scene_io import load_scene
@@ -198,6 +201,45 @@ async def _settle_rows(s: Session, robot: FakeDriver) -> None:
         assert row[:2] == ["S1", "settle mug-1 by (-1.0, +0.0) cm"] and row[3] == "failed"
         look = str(app.screen.query_one("#look-line").render())
         assert "settle STOPPED: 0 moves done" in look
+
+
+class RefusingFake(FakeDriver):
+    """The test double whose workspace check refuses every settle move."""
+
+    def check_steps(self, steps: list[Step]) -> None:
+        if any(st.description.startswith("settle ") for st in steps):
+            raise DriverError("(0.19, 0.80) is outside the workspace")
+
+
+def test_a_refused_settle_move_is_not_sent_and_reads_back_as_it_was_told(make_session, monkeypatch):
+    """The workspace check refuses the mug's move: nothing is sent, the pass is not
+    stopped, and the summary read back from the session record is the live one."""
+    robot = RefusingFake()
+    s = make_session(driver=robot)
+    s.load_scene_file(DEMO)
+    capture_painted(s, perceived=True)
+    _done_on_fake(s)
+    target = cv2.imread(str(s.store.path("images/target.png")))
+    monkeypatch.setattr(CaptureFlow, "snapshot", lambda self, n, w: (target, camera(s.draft.table)))
+    off = {"mug-1": Alignment((0.01, 0.0), 0.0, 0.95, 400)}
+    monkeypatch.setattr(Settler, "_align", lambda self, *args: off)
+    sent = len(robot.executed)
+    result = s.settle()
+    assert len(robot.executed) == sent  # nothing was sent
+    assert result.moves == [] and result.stopped is None
+    assert [(r.object, r.status, r.acted) for r in result.refused] == [("mug-1", "refused", False)]
+    live = result.summary()
+    assert live.startswith("settle: 0 moves done") and "STOPPED" not in live
+    assert "refused by the workspace check: mug-1" in live
+    assert result.lines()[0].startswith("settle: mug-1 NOT moved by (-1.0, +0.0) cm: refused: ")
+    record = json.loads((s.store.root / "session.json").read_text())["settled"]
+    assert [(r["object"], r["acted"], r["status"]) for r in record] == [("mug-1", False, "refused")]
+    corrected = corrected_objects(s.corrections, s.draft)
+    assert last_summary(record, corrected) == live
+    assert settle_rows(record) == []  # not a move: no S row on Execute
+    old = [{**r, "acted": True} for r in record]  # as records of a refusal were written before
+    assert last_summary(old, corrected) == live and settle_rows(old) == []
+    assert s.summary().settle_moves == 0
 
 
 def _done_on_fake(s: Session) -> None:
