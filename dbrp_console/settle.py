@@ -304,7 +304,9 @@ class Settler:
                 raise
             result.stopped = str(exc)
         finally:  # whatever moved is kept
-            state.settled.extend(r.to_dict() for r in result.records)
+            # the list built whole first: the UI thread may render between two appends
+            records = [r.to_dict() for r in result.records]
+            state.settled.extend(records)
             host.save()
             host.emit("step", index=-1)
         rec.event(
