@@ -21,7 +21,7 @@ from dbrp_console.perception import (
 )
 from dbrp_console.robot import open_robot
 from dbrp_console.session import PlanSettings, Session, SessionError
-from dbrp_console.settle import SCENE_FILE_REFUSAL, config_refusal
+from dbrp_console.settle import PASS_FAULTS, SCENE_FILE_REFUSAL, config_refusal, fault_line
 from dbrp_console.store import SessionFileError, default_session_dir
 from drivers.base import Driver, StepStatus
 from planning.camera import PinholeCamera
@@ -285,11 +285,22 @@ def _run(
 
 def _settle(session: Session, out: TextIO) -> bool:
     """The settle pass after the plan's steps (``--settle``): a line per move and a
-    summary; False where it could not run or a move did not end done."""
+    summary; False where it could not run (one line saying why; a plan that did not
+    finish is not settled at all) or a move did not end done."""
+    seg = session.segment
+    undone = (
+        next((st for st in seg.steps if st.status is not StepStatus.DONE), None) if seg else None
+    )
+    if undone is not None:
+        _err(
+            f"settle: not run: the plan did not finish (step {session.state.step_number(undone)} "
+            f"{undone.status.value})"
+        )
+        return False
     try:
         result = session.settle()
-    except SessionError as exc:  # refused (a step not done, a difference) or no reading
-        _err(f"settle: not run: {exc}")
+    except (SessionError, *PASS_FAULTS) as exc:  # refused, no reading, or the pass's fault
+        _err(f"settle: not run: {fault_line(exc)}")  # its records so far are kept
         return False
     for line in result.lines():
         print(line, file=out)

@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
+import cv2
 import numpy as np
 
 from dbrp_console.model import ConnectConfig, SessionError, SessionState
@@ -25,6 +26,7 @@ from dbrp_console.wording import count
 from drivers.base import DriverError, StepStatus
 from planning.cost import make_metric, normaliser
 from planning.scene import Scene
+from planning.validate import PlanError
 
 if TYPE_CHECKING:
     from dbrp_console.capture import CaptureFlow
@@ -38,6 +40,7 @@ if TYPE_CHECKING:
     from vision.perceived import PerceivedScene
 
 ROUNDS = 2  # looks that may move objects; the look after them only checks
+PASS_FAULTS: tuple[type[Exception], ...] = (PlanError, cv2.error)  # the pass's own faults
 
 ORACLE_REFUSAL = (
     "settling needs vision perception: the oracle gives the stand-in's ground truth, not a "
@@ -52,6 +55,17 @@ SCENE_FILE_REFUSAL = (
     "settling aligns the table with the target image, but the objects came from a scene "
     "file: there is no reading of a target image to align to (capture with the camera)"
 )
+
+
+def fault_line(exc: Exception) -> str:
+    """What went wrong, on one line: a refusal as it is said; the plan's done steps that
+    do not replay, or OpenCV failing on an image (its message spans lines), named so."""
+    text = " ".join(str(exc).split())
+    if isinstance(exc, PlanError):
+        return f"the plan's done steps do not replay for a settle move: {text}"
+    if not isinstance(exc, SessionError):
+        return f"aligning with the target image failed: {text}"
+    return text
 
 
 def config_refusal(config: ConnectConfig) -> str | None:
@@ -107,6 +121,7 @@ class Settled:
     place: tuple[float, float] | None = None
     cost: float = 0.0
     pass_no: int = 1
+    stopped: str = ""  # on a pass's last record: why the pass stopped there, if it did
 
     @property
     def distance(self) -> float | None:
@@ -134,6 +149,8 @@ class Settled:
         d["shift_cm"] = None if self.shift is None else [round(v * 100, 2) for v in self.shift]
         d["score"] = None if self.score is None else round(self.score, 3)
         d["cost"] = round(self.cost, 6)
+        if not self.stopped:
+            del d["stopped"]  # written only where a pass stopped
         return d
 
 
@@ -270,17 +287,37 @@ class Settler:
             return "the camera saw a difference: replan (l) or accept the belief (g) first"
         if ex.driver is None:
             return "no robot connected: connect first"
+        if state.config.camera == "stand-in" and ex.driver.camera is None:
+            return (
+                "settling looks with the stand-in's camera, but the connected robot "
+                f"({ex.driver.name}) has none: connect the stand-in, or use an OpenCV "
+                "camera with its camera file"
+            )
         if ex.running is not None or ex.in_run or ex.extra is not None or ex.replanning:
             return "the robot is busy: settle when it has stopped"
         return None
+
+    def last_summary(self) -> str | None:
+        """The last pass's summary line (None before one), from the session record: what
+        Execute and Finish show."""
+        state = self.host.state
+        return last_summary(state.settled, corrected_objects(state.corrections, state.draft))
 
     def run(self) -> SettleResult:
         """The pass (blocking; call from a worker): look, align, move what is trusted,
         look again; recorded as ``settle`` events and kept in ``state.settled``. A look
         or a move that cannot be sent once something has moved ends the pass with that
-        reason; before, it is raised (:class:`SessionError`)."""
+        reason; before, it is raised (:class:`SessionError`), and so is a fault of the
+        pass itself (the plan's done steps that do not replay, OpenCV failing on an image),
+        with a one-line reason."""
         if (why := self.refusal()) is not None:
             raise SessionError(why)
+        try:
+            return self._run()
+        except PASS_FAULTS as exc:
+            raise SessionError(fault_line(exc)) from None
+
+    def _run(self) -> SettleResult:
         host, state = self.host, self.host.state
         pair = host.capture.pair_reading()
         target, target_cam = self._target()
@@ -299,13 +336,17 @@ class Settler:
         result = SettleResult([], corrected)
         try:
             self._rounds(result, pair, target, target_cam, pass_no)
-        except SessionError as exc:  # the camera or the robot refused
+        except (SessionError, *PASS_FAULTS) as exc:  # the camera or the robot refused
+            why = fault_line(exc)
             if not result.moves:
-                raise
-            result.stopped = str(exc)
+                rec.event("settle", f"settle not run to its end: {why}", level="WARN")
+                raise SessionError(why) from None
+            result.stopped = why
         finally:  # whatever moved is kept
             # the list built whole first: the UI thread may render between two appends
             records = [r.to_dict() for r in result.records]
+            if result.stopped and records:  # so that the summary read back says it too
+                records[-1]["stopped"] = result.stopped
             state.settled.extend(records)
             host.save()
             host.emit("step", index=-1)
@@ -369,8 +410,6 @@ class Settler:
 
     def _target(self) -> tuple[np.ndarray, PinholeCamera]:
         """The captured target image and its camera, from the session folder."""
-        import cv2
-
         from planning.camera import CameraFileError, load_camera
 
         state, store = self.host.state, self.host.store
@@ -558,7 +597,10 @@ def last_summary(settled: list[dict], corrected: dict[str, str]) -> str | None:
 
 def _stopped(records: list[Settled]) -> str | None:
     """Why the pass stopped early: its move that was sent and did not end done (a move
-    the workspace check refused stops nothing: the pass goes on)."""
+    the workspace check refused stops nothing: the pass goes on), or what its last
+    record says stopped it (a look that failed)."""
+    if said := next((r.stopped for r in reversed(records) if r.stopped), ""):
+        return said
     bad = [r for r in records if r.acted and r.status not in ("done", "refused")]
     return f"{bad[-1].object}: {bad[-1].status}: {bad[-1].message}" if bad else None
 
@@ -580,4 +622,5 @@ def _from_dict(d: dict) -> Settled:
         place=None if place is None else (float(place[0]), float(place[1])),
         cost=float(d.get("cost") or 0.0),
         pass_no=int(d.get("pass_no", 1)),
+        stopped=str(d.get("stopped") or ""),
     )

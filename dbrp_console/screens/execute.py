@@ -29,7 +29,7 @@ from dbrp_console.model import ORACLE_TAG
 from dbrp_console.screens.base import FAILED, StageScreen
 from dbrp_console.screens.messages import Notice, WorkerDone
 from dbrp_console.session import SessionError
-from dbrp_console.settle import corrected_objects, last_summary, settle_rows
+from dbrp_console.settle import settle_rows
 from dbrp_console.widgets.imagepair import ImagePanel
 from dbrp_console.wording import count
 from drivers.base import StepStatus
@@ -175,7 +175,7 @@ class ExecuteScreen(StageScreen):
             t.append(f"look after every step{oracle}: {state}")
         for note in s.loop.notes:
             t.append(f"\n  {note}", style="dim not bold")
-        settled = last_summary(s.state.settled, corrected_objects(s.corrections, s.draft))
+        settled = s.settler.last_summary()
         if settled is not None:
             t.append(f"\n{settled} (extra moves: S rows)")
         return t

@@ -32,7 +32,13 @@ class FinishScreen(StageScreen):
             elif line.startswith("perception: ORACLE"):
                 style = "bold yellow"
             t.append(line + "\n", style=style)
-        if s.settle_refusal() is None:
+        settled = s.settler.last_summary()
+        if settled is not None:  # a pass ran: how it left the table, not the offer again
+            t.append(
+                f"\n{settled}\n",
+                style="bold yellow" if settled.startswith("settle STOPPED") else "",
+            )
+        elif s.settle_refusal() is None:
             t.append(
                 "\nsettle: on Execute (F6), e aligns the table with the target image and "
                 "sets down again what lies 5 mm or more off\n"

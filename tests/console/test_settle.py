@@ -20,6 +20,7 @@ import pybullet as p
 import pytest
 from textual.widgets._footer import FooterKey
 
+from dbrp_console import headless
 from dbrp_console.app import ConsoleApp
 from dbrp_console.capture import CaptureFlow
 from dbrp_console.cli import main as dbrp
@@ -41,10 +42,11 @@ from drivers.base import DriverError, Step, StepStatus
 from drivers.sim import SimDriver
 from planning.camera import save_camera
 from planning.scene_io import load_scene
+from planning.validate import PlanError
 from tests.console.conftest import BUDGET, DEMO, SETTINGS
 from tests.console.fakes import FakeDriver, NudgedStandIn, nudge
 from tests.console.imaging import camera, capture_painted
-from tests.console.pilot import message, until
+from tests.console.pilot import until
 from tests.console.test_perception_draft import demo_perceived
 from vision.align import Alignment
 
@@ -160,7 +162,7 @@ def test_a_resumed_session_that_cannot_read_its_pair_reading_back_says_so(make_s
 def test_a_failed_settle_move_stops_the_pass_with_its_reason(make_session, monkeypatch):
     """On the test double (no camera, no physics): the look is the target image again and
     the alignment says the mug and the box lie 1 cm off; the mug's move fails."""
-    robot = FakeDriver()
+    robot = LookingFake()
     s = make_session(driver=robot)
     s.load_scene_file(DEMO)
     capture_painted(s, perceived=True)  # its reading is read back from perception.json
@@ -203,7 +205,18 @@ async def _settle_rows(s: Session, robot: FakeDriver) -> None:
         assert "settle STOPPED: 0 moves done" in look
 
 
-class RefusingFake(FakeDriver):
+class LookingFake(FakeDriver):
+    """The test double with a camera of its own, as the stand-in has (a test patches the
+    look in); ``has_camera`` False takes it away."""
+
+    has_camera = True
+
+    @property
+    def camera(self):
+        return object() if self.has_camera else None
+
+
+class RefusingFake(LookingFake):
     """The test double whose workspace check refuses every settle move."""
 
     def check_steps(self, steps: list[Step]) -> None:
@@ -219,8 +232,7 @@ def test_a_refused_settle_move_is_not_sent_and_reads_back_as_it_was_told(make_se
     s.load_scene_file(DEMO)
     capture_painted(s, perceived=True)
     _done_on_fake(s)
-    target = cv2.imread(str(s.store.path("images/target.png")))
-    monkeypatch.setattr(CaptureFlow, "snapshot", lambda self, n, w: (target, camera(s.draft.table)))
+    _look_at_target(s, monkeypatch)
     off = {"mug-1": Alignment((0.01, 0.0), 0.0, 0.95, 400)}
     monkeypatch.setattr(Settler, "_align", lambda self, *args: off)
     sent = len(robot.executed)
@@ -240,6 +252,89 @@ def test_a_refused_settle_move_is_not_sent_and_reads_back_as_it_was_told(make_se
     old = [{**r, "acted": True} for r in record]  # as records of a refusal were written before
     assert last_summary(old, corrected) == live and settle_rows(old) == []
     assert s.summary().settle_moves == 0
+
+
+def _look_at_target(s: Session, monkeypatch) -> None:
+    """The pass's looks are the target image again (the test double has no camera)."""
+    target = cv2.imread(str(s.store.path("images/target.png")))
+    monkeypatch.setattr(CaptureFlow, "snapshot", lambda self, n, w: (target, camera(s.draft.table)))
+
+
+OPENCV_FAULT = (
+    "OpenCV(4.9.0) templmatch.cpp:1164: error: (-215:Assertion failed) _img.size().height "
+    "<= _templ.size().height in function 'matchTemplate'\n"
+)
+
+
+def test_dbrp_run_settles_a_finished_plan_only_and_says_why_not_in_one_line(
+    make_session, monkeypatch, capsys
+):
+    """``--settle`` after a failed step is not run at all; a fault of the pass (OpenCV
+    failing on an image, the plan's steps that do not replay) is one line, not a
+    traceback, and what the pass did before it is kept."""
+    failed = make_session("failed", driver=LookingFake(fail_at={1}))
+    failed.load_scene_file(DEMO)
+    capture_painted(failed, perceived=True)
+    failed.confirm_scene()
+    failed.plan("strap+ds")
+    failed.choose_plan("strap+ds")
+    failed.run_all()
+    assert failed.segment.steps[1].status is StepStatus.FAILED
+    out = io.StringIO()
+    assert headless._settle(failed, out) is False and out.getvalue() == ""
+    assert capsys.readouterr().err.splitlines() == [
+        "dbrp run: settle: not run: the plan did not finish (step 2 failed)"
+    ]
+    assert failed.state.settled == []
+
+    s = make_session("fault", driver=LookingFake())
+    s.load_scene_file(DEMO)
+    capture_painted(s, perceived=True)
+    _done_on_fake(s)
+    _look_at_target(s, monkeypatch)
+    off = {"mug-1": Alignment((0.01, 0.0), 0.0, 0.95, 400)}
+    looks = iter([off, cv2.error(OPENCV_FAULT)])
+
+    def align(self, *args):
+        got = next(looks)
+        if isinstance(got, Exception):
+            raise got
+        return got
+
+    monkeypatch.setattr(Settler, "_align", align)
+    out = io.StringIO()
+    assert headless._settle(s, out) is False
+    lines = out.getvalue().splitlines()
+    assert lines[0].startswith("settle: mug-1 moved by (-1.0, +0.0) cm")
+    why = f"aligning with the target image failed: {OPENCV_FAULT.strip()}"
+    assert lines[1].startswith("settle STOPPED: 1 move done") and lines[1].endswith(f"({why})")
+    assert capsys.readouterr().err.splitlines() == [f"dbrp run: settle stopped: {why}"]
+    assert [r["object"] for r in s.state.settled if r["acted"]] == ["mug-1"]  # kept
+    assert s.settler.last_summary() == lines[1]  # read back, it says the same
+
+    # a fault before anything moved: not run, one line
+    monkeypatch.setattr(Settler, "_align", lambda self, *args: off)
+
+    def broken(self, *args):
+        raise PlanError(2, "move of 'mug-1' has no target cell")
+
+    monkeypatch.setattr(Settler, "_pick", broken)
+    assert headless._settle(s, io.StringIO()) is False
+    assert capsys.readouterr().err.splitlines() == [
+        "dbrp run: settle: not run: the plan's done steps do not replay for a settle move: "
+        "action 3: move of 'mug-1' has no target cell"
+    ]
+    asyncio.run(_finish_says_the_pass_ran(s))
+
+
+async def _finish_says_the_pass_ran(s: Session) -> None:
+    """Finish shows how the pass left the table, not the offer to settle."""
+    app = ConsoleApp(s, driver_factory=lambda cfg, scene: LookingFake(), start="finish")
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.pause()
+        text = str(app.screen.query_one("#summary").render())
+        assert "settle STOPPED: 1 move done" in text
+        assert "e aligns the table" not in text
 
 
 def _done_on_fake(s: Session) -> None:
@@ -324,7 +419,7 @@ def test_dbrp_run_settle_prints_each_move_and_a_summary(tmp_path):
 
 
 def test_the_settle_key_shows_only_when_it_applies(make_session):
-    s = make_session()
+    s = make_session(driver=LookingFake())
     s.load_scene_file(DEMO)
     capture_painted(s, perceived=True)  # a draft and images as vision perception gives
     s.confirm_scene()
@@ -354,7 +449,19 @@ async def _settle_key(s: Session) -> None:
         s.config.perception = "vision"
         app.screen.refresh_bindings()
         await until(pilot, lambda: "settle" in keys(), "the key back")
-        # the test double has no camera: the worker's refusal is shown, the console stays up
+        # a robot without a camera of its own, the stand-in's camera chosen: refused up
+        # front, before the pass records anything
+        s.driver.has_camera = False
+        app.screen.refresh_bindings()
+        await until(pilot, lambda: "settle" not in keys(), "the key hidden without a camera")
         await pilot.press("e")
-        await until(pilot, lambda: "needs the connected stand-in" in message(app), "the refusal")
+        await pilot.pause()
         assert not app.robot_busy
+        assert s.settle_refusal() == (
+            "settling looks with the stand-in's camera, but the connected robot (fake) has "
+            "none: connect the stand-in, or use an OpenCV camera with its camera file"
+        )
+        with pytest.raises(SessionError, match="the connected robot \\(fake\\) has none"):
+            s.settle()
+        review = read_recording(session_recordings(s.store.root))
+        assert not [e for e in review.events if e.kind == "settle" or e.text.startswith("settle")]
