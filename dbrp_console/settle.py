@@ -24,6 +24,7 @@ import numpy as np
 from dbrp_console.model import ConnectConfig, SessionError, SessionState
 from dbrp_console.wording import count
 from drivers.base import DriverError, StepStatus
+from planning.catalogue import Catalogue, default_catalogue
 from planning.cost import make_metric, normaliser
 from planning.scene import Scene
 from planning.validate import PlanError
@@ -36,7 +37,7 @@ if TYPE_CHECKING:
     from dbrp_console.store import SessionStore
     from planning.camera import PinholeCamera
     from planning.plan import Action
-    from vision.align import Alignment
+    from vision.align import Alignment, Footprint
     from vision.perceived import PerceivedScene
 
 ROUNDS = 2  # looks that may move objects; the look after them only checks
@@ -439,12 +440,22 @@ class Settler:
         cam: PinholeCamera,
         ids: set[str],
     ) -> dict[str, Alignment | None]:
-        """The alignments of the objects in ``ids`` (every object of the pair still
-        hides what it hides, so all of them are the others)."""
-        from vision.align import align_pair
+        """The alignments of the objects in ``ids`` that stand on the table in the target
+        image (as ``vision.align.align_pair`` aligns them, the others masked). Every
+        object of the pair still hides what it hides, so all of them are the others, and
+        so is each object the operator added to the target on Correct: the pair reading
+        lacks it, but the target image shows it where the operator put it."""
+        from vision.align import align, footprint
 
-        found = align_pair(pair, target, target_cam, look, cam)
-        return {oid: a for oid, a in found.items() if oid in ids}
+        cat = default_catalogue()
+        feet = {o.id: footprint(o, cat) for o in pair.objects}
+        added = added_footprints(self.host.state.draft, set(feet), cat)
+        out: dict[str, Alignment | None] = {}
+        for o in pair.objects:
+            if o.id in ids and o.target.on is None:
+                others = [f for k, f in feet.items() if k != o.id] + added
+                out[o.id] = align(target, target_cam, look, cam, feet[o.id], others)
+        return out
 
     def _record_look(self, look_no: int, found: dict[str, Alignment | None]) -> None:
         """One ``settle`` event per look: every object's shift and score."""
@@ -557,6 +568,25 @@ class Settler:
             if done:
                 return _cell(scene, plan_to_steps(seg.scene, done)[-1].place)
         return scene.home_cell
+
+
+def added_footprints(draft: Draft | None, known: set[str], cat: Catalogue) -> list[Footprint]:
+    """Where the target image shows each target object of ``draft`` that is not in
+    ``known`` (the pair reading's ids): the objects the operator added, as the draft puts
+    them (its position and size, its class's heights on what it stands on)."""
+    from vision.align import Footprint
+    from vision.geometry import heights
+
+    if draft is None:
+        return []
+    objs = [o for o in draft.target if o.cls in cat.classes]
+    index = {o.id: k for k, o in enumerate(objs)}
+    bottoms, tops = heights([o.cls for o in objs], [index.get(o.on or "") for o in objs], cat)
+    return [
+        Footprint((o.x, o.y), (o.w, o.h), bottoms[k], tops[k])
+        for k, o in enumerate(objs)
+        if o.id not in known
+    ]
 
 
 def _cell(scene: Scene, xy: tuple[float, float]) -> tuple[int, int]:

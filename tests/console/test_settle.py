@@ -41,6 +41,7 @@ from dbrp_console.settle import (
 from drivers.base import DriverError, Step, StepStatus
 from drivers.sim import SimDriver
 from planning.camera import save_camera
+from planning.catalogue import default_catalogue
 from planning.scene_io import load_scene
 from planning.validate import PlanError
 from tests.console.conftest import BUDGET, DEMO, SETTINGS
@@ -48,7 +49,7 @@ from tests.console.fakes import FakeDriver, NudgedStandIn, nudge
 from tests.console.imaging import camera, capture_painted
 from tests.console.pilot import until
 from tests.console.test_perception_draft import demo_perceived
-from vision.align import Alignment
+from vision.align import Alignment, Footprint
 
 NUDGED = "mug-1"  # moved by hand after the plan, about 1 cm
 CORRECTED = "apple-1"  # its goal moved 1 cm by the operator on Correct
@@ -343,6 +344,39 @@ def _done_on_fake(s: Session) -> None:
     s.choose_plan("strap+ds")
     s.run_all()
     assert s.current_step() is None
+
+
+def test_an_object_the_operator_added_hides_what_it_hides_from_its_neighbours(
+    make_session, monkeypatch
+):
+    """The pair reading lacks an object the operator added to the target on Correct, but
+    the target image shows it: it is masked, where the operator put it, for every object
+    aligned (and is not aligned itself: it is the operator's)."""
+    s = make_session()
+    s.load_scene_file(DEMO)
+    capture_painted(s, perceived=True)
+    s.add_object("target", "apple", 0.45, 0.3)
+    added = s.draft.target[-1]
+    pair = s.capture.pair_reading()
+    assert added.id not in {o.id for o in pair.objects}
+    masked: dict[str, list[Footprint]] = {}
+
+    def align(target, target_camera, look, look_camera, obj, others=()):
+        oid = next(o.id for o in pair.objects if tuple(o.target.xy) == obj.xy)
+        masked[oid] = list(others)
+        return None
+
+    monkeypatch.setattr("vision.align.align", align)
+    image = cv2.imread(str(s.store.path("images/target.png")))
+    cam = camera(s.draft.table)
+    ids = {o.id for o in pair.objects} | {added.id}
+    found = s.settler._align(pair, image, cam, image, cam, ids)
+    on_table = {o.id for o in pair.objects if o.target.on is None}
+    assert set(found) == set(masked) == on_table
+    apple = default_catalogue().get("apple")
+    footprint = Footprint((0.45, 0.3), apple.footprint, 0.0, apple.height)
+    assert all(footprint in others for others in masked.values()), masked
+    assert all(len(others) == len(pair.objects) for others in masked.values())
 
 
 def test_the_oracle_image_files_and_a_scene_file_are_refused_with_their_reasons(make_session):
