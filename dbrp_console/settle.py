@@ -15,7 +15,7 @@ key, ``dbrp run --settle``) runs it.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
 import cv2
@@ -123,6 +123,7 @@ class Settled:
     cost: float = 0.0
     pass_no: int = 1
     stopped: str = ""  # on a pass's last record: why the pass stopped there, if it did
+    slot: str | None = None  # the goal it fills, where another object's (interchangeable)
 
     @property
     def distance(self) -> float | None:
@@ -135,6 +136,11 @@ class Settled:
         return (-self.shift[0], -self.shift[1])
 
     @property
+    def name(self) -> str:
+        """The object, and whose goal it fills where that is another object's."""
+        return self.object if self.slot is None else f"{self.object} (in {self.slot}'s place)"
+
+    @property
     def label(self) -> str:
         """The move as a step names it (the Execute screen's row)."""
         return f"settle {self.object} by {_cm(self.back)}"
@@ -142,8 +148,8 @@ class Settled:
     def line(self) -> str:
         """What was done about it (a move's line; the pass prints one per move)."""
         if self.status == "done":
-            return f"{self.object} moved by {_cm(self.back)} (score {self.score:.2f})"
-        return f"{self.object} NOT moved by {_cm(self.back)}: {self.status}: {self.message}"
+            return f"{self.name} moved by {_cm(self.back)} (score {self.score:.2f})"
+        return f"{self.name} NOT moved by {_cm(self.back)}: {self.status}: {self.message}"
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
@@ -152,17 +158,21 @@ class Settled:
         d["cost"] = round(self.cost, 6)
         if not self.stopped:
             del d["stopped"]  # written only where a pass stopped
+        if self.slot is None:
+            del d["slot"]  # written only where another object fills the goal
         return d
 
 
 @dataclass
 class SettleResult:
     """A pass: every alignment, the objects left alone (id -> what the operator
-    corrected) and why it stopped early (a move that did not end done), if it did."""
+    corrected), why it stopped early (a move that did not end done), if it did, and the
+    objects it may not move (id -> why: :meth:`Settler.fillers`)."""
 
     records: list[Settled]
     corrected: dict[str, str]
     stopped: str | None = None
+    left_out: dict[str, str] = field(default_factory=dict)
 
     @property
     def moves(self) -> list[Settled]:
@@ -197,20 +207,24 @@ class SettleResult:
             parts.append(f"{count(len(within), 'object')} within {near} of the target image")
         if off:
             parts.append(
-                "still off: " + ", ".join(f"{r.object} {_cm(r.shift or (0, 0))}" for r in off)
+                "still off: " + ", ".join(f"{r.name} {_cm(r.shift or (0, 0))}" for r in off)
             )
         if unsure:
             parts.append(
                 f"not sure enough to move (score below {MIN_SCORE}, or at the search's edge): "
-                + ", ".join(f"{r.object} (score {r.score:.2f})" for r in unsure)
+                + ", ".join(f"{r.name} (score {r.score:.2f})" for r in unsure)
             )
         if hidden:
-            parts.append("too little in view: " + ", ".join(r.object for r in hidden))
+            parts.append("too little in view: " + ", ".join(r.name for r in hidden))
         if self.refused:
-            names = dict.fromkeys(r.object for r in self.refused)
+            names = dict.fromkeys(r.name for r in self.refused)
             parts.append("refused by the workspace check: " + ", ".join(names))
         if self.corrected:
             parts.append("not settled (corrected by the operator): " + ", ".join(self.corrected))
+        if self.left_out:
+            parts.append(
+                "not settled: " + ", ".join(f"{k} ({why})" for k, why in self.left_out.items())
+            )
         head = "settle STOPPED" if self.stopped else "settle"
         return f"{head}: " + "; ".join(parts) + (f" ({self.stopped})" if self.stopped else "")
 
@@ -302,7 +316,12 @@ class Settler:
         """The last pass's summary line (None before one), from the session record: what
         Execute and Finish show."""
         state = self.host.state
-        return last_summary(state.settled, corrected_objects(state.corrections, state.draft))
+        corrected = corrected_objects(state.corrections, state.draft)
+        try:
+            _, left = self.fillers()
+        except (SessionError, PlanError):  # nothing executed, or a belief that cannot be
+            left = {}
+        return last_summary(state.settled, corrected, left)
 
     def run(self) -> SettleResult:
         """The pass (blocking; call from a worker): look, align, move what is trusted,
@@ -326,6 +345,7 @@ class Settler:
         rec = host.recorder
         rec.set_step(sum(len(sg.steps) for sg in state.segments) + 1)
         pass_no = 1 + max((int(r.get("pass_no", 1)) for r in state.settled), default=0)
+        fill, left = self.fillers()
         host.decide(f"settle to the target image (pass {pass_no})")
         for oid, what in corrected.items():
             rec.event(
@@ -334,9 +354,11 @@ class Settler:
                 "disagrees on purpose)",
                 object=oid,
             )
-        result = SettleResult([], corrected)
+        for oid, why in left.items():
+            rec.event("settle", f"not settling {oid}: {why}", object=oid)
+        result = SettleResult([], corrected, left_out=left)
         try:
-            self._rounds(result, pair, target, target_cam, pass_no)
+            self._rounds(result, pair, target, target_cam, pass_no, fill)
         except (SessionError, *PASS_FAULTS) as exc:  # the camera or the robot refused
             why = fault_line(exc)
             if not result.moves:
@@ -367,15 +389,19 @@ class Settler:
         target: np.ndarray,
         target_cam: PinholeCamera,
         pass_no: int,
+        fill: dict[str, str],
     ) -> None:
         """Up to :data:`ROUNDS` looks that move what is trusted, then one that only
-        checks; over at a look that moves nothing, or at a move that did not end done."""
+        checks; over at a look that moves nothing, or at a move that did not end done.
+        Each goal (``fill``'s slot) is aligned where the target image shows it, and the
+        object that fills it now is the one moved."""
         state = self.host.state
         seg = state.segment
         assert seg is not None  # refusal() saw a plan
         scene, actions = seg.scene, state.done_actions(seg)
-        ids = {o.id for o in state.believed_scene().objects if o.start.on is None}
-        ids -= set(result.corrected)
+        on_table = {o.id for o in state.believed_scene().objects if o.start.on is None}
+        alone = set(result.corrected) | set(result.left_out)
+        slots = {slot for slot, oid in fill.items() if oid in on_table and not {slot, oid} & alone}
         places = self._settled_places()
         arm = self._arm_cell(scene)
         first_index = sum(len(sg.steps) for sg in state.segments) + len(
@@ -383,14 +409,18 @@ class Settler:
         )  # a settle move's step index follows the plan's and the earlier passes' moves
         for look_no in range(1, ROUNDS + 2):
             look, cam = self.host.capture.snapshot(self._image_name(), "settling")
-            found = self._align(pair, target, target_cam, look, cam, ids)
-            self._record_look(look_no, found)
+            found = self._align(pair, target, target_cam, look, cam, slots)
+            self._record_look(look_no, found, fill)
             moved = 0
-            for oid, a in found.items():
+            for slot, a in found.items():
+                oid = fill[slot]
+                other = None if slot == oid else slot
                 if a is None:
-                    result.records.append(Settled(oid, look_no, None, None, pass_no=pass_no))
+                    result.records.append(
+                        Settled(oid, look_no, None, None, pass_no=pass_no, slot=other)
+                    )
                     continue
-                r = Settled(oid, look_no, a.shift, a.score, a.trusted, pass_no=pass_no)
+                r = Settled(oid, look_no, a.shift, a.score, a.trusted, pass_no=pass_no, slot=other)
                 if look_no > ROUNDS or not a.trusted:
                     result.records.append(r)
                     continue
@@ -457,17 +487,25 @@ class Settler:
                 out[o.id] = align(target, target_cam, look, cam, feet[o.id], others)
         return out
 
-    def _record_look(self, look_no: int, found: dict[str, Alignment | None]) -> None:
-        """One ``settle`` event per look: every object's shift and score."""
-        parts, data = [], {}
-        for oid, a in found.items():
+    def _record_look(
+        self, look_no: int, found: dict[str, Alignment | None], fill: dict[str, str]
+    ) -> None:
+        """One ``settle`` event per look: every object's shift and score (by the object
+        that fills the goal, and whose goal where that is another object's)."""
+        parts: list[str] = []
+        data: dict[str, dict | None] = {}
+        for slot, a in found.items():
+            oid = fill.get(slot, slot)
+            name = oid if oid == slot else f"{oid} (in {slot}'s place)"
             if a is None:
-                parts.append(f"{oid}: too little in view")
-                data[oid] = None
+                parts.append(f"{name}: too little in view")
+                data[oid] = None if oid == slot else {"slot": slot}
                 continue
-            parts.append(f"{oid} {_cm(a.shift)} (score {a.score:.2f})")
+            parts.append(f"{name} {_cm(a.shift)} (score {a.score:.2f})")
             shift = [round(v * 100, 2) for v in a.shift]
             data[oid] = {"shift_cm": shift, "score": round(a.score, 3), "trusted": a.trusted}
+            if oid != slot:
+                data[oid]["slot"] = slot
         self.host.recorder.event(
             "settle",
             f"look {look_no} against the target image: " + ("; ".join(parts) or "nothing to align"),
@@ -520,6 +558,18 @@ class Settler:
         )
         return r, after
 
+    def fillers(self) -> tuple[dict[str, str], dict[str, str]]:
+        """Which object fills each goal now (slot -> object) and the objects the pass may
+        not move (id -> why): :func:`goal_fillers` on the believed arrangement after the
+        executed plan's done steps."""
+        state = self.host.state
+        seg = state.segment
+        if seg is None:
+            raise SessionError("no plan executed yet: settling follows the plan's last step")
+        believed = state.believed_scene()
+        fill, unsure = goal_fillers(seg.scene, believed)
+        return fill, unsure
+
     def _pick(
         self, oid: str, pair: PerceivedScene, places: dict[str, tuple[float, float]]
     ) -> tuple[float, float]:
@@ -570,6 +620,41 @@ class Settler:
         return scene.home_cell
 
 
+def goal_fillers(scene: Scene, believed: Scene) -> tuple[dict[str, str], dict[str, str]]:
+    """Which object fills each goal of ``scene`` in the believed arrangement (``believed``:
+    ``scene`` with its start moved there): slot -> object. A goal is its own object's,
+    except in an interchangeable group (docs/architecture.md, "Interchangeable objects"),
+    where a plan may fill one member's goal with another: there each goal on the table
+    is filled by the one member the belief has on the table at that goal's cell (members
+    share a footprint, so two cannot stand there). Where some goal of a group has no
+    such member (a step skipped), which fills which is not known: every member of the
+    group is left out (the second value, id -> why)."""
+    fill = {o.id: o.id for o in scene.objects}
+    unsure: dict[str, str] = {}
+    for group in scene.interchangeable:
+        got: dict[str, str] = {}
+        for slot in group:
+            at = scene.obj(slot).goal.at
+            if at is None:
+                continue  # a goal on another object: not aligned on the table
+            here = [m for m in group if _on_table_at(believed, m, at)]
+            if len(here) != 1:
+                break
+            got[slot] = here[0]
+        else:
+            fill.update(got)
+            continue
+        for m in group:
+            others = ", ".join(x for x in group if x != m)
+            unsure[m] = f"interchangeable with {others}: which fills which goal is not known"
+    return fill, unsure
+
+
+def _on_table_at(scene: Scene, oid: str, cell: tuple[int, int]) -> bool:
+    start = scene.obj(oid).start
+    return start.on is None and start.at is not None and tuple(start.at) == tuple(cell)
+
+
 def added_footprints(draft: Draft | None, known: set[str], cat: Catalogue) -> list[Footprint]:
     """Where the target image shows each target object of ``draft`` that is not in
     ``known`` (the pair reading's ids): the objects the operator added, as the draft puts
@@ -615,14 +700,17 @@ def settle_rows(settled: list[dict]) -> list[Settled]:
     return [r for r in map(_from_dict, settled) if r.acted]
 
 
-def last_summary(settled: list[dict], corrected: dict[str, str]) -> str | None:
+def last_summary(
+    settled: list[dict], corrected: dict[str, str], left_out: dict[str, str] | None = None
+) -> str | None:
     """The summary line of the last pass (None before one), from the session record;
-    ``corrected``: the objects left alone (:func:`corrected_objects`)."""
+    ``corrected``: the objects left alone (:func:`corrected_objects`); ``left_out``: those
+    the pass may not move (:meth:`Settler.last_summary` gives both)."""
     if not settled:
         return None
     last = max(int(r.get("pass_no", 1)) for r in settled)
     records = [_from_dict(r) for r in settled if int(r.get("pass_no", 1)) == last]
-    return SettleResult(records, corrected, _stopped(records)).summary()
+    return SettleResult(records, corrected, _stopped(records), dict(left_out or {})).summary()
 
 
 def _stopped(records: list[Settled]) -> str | None:
@@ -653,4 +741,5 @@ def _from_dict(d: dict) -> Settled:
         cost=float(d.get("cost") or 0.0),
         pass_no=int(d.get("pass_no", 1)),
         stopped=str(d.get("stopped") or ""),
+        slot=None if d.get("slot") is None else str(d["slot"]),
     )

@@ -49,6 +49,7 @@ from tests.console.fakes import FakeDriver, NudgedStandIn, nudge
 from tests.console.imaging import camera, capture_painted
 from tests.console.pilot import until
 from tests.console.test_perception_draft import demo_perceived
+from tests.console.test_plan_gap import APPLES
 from vision.align import Alignment, Footprint
 
 NUDGED = "mug-1"  # moved by hand after the plan, about 1 cm
@@ -344,6 +345,93 @@ def _done_on_fake(s: Session) -> None:
     s.choose_plan("strap+ds")
     s.run_all()
     assert s.current_step() is None
+
+
+def _swapped_apples(make_session, tmp_path, name: str, skip: str | None = None) -> Session:
+    """Two look-alike apples made interchangeable, a plan that fills each one's goal with
+    the other, run to its end on the test double (``skip``: that object's move skipped)."""
+    path = tmp_path / "apples.scene.json"
+    path.write_text(json.dumps(APPLES))
+    s = make_session(name, driver=LookingFake())
+    s.load_scene_file(path)
+    capture_painted(s, perceived=True)
+    s.confirm_scene()
+    assert s.set_interchangeable(True) == (("apple-1", "apple-2"),)
+    plan = s.plan("strap+ds").plan
+    assert plan.stats["assignment"] == {"apple-1": "apple-2", "apple-2": "apple-1"}
+    s.choose_plan("strap+ds")
+    while (st := s.current_step()) is not None:
+        if st.action.object == skip:
+            s.skip()
+        else:
+            s.execute_next()
+    return s
+
+
+def test_interchangeable_duplicates_move_the_object_that_fills_the_goal(
+    make_session, tmp_path, monkeypatch
+):
+    """The plan put apple-2 in apple-1's goal: apple-1's goal, aligned where the target
+    image shows it, is set right by moving apple-2, picked where the robot let it go."""
+    s = _swapped_apples(make_session, tmp_path, "swapped")
+    _look_at_target(s, monkeypatch)
+    near = Alignment((0.001, 0.0), 0.0, 0.95, 400)
+    first = {"apple-1": Alignment((0.01, 0.0), 0.0, 0.95, 400), "apple-2": near, "mug-1": near}
+    calls: list[set[str]] = []
+
+    def align(self, pair, target, target_cam, look, cam, slots):
+        calls.append(set(slots))
+        return {k: (first[k] if len(calls) == 1 else near) for k in ("apple-1", "apple-2", "mug-1")}
+
+    monkeypatch.setattr(Settler, "_align", align)
+    result = s.settle()
+    assert calls[0] == {"apple-1", "apple-2", "mug-1"}
+    [move] = result.moves
+    assert (move.object, move.slot, move.status) == ("apple-2", "apple-1", "done")
+    # picked where the plan set apple-2 down (apple-1's goal), not apple-1 in apple-2's
+    assert math.dist(move.pick, (0.5, 0.45)) < 0.011, move.pick
+    assert move.place == pytest.approx((move.pick[0] - 0.01, move.pick[1]))
+    assert result.lines()[0].startswith("settle: apple-2 (in apple-1's place) moved by (-1.0, ")
+    record = json.loads((s.store.root / "session.json").read_text())["settled"]
+    moved = [r for r in record if r["acted"]]
+    assert [(r["object"], r["slot"]) for r in moved] == [("apple-2", "apple-1")]
+    assert settle_rows(record)[0].label.startswith("settle apple-2 by (-1.0, ")
+    assert s.settler.last_summary() == result.summary()
+    review = read_recording(session_recordings(s.store.root))
+    look = (
+        "look 1 against the target image: apple-2 (in apple-1's place) (+1.0, +0.0) cm "
+        "(score 0.95); apple-1 (in apple-2's place) (+0.1, +0.0) cm (score 0.95); mug-1 "
+    )
+    assert any(e.kind == "settle" and e.text.startswith(look) for e in review.events)
+
+
+def test_interchangeable_duplicates_whose_goals_are_not_known_filled_are_left_out(
+    make_session, tmp_path, monkeypatch
+):
+    """apple-1's move was skipped: apple-2's goal has no apple, so which apple fills which
+    goal is not known, and neither is moved; the summary and a settle event say so."""
+    s = _swapped_apples(make_session, tmp_path, "skipped", skip="apple-1")
+    _look_at_target(s, monkeypatch)
+    near = Alignment((0.001, 0.0), 0.0, 0.95, 400)
+    calls: list[set[str]] = []
+
+    def align(self, pair, target, target_cam, look, cam, slots):
+        calls.append(set(slots))
+        return {k: near for k in slots}
+
+    monkeypatch.setattr(Settler, "_align", align)
+    result = s.settle()
+    assert calls == [{"mug-1"}] and result.moves == []
+    why = "interchangeable with {}: which fills which goal is not known"
+    assert result.left_out == {"apple-1": why.format("apple-2"), "apple-2": why.format("apple-1")}
+    assert (
+        f"not settled: apple-1 ({why.format('apple-2')}), apple-2 ({why.format('apple-1')})"
+        in result.summary()
+    )
+    assert s.settler.last_summary() == result.summary()
+    review = read_recording(session_recordings(s.store.root))
+    texts = [e.text for e in review.events if e.kind == "settle"]
+    assert any(t.startswith(f"not settling apple-1: {why.format('apple-2')}") for t in texts)
 
 
 def test_an_object_the_operator_added_hides_what_it_hides_from_its_neighbours(
