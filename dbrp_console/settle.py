@@ -24,6 +24,7 @@ import numpy as np
 from dbrp_console.model import ConnectConfig, SessionError, SessionState
 from dbrp_console.wording import count
 from drivers.base import DriverError, StepStatus
+from planning.api import PlannerError, stacking_of
 from planning.catalogue import Catalogue, default_catalogue
 from planning.cost import make_metric, normaliser
 from planning.scene import Scene
@@ -560,15 +561,17 @@ class Settler:
 
     def fillers(self) -> tuple[dict[str, str], dict[str, str]]:
         """Which object fills each goal now (slot -> object) and the objects the pass may
-        not move (id -> why): :func:`goal_fillers` on the believed arrangement after the
-        executed plan's done steps."""
+        not move (id -> why): :func:`goal_fillers` and :func:`static_bases` on the believed
+        arrangement after the executed plan's done steps."""
         state = self.host.state
         seg = state.segment
         if seg is None:
             raise SessionError("no plan executed yet: settling follows the plan's last step")
         believed = state.believed_scene()
-        fill, unsure = goal_fillers(seg.scene, believed)
-        return fill, unsure
+        fill, left = goal_fillers(seg.scene, believed)
+        for oid, why in static_bases(seg.plan.planner, believed).items():
+            left.setdefault(oid, why)
+        return fill, left
 
     def _pick(
         self, oid: str, pair: PerceivedScene, places: dict[str, tuple[float, float]]
@@ -648,6 +651,29 @@ def goal_fillers(scene: Scene, believed: Scene) -> tuple[dict[str, str], dict[st
             others = ", ".join(x for x in group if x != m)
             unsure[m] = f"interchangeable with {others}: which fills which goal is not known"
     return fill, unsure
+
+
+def static_bases(planner: str, believed: Scene) -> dict[str, str]:
+    """The objects on the table that carry another in the believed arrangement, each with
+    why it may not move, where the executed plan's ``planner`` does not move stacks
+    (``planning.api.stacking_of``: under static stacking, ``+ss``, an object that carries
+    another may not move; without stacking, ``strap`` or ``mcts``, no stack is moved
+    either; docs/architecture.md, "Stacking rules"): a settle move would carry the stack
+    along. None under dynamic stacking (``+ds``), where a stack rides along as in a step."""
+    try:
+        mode: str | None = stacking_of(planner)
+    except PlannerError:  # a plan from elsewhere: its stacking is not known
+        mode = None
+    if mode == "ds":
+        return {}
+    how = {"ss": "static stacking", "ns": "no stacking"}.get(mode or "", "stacking not known")
+    who = planner or "the plan's planner"
+    out: dict[str, str] = {}
+    for o in believed.objects:
+        base = o.start.on
+        if base is not None and believed.obj(base).start.on is None and base not in out:
+            out[base] = f"it carries {o.id}, and under {who} ({how}) a stack does not move"
+    return out
 
 
 def _on_table_at(scene: Scene, oid: str, cell: tuple[int, int]) -> bool:

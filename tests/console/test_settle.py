@@ -37,6 +37,7 @@ from dbrp_console.settle import (
     corrected_objects,
     last_summary,
     settle_rows,
+    static_bases,
 )
 from drivers.base import DriverError, Step, StepStatus
 from drivers.sim import SimDriver
@@ -432,6 +433,54 @@ def test_interchangeable_duplicates_whose_goals_are_not_known_filled_are_left_ou
     review = read_recording(session_recordings(s.store.root))
     texts = [e.text for e in review.events if e.kind == "settle"]
     assert any(t.startswith(f"not settling apple-1: {why.format('apple-2')}") for t in texts)
+
+
+def test_a_base_that_carries_something_is_left_out_without_dynamic_stacking(
+    make_session, tmp_path, monkeypatch
+):
+    """The spoon's goal is in the bowl; under strap+ss (static stacking) an object that
+    carries another may not move, so the bowl, 1 cm off, is left out and named; under
+    strap+ds its stack would ride along, and it is not."""
+    data = json.loads(DEMO.read_text())
+    spoon = next(o for o in data["objects"] if o["id"] == "spoon-1")
+    spoon["goal"] = {"on": "bowl-1"}
+    path = tmp_path / "stack.scene.json"
+    path.write_text(json.dumps(data))
+    s = make_session(driver=LookingFake())
+    s.load_scene_file(path)
+    capture_painted(s, perceived=True)
+    s.confirm_scene()
+    s.plan("strap+ss")
+    s.choose_plan("strap+ss")
+    s.run_all()
+    assert s.current_step() is None
+    assert s.state.believed_scene().obj("spoon-1").start.on == "bowl-1"
+    _look_at_target(s, monkeypatch)
+    off = Alignment((0.01, 0.0), 0.0, 0.95, 400)
+    calls: list[set[str]] = []
+
+    def align(self, pair, target, target_cam, look, cam, slots):
+        calls.append(set(slots))
+        return {k: off if k == "bowl-1" else None for k in slots}
+
+    monkeypatch.setattr(Settler, "_align", align)
+    result = s.settle()
+    assert "bowl-1" not in calls[0] and "mug-1" in calls[0]
+    assert result.moves == []
+    why = "it carries spoon-1, and under strap+ss (static stacking) a stack does not move"
+    assert result.left_out == {"bowl-1": why}
+    assert f"not settled: bowl-1 ({why})" in result.summary()
+    assert s.settler.last_summary() == result.summary()
+    review = read_recording(session_recordings(s.store.root))
+    assert any(
+        e.kind == "settle" and e.text.startswith(f"not settling bowl-1: {why}")
+        for e in review.events
+    )
+    believed = s.state.believed_scene()
+    assert static_bases("strap+ds", believed) == {}
+    assert static_bases("strap", believed) == {
+        "bowl-1": why.replace("strap+ss (static", "strap (no")
+    }
 
 
 def test_an_object_the_operator_added_hides_what_it_hides_from_its_neighbours(
