@@ -41,7 +41,11 @@ if TYPE_CHECKING:
     from vision.align import Alignment, Footprint
     from vision.perceived import PerceivedScene
 
-ROUNDS = 2  # looks that may move objects; the look after them only checks
+# looks that may move objects; the look after them only checks. Two: the pick rule
+# assumes the object stands where the robot let it go (a reading bias: one move); one
+# bumped by hand across the jaws is re-centred by the grip and needs the second
+# (docs/architecture.md, "Settling to the target image")
+ROUNDS = 2
 PASS_FAULTS: tuple[type[Exception], ...] = (PlanError, cv2.error)  # the pass's own faults
 
 ORACLE_REFUSAL = (
