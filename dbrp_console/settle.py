@@ -9,8 +9,11 @@ Why: the plan puts each object at perception's reading of the target image, and 
 reading of a partly hidden object is biased by what hides it (a knife behind a basket's
 wall, read 1.4 cm off); the pixels of the two images are not. An object the operator
 corrected on Correct is left alone and named: there the target image disagrees with the
-operator on purpose. Plain Python, no Textual: ``Session.settle`` (the Execute screen's
-key, ``dbrp run --settle``) runs it.
+operator on purpose. So is a base that carries something under a planner without
+dynamic stacking (the move would carry the stack), and a group of interchangeable
+duplicates whose goals are not known filled; otherwise, with such duplicates, each goal
+is aligned and the object that fills it now is moved. Plain Python, no Textual:
+``Session.settle`` (the Execute screen's key, ``dbrp run --settle``) runs it.
 """
 
 from __future__ import annotations
