@@ -9,22 +9,29 @@ Why: the plan puts each object at perception's reading of the target image, and 
 reading of a partly hidden object is biased by what hides it (a knife behind a basket's
 wall, read 1.4 cm off); the pixels of the two images are not. An object the operator
 corrected on Correct is left alone and named: there the target image disagrees with the
-operator on purpose. Plain Python, no Textual: ``Session.settle`` (the Execute screen's
-key, ``dbrp run --settle``) runs it.
+operator on purpose. So is a base that carries something under a planner without
+dynamic stacking (the move would carry the stack), and a group of interchangeable
+duplicates whose goals are not known filled; otherwise, with such duplicates, each goal
+is aligned and the object that fills it now is moved. Plain Python, no Textual:
+``Session.settle`` (the Execute screen's key, ``dbrp run --settle``) runs it.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
+import cv2
 import numpy as np
 
 from dbrp_console.model import ConnectConfig, SessionError, SessionState
 from dbrp_console.wording import count
 from drivers.base import DriverError, StepStatus
+from planning.api import PlannerError, stacking_of
+from planning.catalogue import Catalogue, default_catalogue
 from planning.cost import make_metric, normaliser
 from planning.scene import Scene
+from planning.validate import PlanError
 
 if TYPE_CHECKING:
     from dbrp_console.capture import CaptureFlow
@@ -34,10 +41,15 @@ if TYPE_CHECKING:
     from dbrp_console.store import SessionStore
     from planning.camera import PinholeCamera
     from planning.plan import Action
-    from vision.align import Alignment
+    from vision.align import Alignment, Footprint
     from vision.perceived import PerceivedScene
 
-ROUNDS = 2  # looks that may move objects; the look after them only checks
+# looks that may move objects; the look after them only checks. Two: the pick rule
+# assumes the object stands where the robot let it go (a reading bias: one move); one
+# bumped by hand across the jaws is re-centred by the grip and needs the second
+# (docs/architecture.md, "Settling to the target image")
+ROUNDS = 2
+PASS_FAULTS: tuple[type[Exception], ...] = (PlanError, cv2.error)  # the pass's own faults
 
 ORACLE_REFUSAL = (
     "settling needs vision perception: the oracle gives the stand-in's ground truth, not a "
@@ -52,6 +64,17 @@ SCENE_FILE_REFUSAL = (
     "settling aligns the table with the target image, but the objects came from a scene "
     "file: there is no reading of a target image to align to (capture with the camera)"
 )
+
+
+def fault_line(exc: Exception) -> str:
+    """What went wrong, on one line: a refusal as it is said; the plan's done steps that
+    do not replay, or OpenCV failing on an image (its message spans lines), named so."""
+    text = " ".join(str(exc).split())
+    if isinstance(exc, PlanError):
+        return f"the plan's done steps do not replay for a settle move: {text}"
+    if not isinstance(exc, SessionError):
+        return f"aligning with the target image failed: {text}"
+    return text
 
 
 def config_refusal(config: ConnectConfig) -> str | None:
@@ -90,9 +113,10 @@ def _cm(v: tuple[float, float]) -> str:
 class Settled:
     """One object's alignment in one look of a pass: ``shift`` (m) is where it stands in
     the look less where the target image shows it (None: too little of it in view);
-    ``acted``: a move was sent for it, ``status`` how that ended (``done``, ``failed``,
-    ``interrupted``; ``refused`` by the workspace check), ``pick`` and ``place`` (m) and
-    its ``cost`` in the plan's cost model (extra to the plan's)."""
+    ``acted``: a move was sent to the robot for it, ``status`` how that ended (``done``,
+    ``failed``, ``interrupted``), or ``refused`` with ``acted`` False where the workspace
+    check refused the move (nothing was sent, nothing moved); ``pick`` and ``place`` (m)
+    and its ``cost`` in the plan's cost model (extra to the plan's)."""
 
     object: str
     look: int
@@ -106,6 +130,8 @@ class Settled:
     place: tuple[float, float] | None = None
     cost: float = 0.0
     pass_no: int = 1
+    stopped: str = ""  # on a pass's last record: why the pass stopped there, if it did
+    slot: str | None = None  # the goal it fills, where another object's (interchangeable)
 
     @property
     def distance(self) -> float | None:
@@ -118,6 +144,11 @@ class Settled:
         return (-self.shift[0], -self.shift[1])
 
     @property
+    def name(self) -> str:
+        """The object, and whose goal it fills where that is another object's."""
+        return self.object if self.slot is None else f"{self.object} (in {self.slot}'s place)"
+
+    @property
     def label(self) -> str:
         """The move as a step names it (the Execute screen's row)."""
         return f"settle {self.object} by {_cm(self.back)}"
@@ -125,33 +156,46 @@ class Settled:
     def line(self) -> str:
         """What was done about it (a move's line; the pass prints one per move)."""
         if self.status == "done":
-            return f"{self.object} moved by {_cm(self.back)} (score {self.score:.2f})"
-        return f"{self.object} NOT moved by {_cm(self.back)}: {self.status}: {self.message}"
+            return f"{self.name} moved by {_cm(self.back)} (score {self.score:.2f})"
+        return f"{self.name} NOT moved by {_cm(self.back)}: {self.status}: {self.message}"
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["shift_cm"] = None if self.shift is None else [round(v * 100, 2) for v in self.shift]
         d["score"] = None if self.score is None else round(self.score, 3)
         d["cost"] = round(self.cost, 6)
+        if not self.stopped:
+            del d["stopped"]  # written only where a pass stopped
+        if self.slot is None:
+            del d["slot"]  # written only where another object fills the goal
         return d
 
 
 @dataclass
 class SettleResult:
     """A pass: every alignment, the objects left alone (id -> what the operator
-    corrected) and why it stopped early (a move that did not end done), if it did."""
+    corrected), why it stopped early (a move that did not end done), if it did, and the
+    objects it may not move (id -> why: :meth:`Settler.fillers`)."""
 
     records: list[Settled]
     corrected: dict[str, str]
     stopped: str | None = None
+    left_out: dict[str, str] = field(default_factory=dict)
 
     @property
     def moves(self) -> list[Settled]:
+        """The moves sent to the robot (not those the workspace check refused)."""
         return [r for r in self.records if r.acted]
 
+    @property
+    def refused(self) -> list[Settled]:
+        """The moves the workspace check refused (nothing was sent)."""
+        return [r for r in self.records if r.status == "refused"]
+
     def lines(self) -> list[str]:
-        """One line per move, then the summary."""
-        return [f"settle: {r.line()}" for r in self.moves] + [self.summary()]
+        """One line per move sent or refused, then the summary."""
+        tried = [r for r in self.records if r.acted or r.status == "refused"]
+        return [f"settle: {r.line()}" for r in tried] + [self.summary()]
 
     def summary(self) -> str:
         """How the table stands against the target image in the pass's last look."""
@@ -164,23 +208,31 @@ class SettleResult:
         unsure = [r for r in final if r.shift is not None and not r.trusted and not _within(r)]
         hidden = [r for r in final if r.shift is None]
         done = sum(r.status == "done" for r in self.moves)
-        parts = [f"{count(done, 'move')} done" if self.moves else "nothing to move"]
+        tried = self.moves or self.refused
+        parts = [f"{count(done, 'move')} done" if tried else "nothing to move"]
         if final:
             near = f"{MIN_SHIFT * 1000:.0f} mm"
             parts.append(f"{count(len(within), 'object')} within {near} of the target image")
         if off:
             parts.append(
-                "still off: " + ", ".join(f"{r.object} {_cm(r.shift or (0, 0))}" for r in off)
+                "still off: " + ", ".join(f"{r.name} {_cm(r.shift or (0, 0))}" for r in off)
             )
         if unsure:
             parts.append(
                 f"not sure enough to move (score below {MIN_SCORE}, or at the search's edge): "
-                + ", ".join(f"{r.object} (score {r.score:.2f})" for r in unsure)
+                + ", ".join(f"{r.name} (score {r.score:.2f})" for r in unsure)
             )
         if hidden:
-            parts.append("too little in view: " + ", ".join(r.object for r in hidden))
+            parts.append("too little in view: " + ", ".join(r.name for r in hidden))
+        if self.refused:
+            names = dict.fromkeys(r.name for r in self.refused)
+            parts.append("refused by the workspace check: " + ", ".join(names))
         if self.corrected:
             parts.append("not settled (corrected by the operator): " + ", ".join(self.corrected))
+        if self.left_out:
+            parts.append(
+                "not settled: " + ", ".join(f"{k} ({why})" for k, why in self.left_out.items())
+            )
         head = "settle STOPPED" if self.stopped else "settle"
         return f"{head}: " + "; ".join(parts) + (f" ({self.stopped})" if self.stopped else "")
 
@@ -258,17 +310,42 @@ class Settler:
             return "the camera saw a difference: replan (l) or accept the belief (g) first"
         if ex.driver is None:
             return "no robot connected: connect first"
+        if state.config.camera == "stand-in" and ex.driver.camera is None:
+            return (
+                "settling looks with the stand-in's camera, but the connected robot "
+                f"({ex.driver.name}) has none: connect the stand-in, or use an OpenCV "
+                "camera with its camera file"
+            )
         if ex.running is not None or ex.in_run or ex.extra is not None or ex.replanning:
             return "the robot is busy: settle when it has stopped"
         return None
+
+    def last_summary(self) -> str | None:
+        """The last pass's summary line (None before one), from the session record: what
+        Execute and Finish show."""
+        state = self.host.state
+        corrected = corrected_objects(state.corrections, state.draft)
+        try:
+            _, left = self.fillers()
+        except (SessionError, PlanError):  # nothing executed, or a belief that cannot be
+            left = {}
+        return last_summary(state.settled, corrected, left)
 
     def run(self) -> SettleResult:
         """The pass (blocking; call from a worker): look, align, move what is trusted,
         look again; recorded as ``settle`` events and kept in ``state.settled``. A look
         or a move that cannot be sent once something has moved ends the pass with that
-        reason; before, it is raised (:class:`SessionError`)."""
+        reason; before, it is raised (:class:`SessionError`), and so is a fault of the
+        pass itself (the plan's done steps that do not replay, OpenCV failing on an image),
+        with a one-line reason."""
         if (why := self.refusal()) is not None:
             raise SessionError(why)
+        try:
+            return self._run()
+        except PASS_FAULTS as exc:
+            raise SessionError(fault_line(exc)) from None
+
+    def _run(self) -> SettleResult:
         host, state = self.host, self.host.state
         pair = host.capture.pair_reading()
         target, target_cam = self._target()
@@ -276,6 +353,7 @@ class Settler:
         rec = host.recorder
         rec.set_step(sum(len(sg.steps) for sg in state.segments) + 1)
         pass_no = 1 + max((int(r.get("pass_no", 1)) for r in state.settled), default=0)
+        fill, left = self.fillers()
         host.decide(f"settle to the target image (pass {pass_no})")
         for oid, what in corrected.items():
             rec.event(
@@ -284,15 +362,23 @@ class Settler:
                 "disagrees on purpose)",
                 object=oid,
             )
-        result = SettleResult([], corrected)
+        for oid, why in left.items():
+            rec.event("settle", f"not settling {oid}: {why}", object=oid)
+        result = SettleResult([], corrected, left_out=left)
         try:
-            self._rounds(result, pair, target, target_cam, pass_no)
-        except SessionError as exc:  # the camera or the robot refused
+            self._rounds(result, pair, target, target_cam, pass_no, fill)
+        except (SessionError, *PASS_FAULTS) as exc:  # the camera or the robot refused
+            why = fault_line(exc)
             if not result.moves:
-                raise
-            result.stopped = str(exc)
+                rec.event("settle", f"settle not run to its end: {why}", level="WARN")
+                raise SessionError(why) from None
+            result.stopped = why
         finally:  # whatever moved is kept
-            state.settled.extend(r.to_dict() for r in result.records)
+            # the list built whole first: the UI thread may render between two appends
+            records = [r.to_dict() for r in result.records]
+            if result.stopped and records:  # so that the summary read back says it too
+                records[-1]["stopped"] = result.stopped
+            state.settled.extend(records)
             host.save()
             host.emit("step", index=-1)
         rec.event(
@@ -311,30 +397,38 @@ class Settler:
         target: np.ndarray,
         target_cam: PinholeCamera,
         pass_no: int,
+        fill: dict[str, str],
     ) -> None:
         """Up to :data:`ROUNDS` looks that move what is trusted, then one that only
-        checks; over at a look that moves nothing, or at a move that did not end done."""
+        checks; over at a look that moves nothing, or at a move that did not end done.
+        Each goal (``fill``'s slot) is aligned where the target image shows it, and the
+        object that fills it now is the one moved."""
         state = self.host.state
         seg = state.segment
         assert seg is not None  # refusal() saw a plan
         scene, actions = seg.scene, state.done_actions(seg)
-        ids = {o.id for o in state.believed_scene().objects if o.start.on is None}
-        ids -= set(result.corrected)
+        on_table = {o.id for o in state.believed_scene().objects if o.start.on is None}
+        alone = set(result.corrected) | set(result.left_out)
+        slots = {slot for slot, oid in fill.items() if oid in on_table and not {slot, oid} & alone}
         places = self._settled_places()
         arm = self._arm_cell(scene)
-        first_index = sum(len(sg.steps) for sg in state.segments) + sum(
-            bool(x.get("acted")) for x in state.settled
+        first_index = sum(len(sg.steps) for sg in state.segments) + len(
+            settle_rows(state.settled)
         )  # a settle move's step index follows the plan's and the earlier passes' moves
         for look_no in range(1, ROUNDS + 2):
             look, cam = self.host.capture.snapshot(self._image_name(), "settling")
-            found = self._align(pair, target, target_cam, look, cam, ids)
-            self._record_look(look_no, found)
+            found = self._align(pair, target, target_cam, look, cam, slots)
+            self._record_look(look_no, found, fill)
             moved = 0
-            for oid, a in found.items():
+            for slot, a in found.items():
+                oid = fill[slot]
+                other = None if slot == oid else slot
                 if a is None:
-                    result.records.append(Settled(oid, look_no, None, None, pass_no=pass_no))
+                    result.records.append(
+                        Settled(oid, look_no, None, None, pass_no=pass_no, slot=other)
+                    )
                     continue
-                r = Settled(oid, look_no, a.shift, a.score, a.trusted, pass_no=pass_no)
+                r = Settled(oid, look_no, a.shift, a.score, a.trusted, pass_no=pass_no, slot=other)
                 if look_no > ROUNDS or not a.trusted:
                     result.records.append(r)
                     continue
@@ -355,8 +449,6 @@ class Settler:
 
     def _target(self) -> tuple[np.ndarray, PinholeCamera]:
         """The captured target image and its camera, from the session folder."""
-        import cv2
-
         from planning.camera import CameraFileError, load_camera
 
         state, store = self.host.state, self.host.store
@@ -386,24 +478,42 @@ class Settler:
         cam: PinholeCamera,
         ids: set[str],
     ) -> dict[str, Alignment | None]:
-        """The alignments of the objects in ``ids`` (every object of the pair still
-        hides what it hides, so all of them are the others)."""
-        from vision.align import align_pair
+        """The alignments of the objects in ``ids`` that stand on the table in the target
+        image (as ``vision.align.align_pair`` aligns them, the others masked). Every
+        object of the pair still hides what it hides, so all of them are the others, and
+        so is each object the operator added to the target on Correct: the pair reading
+        lacks it, but the target image shows it where the operator put it."""
+        from vision.align import align, footprint
 
-        found = align_pair(pair, target, target_cam, look, cam)
-        return {oid: a for oid, a in found.items() if oid in ids}
+        cat = default_catalogue()
+        feet = {o.id: footprint(o, cat) for o in pair.objects}
+        added = added_footprints(self.host.state.draft, set(feet), cat)
+        out: dict[str, Alignment | None] = {}
+        for o in pair.objects:
+            if o.id in ids and o.target.on is None:
+                others = [f for k, f in feet.items() if k != o.id] + added
+                out[o.id] = align(target, target_cam, look, cam, feet[o.id], others)
+        return out
 
-    def _record_look(self, look_no: int, found: dict[str, Alignment | None]) -> None:
-        """One ``settle`` event per look: every object's shift and score."""
-        parts, data = [], {}
-        for oid, a in found.items():
+    def _record_look(
+        self, look_no: int, found: dict[str, Alignment | None], fill: dict[str, str]
+    ) -> None:
+        """One ``settle`` event per look: every object's shift and score (by the object
+        that fills the goal, and whose goal where that is another object's)."""
+        parts: list[str] = []
+        data: dict[str, dict | None] = {}
+        for slot, a in found.items():
+            oid = fill.get(slot, slot)
+            name = oid if oid == slot else f"{oid} (in {slot}'s place)"
             if a is None:
-                parts.append(f"{oid}: too little in view")
-                data[oid] = None
+                parts.append(f"{name}: too little in view")
+                data[oid] = None if oid == slot else {"slot": slot}
                 continue
-            parts.append(f"{oid} {_cm(a.shift)} (score {a.score:.2f})")
+            parts.append(f"{name} {_cm(a.shift)} (score {a.score:.2f})")
             shift = [round(v * 100, 2) for v in a.shift]
             data[oid] = {"shift_cm": shift, "score": round(a.score, 3), "trusted": a.trusted}
+            if oid != slot:
+                data[oid]["slot"] = slot
         self.host.recorder.event(
             "settle",
             f"look {look_no} against the target image: " + ("; ".join(parts) or "nothing to align"),
@@ -441,8 +551,8 @@ class Settler:
             if report.status is StepStatus.DONE:
                 cost, after = _move_cost(scene, arm, step.pick, step.place)
         r = replace(
-            r, acted=True, status=status, message=message, pick=step.pick, place=step.place,
-            cost=cost,
+            r, acted=status != "refused", status=status, message=message, pick=step.pick,
+            place=step.place, cost=cost,
         )  # fmt: skip
         self.host.recorder.event(
             "settle",
@@ -455,6 +565,20 @@ class Settler:
             cost=round(cost, 6),
         )
         return r, after
+
+    def fillers(self) -> tuple[dict[str, str], dict[str, str]]:
+        """Which object fills each goal now (slot -> object) and the objects the pass may
+        not move (id -> why): :func:`goal_fillers` and :func:`static_bases` on the believed
+        arrangement after the executed plan's done steps."""
+        state = self.host.state
+        seg = state.segment
+        if seg is None:
+            raise SessionError("no plan executed yet: settling follows the plan's last step")
+        believed = state.believed_scene()
+        fill, left = goal_fillers(seg.scene, believed)
+        for oid, why in static_bases(seg.plan.planner, believed).items():
+            left.setdefault(oid, why)
+        return fill, left
 
     def _pick(
         self, oid: str, pair: PerceivedScene, places: dict[str, tuple[float, float]]
@@ -506,6 +630,83 @@ class Settler:
         return scene.home_cell
 
 
+def goal_fillers(scene: Scene, believed: Scene) -> tuple[dict[str, str], dict[str, str]]:
+    """Which object fills each goal of ``scene`` in the believed arrangement (``believed``:
+    ``scene`` with its start moved there): slot -> object. A goal is its own object's,
+    except in an interchangeable group (docs/architecture.md, "Interchangeable objects"),
+    where a plan may fill one member's goal with another: there each goal on the table
+    is filled by the one member the belief has on the table at that goal's cell (members
+    share a footprint, so two cannot stand there). Where some goal of a group has no
+    such member (a step skipped), which fills which is not known: every member of the
+    group is left out (the second value, id -> why)."""
+    fill = {o.id: o.id for o in scene.objects}
+    unsure: dict[str, str] = {}
+    for group in scene.interchangeable:
+        got: dict[str, str] = {}
+        for slot in group:
+            at = scene.obj(slot).goal.at
+            if at is None:
+                continue  # a goal on another object: not aligned on the table
+            here = [m for m in group if _on_table_at(believed, m, at)]
+            if len(here) != 1:
+                break
+            got[slot] = here[0]
+        else:
+            fill.update(got)
+            continue
+        for m in group:
+            others = ", ".join(x for x in group if x != m)
+            unsure[m] = f"interchangeable with {others}: which fills which goal is not known"
+    return fill, unsure
+
+
+def static_bases(planner: str, believed: Scene) -> dict[str, str]:
+    """The objects on the table that carry another in the believed arrangement, each with
+    why it may not move, where the executed plan's ``planner`` does not move stacks
+    (``planning.api.stacking_of``: under static stacking, ``+ss``, an object that carries
+    another may not move; without stacking, ``strap`` or ``mcts``, no stack is moved
+    either; docs/architecture.md, "Stacking rules"): a settle move would carry the stack
+    along. None under dynamic stacking (``+ds``), where a stack rides along as in a step."""
+    try:
+        mode: str | None = stacking_of(planner)
+    except PlannerError:  # a plan from elsewhere: its stacking is not known
+        mode = None
+    if mode == "ds":
+        return {}
+    how = {"ss": "static stacking", "ns": "no stacking"}.get(mode or "", "stacking not known")
+    who = planner or "the plan's planner"
+    out: dict[str, str] = {}
+    for o in believed.objects:
+        base = o.start.on
+        if base is not None and believed.obj(base).start.on is None and base not in out:
+            out[base] = f"it carries {o.id}, and under {who} ({how}) a stack does not move"
+    return out
+
+
+def _on_table_at(scene: Scene, oid: str, cell: tuple[int, int]) -> bool:
+    start = scene.obj(oid).start
+    return start.on is None and start.at is not None and tuple(start.at) == tuple(cell)
+
+
+def added_footprints(draft: Draft | None, known: set[str], cat: Catalogue) -> list[Footprint]:
+    """Where the target image shows each target object of ``draft`` that is not in
+    ``known`` (the pair reading's ids): the objects the operator added, as the draft puts
+    them (its position and size, its class's heights on what it stands on)."""
+    from vision.align import Footprint
+    from vision.geometry import heights
+
+    if draft is None:
+        return []
+    objs = [o for o in draft.target if o.cls in cat.classes]
+    index = {o.id: k for k, o in enumerate(objs)}
+    bottoms, tops = heights([o.cls for o in objs], [index.get(o.on or "") for o in objs], cat)
+    return [
+        Footprint((o.x, o.y), (o.w, o.h), bottoms[k], tops[k])
+        for k, o in enumerate(objs)
+        if o.id not in known
+    ]
+
+
 def _cell(scene: Scene, xy: tuple[float, float]) -> tuple[int, int]:
     res = scene.resolution
     return (int(round(xy[0] / res)), int(round(xy[1] / res)))
@@ -529,21 +730,29 @@ def _move_cost(
 def settle_rows(settled: list[dict]) -> list[Settled]:
     """The settle moves of every pass, in order (the Execute screen's extra rows), from
     the session record."""
-    return [_from_dict(r) for r in settled if r.get("acted")]
+    return [r for r in map(_from_dict, settled) if r.acted]
 
 
-def last_summary(settled: list[dict], corrected: dict[str, str]) -> str | None:
+def last_summary(
+    settled: list[dict], corrected: dict[str, str], left_out: dict[str, str] | None = None
+) -> str | None:
     """The summary line of the last pass (None before one), from the session record;
-    ``corrected``: the objects left alone (:func:`corrected_objects`)."""
+    ``corrected``: the objects left alone (:func:`corrected_objects`); ``left_out``: those
+    the pass may not move (:meth:`Settler.last_summary` gives both)."""
     if not settled:
         return None
     last = max(int(r.get("pass_no", 1)) for r in settled)
     records = [_from_dict(r) for r in settled if int(r.get("pass_no", 1)) == last]
-    return SettleResult(records, corrected, _stopped(records)).summary()
+    return SettleResult(records, corrected, _stopped(records), dict(left_out or {})).summary()
 
 
 def _stopped(records: list[Settled]) -> str | None:
-    bad = [r for r in records if r.acted and r.status != "done"]
+    """Why the pass stopped early: its move that was sent and did not end done (a move
+    the workspace check refused stops nothing: the pass goes on), or what its last
+    record says stopped it (a look that failed)."""
+    if said := next((r.stopped for r in reversed(records) if r.stopped), ""):
+        return said
+    bad = [r for r in records if r.acted and r.status not in ("done", "refused")]
     return f"{bad[-1].object}: {bad[-1].status}: {bad[-1].message}" if bad else None
 
 
@@ -556,11 +765,14 @@ def _from_dict(d: dict) -> Settled:
         shift=None if shift is None else (float(shift[0]), float(shift[1])),
         score=None if d.get("score") is None else float(d["score"]),
         trusted=bool(d.get("trusted")),
-        acted=bool(d.get("acted")),
+        # a refused move was never sent (records written before that was so said acted)
+        acted=bool(d.get("acted")) and d.get("status") != "refused",
         status=str(d.get("status", "")),
         message=str(d.get("message", "")),
         pick=None if pick is None else (float(pick[0]), float(pick[1])),
         place=None if place is None else (float(place[0]), float(place[1])),
         cost=float(d.get("cost") or 0.0),
         pass_no=int(d.get("pass_no", 1)),
+        stopped=str(d.get("stopped") or ""),
+        slot=None if d.get("slot") is None else str(d["slot"]),
     )

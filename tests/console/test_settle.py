@@ -20,6 +20,7 @@ import pybullet as p
 import pytest
 from textual.widgets._footer import FooterKey
 
+from dbrp_console import headless
 from dbrp_console.app import ConsoleApp
 from dbrp_console.capture import CaptureFlow
 from dbrp_console.cli import main as dbrp
@@ -33,17 +34,24 @@ from dbrp_console.settle import (
     SCENE_FILE_REFUSAL,
     Settler,
     SettleResult,
+    corrected_objects,
+    last_summary,
+    settle_rows,
+    static_bases,
 )
-from drivers.base import StepStatus
+from drivers.base import DriverError, Step, StepStatus
 from drivers.sim import SimDriver
 from planning.camera import save_camera
+from planning.catalogue import default_catalogue
 from planning.scene_io import load_scene
+from planning.validate import PlanError
 from tests.console.conftest import BUDGET, DEMO, SETTINGS
 from tests.console.fakes import FakeDriver, NudgedStandIn, nudge
 from tests.console.imaging import camera, capture_painted
-from tests.console.pilot import message, until
+from tests.console.pilot import until
 from tests.console.test_perception_draft import demo_perceived
-from vision.align import Alignment
+from tests.console.test_plan_gap import APPLES
+from vision.align import Alignment, Footprint
 
 NUDGED = "mug-1"  # moved by hand after the plan, about 1 cm
 CORRECTED = "apple-1"  # its goal moved 1 cm by the operator on Correct
@@ -157,7 +165,7 @@ def test_a_resumed_session_that_cannot_read_its_pair_reading_back_says_so(make_s
 def test_a_failed_settle_move_stops_the_pass_with_its_reason(make_session, monkeypatch):
     """On the test double (no camera, no physics): the look is the target image again and
     the alignment says the mug and the box lie 1 cm off; the mug's move fails."""
-    robot = FakeDriver()
+    robot = LookingFake()
     s = make_session(driver=robot)
     s.load_scene_file(DEMO)
     capture_painted(s, perceived=True)  # its reading is read back from perception.json
@@ -200,12 +208,312 @@ async def _settle_rows(s: Session, robot: FakeDriver) -> None:
         assert "settle STOPPED: 0 moves done" in look
 
 
+class LookingFake(FakeDriver):
+    """The test double with a camera of its own, as the stand-in has (a test patches the
+    look in); ``has_camera`` False takes it away."""
+
+    has_camera = True
+
+    @property
+    def camera(self):
+        return object() if self.has_camera else None
+
+
+class RefusingFake(LookingFake):
+    """The test double whose workspace check refuses every settle move."""
+
+    def check_steps(self, steps: list[Step]) -> None:
+        if any(st.description.startswith("settle ") for st in steps):
+            raise DriverError("(0.19, 0.80) is outside the workspace")
+
+
+def test_a_refused_settle_move_is_not_sent_and_reads_back_as_it_was_told(make_session, monkeypatch):
+    """The workspace check refuses the mug's move: nothing is sent, the pass is not
+    stopped, and the summary read back from the session record is the live one."""
+    robot = RefusingFake()
+    s = make_session(driver=robot)
+    s.load_scene_file(DEMO)
+    capture_painted(s, perceived=True)
+    _done_on_fake(s)
+    _look_at_target(s, monkeypatch)
+    off = {"mug-1": Alignment((0.01, 0.0), 0.0, 0.95, 400)}
+    monkeypatch.setattr(Settler, "_align", lambda self, *args: off)
+    sent = len(robot.executed)
+    result = s.settle()
+    assert len(robot.executed) == sent  # nothing was sent
+    assert result.moves == [] and result.stopped is None
+    assert [(r.object, r.status, r.acted) for r in result.refused] == [("mug-1", "refused", False)]
+    live = result.summary()
+    assert live.startswith("settle: 0 moves done") and "STOPPED" not in live
+    assert "refused by the workspace check: mug-1" in live
+    assert result.lines()[0].startswith("settle: mug-1 NOT moved by (-1.0, +0.0) cm: refused: ")
+    record = json.loads((s.store.root / "session.json").read_text())["settled"]
+    assert [(r["object"], r["acted"], r["status"]) for r in record] == [("mug-1", False, "refused")]
+    corrected = corrected_objects(s.corrections, s.draft)
+    assert last_summary(record, corrected) == live
+    assert settle_rows(record) == []  # not a move: no S row on Execute
+    old = [{**r, "acted": True} for r in record]  # as records of a refusal were written before
+    assert last_summary(old, corrected) == live and settle_rows(old) == []
+    assert s.summary().settle_moves == 0
+
+
+def _look_at_target(s: Session, monkeypatch) -> None:
+    """The pass's looks are the target image again (the test double has no camera)."""
+    target = cv2.imread(str(s.store.path("images/target.png")))
+    monkeypatch.setattr(CaptureFlow, "snapshot", lambda self, n, w: (target, camera(s.draft.table)))
+
+
+OPENCV_FAULT = (
+    "OpenCV(4.9.0) templmatch.cpp:1164: error: (-215:Assertion failed) _img.size().height "
+    "<= _templ.size().height in function 'matchTemplate'\n"
+)
+
+
+def test_dbrp_run_settles_a_finished_plan_only_and_says_why_not_in_one_line(
+    make_session, monkeypatch, capsys
+):
+    """``--settle`` after a failed step is not run at all; a fault of the pass (OpenCV
+    failing on an image, the plan's steps that do not replay) is one line, not a
+    traceback, and what the pass did before it is kept."""
+    failed = make_session("failed", driver=LookingFake(fail_at={1}))
+    failed.load_scene_file(DEMO)
+    capture_painted(failed, perceived=True)
+    failed.confirm_scene()
+    failed.plan("strap+ds")
+    failed.choose_plan("strap+ds")
+    failed.run_all()
+    assert failed.segment.steps[1].status is StepStatus.FAILED
+    out = io.StringIO()
+    assert headless._settle(failed, out) is False and out.getvalue() == ""
+    assert capsys.readouterr().err.splitlines() == [
+        "dbrp run: settle: not run: the plan did not finish (step 2 failed)"
+    ]
+    assert failed.state.settled == []
+
+    s = make_session("fault", driver=LookingFake())
+    s.load_scene_file(DEMO)
+    capture_painted(s, perceived=True)
+    _done_on_fake(s)
+    _look_at_target(s, monkeypatch)
+    off = {"mug-1": Alignment((0.01, 0.0), 0.0, 0.95, 400)}
+    looks = iter([off, cv2.error(OPENCV_FAULT)])
+
+    def align(self, *args):
+        got = next(looks)
+        if isinstance(got, Exception):
+            raise got
+        return got
+
+    monkeypatch.setattr(Settler, "_align", align)
+    out = io.StringIO()
+    assert headless._settle(s, out) is False
+    lines = out.getvalue().splitlines()
+    assert lines[0].startswith("settle: mug-1 moved by (-1.0, +0.0) cm")
+    why = f"aligning with the target image failed: {OPENCV_FAULT.strip()}"
+    assert lines[1].startswith("settle STOPPED: 1 move done") and lines[1].endswith(f"({why})")
+    assert capsys.readouterr().err.splitlines() == [f"dbrp run: settle stopped: {why}"]
+    assert [r["object"] for r in s.state.settled if r["acted"]] == ["mug-1"]  # kept
+    assert s.settler.last_summary() == lines[1]  # read back, it says the same
+
+    # a fault before anything moved: not run, one line
+    monkeypatch.setattr(Settler, "_align", lambda self, *args: off)
+
+    def broken(self, *args):
+        raise PlanError(2, "move of 'mug-1' has no target cell")
+
+    monkeypatch.setattr(Settler, "_pick", broken)
+    assert headless._settle(s, io.StringIO()) is False
+    assert capsys.readouterr().err.splitlines() == [
+        "dbrp run: settle: not run: the plan's done steps do not replay for a settle move: "
+        "action 3: move of 'mug-1' has no target cell"
+    ]
+    asyncio.run(_finish_says_the_pass_ran(s))
+
+
+async def _finish_says_the_pass_ran(s: Session) -> None:
+    """Finish shows how the pass left the table, not the offer to settle."""
+    app = ConsoleApp(s, driver_factory=lambda cfg, scene: LookingFake(), start="finish")
+    async with app.run_test(size=(100, 30)) as pilot:
+        await pilot.pause()
+        text = str(app.screen.query_one("#summary").render())
+        assert "settle STOPPED: 1 move done" in text
+        assert "e aligns the table" not in text
+
+
 def _done_on_fake(s: Session) -> None:
     s.confirm_scene()
     s.plan("strap+ds")
     s.choose_plan("strap+ds")
     s.run_all()
     assert s.current_step() is None
+
+
+def _swapped_apples(make_session, tmp_path, name: str, skip: str | None = None) -> Session:
+    """Two look-alike apples made interchangeable, a plan that fills each one's goal with
+    the other, run to its end on the test double (``skip``: that object's move skipped)."""
+    path = tmp_path / "apples.scene.json"
+    path.write_text(json.dumps(APPLES))
+    s = make_session(name, driver=LookingFake())
+    s.load_scene_file(path)
+    capture_painted(s, perceived=True)
+    s.confirm_scene()
+    assert s.set_interchangeable(True) == (("apple-1", "apple-2"),)
+    plan = s.plan("strap+ds").plan
+    assert plan.stats["assignment"] == {"apple-1": "apple-2", "apple-2": "apple-1"}
+    s.choose_plan("strap+ds")
+    while (st := s.current_step()) is not None:
+        if st.action.object == skip:
+            s.skip()
+        else:
+            s.execute_next()
+    return s
+
+
+def test_interchangeable_duplicates_move_the_object_that_fills_the_goal(
+    make_session, tmp_path, monkeypatch
+):
+    """The plan put apple-2 in apple-1's goal: apple-1's goal, aligned where the target
+    image shows it, is set right by moving apple-2, picked where the robot let it go."""
+    s = _swapped_apples(make_session, tmp_path, "swapped")
+    _look_at_target(s, monkeypatch)
+    near = Alignment((0.001, 0.0), 0.0, 0.95, 400)
+    first = {"apple-1": Alignment((0.01, 0.0), 0.0, 0.95, 400), "apple-2": near, "mug-1": near}
+    calls: list[set[str]] = []
+
+    def align(self, pair, target, target_cam, look, cam, slots):
+        calls.append(set(slots))
+        return {k: (first[k] if len(calls) == 1 else near) for k in ("apple-1", "apple-2", "mug-1")}
+
+    monkeypatch.setattr(Settler, "_align", align)
+    result = s.settle()
+    assert calls[0] == {"apple-1", "apple-2", "mug-1"}
+    [move] = result.moves
+    assert (move.object, move.slot, move.status) == ("apple-2", "apple-1", "done")
+    # picked where the plan set apple-2 down (apple-1's goal), not apple-1 in apple-2's
+    assert math.dist(move.pick, (0.5, 0.45)) < 0.011, move.pick
+    assert move.place == pytest.approx((move.pick[0] - 0.01, move.pick[1]))
+    assert result.lines()[0].startswith("settle: apple-2 (in apple-1's place) moved by (-1.0, ")
+    record = json.loads((s.store.root / "session.json").read_text())["settled"]
+    moved = [r for r in record if r["acted"]]
+    assert [(r["object"], r["slot"]) for r in moved] == [("apple-2", "apple-1")]
+    assert settle_rows(record)[0].label.startswith("settle apple-2 by (-1.0, ")
+    assert s.settler.last_summary() == result.summary()
+    review = read_recording(session_recordings(s.store.root))
+    look = (
+        "look 1 against the target image: apple-2 (in apple-1's place) (+1.0, +0.0) cm "
+        "(score 0.95); apple-1 (in apple-2's place) (+0.1, +0.0) cm (score 0.95); mug-1 "
+    )
+    assert any(e.kind == "settle" and e.text.startswith(look) for e in review.events)
+
+
+def test_interchangeable_duplicates_whose_goals_are_not_known_filled_are_left_out(
+    make_session, tmp_path, monkeypatch
+):
+    """apple-1's move was skipped: apple-2's goal has no apple, so which apple fills which
+    goal is not known, and neither is moved; the summary and a settle event say so."""
+    s = _swapped_apples(make_session, tmp_path, "skipped", skip="apple-1")
+    _look_at_target(s, monkeypatch)
+    near = Alignment((0.001, 0.0), 0.0, 0.95, 400)
+    calls: list[set[str]] = []
+
+    def align(self, pair, target, target_cam, look, cam, slots):
+        calls.append(set(slots))
+        return {k: near for k in slots}
+
+    monkeypatch.setattr(Settler, "_align", align)
+    result = s.settle()
+    assert calls == [{"mug-1"}] and result.moves == []
+    why = "interchangeable with {}: which fills which goal is not known"
+    assert result.left_out == {"apple-1": why.format("apple-2"), "apple-2": why.format("apple-1")}
+    assert (
+        f"not settled: apple-1 ({why.format('apple-2')}), apple-2 ({why.format('apple-1')})"
+        in result.summary()
+    )
+    assert s.settler.last_summary() == result.summary()
+    review = read_recording(session_recordings(s.store.root))
+    texts = [e.text for e in review.events if e.kind == "settle"]
+    assert any(t.startswith(f"not settling apple-1: {why.format('apple-2')}") for t in texts)
+
+
+def test_a_base_that_carries_something_is_left_out_without_dynamic_stacking(
+    make_session, tmp_path, monkeypatch
+):
+    """The spoon's goal is in the bowl; under strap+ss (static stacking) an object that
+    carries another may not move, so the bowl, 1 cm off, is left out and named; under
+    strap+ds its stack would ride along, and it is not."""
+    data = json.loads(DEMO.read_text())
+    spoon = next(o for o in data["objects"] if o["id"] == "spoon-1")
+    spoon["goal"] = {"on": "bowl-1"}
+    path = tmp_path / "stack.scene.json"
+    path.write_text(json.dumps(data))
+    s = make_session(driver=LookingFake())
+    s.load_scene_file(path)
+    capture_painted(s, perceived=True)
+    s.confirm_scene()
+    s.plan("strap+ss")
+    s.choose_plan("strap+ss")
+    s.run_all()
+    assert s.current_step() is None
+    assert s.state.believed_scene().obj("spoon-1").start.on == "bowl-1"
+    _look_at_target(s, monkeypatch)
+    off = Alignment((0.01, 0.0), 0.0, 0.95, 400)
+    calls: list[set[str]] = []
+
+    def align(self, pair, target, target_cam, look, cam, slots):
+        calls.append(set(slots))
+        return {k: off if k == "bowl-1" else None for k in slots}
+
+    monkeypatch.setattr(Settler, "_align", align)
+    result = s.settle()
+    assert "bowl-1" not in calls[0] and "mug-1" in calls[0]
+    assert result.moves == []
+    why = "it carries spoon-1, and under strap+ss (static stacking) a stack does not move"
+    assert result.left_out == {"bowl-1": why}
+    assert f"not settled: bowl-1 ({why})" in result.summary()
+    assert s.settler.last_summary() == result.summary()
+    review = read_recording(session_recordings(s.store.root))
+    assert any(
+        e.kind == "settle" and e.text.startswith(f"not settling bowl-1: {why}")
+        for e in review.events
+    )
+    believed = s.state.believed_scene()
+    assert static_bases("strap+ds", believed) == {}
+    assert static_bases("strap", believed) == {
+        "bowl-1": why.replace("strap+ss (static", "strap (no")
+    }
+
+
+def test_an_object_the_operator_added_hides_what_it_hides_from_its_neighbours(
+    make_session, monkeypatch
+):
+    """The pair reading lacks an object the operator added to the target on Correct, but
+    the target image shows it: it is masked, where the operator put it, for every object
+    aligned (and is not aligned itself: it is the operator's)."""
+    s = make_session()
+    s.load_scene_file(DEMO)
+    capture_painted(s, perceived=True)
+    s.add_object("target", "apple", 0.45, 0.3)
+    added = s.draft.target[-1]
+    pair = s.capture.pair_reading()
+    assert added.id not in {o.id for o in pair.objects}
+    masked: dict[str, list[Footprint]] = {}
+
+    def align(target, target_camera, look, look_camera, obj, others=()):
+        oid = next(o.id for o in pair.objects if tuple(o.target.xy) == obj.xy)
+        masked[oid] = list(others)
+        return None
+
+    monkeypatch.setattr("vision.align.align", align)
+    image = cv2.imread(str(s.store.path("images/target.png")))
+    cam = camera(s.draft.table)
+    ids = {o.id for o in pair.objects} | {added.id}
+    found = s.settler._align(pair, image, cam, image, cam, ids)
+    on_table = {o.id for o in pair.objects if o.target.on is None}
+    assert set(found) == set(masked) == on_table
+    apple = default_catalogue().get("apple")
+    footprint = Footprint((0.45, 0.3), apple.footprint, 0.0, apple.height)
+    assert all(footprint in others for others in masked.values()), masked
+    assert all(len(others) == len(pair.objects) for others in masked.values())
 
 
 def test_the_oracle_image_files_and_a_scene_file_are_refused_with_their_reasons(make_session):
@@ -282,7 +590,7 @@ def test_dbrp_run_settle_prints_each_move_and_a_summary(tmp_path):
 
 
 def test_the_settle_key_shows_only_when_it_applies(make_session):
-    s = make_session()
+    s = make_session(driver=LookingFake())
     s.load_scene_file(DEMO)
     capture_painted(s, perceived=True)  # a draft and images as vision perception gives
     s.confirm_scene()
@@ -312,7 +620,19 @@ async def _settle_key(s: Session) -> None:
         s.config.perception = "vision"
         app.screen.refresh_bindings()
         await until(pilot, lambda: "settle" in keys(), "the key back")
-        # the test double has no camera: the worker's refusal is shown, the console stays up
+        # a robot without a camera of its own, the stand-in's camera chosen: refused up
+        # front, before the pass records anything
+        s.driver.has_camera = False
+        app.screen.refresh_bindings()
+        await until(pilot, lambda: "settle" not in keys(), "the key hidden without a camera")
         await pilot.press("e")
-        await until(pilot, lambda: "needs the connected stand-in" in message(app), "the refusal")
+        await pilot.pause()
         assert not app.robot_busy
+        assert s.settle_refusal() == (
+            "settling looks with the stand-in's camera, but the connected robot (fake) has "
+            "none: connect the stand-in, or use an OpenCV camera with its camera file"
+        )
+        with pytest.raises(SessionError, match="the connected robot \\(fake\\) has none"):
+            s.settle()
+        review = read_recording(session_recordings(s.store.root))
+        assert not [e for e in review.events if e.kind == "settle" or e.text.startswith("settle")]
