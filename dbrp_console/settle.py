@@ -157,6 +157,8 @@ class Settled:
         """What was done about it (a move's line; the pass prints one per move)."""
         if self.status == "done":
             return f"{self.name} moved by {_cm(self.back)} (score {self.score:.2f})"
+        if self.status == "undone":
+            return f"{self.name} set back where it was: {self.message}"
         return f"{self.name} NOT moved by {_cm(self.back)}: {self.status}: {self.message}"
 
     def to_dict(self) -> dict[str, Any]:
@@ -402,7 +404,11 @@ class Settler:
         """Up to :data:`ROUNDS` looks that move what is trusted, then one that only
         checks; over at a look that moves nothing, or at a move that did not end done.
         Each goal (``fill``'s slot) is aligned where the target image shows it, and the
-        object that fills it now is the one moved."""
+        object that fills it now is the one moved. Each look first checks the last
+        look's moves (``vision.align.confirmed``); one it does not confirm is set back,
+        and its goal left alone for the rest of the pass."""
+        from vision.align import confirmed
+
         state = self.host.state
         seg = state.segment
         assert seg is not None  # refusal() saw a plan
@@ -415,10 +421,29 @@ class Settler:
         first_index = sum(len(sg.steps) for sg in state.segments) + len(
             settle_rows(state.settled)
         )  # a settle move's step index follows the plan's and the earlier passes' moves
-        for look_no in range(1, ROUNDS + 2):
+        unsure: dict[str, tuple[float, Settled]] = {}  # the last look's moves, by goal
+        frozen: set[str] = set()  # goals whose move was set back: seen, not moved again
+        for look_no in range(1, ROUNDS + 3):  # a look after a set-back, at most
             look, cam = self.host.capture.snapshot(self._image_name(), "settling")
             found = self._align(pair, target, target_cam, look, cam, slots)
             self._record_look(look_no, found, fill)
+            for slot, (far, done) in unsure.items():  # the moves of the last look, checked
+                a = found.pop(slot, None)
+                if confirmed(far, a):
+                    found[slot] = a
+                    continue
+                index = first_index + len(result.moves)
+                r, arm = self._undo(done, a, look_no, scene, actions, index, arm)
+                result.records.append(r)
+                frozen.add(slot)
+                if r.status != "undone":
+                    result.stopped = f"{r.object}: {r.status}: {r.message}"
+                    return
+                places[r.object] = done.pick or places.get(r.object, (0.0, 0.0))
+            set_back = bool(unsure) and any(
+                r.status == "undone" and r.look == look_no for r in result.records
+            )
+            unsure = {}
             moved = 0
             for slot, a in found.items():
                 oid = fill[slot]
@@ -429,7 +454,7 @@ class Settler:
                     )
                     continue
                 r = Settled(oid, look_no, a.shift, a.score, a.trusted, pass_no=pass_no, slot=other)
-                if look_no > ROUNDS or not a.trusted:
+                if look_no > ROUNDS or not a.trusted or slot in frozen:
                     result.records.append(r)
                     continue
                 index = first_index + len(result.moves)
@@ -441,8 +466,9 @@ class Settler:
                     result.stopped = f"{oid}: {r.status}: {r.message}"
                     return
                 places[oid] = r.place
+                unsure[slot] = (a.distance, r)
                 moved += 1
-            if not moved:
+            if not moved and not set_back:  # a set-back is looked at once more
                 return
 
     # ------------------------------------------------------------ parts
@@ -483,17 +509,11 @@ class Settler:
         object of the pair still hides what it hides, so all of them are the others, and
         so is each object the operator added to the target on Correct: the pair reading
         lacks it, but the target image shows it where the operator put it."""
-        from vision.align import align, footprint
+        from vision.align import align_pair
 
         cat = default_catalogue()
-        feet = {o.id: footprint(o, cat) for o in pair.objects}
-        added = added_footprints(self.host.state.draft, set(feet), cat)
-        out: dict[str, Alignment | None] = {}
-        for o in pair.objects:
-            if o.id in ids and o.target.on is None:
-                others = [f for k, f in feet.items() if k != o.id] + added
-                out[o.id] = align(target, target_cam, look, cam, feet[o.id], others)
-        return out
+        added = added_footprints(self.host.state.draft, {o.id for o in pair.objects}, cat)
+        return align_pair(pair, target, target_cam, look, cam, cat, added, ids)
 
     def _record_look(
         self, look_no: int, found: dict[str, Alignment | None], fill: dict[str, str]
@@ -563,6 +583,42 @@ class Settler:
             score=round(r.score, 3),
             status=status,
             cost=round(cost, 6),
+        )
+        return r, after
+
+    def _undo(
+        self,
+        done: Settled,
+        seen: Alignment | None,
+        look_no: int,
+        scene: Scene,
+        actions: list[Action],
+        index: int,
+        arm: tuple[int, int],
+    ) -> tuple[Settled, tuple[int, int]]:
+        """Set back a move the next look does not confirm (``vision.align.confirmed``: it
+        was made on a wrong match): picked where it was set down, set where it was
+        picked; the record (status ``undone``) and the arm's cell after it."""
+        from drivers.steps import shift_step
+
+        assert done.pick is not None and done.place is not None
+        back = (done.pick[0] - done.place[0], done.pick[1] - done.place[1])
+        step = shift_step(scene, actions, done.object, done.place, back, index)
+        step = replace(step, description=f"undo: settle {done.object}")
+        report = self.host.executor.run_extra(step, f"undo settle {done.object}")
+        cost, after = 0.0, arm
+        if report.status is StepStatus.DONE:
+            cost, after = _move_cost(scene, arm, step.pick, step.place)
+            status, message = "undone", "the look after the move does not confirm it"
+        else:
+            status, message = f"undo {report.status.value}", report.message
+        shift, score = (None, None) if seen is None else (seen.shift, seen.score)
+        r = Settled(
+            done.object, look_no, shift, score, False, True, status, message, step.pick,
+            step.place, cost, done.pass_no, slot=done.slot,
+        )  # fmt: skip
+        self.host.recorder.event(
+            "settle", r.line(), level="WARN", object=r.object, status=status, cost=round(cost, 6)
         )
         return r, after
 

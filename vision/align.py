@@ -46,7 +46,7 @@ TABLE_COUNT = 3  # pixels that make a bin one of the table's colours
 MIN_PIXELS = 40  # object pixels a template needs (a knife's visible handle has hundreds)
 MIN_SHIFT = 0.005  # m: a shift below half the goal check's 1 cm is left alone
 MIN_SCORE = 0.7  # least correlation of the object's pixels for a shift to be acted on
-CONFIRM = 0.5  # a move is confirmed when the next look finds at most this share of its shift
+CONFIRM = 0.8  # a move is confirmed when the next look finds at most this share of its shift
 
 
 @dataclass(frozen=True)
@@ -281,22 +281,26 @@ def align_pair(
     look: np.ndarray,
     look_camera: PinholeCamera,
     cat: Catalogue | None = None,
+    extra: Sequence[Footprint] = (),
+    only: set[str] | None = None,
 ) -> dict[str, Alignment | None]:
-    """Every object of ``pair`` that stands on the table in the target image, aligned
-    between the target image and ``look`` (None: too little of it shows there). The
-    other objects are masked where the target image shows them, and what stands on it
-    also where the robot stacks it: centred (the planner's model)."""
+    """Every object of ``pair`` that stands on the table in the target image (of
+    ``only``, if given), aligned between the target image and ``look`` (None: too little
+    of it shows there). The other objects are masked where the target image shows them,
+    and ``extra`` ones too (the console's: objects the operator added); what stands on
+    it also where the robot stacks it: centred (the planner's model)."""
     cat = cat or default_catalogue()
     feet = {o.id: footprint(o, cat) for o in pair.objects}
     base = {o.id: o.target.on for o in pair.objects}
     out: dict[str, Alignment | None] = {}
     for o in pair.objects:
-        if o.target.on is None:
-            others = [f for k, f in feet.items() if k != o.id]
-            # what stands on it is off-centre in the target image as set down by hand,
-            # and centred on it where the robot stacked it: masked at both places
-            others += [replace(feet[k], xy=feet[o.id].xy) for k in feet if _rests_on(k, o.id, base)]
-            out[o.id] = align(target, target_camera, look, look_camera, feet[o.id], others)
+        if o.target.on is not None or (only is not None and o.id not in only):
+            continue
+        others = [f for k, f in feet.items() if k != o.id] + list(extra)
+        # what stands on it is off-centre in the target image as set down by hand, and
+        # centred on it where the robot stacked it: masked at both places
+        others += [replace(feet[k], xy=feet[o.id].xy) for k in feet if _rests_on(k, o.id, base)]
+        out[o.id] = align(target, target_camera, look, look_camera, feet[o.id], others)
     return out
 
 

@@ -84,7 +84,7 @@ def settle(
     done: list[Step] = list(steps)
     unsure: dict[str, tuple[float, Step]] = {}  # moved by the last look: (how far, step)
     left: set[str] = set()  # undone: not moved again
-    for look_no in range(1, ROUNDS + 2):
+    for look_no in range(1, ROUNDS + 3):  # a look after a set-back, at most
         look = sim.shoot(rig, rng)
         found = align_pair(pair, target, target_camera, look, rig.camera, cat)
         for oid, (far, step) in unsure.items():
@@ -107,7 +107,8 @@ def settle(
             if rep.status != StepStatus.DONE:
                 return log
             done.append(back)
-            left.add(oid)
+            left.add(oid)  # looked at again, not moved again
+        set_back = any(r.status == "undone" and r.look == look_no for r in log)
         unsure = {}
         for oid, a in found.items():
             if a is None:
@@ -136,6 +137,6 @@ def settle(
                 return log
             done.append(step)
             unsure[oid] = (a.distance, step)
-        if not unsure:
+        if not unsure and not set_back:  # a set-back is looked at once more
             break
     return log
