@@ -135,7 +135,7 @@ def _plan(scene: Scene, opts: RunOptions, seed: int, checker=None, perceived=Non
 
 
 def _settle_pass(
-    sim, staged, truth: Scene, seg, pair, earlier: list, executed: int, trace
+    sim, staged, truth: Scene, seg, pair, earlier: list, executed: int, trace, planner: str
 ) -> tuple:
     """The settle pass after a complete plan (``settle.py``): each move run and refereed
     as the plan's steps are, and logged after them in ``trace.step_log``. Returns the
@@ -177,6 +177,7 @@ def _settle_pass(
     log = settle(
         sim, staged.rigs["initial"], staged.rng, staged.images["target"],
         staged.rigs["target"].camera, seg.scene, seg.actions, seg.steps, pair, run_step, earlier,
+        planner,
     )  # fmt: skip
     return log, faults_all, truth_cm
 
@@ -415,7 +416,7 @@ def _run(row, secs, spec, opts, eyes, staged: StagedTask, trace: TaskTrace) -> d
         if complete and opts.settle:
             t = time.perf_counter()
             log, faults, truth_cm = _settle_pass(
-                sim, staged, truth, seg, pair, earlier, executed, trace
+                sim, staged, truth, seg, pair, earlier, executed, trace, opts.planner
             )
             exec_faults += faults
             secs["settle"] = time.perf_counter() - t

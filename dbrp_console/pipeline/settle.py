@@ -24,6 +24,7 @@ import numpy as np
 from dbrp_console.settle import ROUNDS, Settled
 from drivers.base import DriverError, Step, StepReport, StepStatus
 from drivers.steps import shift_step
+from planning.api import stacking_of
 from planning.catalogue import default_catalogue
 from planning.plan import Action
 from planning.scene import Scene
@@ -71,19 +72,24 @@ def settle(
     pair: PerceivedScene,
     run_step: Callable[[Step], StepReport],
     earlier: Sequence[Step] = (),
+    planner: str = "strap+ds",
 ) -> list[Settled]:
     """Align, move what is trusted (each move through ``run_step``, which runs and
     referees it as the plan's steps are), and look again: up to :data:`ROUNDS` looks
     that move, then one that only checks. Each look first checks the moves of the one
     before (``vision.align.confirmed``): a move it does not confirm is undone, picked
     where it was set down and set back where it was picked, and that object is not
-    moved again. Returns every alignment (``acted``: a move ran; ``refused`` by the
-    workspace check, it did not; an undo is ``undone``)."""
+    moved again. Under a ``planner`` that does not move stacks (static or no stacking),
+    a base that carries something is not moved either (status ``carries``). Returns
+    every alignment (``acted``: a move ran; ``refused`` by the workspace check, it did
+    not; an undo is ``undone``)."""
     cat = default_catalogue()
     log: list[Settled] = []
     done: list[Step] = list(steps)
     unsure: dict[str, tuple[float, Step]] = {}  # moved by the last look: (how far, step)
     left: set[str] = set()  # undone: not moved again
+    if stacking_of(planner) != "ds":  # the table now is the goal: its stacks stay put
+        left |= {o.target.on for o in pair.objects if o.target.on is not None}
     for look_no in range(1, ROUNDS + 3):  # a look after a set-back, at most
         look = sim.shoot(rig, rng)
         found = align_pair(pair, target, target_camera, look, rig.camera, cat)
@@ -115,7 +121,9 @@ def settle(
                 log.append(Settled(oid, look_no, None, None, status="too little of it in view"))
                 continue
             if look_no > ROUNDS or not a.trusted or oid in left:
-                log.append(Settled(oid, look_no, a.shift, a.score, a.trusted))
+                carries = oid in left and not any(r.object == oid for r in log if r.acted)
+                why = "carries" if carries and a.trusted else ""
+                log.append(Settled(oid, look_no, a.shift, a.score, a.trusted, status=why))
                 continue
             back = (-a.shift[0], -a.shift[1])
             pick = pick_point(done, earlier, oid, pair)

@@ -148,7 +148,7 @@ def test_the_settle_pass_picks_an_object_where_an_earlier_plan_let_it_go():
     assert pick_point(later, earlier, "knife-2", pair) == (0.408, 0.30)
 
 
-def _scripted_settle(monkeypatch, looks):
+def _scripted_settle(monkeypatch, looks, planner="strap+ds", carried=False):
     """The pipeline's settle pass on a scripted table: ``looks[k]`` is what the
     alignment of look k+1 says of one object on the table; the moves are recorded."""
     from dbrp_console.pipeline import settle as pass_
@@ -173,14 +173,16 @@ def _scripted_settle(monkeypatch, looks):
         moves.append(step)
         return StepReport(step.index, StepStatus.DONE)
 
-    class Pair:
-        objects = []
+    class Pair:  # with carried: something stands on the object in the target reading
+        objects = [type("O", (), {"target": type("V", (), {"on": oid})()})()] if carried else []
 
     rig = type("Rig", (), {"camera": None})()
     goal = [Action("move", oid, to=scene.obj(oid).goal.at)]
     steps = [pass_.shift_step(scene, [], oid, (0.3, 0.3), (0.0, 0.0), 0)]
     steps[0] = type(steps[0])(**{**steps[0].__dict__, "kind": "move"})
-    log = pass_.settle(Sim(), rig, None, None, None, scene, goal, steps, Pair(), run_step)
+    log = pass_.settle(
+        Sim(), rig, None, None, None, scene, goal, steps, Pair(), run_step, planner=planner
+    )
     return oid, log, moves
 
 
@@ -197,3 +199,14 @@ def test_a_settle_move_the_next_look_does_not_confirm_is_set_back(monkeypatch):
     near = Alignment((0.001, 0.0), 0.0, 0.9, 500)
     _, log, moves = _scripted_settle(monkeypatch, [first, near])
     assert len(moves) == 1 and [r.status for r in log if r.acted] == ["done"]
+
+
+def test_without_dynamic_stacking_a_base_that_carries_something_is_not_settled(monkeypatch):
+    from vision.align import Alignment
+
+    first = Alignment((0.01, 0.0), 0.0, 0.9, 500)
+    _, log, moves = _scripted_settle(monkeypatch, [first], "strap+ss", carried=True)
+    assert moves == [] and [r.status for r in log] == ["carries"]
+    near = Alignment((0.001, 0.0), 0.0, 0.9, 500)
+    _, log, moves = _scripted_settle(monkeypatch, [first, near], "strap+ds", carried=True)
+    assert len(moves) == 1  # under dynamic stacking its stack rides along
