@@ -63,10 +63,11 @@ def fit_headings(perceiver: Perceiver, ds: Dataset, limit: int | None = None) ->
     """The sidecar's ``headings`` entry from the rendered pairs of ``ds`` (their labels
     give each instance's yaw): per class, the gap of the same instance in both images and
     of two instances :data:`TURNED_DEG` or more apart, read from the product's own
-    detections (``Perceiver.detect`` and :func:`signatures`; long boxes only)."""
+    detections (``Perceiver.detect`` and :func:`signatures`, square boxes by their lean)."""
     if limit is not None and limit < 1:
         raise ValueError(f"limit must be at least 1 pair, got {limit}")
     t0 = time.perf_counter()
+    heights = {c: perceiver.cat.get(c).height for c in perceiver.cat.names}
     same: dict[str, list[float]] = defaultdict(list)
     turned: dict[str, list[float]] = defaultdict(list)
     n = len(ds) if limit is None else min(limit, len(ds))
@@ -74,7 +75,8 @@ def fit_headings(perceiver: Perceiver, ds: Dataset, limit: int | None = None) ->
         rec = ds.pair(k)
         images = (read_image(rec.initial.image), read_image(rec.target.image))
         dets = perceiver.detect([compensated(i, exposure_shares(i)) for i in images])
-        sigs = [signatures(img, d) for img, d in zip(images, dets)]
+        cams = (rec.initial.camera, rec.target.camera)
+        sigs = [signatures(img, d, c, heights) for img, d, c in zip(images, dets, cams)]
         names = [label_instances(d, lab) for d, lab in zip(dets, (rec.initial, rec.target))]
         yaw = [{o.instance: o.yaw_deg for o in lab.objects} for lab in (rec.initial, rec.target)]
         cls_of = {o.instance: o.cls for o in rec.initial.objects}
@@ -85,7 +87,7 @@ def fit_headings(perceiver: Perceiver, ds: Dataset, limit: int | None = None) ->
                 da, db = dets[0][i], dets[1][j]
                 sa, sb = sigs[0][i], sigs[1][j]
                 # as the matching reads it: both read as the labelled class, lying the
-                # same way (a long box each: square ones have no signature)
+                # same way, each with a signature (a square box without a dark part has none)
                 if da.cls != cls_of[a] or db.cls != cls_of[a]:
                     continue
                 if lie(db.box_full) != lie(da.box_full) or sa is None or sb is None:

@@ -136,7 +136,12 @@ class Perceiver:
             table_positions(cam, np.array([x.point for x in d]).reshape(-1, 2), [0.0] * len(d))
             for cam, d in zip(cameras, dets)
         ]
-        heads = [signatures(img, d) for img, d in zip(images, dets)] if self.headings else []
+        heights = {c: self.cat.get(c).height for c in self.cat.names}
+        heads = (
+            [signatures(img, d, cam, heights) for img, d, cam in zip(images, dets, cameras)]
+            if self.headings
+            else []
+        )
         return MatchFeatures(colours, xy, heads)
 
     def consensus(self, dets: list[list[Detection]], features: MatchFeatures) -> Consensus:

@@ -46,6 +46,50 @@ def _table(h: int = 80, w: int = 200) -> np.ndarray:
     return np.full((h, w, 3), TABLE, np.uint8)
 
 
+PEAR = (60, 190, 200)  # BGR: yellow-green
+STEM = (20, 40, 70)  # dark brown
+POT = (40, 40, 45)  # a dark floor around it
+
+
+def _pear(img: np.ndarray, cam, xy: tuple[float, float], lean: tuple[float, float]) -> Detection:
+    """Draw a pear as a disc at its top's height (0.09 m) with a stem ``lean`` (m) from
+    its top centre, in ``cam``'s image; return its detection."""
+    top = cam.project(np.array([[xy[0], xy[1], 0.09]]))[0]
+    stem = cam.project(np.array([[xy[0] + lean[0], xy[1] + lean[1], 0.09]]))[0]
+    r = cam.project(np.array([[xy[0] + 0.035, xy[1], 0.09]]))[0][0] - top[0]
+    centre = (int(round(top[0])), int(round(top[1])))
+    cv2.circle(img, centre, int(round(r)), PEAR, -1)
+    cv2.circle(img, (int(round(stem[0])), int(round(stem[1]))), 3, STEM, -1)
+    box = (top[0] - r, top[1] - r, top[0] + r, top[1] + r)
+    return Detection("pear", 0.9, {"pear": 0.9}, (float(top[0]), float(top[1])), box, box)
+
+
+def test_a_pear_is_read_by_where_its_stem_leans_on_the_table() -> None:
+    from planning.camera import look_at
+
+    cams = [look_at((0.5 + dx, 0.5, 1.2), (0.5, 0.5, 0.0), (0, 1, 0), (400, 400), 50.0)
+            for dx in (0.0, 0.04)]  # fmt: skip
+    imgs = [np.full((400, 400, 3), POT, np.uint8) for _ in range(3)]
+    # the same pear in two places (one near the image's edge, where the perspective
+    # moves its top within its box), and a second pear turned a quarter
+    da = _pear(imgs[0], cams[0], (0.3, 0.35), (0.0, 0.02))
+    db = _pear(imgs[1], cams[1], (0.72, 0.7), (0.0, 0.02))
+    dc = _pear(imgs[2], cams[1], (0.72, 0.7), (0.02, 0.0))
+    sa, sb, sc = (
+        signature(i, d, c, 0.09) for i, d, c in zip(imgs, (da, db, dc), (cams[0], cams[1], cams[1]))
+    )
+    assert sa is not None and sb is not None and sc is not None
+    assert sa == pytest.approx([0.0, 0.02], abs=0.003)  # metres on the table
+    assert gap(sa, sb) < -0.01
+    assert gap(sa, sc) > 0.01
+    # a pear without a stem in view has no lean (no cost either way), though a dark
+    # floor around it shows within its box: it lies outside the pear's outline
+    plain = np.full((400, 400, 3), POT, np.uint8)
+    r = (da.box_full[2] - da.box_full[0]) / 2
+    cv2.circle(plain, (int(round(da.point[0])), int(round(da.point[1]))), int(0.6 * r), PEAR, -1)
+    assert signature(plain, da, cams[0], 0.09) is None
+
+
 def test_lie_of_boxes() -> None:
     assert lie((0, 0, 60, 10)) == 1
     assert lie((0, 0, 10, 60)) == -1
@@ -82,7 +126,7 @@ def test_a_knife_the_other_way_round_reads_as_turned() -> None:
     sva, svc = signature(ra, va), signature(rc, vc)
     assert sva is not None and svc is not None
     assert gap(sva, svc) > 0.1
-    # a square box is not read, nor one that is not finite
+    # a square box is not read without a camera, nor one that is not finite
     sq = (10.0, 10.0, 40.0, 38.0)
     assert signature(a, Detection("knife", 0.9, {"knife": 0.9}, (0, 0), sq, sq)) is None
     nan = (float("nan"), 20.0, 80.0, 30.0)
