@@ -5,8 +5,8 @@ the initial image points left in the target image too. Of two knives with the sa
 handle colour, one pointing left and one right, the heading tells which is which where
 the colour cannot (docs/architecture.md, "Consensus and matching").
 
-The cue is read from pixels, without a network, for long boxes only (a utensil, a
-banana): each such detection's visible box is cut out, turned to lie along the crop's
+The cue is read from pixels, without a network. A long box (a utensil, a banana): each
+such detection's visible box is cut out, turned to lie along the crop's
 width, shrunk to a small grid of log colours (less their mean, split into chroma and
 lightness) and compared with the other image's crop as it is and turned by a half turn.
 The *gap* is how much worse the crop matches as it is than turned (negative: it points
