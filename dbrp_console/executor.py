@@ -204,12 +204,7 @@ class Executor:
             self.running = None
             self.robot_state = "idle" if status is StepStatus.DONE else f"stopped ({status.value})"
             self.host.save()
-        for sent, reply in report.exchanges:
-            rec.event("sent", sent)
-            rec.event("reply", reply)
-        if report.position is not None:
-            self.robot_position = report.position
-            rec.position(report.position)
+        self._record_exchanges(rec, report)
         rec.event(
             "step",
             f"step {self.state.step_number(st)} {status.value}" + (f": {msg}" if msg else ""),
@@ -250,6 +245,15 @@ class Executor:
         except Exception as exc:  # noqa: BLE001 - a driver bug must not lose the session
             why = f"driver raised {type(exc).__name__}: {exc}"
             return StepReport(index, StepStatus.FAILED, why)
+
+    def _record_exchanges(self, rec, report: StepReport) -> None:
+        """What the driver sent and was answered during a step, and where the arm ended."""
+        for sent, reply in report.exchanges:
+            rec.event("sent", sent)
+            rec.event("reply", reply)
+        if report.position is not None:
+            self.robot_position = report.position
+            rec.position(report.position)
 
     def run_extra(self, step: Step, what: str) -> StepReport:
         """Send one move that is not a step of the plan (``what``: the settle pass's
@@ -292,12 +296,7 @@ class Executor:
             self.extra = None
             done = report.status is StepStatus.DONE
             self.robot_state = "idle" if done else f"stopped ({report.status.value})"
-        for sent, reply in report.exchanges:
-            rec.event("sent", sent)
-            rec.event("reply", reply)
-        if report.position is not None:
-            self.robot_position = report.position
-            rec.position(report.position)
+        self._record_exchanges(rec, report)
         if not report.seconds:
             report = replace(report, seconds=time.monotonic() - t0)
         self.host.emit("step", index=-1)
