@@ -446,6 +446,10 @@ class ExecuteScreen(StageScreen):
             self.changed()
         if result is FAILED:
             return
+        # the pass's summary stays on the look line; the message says what moved
         moves = "; ".join(r.line() for r in result.moves)
-        said = result.summary() + (f" ({moves})" if moves else "")
+        if result.stopped is not None:
+            said = f"settle STOPPED: {result.stopped}" + (f" ({moves})" if moves else "")
+        else:
+            said = f"settled: {moves}" if moves else "settle done: nothing to move"
         self.post_message(Notice(said, result.stopped is not None))
