@@ -67,7 +67,6 @@ def fit_headings(perceiver: Perceiver, ds: Dataset, limit: int | None = None) ->
     if limit is not None and limit < 1:
         raise ValueError(f"limit must be at least 1 pair, got {limit}")
     t0 = time.perf_counter()
-    heights = {c: perceiver.cat.get(c).height for c in perceiver.cat.names}
     same: dict[str, list[float]] = defaultdict(list)
     turned: dict[str, list[float]] = defaultdict(list)
     n = len(ds) if limit is None else min(limit, len(ds))
@@ -76,7 +75,9 @@ def fit_headings(perceiver: Perceiver, ds: Dataset, limit: int | None = None) ->
         images = (read_image(rec.initial.image), read_image(rec.target.image))
         dets = perceiver.detect([compensated(i, exposure_shares(i)) for i in images])
         cams = (rec.initial.camera, rec.target.camera)
-        sigs = [signatures(img, d, c, heights) for img, d, c in zip(images, dets, cams)]
+        sigs = [
+            signatures(img, d, c, perceiver.class_heights) for img, d, c in zip(images, dets, cams)
+        ]
         names = [label_instances(d, lab) for d, lab in zip(dets, (rec.initial, rec.target))]
         yaw = [{o.instance: o.yaw_deg for o in lab.objects} for lab in (rec.initial, rec.target)]
         cls_of = {o.instance: o.cls for o in rec.initial.objects}

@@ -75,6 +75,8 @@ class Perceiver:
         self.cat = catalogue or default_catalogue()
         self.settings = settings or Settings()
         self.headings = perception.headings  # None: the weights have no heading fit
+        # each class's height: where a round object's lean is read (vision.heading.lean)
+        self.class_heights = {c: self.cat.get(c).height for c in self.cat.names}
         if threads:
             torch.set_num_threads(threads)
 
@@ -136,9 +138,11 @@ class Perceiver:
             table_positions(cam, np.array([x.point for x in d]).reshape(-1, 2), [0.0] * len(d))
             for cam, d in zip(cameras, dets)
         ]
-        heights = {c: self.cat.get(c).height for c in self.cat.names}
         heads = (
-            [signatures(img, d, cam, heights) for img, d, cam in zip(images, dets, cameras)]
+            [
+                signatures(img, d, cam, self.class_heights)
+                for img, d, cam in zip(images, dets, cameras)
+            ]
             if self.headings
             else []
         )
