@@ -104,6 +104,14 @@ proof); a never-carried object that takes three or more own actions pays a third
 ``c_pp``. It is never below the plain DP, and it is the slowest case: up to about 1.5 s
 at 8 objects that must move, most of them never carried.
 
+**The load bound** (up to :data:`MAX_TRACKED` objects that must move): every plan is
+classified with one set ``O`` of objects outside the direct branch, and its direct
+objects then admit an order (a direct object's one action is its first touch and its
+final placement, so precedence among them has no cycle). Such a plan is above the DP
+restricted to ``O`` (``_dp(ev, O)``) and above :mod:`planning.bound_load`'s bound for
+``O`` plus ``O``'s extras, which charges every object for its whole way, however it is
+carried (:func:`_dp_load`). The least over ``O`` of the larger of the two is a bound.
+
 **Interchangeable groups**: :mod:`planning.bound_groups` takes the least bound over
 the assignments.
 
@@ -111,12 +119,14 @@ The test suite checks ``bound <= optimum`` against exhaustive search on tiny
 scenes in both metrics (stacking that beats every flat plan, start and goal
 stacks) and ``bound >= h(s0)``.
 
-Where it is loose: an O object's own legs are not counted (only the visits to
-``p_i`` and ``F_i``, and the extra action), so a buffer's detour is invisible, except
-for the one never-carried object tracked at a time (a carried object's buffer points
-are its base's pick and place points, not one point, and are not priced); a stack goal
-in O is only a visit to ``p_i``; objects at their goal that must make room are free;
-and a stack rides with unlimited capacity.
+Where it is loose: in the DP an O object's own legs are not counted (only the visits
+to ``p_i`` and ``F_i``, and the extra action), so a buffer's detour is invisible, except
+for the one never-carried object tracked at a time; the load bound charges every
+object's way but knows no order, so the two meet only through the branch set. A
+buffer's detour off the straight way is priced by neither (for carried objects); a stack
+goal in O is only a visit to ``p_i``; objects at their goal that must make room are
+free; and the table's free room, which forces the extra buffers of dense scenes, is not
+modelled at all.
 """
 
 from __future__ import annotations
@@ -125,6 +135,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planning.bound_load import LoadBound
 from planning.heuristic import Heuristic
 from planning.problem import Problem
 from planning.scene import footprint_bounds
@@ -205,9 +216,17 @@ class _Step:
     ends: bool
 
 
-def _steps(ev: _Events, i: int) -> list[_Step]:
+def _steps(ev: _Events, i: int, other: bool | None = None) -> list[_Step]:
     """The branches of object ``i`` (the ``i``-th of ``R``) as phase transitions; the
-    last phase is "done"."""
+    last phase is "done". The first step is the direct branch: ``other`` keeps only it
+    (False) or only the others (True)."""
+    steps = _branches(ev, i)
+    if other is None:
+        return steps
+    return steps[1:] if other else steps[:1]
+
+
+def _branches(ev: _Events, i: int) -> list[_Step]:
     k = len(ev.table_goal)
     pi, fi = 1 + i, 1 + k + i
     inner = float(ev.dist[pi, fi])
@@ -237,13 +256,14 @@ def _phases(steps: list[list[_Step]]) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return place, codes, digits, digits.sum(axis=0)
 
 
-def _dp(ev: _Events) -> float:
+def _dp(ev: _Events, others: int | None = None) -> float:
     """Exact optimum of the relaxation (travel units, extras included): DP over the
     objects' phases (mixed radix) and the last point, layer by layer of the phase sum
-    (every step raises it)."""
+    (every step raises it). ``others``, a bit mask over ``R``, fixes every object's
+    branch: those in it take the other branch, the rest the direct one."""
     k = len(ev.table_goal)
     m = 2 * k + 1
-    steps = [_steps(ev, i) for i in range(k)]
+    steps = [_steps(ev, i, None if others is None else bool((others >> i) & 1)) for i in range(k)]
     place, codes, digits, layer = _phases(steps)
     n_states = len(codes)
     dp = np.full((n_states, m), np.inf)
@@ -379,6 +399,45 @@ def _dp_tracked(ev: _Events) -> float:
     return float((dp[n_states - 1] + ev.home[:, None]).min())
 
 
+def _direct_order(ev: _Events, others: int) -> bool:
+    """Whether the direct objects (those not in ``others``) can all be done in some
+    order: no precedence cycle among them, since a direct object's one action is both
+    its first touch and its final placement."""
+    k = len(ev.table_goal)
+    direct = [i for i in range(k) if not (others >> i) & 1]
+    left = set(direct)
+    while left:  # peel off the objects whose direct predecessors are all done
+        free = [j for j in left if not any(i in left for i in ev.pred[j])]
+        if not free:
+            return False
+        left.difference_update(free)
+    return True
+
+
+def _dp_load(ev: _Events, load: LoadBound) -> float:
+    """The least, over the sets ``O`` of objects in the other branch (their direct
+    objects in some order), of ``max(_dp(ev, O), load.travel(O) + extras of O)``: a
+    plan classified with ``O`` (the module proof) is above both (the load bound's proof:
+    :mod:`planning.bound_load`), so every plan is above this."""
+    k = len(ev.table_goal)
+    cands = []
+    for others in range(1 << k):
+        if not _direct_order(ev, others):
+            continue
+        extra = sum(
+            ev.cpp if ev.never_carried[i] else ev.extra[i] for i in range(k) if (others >> i) & 1
+        )
+        cands.append((load.travel(others) + extra, others))
+    cands.sort()
+    floor = _dp(ev)  # no O does better than the free choice
+    best = np.inf
+    for value, others in cands:
+        if max(value, floor) >= best:
+            break
+        best = min(best, max(value, _dp(ev, others)))
+    return float(max(best, floor))
+
+
 def _relax(dp: np.ndarray, tgt: np.ndarray, exit_: int, tau: int, value: np.ndarray) -> None:
     """``dp[tgt, exit_, tau] = min(dp[tgt, exit_, tau], value)`` (``tgt`` distinct)."""
     dp[tgt, exit_, tau] = np.minimum(dp[tgt, exit_, tau], value)
@@ -474,7 +533,8 @@ def lower_bound(
         return Bound(h, "goal", h)  # h is exact at a goal state: the return home
     ev = _events(p, s, rem)
     if len(rem) <= min(max_exact, MAX_TRACKED):
-        travel, method = _dp_tracked(ev), "dp"
+        load = LoadBound(p, s, rem, ev.never_carried, ev.table_goal)
+        travel, method = max(_dp_tracked(ev), _dp_load(ev, load)), "dp"
     elif len(rem) <= max_exact:
         travel, method = _dp(ev), "dp"
     elif len(rem) > MAX_ASSIGNMENT:

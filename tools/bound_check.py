@@ -8,8 +8,10 @@ or a goal stack) on a 3 x 3 grid for three objects, 3 x 4 for four; each is solv
 exactly by the test suite's exhaustive search (``tests.planning.helpers.optimal_costs``,
 so run it from the checkout) in both metrics and under DS, SS and NS. It prints any
 scene whose bound exceeds its optimum (there must be none) and how many scenes the
-buffer-tracking DP bounds tighter than the plain one. Four objects take about 15 s a
-scene.
+buffer-tracking DP bounds tighter than the plain one. With ``--states N`` it also checks
+the shipped bound (``lower_bound``, the load bound included) from the start and from N
+other reachable states of each scene (any arm position and stack) against their exact
+cost-to-go. Four objects take about 15 s a scene.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from __future__ import annotations
 import argparse
 import random
 
-from planning.bound import _dp, _dp_tracked, _events
+from planning.bound import _dp, _dp_tracked, _events, lower_bound
 from planning.problem import compile_problem
 from planning.scene import Scene, check_scene
 from planning.state import initial_state, remaining
@@ -53,8 +55,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--objects", type=int, default=3, choices=(2, 3, 4))
     ap.add_argument("--seeds", type=int, nargs=2, default=(0, 100), metavar=("FROM", "TO"))
+    ap.add_argument(
+        "--states",
+        type=int,
+        default=0,
+        help="also check the shipped bound from this many other reachable states a scene",
+    )
     args = ap.parse_args()
-    scenes = tighter = above = 0
+    scenes = tighter = above = states = by_load = 0
     for seed in range(*args.seeds):
         for mode in ("stationary", "mobile"):
             scene = random_scene(seed, mode, args.objects)
@@ -64,7 +72,8 @@ def main() -> None:
                 rem = remaining(p, s)
                 if not rem:
                     continue
-                opt = optimal_costs(p)[s.key][1]
+                table = optimal_costs(p)
+                opt = table[s.key][1]
                 if opt == float("inf"):
                     continue
                 ev = _events(p, s, rem)
@@ -75,9 +84,23 @@ def main() -> None:
                 if tracked > opt + 1e-9:
                     above += 1
                     print(f"ABOVE THE OPTIMUM: seed {seed} {mode} {stacking}: {tracked} > {opt}")
+                others = list(table.values())
+                random.Random(seed).shuffle(others)
+                for st, cost in [(s, opt), *others[: args.states]]:
+                    left = remaining(p, st)
+                    if not left or cost == float("inf"):
+                        continue
+                    b = lower_bound(p, start=st)
+                    dp_only = p.c_pp * len(left) + p.nu * _dp_tracked(_events(p, st, left))
+                    states += 1
+                    by_load += b.value > max(dp_only, b.heuristic) + 1e-9
+                    if b.value > cost + 1e-9:
+                        above += 1
+                        print(f"ABOVE THE OPTIMUM: seed {seed} {mode} {stacking} {st.key}: {b}")
     print(
         f"{scenes} scenes of {args.objects} objects (seeds {args.seeds[0]}..{args.seeds[1] - 1}): "
-        f"{above} bounded above the optimum, {tighter} tighter with the buffer tracking"
+        f"{above} bounded above the optimum, {tighter} tighter with the buffer tracking; "
+        f"the shipped bound at {states} states: {by_load} tighter with the load bound"
     )
 
 

@@ -32,8 +32,9 @@ BOUNDS_FILE = "bounds.jsonl"
 # model is stale and computed again. "bodies-1": a scene of bodies counts an even
 # footprint one cell wider (planning.scene.model_size); lines before it carry no model at
 # all. "/buffers-1": the bound prices one never-carried object's buffer legs at a time
-# (planning.bound._dp_tracked), so it is higher than the lines before it
-MODEL = "bodies-1/buffers-1"
+# (planning.bound._dp_tracked), so it is higher than the lines before it; "/load-1": it
+# also takes the load bound (planning.bound_load) with the DP per branch set, higher again
+MODEL = "bodies-1/buffers-1/load-1"
 
 BoundKey = tuple[str, str]  # (scene spec as in runs.csv, mode)
 

@@ -149,7 +149,8 @@ def test_pricing_a_buffered_objects_two_legs_tightens_the_bound_and_stays_below_
     plain = p.c_pp * n + p.nu * _dp(ev)
     tracked = p.c_pp * n + p.nu * _dp_tracked(ev)
     assert plain + 1e-6 < tracked <= opt + 1e-9
-    assert lower_bound(p).value == pytest.approx(max(tracked, Heuristic(p)(s)))
+    # the shipped bound adds the load bound (tests/planning/test_bound_load.py) on top
+    assert max(tracked, Heuristic(p)(s)) - 1e-9 <= lower_bound(p).value <= opt + 1e-9
 
 
 def test_a_buffers_legs_are_priced_by_the_best_pairing_of_their_ends():
