@@ -135,7 +135,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planning.bound_buffers import MAX_BUFFERED, buffers_dp
 from planning.bound_load import LoadBound
+from planning.cost import EuclideanMetric
 from planning.heuristic import Heuristic
 from planning.problem import Problem
 from planning.scene import footprint_bounds
@@ -535,6 +537,8 @@ def lower_bound(
     if len(rem) <= min(max_exact, MAX_TRACKED):
         load = LoadBound(p, s, rem, ev.never_carried, ev.table_goal)
         travel, method = max(_dp_tracked(ev), _dp_load(ev, load)), "dp"
+        if len(rem) <= MAX_BUFFERED and isinstance(p.metric, EuclideanMetric):
+            travel = max(travel, buffers_dp(ev, plane=True))
     elif len(rem) <= max_exact:
         travel, method = _dp(ev), "dp"
     elif len(rem) > MAX_ASSIGNMENT:

@@ -33,8 +33,10 @@ BOUNDS_FILE = "bounds.jsonl"
 # footprint one cell wider (planning.scene.model_size); lines before it carry no model at
 # all. "/buffers-1": the bound prices one never-carried object's buffer legs at a time
 # (planning.bound._dp_tracked), so it is higher than the lines before it; "/load-1": it
-# also takes the load bound (planning.bound_load) with the DP per branch set, higher again
-MODEL = "bodies-1/buffers-1/load-1"
+# also takes the load bound (planning.bound_load) with the DP per branch set, higher again;
+# "/all-buffers-1": in the plane, up to 6 objects to move, every never-carried buffer is
+# priced at once (planning.bound_buffers)
+MODEL = "bodies-1/buffers-1/load-1/all-buffers-1"
 
 BoundKey = tuple[str, str]  # (scene spec as in runs.csv, mode)
 
