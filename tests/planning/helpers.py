@@ -5,6 +5,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import json
+import random
 
 from planning.api import from_actions, plan
 from planning.freespace import occupancy, summed_area, valid_centres
@@ -20,6 +21,7 @@ from planning.state import (
     is_goal,
     may_pick,
     may_stack,
+    remaining,
     return_cost,
 )
 
@@ -113,3 +115,18 @@ def unrefined_mobile_plans(n: int, count: int, seed: int, planner: str = "strap+
         p = compile_problem(scene, "ds")
         raw = plan(scene, planner, time_limit=5, seed=0, budget=30, refine=False)
         yield scene, p, from_actions(p, raw.plan.actions)
+
+
+def sampled_states(scenes, per: int, stackings=("ds", "ss", "ns")):
+    """``(p, state, cost-to-go)`` for up to ``per`` reachable states of each of
+    ``scenes`` (``(seed, scene)`` pairs; the seed shuffles the states) under each stacking
+    mode, leaving out goal states and those from which no plan exists: the states the
+    bounds' every-state checks run on."""
+    for seed, scene in scenes:
+        for stacking in stackings:
+            p = compile_problem(scene, stacking)
+            table = list(optimal_costs(p).values())
+            random.Random(seed).shuffle(table)
+            for s, opt in table[:per]:
+                if remaining(p, s) and opt != float("inf"):
+                    yield p, s, opt

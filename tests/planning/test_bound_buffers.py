@@ -13,7 +13,7 @@ from planning.bound_buffers import buffers_dp, weber
 from planning.bound_load import LoadBound
 from planning.problem import compile_problem
 from planning.state import initial_state, remaining
-from tests.planning.helpers import optimal_costs
+from tests.planning.helpers import optimal_costs, sampled_states
 from tools.bound_check import random_scene
 
 
@@ -80,19 +80,12 @@ def test_below_the_optimum_at_every_reachable_state(mode):
     """From sampled states of tiny scenes (any arm position and stack), under each
     stacking mode and either metric, the buffers DP is at most the exact cost-to-go."""
     checked = tighter = 0
-    for seed in (18, 27, 49):
-        scene = random_scene(seed, mode, 3)
-        for stacking in ("ds", "ss", "ns"):
-            p = compile_problem(scene, stacking)
-            table = list(optimal_costs(p).values())
-            random.Random(seed).shuffle(table)
-            for s, opt in table[:40]:
-                rem = remaining(p, s)
-                if not rem or opt == float("inf"):
-                    continue
-                ev = _events(p, s, rem)
-                value = p.c_pp * len(rem) + p.nu * buffers_dp(ev, plane=mode == "stationary")
-                assert value <= opt + 1e-9, (seed, stacking, s.key, value, opt)
-                tighter += value > p.c_pp * len(rem) + p.nu * _dp_tracked(ev) + 1e-9
-                checked += 1
+    scenes = [(seed, random_scene(seed, mode, 3)) for seed in (18, 27, 49)]
+    for p, s, opt in sampled_states(scenes, per=40):
+        rem = remaining(p, s)
+        ev = _events(p, s, rem)
+        value = p.c_pp * len(rem) + p.nu * buffers_dp(ev, plane=mode == "stationary")
+        assert value <= opt + 1e-9, (p.scene.name, p.stacking, s.key, value, opt)
+        tighter += value > p.c_pp * len(rem) + p.nu * _dp_tracked(ev) + 1e-9
+        checked += 1
     assert checked > 100 and tighter > 0

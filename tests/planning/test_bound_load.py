@@ -2,8 +2,6 @@
 optimum at every reachable state of tiny scenes, and tighter than the DP alone where
 objects must travel far for free in its other branch."""
 
-import random
-
 import numpy as np
 import pytest
 
@@ -11,7 +9,7 @@ from planning.bound import _dp_tracked, _events, lower_bound
 from planning.bound_load import LoadBound, carry_table
 from planning.problem import compile_problem
 from planning.state import initial_state, remaining
-from tests.planning.helpers import obj, optimal_costs, tiny_scene
+from tests.planning.helpers import obj, optimal_costs, sampled_states, tiny_scene
 from tools.bound_check import random_scene
 
 
@@ -81,19 +79,12 @@ def test_below_the_optimum_at_every_reachable_state(mode):
     stack), under each stacking mode, the bound stays at or below the exact cost-to-go,
     and it is strictly tighter than the DP alone somewhere."""
     tighter = checked = 0
-    for seed in (7, 13):
-        scene = random_scene(seed, mode, 3)
-        for stacking in ("ds", "ss", "ns"):
-            p = compile_problem(scene, stacking)
-            table = list(optimal_costs(p).values())
-            random.Random(seed).shuffle(table)
-            for s, opt in table[:40]:
-                rem = remaining(p, s)
-                if not rem or opt == float("inf"):
-                    continue
-                b = lower_bound(p, start=s)
-                assert b.value <= opt + 1e-9, (seed, stacking, s.key, b, opt)
-                dp_only = p.c_pp * len(rem) + p.nu * _dp_tracked(_events(p, s, rem))
-                tighter += b.value > max(dp_only, b.heuristic) + 1e-9
-                checked += 1
+    scenes = [(seed, random_scene(seed, mode, 3)) for seed in (7, 13)]
+    for p, s, opt in sampled_states(scenes, per=40):
+        rem = remaining(p, s)
+        b = lower_bound(p, start=s)
+        assert b.value <= opt + 1e-9, (p.scene.name, p.stacking, s.key, b, opt)
+        dp_only = p.c_pp * len(rem) + p.nu * _dp_tracked(_events(p, s, rem))
+        tighter += b.value > max(dp_only, b.heuristic) + 1e-9
+        checked += 1
     assert checked > 100 and tighter > 0
