@@ -80,12 +80,13 @@ So the plan induces one relaxed solution: each object's branch as classified, D'
 job at its one action, O's events at the first touch's pick and at ``r_i``'s place
 (for a stack goal, the first touch's pick only, unless never carried), which keeps
 the precedence by fact 5 (a D job's first touch is its own pick). Order the events
-by time (an instant that opens a D job goes first; a job's instants are the pick
-and place of one action, so jobs never overlap, and jobs of different objects are
-different actions since an action picks one object). The walk between one event's
-exit and the next event's entry is a stretch of ``L`` disjoint from the others and
-from every job's leg, and by the triangle inequality at least ``d`` between its
-ends; the same holds for ``a`` to the first entry and the last exit to ``H``. So
+by time (at one instant, the point events come before the job whose pick it is, as
+the first touch of an object riding on a direct one comes at that one's pick; a job's
+instants are the pick and place of one action, so jobs never overlap, and jobs of
+different objects are different actions since an action picks one object). The walk
+between one event's exit and the next event's entry is a stretch of ``L`` disjoint
+from the others and from every job's leg, and by the triangle inequality at least
+``d`` between its ends; the same holds for ``a`` to the first entry and the last exit to ``H``. So
 ``L >= travel`` of that relaxed solution. The actions: each ``i`` in ``R`` owns at
 least one and every O object with a table start and a table goal (or never
 carried) at least two, and an action is own for one object only, so ``m >= |R| +
@@ -535,7 +536,7 @@ def lower_bound(
         return Bound(h, "goal", h)  # h is exact at a goal state: the return home
     ev = _events(p, s, rem)
     if len(rem) <= min(max_exact, MAX_TRACKED):
-        load = LoadBound(p, s, rem, ev.never_carried, ev.table_goal)
+        load = LoadBound(p, s, rem, ev.never_carried)
         travel, method = max(_dp_tracked(ev), _dp_load(ev, load)), "dp"
         if len(rem) <= MAX_BUFFERED and isinstance(p.metric, EuclideanMetric):
             travel = max(travel, buffers_dp(ev, plane=True))

@@ -16,7 +16,7 @@ stands on a base. So a set ``Q`` of objects of which no two can ride together
 among the objects going up across ``r``, and ``c- >= B(r)`` likewise downward. The
 crossings ``n = c+ + c-`` are then at least ``2A - g`` and ``2B + g``; and where ``r``
 lies between two points the walk surely visits (``a``, ``H``, every start ``p_i``, every
-table goal ``F_i``), ``n >= 1``, with ``n = g`` modulo 2, so ``n >= 2`` if ``g = 0``.
+final cell ``F_i``), ``n >= 1``, with ``n = g`` modulo 2, so ``n >= 2`` if ``g = 0``.
 The walk's length is the integral of ``n`` over ``r``, at least that of ``req(r)``, the
 largest of these.
 
@@ -99,7 +99,7 @@ class LoadBound:
     """The load bound of one state, for any set of non-direct objects (module docstring).
 
     ``travel(others)`` is in grid cells (the DP's travel units). ``never_carried[i]``
-    and ``table_goal[i]`` are the DP's facts about the ``i``-th object of ``rem``.
+    is the DP's fact about the ``i``-th object of ``rem``.
     """
 
     def __init__(
@@ -108,14 +108,15 @@ class LoadBound:
         s: State,
         rem: Sequence[int],
         never_carried: Sequence[bool],
-        table_goal: Sequence[bool],
     ) -> None:
         self.k = len(rem)
         self._above = stack_above(p, rem) & ~np.asarray(never_carried, dtype=bool)[:, None]
         self._tables: dict[bytes, np.ndarray] = {}
         start = [s.pos[i] for i in rem]
         final = [p.final_pos[i] for i in rem]
-        visited = [s.arm, p.home, *start] + [f for f, tg in zip(final, table_goal) if tg]
+        # the final cell too: the last hop that moves an object of R puts it there (its
+        # root, which carries it, never moves again), whether its goal is on a base or not
+        visited = [s.arm, p.home, *start, *final]
         self._ring: _RingGeometry | None = None
         self._plane: _PlaneGeometry | None = None
         if isinstance(p.metric, RingMetric):

@@ -35,8 +35,9 @@ BOUNDS_FILE = "bounds.jsonl"
 # (planning.bound._dp_tracked), so it is higher than the lines before it; "/load-1": it
 # also takes the load bound (planning.bound_load) with the DP per branch set, higher again;
 # "/all-buffers-1": in the plane, up to 6 objects to move, every never-carried buffer is
-# priced at once (planning.bound_buffers)
-MODEL = "bodies-1/buffers-1/load-1/all-buffers-1"
+# priced at once (planning.bound_buffers); "/finals-1": the load bound counts a stack
+# goal's final cell as visited too
+MODEL = "bodies-1/buffers-1/load-1/all-buffers-1/finals-1"
 
 BoundKey = tuple[str, str]  # (scene spec as in runs.csv, mode)
 

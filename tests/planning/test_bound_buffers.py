@@ -66,9 +66,7 @@ def test_tighter_than_tracking_one_buffer_at_a_time(seed, stacking):
     s = initial_state(p)
     rem = remaining(p, s)
     ev = _events(p, s, rem)
-    others = max(
-        _dp_tracked(ev), _dp_load(ev, LoadBound(p, s, rem, ev.never_carried, ev.table_goal))
-    )
+    others = max(_dp_tracked(ev), _dp_load(ev, LoadBound(p, s, rem, ev.never_carried)))
     assert buffers_dp(ev, plane=True) > others + 0.3
     opt = optimal_costs(p)[s.key][1]
     value = lower_bound(p).value

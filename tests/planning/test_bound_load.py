@@ -18,7 +18,7 @@ def _load(scene, others: int = 0, stacking: str = "ds") -> float:
     s = initial_state(p)
     rem = remaining(p, s)
     ev = _events(p, s, rem)
-    return LoadBound(p, s, rem, ev.never_carried, ev.table_goal).travel(others)
+    return LoadBound(p, s, rem, ev.never_carried).travel(others)
 
 
 def test_carry_table_counts_the_objects_no_stack_can_carry_together():
