@@ -64,7 +64,14 @@ def optimal_costs(p: Problem) -> dict[tuple, tuple[State, float]]:
     once per problem in a test process: the heuristic's and the bound's tests check
     against the same tables (tests/planning/conftest.py keeps them on one worker). The
     table is shared: callers read it, never change it."""
-    key = (json.dumps(scene_to_dict(p.scene), sort_keys=True), p.stacking, p.c_pp, p.nu)
+    key = (
+        json.dumps(scene_to_dict(p.scene), sort_keys=True),
+        p.stacking,
+        p.c_pp,
+        p.nu,
+        p.metric.name,  # the paper's ring numbers cells apart from the true ring
+        p.home,
+    )
     if key not in _TABLES:
         _TABLES[key] = _optimal_costs(p)
     return _TABLES[key]
