@@ -86,10 +86,10 @@ instants are the pick and place of one action, so jobs never overlap, and jobs o
 different objects are different actions since an action picks one object). The walk
 between one event's exit and the next event's entry is a stretch of ``L`` disjoint
 from the others and from every job's leg, and by the triangle inequality at least
-``d`` between its ends; the same holds for ``a`` to the first entry and the last exit to ``H``. So
-``L >= travel`` of that relaxed solution. The actions: each ``i`` in ``R`` owns at
-least one and every O object with a table start and a table goal (or never
-carried) at least two, and an action is own for one object only, so ``m >= |R| +
+``d`` between its ends; the same holds for ``a`` to the first entry and the last exit
+to ``H``. So ``L >= travel`` of that relaxed solution. The actions: each ``i`` in
+``R`` owns at least one and every O object with a table start and a table goal (or
+never carried) at least two, and an action is own for one object only, so ``m >= |R| +
 extras``. Hence the plan costs at least that solution's value, and so at least the
 relaxation's optimum. ``h(s0)`` is a lower bound too, hence the max. The
 assignment relaxation drops the order constraints and lets the tour break into
@@ -112,6 +112,11 @@ final placement, so precedence among them has no cycle). Such a plan is above th
 restricted to ``O`` (``_dp(ev, O)``) and above :mod:`planning.bound_load`'s bound for
 ``O`` plus ``O``'s extras, which charges every object for its whole way, however it is
 carried (:func:`_dp_load`). The least over ``O`` of the larger of the two is a bound.
+
+**Every buffer at once** (Euclidean, up to :data:`planning.bound_buffers.MAX_BUFFERED`
+objects that must move): :mod:`planning.bound_buffers` prices the buffer point of every
+never-carried object put aside, where the tracking above prices one; the bound is the
+largest of the three DPs (and ``h(s0)``).
 
 **Interchangeable groups**: :mod:`planning.bound_groups` takes the least bound over
 the assignments.
