@@ -26,7 +26,7 @@ variation of its projection onto the direction ``u = (cos theta, sin theta)``: t
 projected walk is a one-dimensional walk of the objects' projected positions, so
 ``TV_theta >= integral of req``. Between the angles where two points project alike, the
 points' order is fixed and the integrand is ``w . u`` for a fixed vector ``w``, so the
-integral over ``theta`` is exact in closed form (:func:`_plane_weights`).
+integral over ``theta`` is exact in closed form (:class:`_PlaneGeometry`).
 
 **Mobile (ring).** The walk hops the shorter way round a circle of length ``P``. Lifted
 to the real line, ``c+ - c- = W + [r in the clockwise arc a -> H]`` for one integer
