@@ -144,12 +144,15 @@ class LoadBound:
         return self._plane.travel(best)
 
 
-def _requirement(A: np.ndarray, B: np.ndarray, g: np.ndarray, inside: np.ndarray) -> np.ndarray:
-    """Crossings needed at a point: ``2A - g``, ``2B + g``, and where it lies between
-    visited points, 1 (``g`` odd) or 2 (``g`` even)."""
-    load = np.maximum(2 * A - g, 2 * B + g)
-    visit = np.where(inside, np.where(g % 2 != 0, 1, 2), 0)
-    return np.maximum(load, visit)
+def _load(A: np.ndarray, B: np.ndarray, g: np.ndarray) -> np.ndarray:
+    """Crossings the loads force at a point: ``2A - g`` and ``2B + g``."""
+    return np.maximum(2 * A - g, 2 * B + g)
+
+
+def _visits(load: np.ndarray, g: np.ndarray, inside: np.ndarray) -> np.ndarray:
+    """With the walk's visits: where a point lies between visited points it is crossed
+    at least once, twice if ``g`` is even (the crossings' parity is ``g``'s)."""
+    return np.maximum(load, np.where(inside, np.where(g % 2 != 0, 1, 2), 0))
 
 
 class _RingGeometry:
@@ -191,8 +194,8 @@ class _RingGeometry:
         out = np.inf
         for W in range(-(2 * k + 3), 2 * k + 4):  # beyond, |g| alone exceeds W = 0's value
             g = W + self.arm_arc
-            load = np.maximum(2 * A - g, 2 * B + g)
-            req = _requirement(A, B, g, np.ones_like(g, dtype=bool))
+            load = _load(A, B, g)
+            req = _visits(load, g, np.ones_like(g, dtype=bool))
             whole = (req * self.length).sum(axis=1)
             spared = (((req - load) * self.length) @ self.run_of).max(axis=1)
             out = min(out, float((whole - spared).min()))
@@ -240,5 +243,5 @@ class _PlaneGeometry:
         self.weight = 0.5 * np.einsum("ieq,iq->ie", gaps, du)  # Crofton's 1/2 folded in
 
     def travel(self, best: np.ndarray) -> float:
-        req = _requirement(best[self.up], best[self.down], self.g, self.inside)
+        req = _visits(_load(best[self.up], best[self.down], self.g), self.g, self.inside)
         return float((req * self.weight).sum())
