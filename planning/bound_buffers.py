@@ -116,10 +116,10 @@ def _through(ev: _Events, idx: list[int], plane: bool) -> float:
 
 def _stretch(
     ev: _Events, plane: bool, i: int, kind: str, last: int, entry: int, open_n: dict
-) -> list[tuple[dict, float]]:
-    """The ways to count the stretch from the last exit to the entry of an event of the
-    ``i``-th object (and, for its second job, its buffer's terms): for each, the open
-    buffers' next entries after it and the travel it adds.
+) -> tuple[dict, float]:
+    """How the stretch from the last exit to the entry of an event of the ``i``-th object
+    counts (and, for its second job, its buffer's terms): the open buffers' next entries
+    after it and the travel it adds.
 
     From a buffer point ``b_j`` to a fixed point the stretch is ``j``'s term ``d(b_j,
     n)``, counted when ``j`` closes; from ``b_j`` straight to ``b_i`` it counts zero."""
@@ -134,17 +134,16 @@ def _stretch(
         n_of[last - m] = entry
     if kind == "open":
         n_of[i] = _PENDING
-        return [(n_of, cost)]
+        return n_of, cost
     if kind != "close":
-        return [(n_of, cost)]
+        return n_of, cost
     n = n_of.pop(i)
     if n == _PENDING:  # its second job right after its first: d(p, b) + d(b, F)
-        return [(n_of, cost + float(ev.dist[pi, fi]))]
+        return n_of, cost + float(ev.dist[pi, fi])
     if last < m:
-        return [(n_of, cost + _through(ev, [pi, fi, n, last], plane))]
-    zero = dict(n_of)  # from b_j straight to b_i: that stretch counts zero
-    zero[last - m] = _NONE
-    return [(zero, cost + _through(ev, [pi, fi, n], plane))]
+        return n_of, cost + _through(ev, [pi, fi, n, last], plane)
+    n_of[last - m] = _NONE  # from b_j straight to b_i: that stretch counts zero
+    return n_of, cost + _through(ev, [pi, fi, n], plane)
 
 
 def _moves(ev: _Events, i: int, ph: int, ready: bool) -> list[tuple[int, int, float, int, str]]:
@@ -192,14 +191,10 @@ def buffers_dp(ev: _Events, plane: bool) -> float:
                 ready = all(phase[a] != _UNTOUCHED for a in ev.pred[i])
                 for entry, exit_, inner, new, kind in _moves(ev, i, phase[i], ready):
                     gain = 2 if phase[i] == _UNTOUCHED and new == _DONE else 1
-                    for n_of, cost in _stretch(ev, plane, i, kind, last, entry, open_n):
-                        key = (
-                            phase[:i] + (new,) + phase[i + 1 :],
-                            exit_,
-                            tuple(sorted(n_of.items())),
-                        )
-                        total = value + inner + cost
-                        got = layers[lay + gain].get(key)
-                        if got is None or total < got:
-                            layers[lay + gain][key] = total
+                    n_of, cost = _stretch(ev, plane, i, kind, last, entry, open_n)
+                    key = (phase[:i] + (new,) + phase[i + 1 :], exit_, tuple(sorted(n_of.items())))
+                    total = value + inner + cost
+                    got = layers[lay + gain].get(key)
+                    if got is None or total < got:
+                        layers[lay + gain][key] = total
     return best
