@@ -35,3 +35,21 @@ def test_three_object_scenes_include_start_and_goal_stacks():
     scenes = [random_scene(seed, "stationary", 3) for seed in range(30)]
     assert any(o.start.on is not None for sc in scenes for o in sc.objects)
     assert any(o.goal.on is not None for sc in scenes for o in sc.objects)
+
+
+def test_the_every_state_check_runs_and_finds_nothing_above_the_optimum(monkeypatch, capsys):
+    """``--states N``: the shipped bound from sampled reachable states, against their exact
+    cost-to-go; on two-object scenes it reports no bound above the optimum."""
+    import sys
+
+    from tools import bound_check
+
+    monkeypatch.setattr(
+        sys, "argv", ["bound_check", "--objects", "2", "--seeds", "0", "3", "--states", "8"]
+    )
+    bound_check.main()
+    out = capsys.readouterr().out
+    assert "0 bounded above the optimum" in out
+    assert "ABOVE" not in out
+    states = int(out.split("the shipped bound at ")[1].split(" states")[0])
+    assert states > 10
