@@ -164,6 +164,17 @@ class Bound:
     method: str  # "dp" | "assignment" | "heuristic" | "goal" | "count"
     heuristic: float  # h(s0), never above ``value`` (with groups: of the best assignment)
     assignments: int = 1  # with interchangeable groups: how many assignments were bounded
+    # method "dp": each relaxation's own value (cost units), ``value`` their largest (and
+    # h(s0)'s); names as in :data:`PARTS`
+    parts: tuple[tuple[str, float], ...] = ()
+
+
+# the relaxations behind method "dp", in the order they are tried
+PARTS = {
+    "tracked": "the DP with one buffer tracked",
+    "load": "the load bound",
+    "buffers": "every buffer at once",
+}
 
 
 @dataclass(frozen=True)
@@ -540,11 +551,13 @@ def lower_bound(
     if not rem:
         return Bound(h, "goal", h)  # h is exact at a goal state: the return home
     ev = _events(p, s, rem)
+    parts: dict[str, float] = {}
     if len(rem) <= min(max_exact, MAX_TRACKED):
-        load = LoadBound(p, s, rem, ev.never_carried)
-        travel, method = max(_dp_tracked(ev), _dp_load(ev, load)), "dp"
+        parts["tracked"] = _dp_tracked(ev)
+        parts["load"] = _dp_load(ev, LoadBound(p, s, rem, ev.never_carried))
         if len(rem) <= MAX_BUFFERED and isinstance(p.metric, EuclideanMetric):
-            travel = max(travel, buffers_dp(ev, plane=True))
+            parts["buffers"] = buffers_dp(ev, plane=True)
+        travel, method = max(parts.values()), "dp"
     elif len(rem) <= max_exact:
         travel, method = _dp(ev), "dp"
     elif len(rem) > MAX_ASSIGNMENT:
@@ -561,4 +574,5 @@ def lower_bound(
     value = p.c_pp * len(rem) + p.nu * travel
     if value < h:
         return Bound(h, "heuristic", h)
-    return Bound(value, method, h)
+    costs = tuple((name, p.c_pp * len(rem) + p.nu * t) for name, t in parts.items())
+    return Bound(value, method, h, parts=costs)

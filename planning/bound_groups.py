@@ -73,7 +73,7 @@ def bound_over_assignments(
         if best is None or b.value < best.value:
             best = b
     assert best is not None
-    return Bound(best.value, best.method, best.heuristic, done)
+    return Bound(best.value, best.method, best.heuristic, done, best.parts)
 
 
 def _count_bound(p: Problem) -> Bound:

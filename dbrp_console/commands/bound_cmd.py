@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from dbrp_console.commands.common import InputError, add_catalogue_arg, fail, load_inputs
+from planning.bound import PARTS
 from planning.bound_groups import bound_over_assignments
 
 
@@ -42,6 +43,8 @@ def run(args) -> int:
         f"lower bound {b.value:.6f} ({b.method}; {scene.mode}, {metric}; "
         f"the heuristic at the start gives {b.heuristic:.6f})"
     )
+    if b.parts:
+        print("the largest of: " + ", ".join(f"{PARTS[name]} {v:.6f}" for name, v in b.parts))
     if scene.interchangeable:
         print(
             f"interchangeable groups: the least over their assignments ({b.assignments} bounded "

@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from dbrp_console.cli import main
 from planning import load_scene, plan
 from planning.bound import lower_bound
@@ -32,6 +34,19 @@ def test_bound_is_below_a_plan_and_paper_metric_changes_the_number(capsys):
 def test_text_output(capsys):
     assert main(["bound", STATIONARY]) == 0
     assert capsys.readouterr().out.startswith("lower bound ")
+
+
+def test_text_output_names_each_relaxation_and_the_bound_is_their_largest(capsys):
+    """Which relaxation decided is on the second line: the bound is the largest part."""
+    assert main(["bound", STATIONARY]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    value = float(lines[0].split()[2])
+    assert lines[1].startswith("the largest of: the DP with one buffer tracked ")
+    parts = [float(chunk.rsplit(" ", 1)[1]) for chunk in lines[1].split(": ", 1)[1].split(", ")]
+    assert len(parts) == 3  # stationary, 5 objects to move: the buffers DP runs too
+    assert max(parts) == pytest.approx(value, abs=1e-6)
+    assert main(["bound", MOBILE]) == 0  # on the ring the buffers DP does not run
+    assert "every buffer at once" not in capsys.readouterr().out
 
 
 def test_bad_input_is_exit_2_without_a_traceback(tmp_path, capsys):
