@@ -214,13 +214,17 @@ class SessionState:
             return None
         return next((s for s in seg.steps if not s.status.final), None)
 
+    def settle_moves_done(self) -> list[dict]:
+        """The settle moves the robot reported done, in order (``settled`` records)."""
+        return [r for r in self.settled if r.get("acted") and r.get("status") == "done"]
+
     def summary(self, recordings: list[str], goal: tuple[bool, str] | None) -> Summary:
         """Actions and costs planned and executed (each segment's done actions plus its
         return home, by the same replay as planning), replans, and the goal check."""
         steps = [s for seg in self.segments for s in seg.steps]
         first = self.segments[0] if self.segments else None
         # the settle moves the robot reported done, costed apart from the plan's steps
-        moves = [r for r in self.settled if r.get("acted") and r.get("status") == "done"]
+        moves = self.settle_moves_done()
         executed = sum(
             replay(sg.scene, self.done_actions(sg), require_goal=False).cost
             for sg in self.segments

@@ -326,6 +326,8 @@ class Settler:
         """The last pass's summary line (None before one), from the session record: what
         Execute and Finish show."""
         state = self.host.state
+        if not state.settled:  # no pass yet: nothing to replay the plan for
+            return None
         corrected = corrected_objects(state.corrections, state.draft)
         try:
             _, left = self.fillers()
@@ -439,7 +441,8 @@ class Settler:
                 if r.status != "undone":
                     result.stopped = f"{r.object}: {r.status}: {r.message}"
                     return
-                places[r.object] = done.pick or places.get(r.object, (0.0, 0.0))
+                assert done.pick is not None  # _undo picked it there
+                places[r.object] = done.pick
             set_back = bool(unsure) and any(
                 r.status == "undone" and r.look == look_no for r in result.records
             )
@@ -555,8 +558,7 @@ class Settler:
         from drivers.steps import shift_step
 
         assert r.shift is not None and r.score is not None
-        back = (-r.shift[0], -r.shift[1])
-        step = shift_step(scene, actions, r.object, pick, back, index)
+        step = shift_step(scene, actions, r.object, pick, r.back, index)
         drv = self.host.executor.driver
         if drv is None:
             raise SessionError("no robot connected: connect first")
@@ -665,8 +667,8 @@ class Settler:
     def _settled_places(self) -> dict[str, tuple[float, float]]:
         """Where earlier passes set each object down (a second pass picks it there)."""
         out: dict[str, tuple[float, float]] = {}
-        for r in self.host.state.settled:
-            if r.get("acted") and r.get("status") == "done" and r.get("place"):
+        for r in self.host.state.settle_moves_done():
+            if r.get("place"):
                 out[str(r["object"])] = (float(r["place"][0]), float(r["place"][1]))
         return out
 
@@ -676,13 +678,13 @@ class Settler:
         from drivers.steps import plan_to_steps
 
         state = self.host.state
-        done_settles = [r for r in state.settled if r.get("acted") and r.get("status") == "done"]
+        done_settles = state.settle_moves_done()
         if done_settles:
-            return _cell(scene, tuple(done_settles[-1]["place"]))  # type: ignore[arg-type]
+            return scene.m_to_cell(tuple(done_settles[-1]["place"]))
         for seg in reversed(state.segments):
             done = state.done_actions(seg)
             if done:
-                return _cell(scene, plan_to_steps(seg.scene, done)[-1].place)
+                return scene.m_to_cell(plan_to_steps(seg.scene, done)[-1].place)
         return scene.home_cell
 
 
@@ -763,11 +765,6 @@ def added_footprints(draft: Draft | None, known: set[str], cat: Catalogue) -> li
     ]
 
 
-def _cell(scene: Scene, xy: tuple[float, float]) -> tuple[int, int]:
-    res = scene.resolution
-    return (int(round(xy[0] / res)), int(round(xy[1] / res)))
-
-
 def _move_cost(
     scene: Scene, arm: tuple[int, int], pick: tuple[float, float], place: tuple[float, float]
 ) -> tuple[float, tuple[int, int]]:
@@ -777,7 +774,7 @@ def _move_cost(
     of a pass sum to what they add to the plan's cost. Returns it and the arm's cell."""
     metric = make_metric(scene.mode, scene.grid)
     nu = normaliser(scene.grid)
-    a, b, home = _cell(scene, pick), _cell(scene, place), scene.home_cell
+    a, b, home = scene.m_to_cell(pick), scene.m_to_cell(place), scene.home_cell
     cost = nu * (metric.d(arm, a) + metric.d(a, b)) + scene.pick_place_cost
     cost += nu * (metric.d(b, home) - metric.d(arm, home))
     return cost, b
