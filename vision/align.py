@@ -33,6 +33,7 @@ from scipy import ndimage
 
 from planning.camera import PinholeCamera
 from planning.catalogue import Catalogue, default_catalogue
+from vision.geometry import root_of
 from vision.perceived import PerceivedObject, PerceivedScene
 
 RESOLUTION = 0.001  # m per rectified pixel
@@ -291,7 +292,9 @@ def align_pair(
     it also where the robot stacks it: centred (the planner's model)."""
     cat = cat or default_catalogue()
     feet = {o.id: footprint(o, cat) for o in pair.objects}
-    base = {o.id: o.target.on for o in pair.objects}
+    ids = [o.id for o in pair.objects]
+    index = {oid: j for j, oid in enumerate(ids)}
+    on = [index.get(o.target.on) if o.target.on is not None else None for o in pair.objects]
     out: dict[str, Alignment | None] = {}
     for o in pair.objects:
         if o.target.on is not None or (only is not None and o.id not in only):
@@ -299,18 +302,11 @@ def align_pair(
         others = [f for k, f in feet.items() if k != o.id] + list(extra)
         # what stands on it is off-centre in the target image as set down by hand, and
         # centred on it where the robot stacked it: masked at both places
-        others += [replace(feet[k], xy=feet[o.id].xy) for k in feet if _rests_on(k, o.id, base)]
+        me = index[o.id]
+        others += [
+            replace(feet[k], xy=feet[o.id].xy)
+            for j, k in enumerate(ids)
+            if j != me and root_of(on, j) == me
+        ]
         out[o.id] = align(target, target_camera, look, look_camera, feet[o.id], others)
     return out
-
-
-def _rests_on(oid: str, root: str, base: dict[str, str | None]) -> bool:
-    """Whether ``oid`` stands, directly or higher up, on ``root``."""
-    seen: set[str] = set()
-    b = base.get(oid)
-    while b is not None and b not in seen:
-        if b == root:
-            return True
-        seen.add(b)
-        b = base.get(b)
-    return False
