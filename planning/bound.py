@@ -102,8 +102,12 @@ the DP's.
 also prices, one object at a time, the walk of a never-carried object that is put aside
 and fetched again, through the one point where it waited (:func:`_dp_tracked`, with its
 proof); a never-carried object that takes three or more own actions pays a third
-``c_pp``. It is never below the plain DP, and it is the slowest case: up to about 1.5 s
-at 8 objects that must move, most of them never carried.
+``c_pp``. An object that may be carried but starts and ends on the table is priced the
+same way unless its first placement is ridden, which is priced as in
+:mod:`planning.bound_buffers` (without the revisit). With those objects in the one slot
+the DP can lose a never-carried object's pricing, so the bound takes it with and without
+them. It is never below the plain DP, and it is the slowest case: up to about 2 s at 8
+objects that must move.
 
 **The load bound** (up to :data:`MAX_TRACKED` objects that must move): every plan is
 classified with one set ``O`` of objects outside the direct branch, and its direct
@@ -113,10 +117,12 @@ restricted to ``O`` (``_dp(ev, O)``) and above :mod:`planning.bound_load`'s boun
 ``O`` plus ``O``'s extras, which charges every object for its whole way, however it is
 carried (:func:`_dp_load`). The least over ``O`` of the larger of the two is a bound.
 
-**Every buffer at once** (Euclidean, up to :data:`planning.bound_buffers.MAX_BUFFERED`
-objects that must move): :mod:`planning.bound_buffers` prices the buffer point of every
-never-carried object put aside, where the tracking above prices one; the bound is the
-largest of the three DPs (and ``h(s0)``).
+**Every buffer at once** (up to :data:`planning.bound_buffers.MAX_BUFFERED` objects
+that must move in the plane, :data:`planning.bound_buffers.MAX_BUFFERED_RING` on the
+ring): :mod:`planning.bound_buffers` prices the buffer point of every object put aside
+that is never carried or starts and ends on the table, where the tracking above prices
+one, and the rides of the latter (where each is put on its base, and where its base's
+direct job puts it down); the bound is the largest of the three DPs (and ``h(s0)``).
 
 **Interchangeable groups**: :mod:`planning.bound_groups` takes the least bound over
 the assignments.
@@ -127,21 +133,22 @@ stacks) and ``bound >= h(s0)``.
 
 Where it is loose: in the DP an O object's own legs are not counted (only the visits
 to ``p_i`` and ``F_i``, and the extra action), so a buffer's detour is invisible, except
-for the one never-carried object tracked at a time; the load bound charges every
-object's way but knows no order, so the two meet only through the branch set. A
-buffer's detour off the straight way is priced by neither (for carried objects); a stack
-goal in O is only a visit to ``p_i``; objects at their goal that must make room are
-free; and the table's free room, which forces the extra buffers of dense scenes, is not
-modelled at all.
+for the one object tracked at a time (every one, up to 6 objects, in
+:mod:`planning.bound_buffers`); the load bound charges every object's way but knows no
+order, so the two meet only through the branch set. An object with three own actions or
+more, and a ridden one after its ride, travel free between their point events; an
+object that starts or ends stacked in O is only visits; objects at their goal that must
+make room are free; and the table's free room, which forces the extra buffers of dense
+scenes, is not modelled at all.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from planning.bound_buffers import MAX_BUFFERED, buffers_dp
+from planning.bound_buffers import MAX_BUFFERED, MAX_BUFFERED_RING, Rides, buffers_dp, ride_data
 from planning.bound_load import LoadBound
 from planning.cost import EuclideanMetric
 from planning.heuristic import Heuristic
@@ -189,6 +196,9 @@ class _Events:
     pred: list[list[int]]  # pred[j]: objects whose first touch must come before j ends at F_j
     never_carried: list[bool]  # only its own actions move it (SS, NS, or it can stand on nothing)
     cpp: float  # c_pp / nu
+    # where an object that may ride can be put on a base (planning.bound_buffers); None:
+    # no object rides in this relaxation (tests that build events by hand)
+    rides: Rides | None = None
 
 
 def _overlap(a: tuple[int, int], sa, b: tuple[int, int], sb) -> bool:
@@ -218,7 +228,8 @@ def _events(p: Problem, s: State, rem: list[int]) -> _Events:
         ]
         for j in rem
     ]
-    return _Events(pts, dist, home, table_goal, extra, pred, never, p.c_pp / p.nu)
+    rides = ride_data(p, s, rem)
+    return _Events(pts, dist, home, table_goal, extra, pred, never, p.c_pp / p.nu, rides)
 
 
 @dataclass(frozen=True)
@@ -347,11 +358,21 @@ def _dp_tracked(ev: _Events) -> float:
     Every other object's branches are :func:`_steps`'. So the plan's induced solution is
     feasible here with a value at most its cost, and this optimum is a lower bound; it
     is never below :func:`_dp`'s (drop the additions and the third-action extras).
+
+    An object that may be carried but starts and ends on the table (``ev.rides``) is
+    tracked in the same way when its first two own actions are not separated by a ride
+    (then nothing moves it between them); when they are, its first action is a *ride*
+    (:func:`_ride_steps`, one extra): a job to the start cell ``p_u`` of an untouched
+    object whose start stack holds one it may stand on, or a point event where a base
+    may stand anywhere (an object it may stand on is between its events, or some object
+    is outside ``R``). :mod:`planning.bound_buffers` proves that every ride is one of
+    these (there, the case of a base moved by an object outside ``R`` costs one more
+    extra, not counted here), and then the object has only its event at ``F``.
     """
     k = len(ev.table_goal)
     m = 2 * k + 1
     steps = [_steps(ev, i) for i in range(k)]
-    tracked = [i for i in range(k) if ev.never_carried[i]]
+    tracked = [i for i in range(k) if ev.never_carried[i] or _parkable(ev, i)]
     if not tracked:
         return _dp(ev)
     slot = {t: j for j, t in enumerate(tracked)}
@@ -365,6 +386,7 @@ def _dp_tracked(ev: _Events) -> float:
     # the never-carried O open with a third action's extra: (frm, to, entry, exit, inner)
     third = {t: _Step(0, 1, 1 + t, 1 + t, 2 * ev.cpp, False) for t in tracked}
     place, codes, digits, layer = _phases(steps)
+    rides = {t: _ride_steps(ev, t, digits) for t in tracked if not ev.never_carried[t]}
     n_states = len(codes)
     dp = np.full((n_states, m, n_tau), np.inf)
     dp[0, 0, 0] = 0.0
@@ -376,13 +398,18 @@ def _dp_tracked(ev: _Events) -> float:
         for i in range(k):
             d_i = digits[i, states]
             ready = (digits[ev.pred[i]][:, states] >= 1).all(axis=0)
-            options = [(st, st.frm == 0 and st.to == 1 and i in slot) for st in steps[i]]
+            options: list[tuple[_Step, bool, np.ndarray | None]] = [
+                (st, st.frm == 0 and st.to == 1 and i in slot, None) for st in steps[i]
+            ]
             if i in slot:
-                options.append((third[i], False))
-            for st, opens_two in options:
+                options.append((third[i], False, None))
+            options.extend((st, False, allowed) for st, allowed in rides.get(i, ()))
+            for st, opens_two, allowed in options:
                 sel = d_i == st.frm
                 if st.ends:
                     sel &= ready
+                if allowed is not None:
+                    sel &= allowed[states]
                 if not sel.any():
                     continue
                 src = cur[sel]  # (s, m, T)
@@ -416,6 +443,34 @@ def _dp_tracked(ev: _Events) -> float:
                     prev = dp[tgt, st.exit][:, cols]
                     dp[tgt[:, None], st.exit, cols[None, :]] = np.minimum(prev, r1 + st.inner)
     return float((dp[n_states - 1] + ev.home[:, None]).min())
+
+
+def _parkable(ev: _Events, i: int) -> bool:
+    """Whether the ``i``-th object of ``R`` may be carried but starts and ends on the
+    table (:mod:`planning.bound_buffers`)."""
+    return not ev.never_carried[i] and ev.rides is not None and ev.rides.parkable[i]
+
+
+def _ride_steps(ev: _Events, r: int, digits: np.ndarray) -> list[tuple[_Step, np.ndarray]]:
+    """The ``r``-th object's first action when a ride follows it, with the DP states
+    where each may come (:mod:`planning.bound_buffers`, without the revisit): a point
+    event where a base may stand anywhere (an object it may stand on is loose, phase 1,
+    or some object is outside ``R``: that case's extra is not counted here), or a job to
+    ``p_u`` onto the start stack of an untouched ``u``."""
+    rides = ev.rides
+    assert rides is not None
+    pr = 1 + r
+    others = [u for u in range(len(ev.table_goal)) if u != r]
+    free = np.full(digits.shape[1], rides.idle)
+    for u in others:
+        if rides.can_bear[r, u]:
+            free |= digits[u] == 1
+    out = [(_Step(0, 1, pr, pr, ev.cpp, False), free)]
+    for u in others:
+        if rides.bears[r, u]:
+            leg = ev.cpp + float(ev.dist[pr, 1 + u])
+            out.append((_Step(0, 1, pr, 1 + u, leg, False), digits[u] == 0))
+    return out
 
 
 def _direct_order(ev: _Events, others: int) -> bool:
@@ -553,10 +608,13 @@ def lower_bound(
     ev = _events(p, s, rem)
     parts: dict[str, float] = {}
     if len(rem) <= min(max_exact, MAX_TRACKED):
-        parts["tracked"] = _dp_tracked(ev)
+        # with the rides of objects that may be carried, and without: those objects then
+        # compete for the one tracked buffer, so neither is always the higher
+        parts["tracked"] = max(_dp_tracked(ev), _dp_tracked(replace(ev, rides=None)))
         parts["load"] = _dp_load(ev, LoadBound(p, s, rem, ev.never_carried))
-        if len(rem) <= MAX_BUFFERED and isinstance(p.metric, EuclideanMetric):
-            parts["buffers"] = buffers_dp(ev, plane=True)
+        plane = isinstance(p.metric, EuclideanMetric)
+        if len(rem) <= (MAX_BUFFERED if plane else MAX_BUFFERED_RING):
+            parts["buffers"] = buffers_dp(ev, plane=plane)
         travel, method = max(parts.values()), "dp"
     elif len(rem) <= max_exact:
         travel, method = _dp(ev), "dp"

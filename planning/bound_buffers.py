@@ -1,34 +1,73 @@
-r"""Every buffer of a never-carried object priced at once (small scenes).
+r"""Every buffer priced at once, and the rides of objects that may be carried (small scenes).
 
 A companion of :mod:`planning.bound` (docs/architecture.md, "Lower bound"). Its DP sees
 an object put aside as two point events, at its start and at its goal, and prices the
-walk through the buffer for one such object at a time (``_dp_tracked``). When a plan
-puts several aside, the others' detours are free there. This DP prices them all.
+walk through the buffer for one never-carried object at a time (``_dp_tracked``). When a
+plan puts several aside, the others' detours are free there; and an object that may be
+carried travels free between its two events. This DP prices both.
 
 **The relaxation.** As in :mod:`planning.bound` (the same branches, extras and
-precedence), except that a *never-carried* object (SS or NS, or under DS one that can
-stand on no object) may take the *buffered* branch: two own actions, a job from ``p_i``
-to a buffer point ``b_i`` and a later job from ``b_i`` to ``F_i`` (``c_pp`` more); a
-never-carried object with three or more own actions keeps the point events with two
-extras. The tour pays ``d`` between an event's exit and the next one's entry, and for
-each buffered object the least, over ``b``, of the terms that hold ``b_i``
-(:func:`weber`, exact): its two jobs' legs ``d(p, b) + d(b, F)``, the stretch
-``d(b, n)`` to the entry ``n`` of the event after its first job, and ``d(x, b)`` from
-the exit ``x`` of the event before its second. A stretch from one buffer point straight
-to another counts zero.
+precedence), except for two kinds of objects of ``R`` in the other branch:
+
+- a *never-carried* object (SS or NS, or under DS one that can stand on no object), and
+  a *parkable* one (under DS, one that may be carried but starts and ends on the table),
+  may take the *buffered* branch: two own actions, a job from ``p_i`` to a buffer point
+  ``b_i`` and a later job from ``b_i`` to ``F_i`` (``c_pp`` more); or keep the point
+  events with two extras (*three or more* own actions);
+- a parkable object may instead be *ridden* (one extra): its first action is a point
+  event at ``p_i`` when a base that may stand anywhere is at hand (a *loose* object it
+  may stand on: touched and not yet where it ends; or one outside ``R`` it may stand on
+  while some object is loose; or once an object outside ``R`` has moved); or a job from
+  ``p_i`` to ``p_u``, onto the start stack of an untouched object ``u`` that holds one it
+  may stand on, after which it *waits* for ``u``'s first event; or, where some object is
+  outside ``R``, a point event with one more extra, counted once for the whole tour
+  (an object outside ``R`` moves). When ``u``'s first event is its direct job, the
+  waiting object is *revisited* at ``F_u`` afterwards: a job ``F_u -> F_i`` (its last
+  action), or a point event at ``F_u`` and later one at ``F_i``, with one more extra
+  (three own actions) or, when another object is loose or outside ``R``, without. When
+  ``u``'s first event is any other, the waiting object keeps only its event at ``F_i``.
+
+The tour pays ``d`` between an event's exit and the next one's entry, and for each
+buffered object the least, over ``b``, of the terms that hold ``b_i`` (:func:`weber`,
+exact): its two jobs' legs ``d(p, b) + d(b, F)``, the stretch ``d(b, n)`` to the entry
+``n`` of the event after its first job, and ``d(x, b)`` from the exit ``x`` of the event
+before its second. A stretch from one buffer point straight to another counts zero.
 
 **Validity.** Take any valid plan and classify its objects as :mod:`planning.bound`
-does; call *buffered* a never-carried object of the other branch with exactly two own
-actions. Nothing moves it between them (it is never carried), so the first puts it at a
-point ``b_i`` and the second picks it there: its two actions are jobs ``p_i -> b_i`` and
-``b_i -> F_i``. The other events are those of the module proof, ordered by time (events
-at one instant as there). Every job is an action of the plan and no action is two jobs
-(an action is own for one object); the walk between two consecutive events is a
-stretch of the plan's walk disjoint from the others, at least ``d`` between its ends.
-Each term of the walk is counted once, in the tour or in one buffer's terms, or
-dropped; so the plan's walk is at least this relaxation's value for its own branches,
-order and buffer points, and hence at least its optimum. The actions are counted as in
-:mod:`planning.bound`. The DP is exact over orders and branches.
+does. An object of the other branch that is never carried or parkable has two own
+actions or more, and the first is its first touch (it starts on the table). Call it
+*ridden* if an action not its own moves it between its first two own actions (only a
+parkable one can be), *buffered* if not and it has exactly two, and *three or more*
+otherwise. A buffered object is not moved between its two actions, so the first puts
+it at a point ``b_i`` and the second, its last, picks it there and puts it at ``F_i``:
+jobs ``p_i -> b_i`` and ``b_i -> F_i``.
+
+A ridden object ``r``: its first action puts it on top of some ``w`` at a cell ``b``;
+the next action ``C`` that moves it picks, at ``b``, an object ``c`` that is ``w`` or
+below it. If the plan holds an action of an object outside ``R``, the extra case
+applies (one such action, counted once). Otherwise ``C`` is ``c``'s own action, so
+``c`` is in ``R``, and an object outside ``R`` never changes its base. If ``c`` is
+untouched when ``r`` is put down, its stack has not moved since the start: ``w`` was
+put there since (by its own action, so ``w`` is in ``R``, touched, and ``C`` moves it
+later: loose), or ``w`` is in ``c``'s start stack, ``b = p_c`` and ``c``'s first event
+is ``C``, later: the wait. If ``c`` is touched, it is loose (``C`` moves it later); ``w``
+is ``c``, or above it and touched (an untouched ``w`` would still stand on what it stood
+on at the start, untouched too), so loose, or outside ``R`` with a loose ``c``. When
+``C`` is ``u = c``'s direct job it puts ``r`` at ``F_u``, and the next action that moves
+``r`` picks at ``F_u`` (the stack's cell): ``r``'s own (its last: the job to ``F_i``; or
+not: a third own action), or one of an object between ``u`` and ``r``, which ``C``
+moved, so loose then, or outside ``R``.
+
+The other events are those of the module proof, ordered by time (events at one instant
+as there, and a ridden object's first action after the first touches it makes). Every
+job is an action of the plan and no action is two jobs (an action is own for one
+object); the walk between two consecutive events is a stretch of the plan's walk
+disjoint from the others, at least ``d`` between its ends. Each term of the walk is
+counted once, in the tour or in one buffer's terms, or dropped; so the plan's walk is
+at least this relaxation's value for its own branches, order and buffer points, and
+hence at least its optimum. The actions are counted as in :mod:`planning.bound`, plus a
+third own action where counted, plus one action of an object outside ``R`` (its own, so
+no object of ``R``'s). The DP is exact over orders and branches.
 
 The state holds, for every buffered object between its two jobs, the entry of the event
 that followed its first job, so it grows with the number of such objects at once:
@@ -37,18 +76,71 @@ that followed its first job, so it grows with the number of such objects at once
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
+
+import numpy as np
 
 if TYPE_CHECKING:
     from planning.bound import _Events
+    from planning.problem import Problem
+    from planning.state import State
 
 MAX_BUFFERED = 6  # objects that must move: states grow as (2k)^(buffers open at once)
+# on the ring (the mobile robot) the load bound is higher from 6 objects on (5-6 s a scene
+# there for nothing); up to 5 this adds about 0.003 of the cost
+MAX_BUFFERED_RING = 5
 
 _NONE = -1  # a buffered object's neighbour left out (another buffer point)
 _PENDING = -2  # its first job was the last event: the next event's entry is not known yet
+_SHUT = -3  # not between its two jobs
 
-# an object's phase: untouched, between two point events, done, between two jobs
-_UNTOUCHED, _POINT, _DONE, _BUFFERED = 0, 1, 2, 3
+# an object's phase: untouched, between two point events, done, between two jobs, and
+# done with a stack goal in the other branch (visited at p_i only, then anywhere)
+_UNTOUCHED, _POINT, _DONE, _BUFFERED, _VISITED = 0, 1, 2, 3, 4
+_FINISHED = (_DONE, _VISITED)
+# ridden: put on the start stack of the u-th object, until that one's first event (wait),
+# then, carried by its direct job, to be fetched again at F_u (revisit)
+_WAIT, _REVISIT = 16, 32  # + u
+
+
+# an event: entry, exit, inner travel (extras included), new phase, kind, object outside
+# R moved
+_Move = tuple[int, int, float, int, str, bool]
+
+
+def _loose(ph: int) -> bool:
+    """Touched, and not yet where it ends: a base that may stand anywhere."""
+    return ph in (_POINT, _BUFFERED, _VISITED) or ph >= _WAIT
+
+
+@dataclass(frozen=True)
+class Rides:
+    """Where the objects of ``R`` that may ride can be put on a base (indices into ``R``;
+    :func:`_ride_options`)."""
+
+    parkable: list[bool]  # starts and ends on the table (may ride when not never carried)
+    can_bear: np.ndarray  # (k, k): the ``u``-th object is one the ``i``-th may stand on
+    bears: np.ndarray  # (k, k): the start stack of the ``u``-th holds one ``i`` may stand on
+    idle: bool  # some object is outside ``R``
+    idle_bears: np.ndarray  # (k,): some object outside ``R`` is one ``i`` may stand on
+
+
+def ride_data(p: Problem, s: State, rem: list[int]) -> Rides:
+    """:class:`Rides` of state ``s``."""
+    k = len(rem)
+    in_r = set(rem)
+    idle = [w for w in range(p.n) if w not in in_r]
+    can = p.can_stack
+    stack_of = [[w for w in range(p.n) if s.pos[w] == s.pos[u]] for u in rem]
+    bears = np.array([[bool(can[i, st].any()) for st in stack_of] for i in rem], dtype=bool)
+    return Rides(
+        parkable=[s.below[i] == -1 and p.goal_below[i] == -1 for i in rem],
+        can_bear=np.array([[bool(can[i, u]) for u in rem] for i in rem], dtype=bool).reshape(k, k),
+        bears=bears.reshape(k, k),
+        idle=bool(idle),
+        idle_bears=np.array([bool(can[i, idle].any()) for i in rem], dtype=bool),
+    )
 
 
 def _segments_cross(a, b, c, d) -> bool:
@@ -108,91 +200,155 @@ def weber(ev: _Events, idx: list[int], plane: bool) -> float:
     return best
 
 
-def _through(ev: _Events, idx: list[int], plane: bool) -> float:
+def _through(ev: _Events, idx: tuple[int, ...], plane: bool, memo: dict) -> float:
     """:func:`weber` over the points of ``idx`` that are not ``_NONE``: the walk's terms
-    that hold one buffer point."""
-    return weber(ev, [q for q in idx if q != _NONE], plane)
+    that hold one buffer point (``memo``: the values found so far, by ``idx``)."""
+    got = memo.get(idx)
+    if got is None:
+        got = memo[idx] = weber(ev, [q for q in idx if q != _NONE], plane)
+    return got
+
+
+def _with(opens: tuple[int, ...], i: int, value: int) -> tuple[int, ...]:
+    return opens[:i] + (value,) + opens[i + 1 :]
 
 
 def _stretch(
-    ev: _Events, plane: bool, i: int, kind: str, last: int, entry: int, open_n: dict
-) -> tuple[dict, float]:
+    ev: _Events,
+    plane: bool,
+    i: int,
+    kind: str,
+    last: int,
+    entry: int,
+    opens: tuple[int, ...],
+    memo: dict,
+) -> tuple[tuple[int, ...], float]:
     """How the stretch from the last exit to the entry of an event of the ``i``-th object
     counts (and, for its second job, its buffer's terms): the open buffers' next entries
-    after it and the travel it adds.
+    after it (per object, ``_SHUT`` when not open) and the travel it adds.
 
     From a buffer point ``b_j`` to a fixed point the stretch is ``j``'s term ``d(b_j,
     n)``, counted when ``j`` closes; from ``b_j`` straight to ``b_i`` it counts zero."""
     k = len(ev.table_goal)
     m = len(ev.pts)
     pi, fi = 1 + i, 1 + k + i
-    n_of = dict(open_n)
     cost = 0.0
     if last < m and entry < m:
         cost = float(ev.dist[last, entry])
     elif last >= m and entry < m:
-        n_of[last - m] = entry
+        opens = _with(opens, last - m, entry)
     if kind == "open":
-        n_of[i] = _PENDING
-        return n_of, cost
+        return _with(opens, i, _PENDING), cost
     if kind != "close":
-        return n_of, cost
-    n = n_of.pop(i)
+        return opens, cost
+    n = opens[i]
+    opens = _with(opens, i, _SHUT)
     if n == _PENDING:  # its second job right after its first: d(p, b) + d(b, F)
-        return n_of, cost + float(ev.dist[pi, fi])
+        return opens, cost + float(ev.dist[pi, fi])
     if last < m:
-        return n_of, cost + _through(ev, [pi, fi, n, last], plane)
-    n_of[last - m] = _NONE  # from b_j straight to b_i: that stretch counts zero
-    return n_of, cost + _through(ev, [pi, fi, n], plane)
+        return opens, cost + _through(ev, (pi, fi, n, last), plane, memo)
+    opens = _with(opens, last - m, _NONE)  # from b_j straight to b_i: that counts zero
+    return opens, cost + _through(ev, (pi, fi, n), plane, memo)
 
 
-def _moves(ev: _Events, i: int, ph: int, ready: bool) -> list[tuple[int, int, float, int, str]]:
-    """The ``i``-th object's next events from phase ``ph``: entry, exit (``m + i`` for
-    its buffer point), inner travel (extras included), new phase, kind."""
+def _moves(ev: _Events, i: int, phase: tuple[int, ...], flag: bool) -> list[_Move]:
+    """The ``i``-th object's next events from the phases ``phase`` (``flag``: an object
+    outside ``R`` was moved): entry, exit (``m + i`` for its buffer point), inner travel
+    (extras included), its new phase, kind, and whether it moves an object outside ``R``
+    (one extra, counted once)."""
     k = len(ev.table_goal)
     m = len(ev.pts)
     pi, fi = 1 + i, 1 + k + i
-    out: list[tuple[int, int, float, int, str]] = []
+    ph = phase[i]
+    ready = all(phase[a] != _UNTOUCHED for a in ev.pred[i])
+    out: list[_Move] = []
     if ph == _UNTOUCHED:
         if ready:  # direct: one job, which puts it at F_i for good
-            out.append((pi, fi, float(ev.dist[pi, fi]), _DONE, "job"))
-        if ev.never_carried[i]:  # buffered (two own actions), or three or more: two extras
-            out.append((pi, m + i, ev.cpp, _BUFFERED, "open"))
-            out.append((pi, pi, 2 * ev.cpp, _POINT, "point"))
+            out.append((pi, fi, float(ev.dist[pi, fi]), _DONE, "job", flag))
+        if ev.never_carried[i] or _parkable(ev, i):
+            # buffered (two own actions, never moved between), or three or more: two extras
+            out.append((pi, m + i, ev.cpp, _BUFFERED, "open", flag))
+            out.append((pi, pi, 2 * ev.cpp, _POINT, "point", flag))
+            if not ev.never_carried[i]:  # its first placement ridden: one extra
+                out.extend(_rides(ev, i, phase, flag))
         elif ev.table_goal[i]:
-            out.append((pi, pi, ev.extra[i], _POINT, "point"))
-        else:  # a stack goal in the other branch: the visit to p_i only
-            out.append((pi, pi, ev.extra[i], _DONE, "point"))
+            out.append((pi, pi, ev.extra[i], _POINT, "point", flag))
+        else:  # a stack goal in the other branch: the visit to p_i only; then anywhere
+            out.append((pi, pi, ev.extra[i], _VISITED, "point", flag))
     elif ph == _POINT and ready:
-        out.append((fi, fi, 0.0, _DONE, "point"))
+        out.append((fi, fi, 0.0, _DONE, "point", flag))
     elif ph == _BUFFERED and ready:
-        out.append((m + i, fi, 0.0, _DONE, "close"))
+        out.append((m + i, fi, 0.0, _DONE, "close", flag))
+    elif ph >= _REVISIT:  # fetched where its base put it down, at F_u: its last action,
+        fu = 1 + k + ph - _REVISIT
+        if ready:
+            out.append((fu, fi, float(ev.dist[fu, fi]), _DONE, "job", flag))
+        out.append((fu, fu, ev.cpp, _POINT, "point", flag))  # or not its last (an extra),
+        others = any(_loose(q) for u, q in enumerate(phase) if u != i)
+        if flag or others or (ev.rides is not None and ev.rides.idle):
+            out.append((fu, fu, 0.0, _POINT, "point", flag))  # or ridden on again
+    return out
+
+
+def _parkable(ev: _Events, i: int) -> bool:
+    """Whether the ``i``-th object may be carried but starts and ends on the table: its
+    other branch splits into buffered, three actions, and ridden (the module proof)."""
+    return ev.rides is not None and ev.rides.parkable[i]
+
+
+def _rides(ev: _Events, r: int, phase: tuple[int, ...], flag: bool) -> list[_Move]:
+    """The ``r``-th object's first action when a ride follows it (one extra): onto a base
+    that may stand anywhere (point event), onto the start stack of an untouched object
+    ``u`` (a job to ``p_u``; it waits for ``u``'s first event), or onto a base that an
+    object outside ``R`` moves (one more extra)."""
+    rides = ev.rides
+    assert rides is not None
+    pr = 1 + r
+    loose = [u for u, ph in enumerate(phase) if u != r and _loose(ph)]
+    if flag or any(rides.can_bear[r, u] for u in loose) or (loose and rides.idle_bears[r]):
+        return [(pr, pr, ev.cpp, _POINT, "ride", flag)]
+    out: list[_Move] = [
+        (pr, 1 + u, ev.cpp + float(ev.dist[pr, 1 + u]), _WAIT + u, "ride", flag)
+        for u, ph in enumerate(phase)
+        if u != r and ph == _UNTOUCHED and rides.bears[r, u]
+    ]
+    if rides.idle:
+        out.append((pr, pr, 2 * ev.cpp, _POINT, "ride", True))
     return out
 
 
 def buffers_dp(ev: _Events, plane: bool) -> float:
     """The optimum of the relaxation (travel units, extras included; ``plane``: the
     metric is Euclidean, else a ring): a DP over every object's phase, the last exit (a
-    point, or ``m + i`` for the ``i``-th object's buffer point) and the open buffers'
-    next entries, by layers of progress (one for a first event, two for a job)."""
+    point, or ``m + i`` for the ``i``-th object's buffer point), the open buffers' next
+    entries and whether an object outside ``R`` was moved, by layers of progress (one
+    per event, two for a job from the start)."""
     k = len(ev.table_goal)
-    layers: list[dict] = [{} for _ in range(2 * k + 1)]
-    layers[0][((_UNTOUCHED,) * k, 0, ())] = 0.0
+    layers: list[dict] = [{} for _ in range(3 * k + 1)]
+    layers[0][((_UNTOUCHED,) * k, 0, (_SHUT,) * k, False)] = 0.0
     best = float("inf")
-    for lay in range(2 * k + 1):
-        for (phase, last, opens), value in layers[lay].items():
-            if all(ph == _DONE for ph in phase):
+    memo: dict = {}  # weber by point set
+    moves: dict = {}  # _moves by (object, phases, flag)
+    for lay in range(3 * k + 1):
+        for (phase, last, opens, flag), value in layers[lay].items():
+            if all(ph in _FINISHED for ph in phase):
                 best = min(best, value + float(ev.home[last]))
                 continue
-            open_n = dict(opens)
             for i in range(k):
-                if phase[i] == _DONE:
+                if phase[i] in _FINISHED:
                     continue
-                ready = all(phase[a] != _UNTOUCHED for a in ev.pred[i])
-                for entry, exit_, inner, new, kind in _moves(ev, i, phase[i], ready):
+                got_moves = moves.get((i, phase, flag))
+                if got_moves is None:
+                    got_moves = moves[i, phase, flag] = _moves(ev, i, phase, flag)
+                for entry, exit_, inner, new, kind, new_flag in got_moves:
                     gain = 2 if phase[i] == _UNTOUCHED and new == _DONE else 1
-                    n_of, cost = _stretch(ev, plane, i, kind, last, entry, open_n)
-                    key = (phase[:i] + (new,) + phase[i + 1 :], exit_, tuple(sorted(n_of.items())))
+                    n_of, cost = _stretch(ev, plane, i, kind, last, entry, opens, memo)
+                    ph = list(phase)
+                    ph[i] = new
+                    if phase[i] == _UNTOUCHED:  # its first event carries who waits on it
+                        lift = _REVISIT + i if kind == "job" else _POINT
+                        ph = [lift if q == _WAIT + i else q for q in ph]
+                    key = (tuple(ph), exit_, n_of, new_flag)
                     total = value + inner + cost
                     got = layers[lay + gain].get(key)
                     if got is None or total < got:

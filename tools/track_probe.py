@@ -9,8 +9,8 @@ own actions comes while fewer than K are tracked is tracked. Two tracked objects
 price the same gap of the walk: when one's last action comes right after another's first,
 the gap between them would be priced twice, so the DP takes the lesser of two accounts
 (the closing one priced and the other no longer tracked, or the closing one unpriced).
-With K = 1 it gives :func:`_dp_tracked`'s value (checked on every scene it runs: it says
-so when not). "Best of all" is the mean over scenes of the largest of the shipped bound and
+With K = 1 it gives :func:`_dp_tracked`'s value without the rides of objects that may be
+carried, which the probe predates (checked on every scene it runs: it says so when not). "Best of all" is the mean over scenes of the largest of the shipped bound and
 the probe's at each slot count (more objects tracked can lose a pricing that one slot keeps).
 
 With ``--carried-as-parked``, an object that may ride on another (dynamic stacking) but
@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from dataclasses import replace
 
 from planning import load_scene, plan
 from planning.bound import _buffer_extra, _dp_tracked, _Events, _events, _Step, _steps
@@ -101,7 +102,8 @@ def _successors(tau: Tau, i: int, st: _Step, eligible: bool, x: int, extra: dict
 
 
 def bound_slots(p: Problem, slots: int, carried_as_parked: bool = False) -> tuple[float, float]:
-    """This probe's bound with ``slots`` tracked, and ``_dp_tracked``'s (same units)."""
+    """This probe's bound with ``slots`` tracked, and ``_dp_tracked``'s without rides
+    (same units)."""
     s = initial_state(p)
     h = Heuristic(p)(s)
     rem = remaining(p, s)
@@ -110,7 +112,11 @@ def bound_slots(p: Problem, slots: int, carried_as_parked: bool = False) -> tupl
     def value(travel: float) -> float:
         return max(h, p.c_pp * len(rem) + p.nu * travel)
 
-    return value(dp_slots(ev, slots, carried_as_parked)), value(_dp_tracked(ev))
+    # the shipped DP also prices the rides of objects that may be carried; this probe
+    # (older) does not, so it is compared with the shipped DP without them
+    return value(dp_slots(ev, slots, carried_as_parked)), value(
+        _dp_tracked(replace(ev, rides=None))
+    )
 
 
 def main() -> None:

@@ -45,8 +45,8 @@ def test_text_output_names_each_relaxation_and_the_bound_is_their_largest(capsys
     parts = [float(chunk.rsplit(" ", 1)[1]) for chunk in lines[1].split(": ", 1)[1].split(", ")]
     assert len(parts) == 3  # stationary, 5 objects to move: the buffers DP runs too
     assert max(parts) == pytest.approx(value, abs=1e-6)
-    assert main(["bound", MOBILE]) == 0  # on the ring the buffers DP does not run
-    assert "every buffer at once" not in capsys.readouterr().out
+    assert main(["bound", MOBILE]) == 0  # on the ring too, up to 5 objects to move
+    assert "every buffer at once" in capsys.readouterr().out
 
 
 def test_bad_input_is_exit_2_without_a_traceback(tmp_path, capsys):
