@@ -122,7 +122,9 @@ that must move in the plane, :data:`planning.bound_buffers.MAX_BUFFERED_RING` on
 ring): :mod:`planning.bound_buffers` prices the buffer point of every object put aside
 that is never carried or starts and ends on the table, where the tracking above prices
 one, and the rides of the latter (where each is put on its base, and where its base's
-direct job puts it down); the bound is the largest of the three DPs (and ``h(s0)``).
+direct job puts it down), taken per branch set with the load bound as :func:`_dp_load`
+does (:func:`planning.bound_buffers.buffers_load`); the bound is the largest of the
+three (and ``h(s0)``).
 
 **Interchangeable groups**: :mod:`planning.bound_groups` takes the least bound over
 the assignments.
@@ -148,7 +150,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from planning.bound_buffers import MAX_BUFFERED, MAX_BUFFERED_RING, Rides, buffers_dp, ride_data
+from planning.bound_buffers import MAX_BUFFERED, MAX_BUFFERED_RING, Rides, buffers_load, ride_data
 from planning.bound_load import LoadBound
 from planning.cost import EuclideanMetric
 from planning.heuristic import Heuristic
@@ -611,10 +613,11 @@ def lower_bound(
         # with the rides of objects that may be carried, and without: those objects then
         # compete for the one tracked buffer, so neither is always the higher
         parts["tracked"] = max(_dp_tracked(ev), _dp_tracked(replace(ev, rides=None)))
-        parts["load"] = _dp_load(ev, LoadBound(p, s, rem, ev.never_carried))
+        load = LoadBound(p, s, rem, ev.never_carried)
+        parts["load"] = _dp_load(ev, load)
         plane = isinstance(p.metric, EuclideanMetric)
         if len(rem) <= (MAX_BUFFERED if plane else MAX_BUFFERED_RING):
-            parts["buffers"] = buffers_dp(ev, plane=plane)
+            parts["buffers"] = buffers_load(ev, plane, load)
         travel, method = max(parts.values()), "dp"
     elif len(rem) <= max_exact:
         travel, method = _dp(ev), "dp"

@@ -19,7 +19,8 @@ precedence), except for two kinds of objects of ``R`` in the other branch:
   may stand on: touched and not yet where it ends; or one outside ``R`` it may stand on
   while some object is loose; or once an object outside ``R`` has moved); or a job from
   ``p_i`` to ``p_u``, onto the start stack of an untouched object ``u`` that holds one it
-  may stand on, after which it *waits* for ``u``'s first event; or, where some object is
+  may stand on and on which nothing waits yet, after which it *waits* for ``u``'s first
+  event; or, where some object is
   outside ``R``, a point event with one more extra, counted once for the whole tour
   (an object outside ``R`` moves). When ``u``'s first event is its direct job, the
   waiting object is *revisited* at ``F_u`` afterwards: a job ``F_u -> F_i`` (its last
@@ -44,19 +45,20 @@ jobs ``p_i -> b_i`` and ``b_i -> F_i``.
 
 A ridden object ``r``: its first action puts it on top of some ``w`` at a cell ``b``;
 the next action ``C`` that moves it picks, at ``b``, an object ``c`` that is ``w`` or
-below it. If the plan holds an action of an object outside ``R``, the extra case
-applies (one such action, counted once). Otherwise ``C`` is ``c``'s own action, so
-``c`` is in ``R``, and an object outside ``R`` never changes its base. If ``c`` is
-untouched when ``r`` is put down, its stack has not moved since the start: ``w`` was
-put there since (by its own action, so ``w`` is in ``R``, touched, and ``C`` moves it
-later: loose), or ``w`` is in ``c``'s start stack, ``b = p_c`` and ``c``'s first event
-is ``C``, later: the wait. If ``c`` is touched, it is loose (``C`` moves it later); ``w``
-is ``c``, or above it and touched (an untouched ``w`` would still stand on what it stood
-on at the start, untouched too), so loose, or outside ``R`` with a loose ``c``. When
-``C`` is ``u = c``'s direct job it puts ``r`` at ``F_u``, and the next action that moves
-``r`` picks at ``F_u`` (the stack's cell): ``r``'s own (its last: the job to ``F_i``; or
-not: a third own action), or one of an object between ``u`` and ``r``, which ``C``
-moved, so loose then, or outside ``R``.
+below it. If the plan holds an action of an object outside ``R``, the extra case applies
+(one such action, counted once). Otherwise ``C`` is ``c``'s own action, so ``c`` is in
+``R``, and an object outside ``R`` never changes its base. If ``c`` is untouched when
+``r`` is put down, its stack has not moved since the start: ``w`` was put there since
+(by its own action, so ``w`` is in ``R``, touched, and ``C`` moves it later: loose), or
+``w`` is in ``c``'s start stack, ``b = p_c`` and ``c``'s first event is ``C``, later:
+the wait. (Then no other object waits on ``c``: one that does stands on ``c``'s stack
+until ``c`` moves, so ``w`` would be it or above it.) If ``c`` is touched, it is loose
+(``C`` moves it later); ``w`` is ``c``, or above it and touched (an untouched ``w``
+would still stand on what it stood on at the start, untouched too), so loose, or outside
+``R`` with a loose ``c``. When ``C`` is ``u = c``'s direct job it puts ``r`` at ``F_u``,
+and the next action that moves ``r`` picks at ``F_u`` (the stack's cell): ``r``'s own
+(its last: the job to ``F_i``; or not: a third own action), or one of an object between
+``u`` and ``r``, which ``C`` moved, so loose then, or outside ``R``.
 
 The other events are those of the module proof, ordered by time (events at one instant
 as there, and a ridden object's first action after the first touches it makes). Every
@@ -83,6 +85,7 @@ import numpy as np
 
 if TYPE_CHECKING:
     from planning.bound import _Events
+    from planning.bound_load import LoadBound
     from planning.problem import Problem
     from planning.state import State
 
@@ -310,19 +313,21 @@ def _rides(ev: _Events, r: int, phase: tuple[int, ...], flag: bool) -> list[_Mov
     out: list[_Move] = [
         (pr, 1 + u, ev.cpp + float(ev.dist[pr, 1 + u]), _WAIT + u, "ride", flag)
         for u, ph in enumerate(phase)
-        if u != r and ph == _UNTOUCHED and rides.bears[r, u]
+        # the start stack's top is free: nothing waits on it (that would be the top)
+        if u != r and ph == _UNTOUCHED and rides.bears[r, u] and _WAIT + u not in phase
     ]
     if rides.idle:
         out.append((pr, pr, 2 * ev.cpp, _POINT, "ride", True))
     return out
 
 
-def buffers_dp(ev: _Events, plane: bool) -> float:
+def buffers_dp(ev: _Events, plane: bool, others: int | None = None) -> float:
     """The optimum of the relaxation (travel units, extras included; ``plane``: the
     metric is Euclidean, else a ring): a DP over every object's phase, the last exit (a
     point, or ``m + i`` for the ``i``-th object's buffer point), the open buffers' next
     entries and whether an object outside ``R`` was moved, by layers of progress (one
-    per event, two for a job from the start)."""
+    per event, two for a job from the start). ``others``, a bit mask over ``R``, fixes
+    every object's branch: those in it take any but the direct one, the rest that one."""
     k = len(ev.table_goal)
     layers: list[dict] = [{} for _ in range(3 * k + 1)]
     layers[0][((_UNTOUCHED,) * k, 0, (_SHUT,) * k, False)] = 0.0
@@ -339,7 +344,11 @@ def buffers_dp(ev: _Events, plane: bool) -> float:
                     continue
                 got_moves = moves.get((i, phase, flag))
                 if got_moves is None:
-                    got_moves = moves[i, phase, flag] = _moves(ev, i, phase, flag)
+                    got_moves = _moves(ev, i, phase, flag)
+                    if others is not None and phase[i] == _UNTOUCHED:
+                        direct = not (others >> i) & 1
+                        got_moves = [mv for mv in got_moves if (mv[3] == _DONE) == direct]
+                    moves[i, phase, flag] = got_moves
                 for entry, exit_, inner, new, kind, new_flag in got_moves:
                     gain = 2 if phase[i] == _UNTOUCHED and new == _DONE else 1
                     n_of, cost = _stretch(ev, plane, i, kind, last, entry, opens, memo)
@@ -354,3 +363,29 @@ def buffers_dp(ev: _Events, plane: bool) -> float:
                     if got is None or total < got:
                         layers[lay + gain][key] = total
     return best
+
+
+def buffers_load(ev: _Events, plane: bool, load: LoadBound) -> float:
+    """The least, over the sets ``O`` of objects outside the direct branch (their direct
+    objects in some order), of the larger of :func:`buffers_dp` restricted to ``O`` and
+    the load bound for ``O`` plus ``O``'s extras (as :func:`planning.bound._dp_load`
+    does with the plain DP): a plan classified with ``O`` is above both."""
+    from planning.bound import _direct_order
+
+    k = len(ev.table_goal)
+    floor = buffers_dp(ev, plane)
+    cands = []
+    for others in range(1 << k):
+        if not _direct_order(ev, others):
+            continue
+        extra = sum(
+            ev.cpp if ev.never_carried[i] else ev.extra[i] for i in range(k) if (others >> i) & 1
+        )
+        cands.append((load.travel(others) + extra, others))
+    cands.sort()
+    best = float("inf")
+    for value, others in cands:
+        if max(value, floor) >= best:
+            break
+        best = min(best, max(value, buffers_dp(ev, plane, others)))
+    return max(best, floor)

@@ -10,8 +10,9 @@ price the same gap of the walk: when one's last action comes right after another
 the gap between them would be priced twice, so the DP takes the lesser of two accounts
 (the closing one priced and the other no longer tracked, or the closing one unpriced).
 With K = 1 it gives :func:`_dp_tracked`'s value without the rides of objects that may be
-carried, which the probe predates (checked on every scene it runs: it says so when not). "Best of all" is the mean over scenes of the largest of the shipped bound and
-the probe's at each slot count (more objects tracked can lose a pricing that one slot keeps).
+carried, which the probe predates (checked on every scene it runs: it says so when not).
+"Best of all" is the mean over scenes of the largest of the shipped bound and the probe's
+at each slot count (more objects tracked can lose a pricing that one slot keeps).
 
 With ``--carried-as-parked``, an object that may ride on another (dynamic stacking) but
 starts and ends on the table is priced as a never-carried one: as if its buffer were one

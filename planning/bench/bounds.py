@@ -37,7 +37,7 @@ BOUNDS_FILE = "bounds.jsonl"
 # "/all-buffers-1": in the plane, up to 6 objects to move, every never-carried buffer is
 # priced at once (planning.bound_buffers); "/finals-1": the load bound counts a stack
 # goal's final cell as visited too
-MODEL = "bodies-1/buffers-1/load-1/all-buffers-1/finals-1/rides-1"
+MODEL = "bodies-1/buffers-1/load-1/all-buffers-1/finals-1/rides-2"
 
 BoundKey = tuple[str, str]  # (scene spec as in runs.csv, mode)
 

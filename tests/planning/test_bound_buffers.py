@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from planning.bound import _dp_load, _dp_tracked, _Events, _events, lower_bound
-from planning.bound_buffers import buffers_dp, weber
+from planning.bound_buffers import buffers_dp, buffers_load, weber
 from planning.bound_load import LoadBound
 from planning.problem import compile_problem
 from planning.scene_io import load_scene
@@ -121,8 +121,9 @@ def test_objects_that_may_be_carried_are_priced_and_stay_below_the_optimum(mode,
 def test_rides_stay_below_the_optimum_at_every_reachable_state(mode):
     """From sampled states of tiny scenes chosen for objects that may be carried (any arm
     position and stack, some objects already at their goal, so that a base outside the
-    objects to move occurs), the DPs with rides (this one and ``_dp_tracked``) are at
-    most the exact cost-to-go, and tighter than without them at some."""
+    objects to move occurs), the DPs with rides (this one, per branch set with the load
+    bound, and ``_dp_tracked``) are at most the exact cost-to-go, and tighter than
+    without them at some."""
     checked = tighter = 0
     scenes = [(seed, random_scene(seed, mode, 3)) for seed in (12, 37, 67, 18)]
     for p, s, opt in sampled_states(scenes, per=60, stackings=("ds",)):
@@ -131,7 +132,9 @@ def test_rides_stay_below_the_optimum_at_every_reachable_state(mode):
         plane = mode == "stationary"
         value = buffers_dp(ev, plane)
         tracked = _dp_tracked(ev)  # the same rides, lighter (no revisit), up to 8 objects
-        for v in (value, tracked):
+        joint = buffers_load(ev, plane, LoadBound(p, s, rem, ev.never_carried))
+        assert joint >= value - 1e-9
+        for v in (value, tracked, joint):
             assert p.c_pp * len(rem) + p.nu * v <= opt + 1e-9, (p.scene.name, s.key, opt)
         tighter += value > buffers_dp(_without_rides(ev), plane) + 1e-9
         checked += 1
