@@ -16,17 +16,17 @@ precedence), except for two kinds of objects of ``R`` in the other branch:
   events with two extras (*three or more* own actions);
 - a parkable object may instead be *ridden* (one extra): its first action is a point
   event at ``p_i`` when a base that may stand anywhere is at hand (a *loose* object it
-  may stand on: touched and not yet where it ends; or one outside ``R`` it may stand on
-  while some object is loose; or once an object outside ``R`` has moved); or a job from
-  ``p_i`` to ``p_u``, onto the start stack of an untouched object ``u`` that holds one it
-  may stand on and on which nothing waits yet, after which it *waits* for ``u``'s first
-  event; or, where some object is
-  outside ``R``, a point event with one more extra, counted once for the whole tour
-  (an object outside ``R`` moves). When ``u``'s first event is its direct job, the
-  waiting object is *revisited* at ``F_u`` afterwards: a job ``F_u -> F_i`` (its last
-  action), or a point event at ``F_u`` and later one at ``F_i``, with one more extra
-  (three own actions) or, when another object is loose or outside ``R``, without. When
-  ``u``'s first event is any other, the waiting object keeps only its event at ``F_i``.
+  may stand on: touched, and in a phase where it may not yet be where it ends; or one
+  outside ``R`` it may stand on while some object is loose; or once an object outside
+  ``R`` has moved). Otherwise it is a job from ``p_i`` to ``p_u``, onto the start stack
+  of an untouched object ``u`` that holds one it may stand on and on which nothing waits
+  yet, after which it *waits* for ``u``'s first event; or, where some object is outside
+  ``R``, a point event with one more extra, counted once for the whole tour (an object
+  outside ``R`` moves). When ``u``'s first event is its direct job, the waiting object is
+  *revisited* at ``F_u`` afterwards: a job ``F_u -> F_i`` (its last action), or, when
+  another object is loose or outside ``R``, a point event at ``F_u`` and later one at
+  ``F_i``. When ``u``'s first event is any other, the waiting object keeps only its
+  event at ``F_i``.
 
 The tour pays ``d`` between an event's exit and the next one's entry, and for each
 buffered object the least, over ``b``, of the terms that hold ``b_i`` (:func:`weber`,
@@ -52,13 +52,23 @@ below it. If the plan holds an action of an object outside ``R``, the extra case
 (by its own action, so ``w`` is in ``R``, touched, and ``C`` moves it later: loose), or
 ``w`` is in ``c``'s start stack, ``b = p_c`` and ``c``'s first event is ``C``, later:
 the wait. (Then no other object waits on ``c``: one that does stands on ``c``'s stack
-until ``c`` moves, so ``w`` would be it or above it.) If ``c`` is touched, it is loose
-(``C`` moves it later); ``w`` is ``c``, or above it and touched (an untouched ``w``
+until ``c`` moves, so ``w`` would be it or above it.) If ``w`` is not in ``c``'s start
+stack, take the lowest object above ``c`` that was put there since: its base never moved,
+so its own action put it there, it is in ``R``, touched, and ``C`` moves it later: it is
+loose, and ``w`` is it (in ``R`` and loose) or above it and outside ``R`` (an object of
+``R`` above it was moved too, so loose: the first case). If ``c`` is touched, it is
+loose (``C`` moves it later); ``w`` is ``c``, or above it and touched (an untouched ``w``
 would still stand on what it stood on at the start, untouched too), so loose, or outside
 ``R`` with a loose ``c``. When ``C`` is ``u = c``'s direct job it puts ``r`` at ``F_u``,
 and the next action that moves ``r`` picks at ``F_u`` (the stack's cell): ``r``'s own
-(its last: the job to ``F_i``; or not: a third own action), or one of an object between
-``u`` and ``r``, which ``C`` moved, so loose then, or outside ``R``.
+(its last: the job to ``F_i``; or not: then ``r`` has three own actions, and the point
+events with two extras, offered from the start, price it no higher by the triangle
+inequality), or one of an object between ``u`` and ``r``, which ``C`` moved, so loose
+then, or outside ``R``.
+
+Where a base that may stand anywhere is at hand, the DP offers only the point event: it
+is no dearer than the job to ``p_u`` (triangle inequality) or the one more extra (the
+flag, once set, only adds options), so the least is kept.
 
 The other events are those of the module proof, ordered by time (events at one instant
 as there, and a ridden object's first action after the first touches it makes). Every
@@ -113,14 +123,15 @@ _Move = tuple[int, int, float, int, str, bool]
 
 
 def _loose(ph: int) -> bool:
-    """Touched, and not yet where it ends: a base that may stand anywhere."""
+    """Touched, in a phase where it may not yet be where it ends (a visited stack goal
+    may already be): a base that may stand anywhere."""
     return ph in (_POINT, _BUFFERED, _VISITED) or ph >= _WAIT
 
 
 @dataclass(frozen=True)
 class Rides:
     """Where the objects of ``R`` that may ride can be put on a base (indices into ``R``;
-    :func:`_ride_options`)."""
+    :func:`_rides`)."""
 
     parkable: list[bool]  # starts and ends on the table (may ride when not never carried)
     can_bear: np.ndarray  # (k, k): the ``u``-th object is one the ``i``-th may stand on
@@ -282,11 +293,11 @@ def _moves(ev: _Events, i: int, phase: tuple[int, ...], flag: bool) -> list[_Mov
         out.append((fi, fi, 0.0, _DONE, "point", flag))
     elif ph == _BUFFERED and ready:
         out.append((m + i, fi, 0.0, _DONE, "close", flag))
-    elif ph >= _REVISIT:  # fetched where its base put it down, at F_u: its last action,
+    elif ph >= _REVISIT:  # fetched where its base put it down, at F_u: its last action
+        # (not its last: three own actions, which the two-extra point events price lower)
         fu = 1 + k + ph - _REVISIT
         if ready:
             out.append((fu, fi, float(ev.dist[fu, fi]), _DONE, "job", flag))
-        out.append((fu, fu, ev.cpp, _POINT, "point", flag))  # or not its last (an extra),
         others = any(_loose(q) for u, q in enumerate(phase) if u != i)
         if flag or others or (ev.rides is not None and ev.rides.idle):
             out.append((fu, fu, 0.0, _POINT, "point", flag))  # or ridden on again
