@@ -122,9 +122,8 @@ that must move in the plane, :data:`planning.bound_buffers.MAX_BUFFERED_RING` on
 ring): :mod:`planning.bound_buffers` prices the buffer point of every object put aside
 that is never carried or starts and ends on the table, where the tracking above prices
 one, and the rides of the latter (where each is put on its base, and where its base's
-direct job puts it down), taken per branch set with the load bound as :func:`_dp_load`
-does (:func:`planning.bound_buffers.buffers_load`); the bound is the largest of the
-three (and ``h(s0)``).
+direct job puts it down), taken per branch set with the load bound as the plain DP is
+(:func:`_with_load`); the bound is the largest of the three (and ``h(s0)``).
 
 **Interchangeable groups**: :mod:`planning.bound_groups` takes the least bound over
 the assignments.
@@ -146,11 +145,12 @@ scenes, is not modelled at all.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from planning.bound_buffers import MAX_BUFFERED, MAX_BUFFERED_RING, Rides, buffers_load, ride_data
+from planning.bound_buffers import MAX_BUFFERED, MAX_BUFFERED_RING, Rides, buffers_dp, ride_data
 from planning.bound_load import LoadBound
 from planning.cost import EuclideanMetric
 from planning.heuristic import Heuristic
@@ -490,11 +490,13 @@ def _direct_order(ev: _Events, others: int) -> bool:
     return True
 
 
-def _dp_load(ev: _Events, load: LoadBound) -> float:
+def _with_load(ev: _Events, load: LoadBound, dp: Callable[[int | None], float]) -> float:
     """The least, over the sets ``O`` of objects in the other branch (their direct
-    objects in some order), of ``max(_dp(ev, O), load.travel(O) + extras of O)``: a
-    plan classified with ``O`` (the module proof) is above both (the load bound's proof:
-    :mod:`planning.bound_load`), so every plan is above this."""
+    objects in some order), of ``max(dp(O), load.travel(O) + extras of O)``, where
+    ``dp(O)`` is a relaxation with the branches fixed by ``O`` and ``dp(None)`` the same
+    with them free (never above any ``dp(O)``): a plan classified with ``O`` (the module
+    proof) is above both (the load bound's proof: :mod:`planning.bound_load`), so every
+    plan is above this."""
     k = len(ev.table_goal)
     cands = []
     for others in range(1 << k):
@@ -505,13 +507,18 @@ def _dp_load(ev: _Events, load: LoadBound) -> float:
         )
         cands.append((load.travel(others) + extra, others))
     cands.sort()
-    floor = _dp(ev)  # no O does better than the free choice
+    floor = dp(None)  # no O does better than the free choice
     best = np.inf
     for value, others in cands:
         if max(value, floor) >= best:
             break
-        best = min(best, max(value, _dp(ev, others)))
+        best = min(best, max(value, dp(others)))
     return float(max(best, floor))
+
+
+def _dp_load(ev: _Events, load: LoadBound) -> float:
+    """:func:`_with_load` of the plain DP."""
+    return _with_load(ev, load, lambda others: _dp(ev, others))
 
 
 def _relax(dp: np.ndarray, tgt: np.ndarray, exit_: int, tau: int, value: np.ndarray) -> None:
@@ -617,7 +624,7 @@ def lower_bound(
         parts["load"] = _dp_load(ev, load)
         plane = isinstance(p.metric, EuclideanMetric)
         if len(rem) <= (MAX_BUFFERED if plane else MAX_BUFFERED_RING):
-            parts["buffers"] = buffers_load(ev, plane, load)
+            parts["buffers"] = _with_load(ev, load, lambda o: buffers_dp(ev, plane, o))
         travel, method = max(parts.values()), "dp"
     elif len(rem) <= max_exact:
         travel, method = _dp(ev), "dp"

@@ -95,7 +95,6 @@ import numpy as np
 
 if TYPE_CHECKING:
     from planning.bound import _Events
-    from planning.bound_load import LoadBound
     from planning.problem import Problem
     from planning.state import State
 
@@ -374,29 +373,3 @@ def buffers_dp(ev: _Events, plane: bool, others: int | None = None) -> float:
                     if got is None or total < got:
                         layers[lay + gain][key] = total
     return best
-
-
-def buffers_load(ev: _Events, plane: bool, load: LoadBound) -> float:
-    """The least, over the sets ``O`` of objects outside the direct branch (their direct
-    objects in some order), of the larger of :func:`buffers_dp` restricted to ``O`` and
-    the load bound for ``O`` plus ``O``'s extras (as :func:`planning.bound._dp_load`
-    does with the plain DP): a plan classified with ``O`` is above both."""
-    from planning.bound import _direct_order
-
-    k = len(ev.table_goal)
-    floor = buffers_dp(ev, plane)
-    cands = []
-    for others in range(1 << k):
-        if not _direct_order(ev, others):
-            continue
-        extra = sum(
-            ev.cpp if ev.never_carried[i] else ev.extra[i] for i in range(k) if (others >> i) & 1
-        )
-        cands.append((load.travel(others) + extra, others))
-    cands.sort()
-    best = float("inf")
-    for value, others in cands:
-        if max(value, floor) >= best:
-            break
-        best = min(best, max(value, buffers_dp(ev, plane, others)))
-    return max(best, floor)

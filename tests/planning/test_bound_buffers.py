@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from planning.bound import _dp_load, _dp_tracked, _Events, _events, lower_bound
-from planning.bound_buffers import buffers_dp, buffers_load, weber
+from planning.bound import _dp_load, _dp_tracked, _Events, _events, _with_load, lower_bound
+from planning.bound_buffers import buffers_dp, weber
 from planning.bound_load import LoadBound
 from planning.problem import compile_problem
 from planning.scene_io import load_scene
@@ -132,7 +132,8 @@ def test_rides_stay_below_the_optimum_at_every_reachable_state(mode):
         plane = mode == "stationary"
         value = buffers_dp(ev, plane)
         tracked = _dp_tracked(ev)  # the same rides, lighter (no revisit), up to 8 objects
-        joint = buffers_load(ev, plane, LoadBound(p, s, rem, ev.never_carried))
+        load = LoadBound(p, s, rem, ev.never_carried)
+        joint = _with_load(ev, load, lambda o, ev=ev, plane=plane: buffers_dp(ev, plane, o))
         assert joint >= value - 1e-9
         for v in (value, tracked, joint):
             assert p.c_pp * len(rem) + p.nu * v <= opt + 1e-9, (p.scene.name, s.key, opt)
