@@ -150,7 +150,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from planning.bound_buffers import MAX_BUFFERED, MAX_BUFFERED_RING, Rides, buffers_dp, ride_data
+from planning.bound_buffers import (
+    MAX_BUFFERED,
+    MAX_BUFFERED_RING,
+    Rides,
+    buffers_dp,
+    parkable,
+    ride_data,
+)
 from planning.bound_load import LoadBound
 from planning.cost import EuclideanMetric
 from planning.heuristic import Heuristic
@@ -374,7 +381,7 @@ def _dp_tracked(ev: _Events) -> float:
     k = len(ev.table_goal)
     m = 2 * k + 1
     steps = [_steps(ev, i) for i in range(k)]
-    tracked = [i for i in range(k) if ev.never_carried[i] or _parkable(ev, i)]
+    tracked = [i for i in range(k) if ev.never_carried[i] or parkable(ev, i)]
     if not tracked:
         return _dp(ev)
     slot = {t: j for j, t in enumerate(tracked)}
@@ -385,7 +392,7 @@ def _dp_tracked(ev: _Events) -> float:
         return 1 + slot[t] * width
 
     extra = {t: _buffer_extra(ev, t) for t in tracked}
-    # the never-carried O open with a third action's extra: (frm, to, entry, exit, inner)
+    # a tracked object's O open with a third action's extra: (frm, to, entry, exit, inner)
     third = {t: _Step(0, 1, 1 + t, 1 + t, 2 * ev.cpp, False) for t in tracked}
     place, codes, digits, layer = _phases(steps)
     rides = {t: _ride_steps(ev, t, digits) for t in tracked if not ev.never_carried[t]}
@@ -445,12 +452,6 @@ def _dp_tracked(ev: _Events) -> float:
                     prev = dp[tgt, st.exit][:, cols]
                     dp[tgt[:, None], st.exit, cols[None, :]] = np.minimum(prev, r1 + st.inner)
     return float((dp[n_states - 1] + ev.home[:, None]).min())
-
-
-def _parkable(ev: _Events, i: int) -> bool:
-    """Whether the ``i``-th object of ``R`` may be carried but starts and ends on the
-    table (:mod:`planning.bound_buffers`)."""
-    return not ev.never_carried[i] and ev.rides is not None and ev.rides.parkable[i]
 
 
 def _ride_steps(ev: _Events, r: int, digits: np.ndarray) -> list[tuple[_Step, np.ndarray]]:

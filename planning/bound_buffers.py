@@ -278,7 +278,7 @@ def _moves(ev: _Events, i: int, phase: tuple[int, ...], flag: bool) -> list[_Mov
     if ph == _UNTOUCHED:
         if ready:  # direct: one job, which puts it at F_i for good
             out.append((pi, fi, float(ev.dist[pi, fi]), _DONE, "job", flag))
-        if ev.never_carried[i] or _parkable(ev, i):
+        if ev.never_carried[i] or parkable(ev, i):
             # buffered (two own actions, never moved between), or three or more: two extras
             out.append((pi, m + i, ev.cpp, _BUFFERED, "open", flag))
             out.append((pi, pi, 2 * ev.cpp, _POINT, "point", flag))
@@ -303,9 +303,10 @@ def _moves(ev: _Events, i: int, phase: tuple[int, ...], flag: bool) -> list[_Mov
     return out
 
 
-def _parkable(ev: _Events, i: int) -> bool:
-    """Whether the ``i``-th object may be carried but starts and ends on the table: its
-    other branch splits into buffered, three actions, and ridden (the module proof)."""
+def parkable(ev: _Events, i: int) -> bool:
+    """Whether the ``i``-th object starts and ends on the table (with rides priced): when
+    it may be carried too, its other branch splits into buffered, three actions, and
+    ridden (the module proof)."""
     return ev.rides is not None and ev.rides.parkable[i]
 
 
