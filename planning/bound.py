@@ -237,7 +237,8 @@ def _events(p: Problem, s: State, rem: list[int]) -> _Events:
         ]
         for j in rem
     ]
-    rides = ride_data(p, s, rem)
+    # only the DPs up to MAX_TRACKED objects price rides
+    rides = ride_data(p, s, rem) if len(rem) <= MAX_TRACKED else None
     return _Events(pts, dist, home, table_goal, extra, pred, never, p.c_pp / p.nu, rides)
 
 
@@ -615,6 +616,8 @@ def lower_bound(
     rem = remaining(p, s)
     if not rem:
         return Bound(h, "goal", h)  # h is exact at a goal state: the return home
+    if len(rem) > max(max_exact, MAX_ASSIGNMENT):  # no relaxation runs: h(s0) alone
+        return Bound(h, "heuristic", h)
     ev = _events(p, s, rem)
     parts: dict[str, float] = {}
     if len(rem) <= min(max_exact, MAX_TRACKED):
@@ -629,8 +632,6 @@ def lower_bound(
         travel, method = max(parts.values()), "dp"
     elif len(rem) <= max_exact:
         travel, method = _dp(ev), "dp"
-    elif len(rem) > MAX_ASSIGNMENT:
-        return Bound(h, "heuristic", h)
     else:
         try:
             got = _assignment(ev, time_limit)

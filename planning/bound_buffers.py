@@ -141,18 +141,19 @@ class Rides:
 
 def ride_data(p: Problem, s: State, rem: list[int]) -> Rides:
     """:class:`Rides` of state ``s``."""
-    k = len(rem)
+    from planning.state import root_of
+
     in_r = set(rem)
     idle = [w for w in range(p.n) if w not in in_r]
-    can = p.can_stack
-    stack_of = [[w for w in range(p.n) if s.pos[w] == s.pos[u]] for u in rem]
-    bears = np.array([[bool(can[i, st].any()) for st in stack_of] for i in rem], dtype=bool)
+    can = p.can_stack.astype(bool)
+    roots = np.array([root_of(s, w) for w in range(p.n)])
+    same_stack = roots[rem][:, None] == roots[None, :]  # (k, n): [u, w] w in u's stack
     return Rides(
         parkable=[s.below[i] == -1 and p.goal_below[i] == -1 for i in rem],
-        can_bear=np.array([[bool(can[i, u]) for u in rem] for i in rem], dtype=bool).reshape(k, k),
-        bears=bears.reshape(k, k),
+        can_bear=can[np.ix_(rem, rem)],
+        bears=(can[rem][:, None, :] & same_stack[None, :, :]).any(axis=2),
         idle=bool(idle),
-        idle_bears=np.array([bool(can[i, idle].any()) for i in rem], dtype=bool),
+        idle_bears=np.asarray(can[np.ix_(rem, idle)].any(axis=1)),
     )
 
 
